@@ -1,0 +1,198 @@
+//! Action selection: Boltzmann exploration (eq. 1, computed with log-sum-exp), ε-greedy as a
+//! reference, greedy exploitation (eq. 2), and the temperature / ε schedules over epochs.
+
+use rand::Rng;
+
+/// A value that changes with the training epoch (a temperature T or an ε).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Schedule {
+    Constant(f64),
+    /// `start` at epoch 0, straight down to `end` at epoch `epochs`, then `end`.
+    Linear {
+        start: f64,
+        end: f64,
+        epochs: u32,
+    },
+    /// `start · (end/start)^(e/epochs)`: geometric from `start` to `end` over `epochs`, then `end`.
+    Exponential {
+        start: f64,
+        end: f64,
+        epochs: u32,
+    },
+}
+
+impl Schedule {
+    /// The value at training epoch `epoch` (0-based).
+    pub fn at(&self, epoch: u32) -> f64 {
+        match *self {
+            Schedule::Constant(v) => v,
+            Schedule::Linear { start, end, epochs } => {
+                let f = progress(epoch, epochs);
+                start + (end - start) * f
+            }
+            Schedule::Exponential { start, end, epochs } => {
+                let f = progress(epoch, epochs);
+                start * (end / start).powf(f)
+            }
+        }
+    }
+}
+
+fn progress(epoch: u32, epochs: u32) -> f64 {
+    if epochs == 0 {
+        1.0
+    } else {
+        (f64::from(epoch) / f64::from(epochs)).min(1.0)
+    }
+}
+
+/// How a training episode picks actions.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Exploration {
+    /// eq. 1 with temperature T from the schedule.
+    Boltzmann(Schedule),
+    /// Uniform random action with probability ε, else greedy.
+    EpsilonGreedy(Schedule),
+}
+
+impl Exploration {
+    /// Writes the action probabilities for `q` at `epoch` into `probs`.
+    pub fn probabilities(&self, q: &[f64], epoch: u32, probs: &mut [f64]) {
+        match *self {
+            Exploration::Boltzmann(t) => boltzmann(q, t.at(epoch), probs),
+            Exploration::EpsilonGreedy(e) => {
+                let eps = e.at(epoch);
+                let n = q.len() as f64;
+                probs.fill(eps / n);
+                probs[greedy(q)] += 1.0 - eps;
+            }
+        }
+    }
+}
+
+/// eq. 1, P(a_i|s) = e^{Q(s,a_i)/T} / Σ_a e^{Q(s,a)/T}, computed as
+/// exp(Q_i/T − max_j Q_j/T) / Σ exp(…) so that it is finite for any finite Q and any T > 0.
+pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
+    debug_assert!(temperature > 0.0);
+    let m = q
+        .iter()
+        .fold(f64::NEG_INFINITY, |m, &v| m.max(v / temperature));
+    let mut sum = 0.0;
+    for (p, &v) in probs.iter_mut().zip(q) {
+        *p = (v / temperature - m).exp();
+        sum += *p;
+    }
+    // sum ≥ 1 because the maximal term is exp(0) = 1.
+    for p in probs.iter_mut() {
+        *p /= sum;
+    }
+}
+
+/// eq. 2, argmax_b Q(s, b); ties go to the lowest index.
+pub fn greedy(q: &[f64]) -> usize {
+    let mut best = 0;
+    for (i, &v) in q.iter().enumerate() {
+        if v > q[best] {
+            best = i;
+        }
+    }
+    best
+}
+
+/// Draws an index from `probs` (which sum to 1) with one uniform draw.
+pub fn sample(probs: &[f64], rng: &mut impl Rng) -> usize {
+    let u: f64 = rng.random();
+    let mut acc = 0.0;
+    for (i, &p) in probs.iter().enumerate() {
+        acc += p;
+        if u < acc {
+            return i;
+        }
+    }
+    // Rounding left u ≥ Σp: the last action with non-zero probability.
+    probs.iter().rposition(|&p| p > 0.0).unwrap_or(0)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    #[test]
+    fn boltzmann_is_finite_for_extreme_q_and_t() {
+        let mut p = [0.0; 3];
+        boltzmann(&[1e6, -1e6, 0.0], 1e-6, &mut p);
+        assert_eq!(p, [1.0, 0.0, 0.0]);
+        boltzmann(&[800.0, 800.0, -800.0], 1e-3, &mut p);
+        assert_eq!(p, [0.5, 0.5, 0.0]);
+        boltzmann(&[3.0, -2.0, 1.0], 1e12, &mut p);
+        for v in p {
+            assert!((v - 1.0 / 3.0).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn boltzmann_hand_computed() {
+        // Q = [ln 1, ln 2, ln 3] at T = 1: probabilities 1/6, 2/6, 3/6.
+        let mut p = [0.0; 3];
+        boltzmann(&[0.0, 2f64.ln(), 3f64.ln()], 1.0, &mut p);
+        for (v, e) in p.iter().zip([1.0 / 6.0, 2.0 / 6.0, 0.5]) {
+            assert!((v - e).abs() < 1e-12, "{v} vs {e}");
+        }
+        // T = 0.5 squares the ratios: 1, 4, 9 over 14.
+        boltzmann(&[0.0, 2f64.ln(), 3f64.ln()], 0.5, &mut p);
+        for (v, e) in p.iter().zip([1.0 / 14.0, 4.0 / 14.0, 9.0 / 14.0]) {
+            assert!((v - e).abs() < 1e-12, "{v} vs {e}");
+        }
+    }
+
+    #[test]
+    fn sampling_follows_the_distribution() {
+        let probs = [0.1, 0.6, 0.3];
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        let mut counts = [0usize; 3];
+        let n = 100_000;
+        for _ in 0..n {
+            counts[sample(&probs, &mut rng)] += 1;
+        }
+        for (c, p) in counts.iter().zip(probs) {
+            // 5 standard errors of a binomial proportion at n = 1e5 is < 0.008.
+            assert!((*c as f64 / n as f64 - p).abs() < 0.008, "{counts:?}");
+        }
+    }
+
+    #[test]
+    fn schedules_hit_their_end_points() {
+        let e = Schedule::Exponential {
+            start: 1.0,
+            end: 0.01,
+            epochs: 200,
+        };
+        assert!((e.at(0) - 1.0).abs() < 1e-12);
+        assert!((e.at(100) - 0.1).abs() < 1e-12);
+        assert!((e.at(200) - 0.01).abs() < 1e-12);
+        assert!((e.at(900) - 0.01).abs() < 1e-12);
+        let l = Schedule::Linear {
+            start: 1.0,
+            end: 0.2,
+            epochs: 100,
+        };
+        assert!((l.at(50) - 0.6).abs() < 1e-12);
+        assert!((l.at(100) - 0.2).abs() < 1e-12);
+    }
+
+    #[test]
+    fn greedy_and_epsilon_greedy() {
+        assert_eq!(greedy(&[1.0, 3.0, 3.0, -1.0]), 1);
+        let mut p = [0.0; 4];
+        Exploration::EpsilonGreedy(Schedule::Constant(0.2)).probabilities(
+            &[0.0, 5.0, 1.0, 2.0],
+            0,
+            &mut p,
+        );
+        for (v, e) in p.iter().zip([0.05, 0.85, 0.05, 0.05]) {
+            assert!((v - e).abs() < 1e-12, "{p:?}");
+        }
+    }
+}

@@ -1,0 +1,5 @@
+//! Agents: the Q-function approximators, action selection and learners.
+
+pub mod explore;
+pub mod mlp;
+pub mod nnq;

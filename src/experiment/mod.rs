@@ -1,0 +1,5 @@
+//! Experiments: spec → validated plan → the one run loop → summary statistics.
+
+pub mod run;
+pub mod spec;
+pub mod summary;

@@ -1,0 +1,283 @@
+//! The one training and evaluation loop. Every experiment runs through `run`; it returns the run's
+//! data (`RunLog`) and touches no file, clock or global state.
+
+use rand::Rng;
+use rayon::prelude::*;
+
+use super::spec::Plan;
+use crate::agent::explore::{greedy, sample, Exploration};
+use crate::agent::nnq::{NnQ, Transition};
+use crate::seed::{stream, Purpose};
+use crate::sim::env::{Env, Outcome, RewardTerms};
+use crate::sim::robot::Pose;
+
+/// What one episode came to.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpisodeStats {
+    pub steps: u32,
+    /// Undiscounted sum of rewards.
+    pub ret: f64,
+    pub outcome: Outcome,
+    /// Distance travelled by the robot's centre (m).
+    pub path_length: f64,
+    /// Smallest gap between the robot's disc and any wall or obstacle (m; 0 on collision).
+    pub min_clearance: f64,
+}
+
+/// One control step as the agent saw and did it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct StepRecord {
+    /// Sonar ranges the action was chosen on (m).
+    pub sonar: Vec<f64>,
+    /// Q(s, ·) the action was chosen on.
+    pub q: Vec<f64>,
+    /// The selection probabilities (one-hot for greedy).
+    pub probs: Vec<f64>,
+    pub action: usize,
+    pub terms: RewardTerms,
+    /// The pose after the step.
+    pub pose: Pose,
+}
+
+/// A fully recorded episode.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Trace {
+    pub start: Pose,
+    pub steps: Vec<StepRecord>,
+}
+
+impl Trace {
+    /// The robot's centre over the episode, the start included.
+    pub fn path(&self) -> Vec<(f64, f64)> {
+        std::iter::once(self.start)
+            .chain(self.steps.iter().map(|s| s.pose))
+            .map(|p| (p.pos.x, p.pos.y))
+            .collect()
+    }
+}
+
+/// Whether an episode learned (Boltzmann) or was a greedy evaluation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum EpisodeKind {
+    Train,
+    Eval,
+}
+
+/// A recorded episode with its place in the run. `epoch` is the training epoch (1-based) for a
+/// training episode, and the number of training epochs completed for an evaluation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TracedEpisode {
+    pub kind: EpisodeKind,
+    pub epoch: u32,
+    pub stats: EpisodeStats,
+    pub trace: Trace,
+}
+
+/// A greedy evaluation after `epoch` training epochs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EvalRecord {
+    pub epoch: u32,
+    pub stats: EpisodeStats,
+}
+
+/// Everything one seed produced.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SeedLog {
+    pub index: u32,
+    /// One per training epoch, in order (epoch = position + 1).
+    pub train: Vec<EpisodeStats>,
+    pub eval: Vec<EvalRecord>,
+    pub traces: Vec<TracedEpisode>,
+}
+
+impl SeedLog {
+    /// The evaluation after `epoch` training epochs, if one ran.
+    pub fn eval_at(&self, epoch: u32) -> Option<&EvalRecord> {
+        self.eval.iter().find(|e| e.epoch == epoch)
+    }
+    pub fn trace(&self, kind: EpisodeKind, epoch: u32) -> Option<&TracedEpisode> {
+        self.traces
+            .iter()
+            .find(|t| t.kind == kind && t.epoch == epoch)
+    }
+}
+
+/// The run's data: one log per seed, in seed order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct RunLog {
+    pub seeds: Vec<SeedLog>,
+}
+
+/// Which episodes are recorded step by step: every seed's evaluations before training and after
+/// the last epoch, and for seed 0 the first and last training episodes.
+pub fn is_traced(plan: &Plan, seed: u32, kind: EpisodeKind, epoch: u32) -> bool {
+    match kind {
+        EpisodeKind::Eval => epoch == 0 || epoch == plan.epochs,
+        EpisodeKind::Train => seed == 0 && (epoch == 1 || epoch == plan.epochs),
+    }
+}
+
+/// Runs every seed of the plan, in parallel on the current rayon pool. The result does not depend
+/// on the number of threads. `progress` is called once per finished training episode.
+pub fn run(plan: &Plan, progress: &(dyn Fn() + Sync)) -> RunLog {
+    let seeds = (0..plan.seeds)
+        .into_par_iter()
+        .map(|i| run_seed(plan, i, progress))
+        .collect();
+    RunLog { seeds }
+}
+
+/// One seed: initialise, then train epoch by epoch with greedy evaluations on the plan's cadence.
+pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLog {
+    let key = u64::from(index);
+    // The environment stream is reserved for per-episode randomness; the static scenario draws none.
+    let _env_rng = stream(plan.master_seed, key, Purpose::Env);
+    let mut agent_rng = stream(plan.master_seed, key, Purpose::Agent);
+    let mut eval_rng = stream(plan.master_seed, key, Purpose::Eval);
+
+    let mut env = Env::new(plan.env.clone());
+    // Step 1: initialise the network at random.
+    let mut agent = NnQ::new(
+        env.obs_dim(),
+        plan.env.actions.len(),
+        &plan.learner,
+        &mut agent_rng,
+    );
+    let eval_epochs = plan.eval_epochs();
+    let mut log = SeedLog {
+        index,
+        train: Vec::with_capacity(plan.epochs as usize),
+        eval: Vec::new(),
+        traces: Vec::new(),
+    };
+
+    let mut evaluate = |agent: &mut NnQ, env: &mut Env, log: &mut SeedLog, epoch: u32| {
+        let mut trace = is_traced(plan, index, EpisodeKind::Eval, epoch).then(Vec::new);
+        let stats = episode(env, agent, Mode::Greedy, &mut eval_rng, trace.as_mut());
+        log.eval.push(EvalRecord { epoch, stats });
+        if let Some(steps) = trace {
+            log.traces.push(TracedEpisode {
+                kind: EpisodeKind::Eval,
+                epoch,
+                stats,
+                trace: Trace {
+                    start: plan.env.start,
+                    steps,
+                },
+            });
+        }
+    };
+
+    evaluate(&mut agent, &mut env, &mut log, 0);
+    for epoch in 1..=plan.epochs {
+        let mut trace = is_traced(plan, index, EpisodeKind::Train, epoch).then(Vec::new);
+        let mode = Mode::Train {
+            exploration: &plan.exploration,
+            schedule_epoch: epoch - 1,
+        };
+        let stats = episode(&mut env, &mut agent, mode, &mut agent_rng, trace.as_mut());
+        log.train.push(stats);
+        if let Some(steps) = trace {
+            log.traces.push(TracedEpisode {
+                kind: EpisodeKind::Train,
+                epoch,
+                stats,
+                trace: Trace {
+                    start: plan.env.start,
+                    steps,
+                },
+            });
+        }
+        if eval_epochs.binary_search(&epoch).is_ok() {
+            evaluate(&mut agent, &mut env, &mut log, epoch);
+        }
+        progress();
+    }
+    log
+}
+
+/// How an episode picks its actions.
+#[derive(Clone, Copy, Debug)]
+pub enum Mode<'a> {
+    /// Explore with `exploration` at the schedule's epoch, and learn from every transition.
+    Train {
+        exploration: &'a Exploration,
+        schedule_epoch: u32,
+    },
+    /// eq. 2, no learning.
+    Greedy,
+}
+
+/// One episode from the start (Step 2–5 of the paper's algorithm when training). Appends a
+/// `StepRecord` per step to `trace` when given.
+pub fn episode(
+    env: &mut Env,
+    agent: &mut NnQ,
+    mode: Mode,
+    rng: &mut impl Rng,
+    mut trace: Option<&mut Vec<StepRecord>>,
+) -> EpisodeStats {
+    env.reset();
+    let n_actions = env.config().actions.len();
+    let mut s = vec![0.0; env.obs_dim()];
+    let mut s_next = s.clone();
+    let mut probs = vec![0.0; n_actions];
+    env.observe(&mut s);
+    let mut ret = 0.0;
+    loop {
+        // Step 2: select an action.
+        let q = agent.q_values(&s);
+        let action = match mode {
+            Mode::Train {
+                exploration,
+                schedule_epoch,
+            } => {
+                exploration.probabilities(q, schedule_epoch, &mut probs);
+                sample(&probs, rng)
+            }
+            Mode::Greedy => {
+                let a = greedy(q);
+                probs.fill(0.0);
+                probs[a] = 1.0;
+                a
+            }
+        };
+        let record = trace
+            .as_ref()
+            .map(|_| (env.sonar().to_vec(), q.to_vec(), probs.clone()));
+        // Step 2–3: execute it; the environment returns the reinforcement signal (eq. 6–8).
+        let result = env.step(action);
+        env.observe(&mut s_next);
+        ret += result.reward;
+        // Step 4: update the network toward eq. 5.
+        if let Mode::Train { .. } = mode {
+            agent.update(&Transition {
+                state: &s,
+                action,
+                reward: result.reward,
+                next_state: &s_next,
+                terminated: result.terminated,
+            });
+        }
+        if let (Some(t), Some((sonar, q, probs))) = (trace.as_mut(), record) {
+            t.push(StepRecord {
+                sonar,
+                q,
+                probs,
+                action,
+                terms: result.terms,
+                pose: env.pose(),
+            });
+        }
+        if let Some(outcome) = result.outcome {
+            return EpisodeStats {
+                steps: env.steps(),
+                ret,
+                outcome,
+                path_length: env.path_length(),
+                min_clearance: env.min_clearance(),
+            };
+        }
+        std::mem::swap(&mut s, &mut s_next);
+    }
+}

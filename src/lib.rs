@@ -1,0 +1,13 @@
+//! qavoid: a deterministic reproduction suite for *Application of Reinforcement Learning Based on
+//! Neural Network to Dynamic Obstacle Avoidance*.
+//!
+//! The simulator (`sim`) and the agents (`agent`) are pure; `experiment` turns a TOML file into a
+//! validated plan and runs it through the one training/evaluation loop; `stats` computes every
+//! interval; `output` writes files. See ARCHITECTURE.md.
+
+pub mod agent;
+pub mod experiment;
+pub mod output;
+pub mod seed;
+pub mod sim;
+pub mod stats;

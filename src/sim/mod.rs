@@ -1,0 +1,7 @@
+//! The simulator: pure and deterministic. It knows nothing of agents, files, plots or the clock.
+
+pub mod env;
+pub mod geometry;
+pub mod robot;
+pub mod sonar;
+pub mod world;

@@ -1,0 +1,120 @@
+//! The sonar ring: cones mounted on the robot's rim that report the nearest echo.
+
+use super::geometry::V2;
+use super::robot::Pose;
+use super::world::World;
+
+/// Validated sonar geometry. Angles in radians, relative to the robot's heading.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Sonar {
+    /// Heading of each transducer relative to the robot (positive = left).
+    pub headings: Vec<f64>,
+    /// Half of the beam's full opening angle.
+    pub half_width: f64,
+    /// Readings below this are reported as this (the transducer's blind zone).
+    pub min_range: f64,
+    /// No echo within this range reads as this.
+    pub max_range: f64,
+    /// Distance of the transducers from the robot's centre (they sit on the rim).
+    pub mount_radius: f64,
+}
+
+impl Sonar {
+    /// Writes one range per transducer into `out` (length = number of transducers): the distance
+    /// from the transducer to the nearest surface inside its cone, clamped to
+    /// [`min_range`, `max_range`]. Allocates nothing.
+    pub fn read(&self, world: &World, pose: Pose, out: &mut [f64]) {
+        debug_assert_eq!(out.len(), self.headings.len());
+        for (r, &h) in out.iter_mut().zip(&self.headings) {
+            let axis = V2::from_angle(pose.heading + h);
+            let apex = pose.pos + axis * self.mount_radius;
+            let hit = world
+                .cone(apex, axis, self.half_width)
+                .unwrap_or(self.max_range);
+            *r = hit.clamp(self.min_range, self.max_range);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::geometry::{Arena, Shape};
+
+    fn sonar() -> Sonar {
+        Sonar {
+            headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0]
+                .iter()
+                .map(|d| d.to_radians())
+                .collect(),
+            half_width: 15f64.to_radians(),
+            min_range: 0.1,
+            max_range: 5.0,
+            mount_radius: 0.15,
+        }
+    }
+
+    #[test]
+    fn ring_reads_a_circle_ahead_and_the_walls() {
+        // Robot at (2, 5) facing +x in a 20 × 10 arena; circle r = 0.5 at (4, 5).
+        let world = World {
+            arena: Arena {
+                width: 20.0,
+                height: 10.0,
+            },
+            obstacles: vec![Shape::Circle {
+                center: V2::new(4.0, 5.0),
+                radius: 0.5,
+            }],
+        };
+        let pose = Pose {
+            pos: V2::new(2.0, 5.0),
+            heading: 0.0,
+        };
+        let mut out = [0.0; 6];
+        sonar().read(&world, pose, &mut out);
+        // ±10° transducers: apex at 0.15 (cos 10°, ±sin 10°) from the centre; the circle centre
+        // lies inside their cones ([−5°, 25°] contains the direction to (4, 5)), so the reading is
+        // |centre − apex| − r.
+        let apex = V2::new(2.0, 5.0) + V2::from_angle(10f64.to_radians()) * 0.15;
+        let expected = (V2::new(4.0, 5.0) - apex).norm() - 0.5;
+        assert!((out[2] - expected).abs() < 1e-12 && (out[3] - expected).abs() < 1e-12);
+        assert!((expected - 1.3525).abs() < 1e-3, "{expected}");
+        // ±50° transducers see nothing within 5 m but the walls: the left one's cone spans
+        // [35°, 65°]; the top wall is 5 − 0.15 sin 50° = 4.8851 away, its perpendicular is
+        // outside the cone, so along the 65° edge: 4.8851 / sin 65° = 5.390 > 5 → max range.
+        assert_eq!(out[0], 5.0);
+        assert_eq!(out[5], 5.0);
+    }
+
+    #[test]
+    fn blind_zone_and_max_range_clamp() {
+        let world = World {
+            arena: Arena {
+                width: 100.0,
+                height: 100.0,
+            },
+            obstacles: vec![],
+        };
+        let mut out = [0.0; 6];
+        sonar().read(
+            &world,
+            Pose {
+                pos: V2::new(50.0, 50.0),
+                heading: 0.3,
+            },
+            &mut out,
+        );
+        assert!(out.iter().all(|&r| r == 5.0));
+        // Touching the wall: the rim transducer is at the wall, reading clamps to 0.1.
+        sonar().read(
+            &world,
+            Pose {
+                pos: V2::new(99.85, 50.0),
+                heading: 0.0,
+            },
+            &mut out,
+        );
+        assert_eq!(out[2], 0.1);
+    }
+}

@@ -1,0 +1,36 @@
+//! The static world: a walled arena and the static obstacles in it.
+
+use super::geometry::{Arena, Shape, V2};
+
+/// A walled rectangular arena with static obstacles.
+#[derive(Clone, Debug, PartialEq)]
+pub struct World {
+    pub arena: Arena,
+    pub obstacles: Vec<Shape>,
+}
+
+impl World {
+    /// Distance from `p` to the nearest wall or obstacle surface (0 when inside one).
+    pub fn clearance(&self, p: V2) -> f64 {
+        self.obstacles
+            .iter()
+            .map(|s| s.distance(p))
+            .fold(self.arena.clearance(p), f64::min)
+    }
+
+    /// Whether a disc of `radius` at `p` touches a wall or an obstacle.
+    pub fn collides(&self, p: V2, radius: f64) -> bool {
+        self.clearance(p) <= radius
+    }
+
+    /// Nearest wall or obstacle point inside the cone from `apex` (see [`Shape::cone`]).
+    pub fn cone(&self, apex: V2, axis: V2, half: f64) -> Option<f64> {
+        let mut best = self.arena.cone(apex, axis, half);
+        for s in &self.obstacles {
+            if let Some(d) = s.cone(apex, axis, half) {
+                best = Some(best.map_or(d, |b| b.min(d)));
+            }
+        }
+        best
+    }
+}

@@ -1,0 +1,792 @@
+//! Aggregate statistics over seeds: mean, median, interquartile mean, percentile-bootstrap and stratified-bootstrap confidence intervals, probability of improvement.
+//!
+//! Every confidence interval in the project comes from this module. Results are
+//! thought of as a (seeds × conditions) matrix in the sense of rliable
+//! (Agarwal et al., 2021, "Deep RL at the edge of the statistical precipice").
+//!
+//! # Conventions a caller must know
+//!
+//! * **Purity and determinism.** Nothing here does I/O, reads a clock or touches a
+//!   global RNG. All randomness comes from the caller's `&mut impl rand::Rng`
+//!   (the project passes a `rand_chacha::ChaCha8Rng`), so the same RNG state gives
+//!   bit-identical results. Resample indices are drawn with
+//!   `rng.random_range(0..n)`, one per resampled value, in order.
+//! * **Empty input** gives `NaN` from every statistic (and a [`Ci`] whose `point`,
+//!   `lo` and `hi` are `NaN`).
+//! * **Infinities are allowed.** They are how censored "never happened" values
+//!   (e.g. time-to-collision when no collision occurred) are encoded: `+inf` sorts
+//!   last, medians/quantiles/bootstrap replicates may be `+inf` and are kept, so a
+//!   CI bound may be `+inf`. Only genuinely undefined operations yield `NaN`
+//!   (the mean of `-inf` and `+inf`, interpolating strictly between them).
+//! * **NaN in input data is a caller error.** It is checked with `debug_assert!`
+//!   (debug/test builds panic); in release builds values are sorted with
+//!   [`f64::total_cmp`] (positive NaN after `+inf`) and the result is whatever
+//!   falls out, typically `NaN`.
+
+use serde::Serialize;
+
+/// Arithmetic mean (plain left-to-right sum divided by `n`).
+///
+/// Returns `NaN` for an empty slice. `+inf` values give `+inf`; mixing `+inf`
+/// and `-inf` gives `NaN`. NaN input is a caller error (`debug_assert!`).
+pub fn mean(xs: &[f64]) -> f64 {
+    debug_assert_no_nan(xs);
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    xs.iter().sum::<f64>() / xs.len() as f64
+}
+
+/// Median: the middle value for odd `n`, the average `(a + b) / 2` of the two
+/// middle values for even `n` (numpy's convention).
+///
+/// Values are sorted with [`f64::total_cmp`] on a copy, so `+inf` (censored
+/// "never happened" values) sort last: `median([1, 2, inf]) = 2`,
+/// `median([1, inf, inf]) = inf`, `median([1, inf]) = inf`.
+/// Returns `NaN` for an empty slice. NaN input is a caller error (`debug_assert!`).
+pub fn median(xs: &[f64]) -> f64 {
+    debug_assert_no_nan(xs);
+    let sorted = sorted_copy(xs);
+    median_sorted(&sorted)
+}
+
+/// [`median`] of a slice already sorted ascending (no copy, no allocation).
+pub fn median_sorted(sorted: &[f64]) -> f64 {
+    debug_assert_sorted(sorted);
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    if n % 2 == 1 {
+        sorted[n / 2]
+    } else {
+        let (a, b) = (sorted[n / 2 - 1], sorted[n / 2]);
+        if a == b {
+            // Also covers two equal infinities without any arithmetic.
+            a
+        } else {
+            (a + b) / 2.0
+        }
+    }
+}
+
+/// Interquartile mean, exactly as rliable's `IQM` =
+/// `scipy.stats.trim_mean(x, proportiontocut=0.25)`.
+///
+/// Convention: sort ascending, let `k = floor(0.25 * n)` (= `n / 4` in integer
+/// arithmetic), drop `k` values from **each** end and return the plain mean of the
+/// remaining `n - 2k` values. No fractional weighting of boundary values is done, so
+/// for `n < 4` nothing is trimmed (the IQM equals the mean), e.g.
+/// `iqm([1..=8]) = mean([3, 4, 5, 6]) = 4.5`, `iqm([1, 2, 3, 100]) = 2.5`,
+/// `iqm([1, 2, 9]) = 4`.
+///
+/// Returns `NaN` for an empty slice. Infinities are allowed (an untrimmed `+inf`
+/// makes the IQM `+inf`). NaN input is a caller error (`debug_assert!`).
+pub fn iqm(xs: &[f64]) -> f64 {
+    debug_assert_no_nan(xs);
+    let sorted = sorted_copy(xs);
+    iqm_sorted(&sorted)
+}
+
+/// [`iqm`] of a slice already sorted ascending (no copy, no allocation).
+pub fn iqm_sorted(sorted: &[f64]) -> f64 {
+    debug_assert_sorted(sorted);
+    let n = sorted.len();
+    if n == 0 {
+        return f64::NAN;
+    }
+    let k = n / 4;
+    mean(&sorted[k..n - k])
+}
+
+/// Quantile `q` (clamped to `[0, 1]`) of a slice sorted ascending, by linear
+/// interpolation between closest ranks — numpy's default `method="linear"`:
+/// with `h = (n - 1) q`, `i = floor(h)`, `t = h - i`, the result is
+/// `x[i] + t (x[i+1] - x[i])` (computed as numpy does, from the upper end when
+/// `t >= 0.5`, so finite results match numpy bit for bit).
+///
+/// Infinities: no interpolation is done when `t == 0` or the two neighbours are
+/// equal; interpolating between a finite value and an infinity gives that infinity;
+/// strictly between `-inf` and `+inf` gives `NaN`.
+///
+/// Returns `NaN` for an empty slice or a NaN `q`. Unsorted or NaN-containing input
+/// is a caller error (`debug_assert!`).
+pub fn quantile(sorted: &[f64], q: f64) -> f64 {
+    debug_assert_sorted(sorted);
+    debug_assert!(!q.is_nan(), "quantile: q is NaN");
+    quantile_unchecked(sorted, q)
+}
+
+/// Fraction of `true` values (e.g. success rate over seeds). `NaN` for an empty slice.
+pub fn fraction(xs: &[bool]) -> f64 {
+    if xs.is_empty() {
+        return f64::NAN;
+    }
+    xs.iter().filter(|&&b| b).count() as f64 / xs.len() as f64
+}
+
+/// Probability of improvement `P(X > Y) + 0.5 P(X = Y)`, with `X` drawn uniformly
+/// from `x` and `Y` independently from `y`; this is the Mann–Whitney
+/// `U / (n m)` statistic used by rliable (per task; rliable then averages over
+/// tasks). Ties, including equal infinities, count one half.
+///
+/// Returns `NaN` if either slice is empty. `probability_of_improvement(x, y) +
+/// probability_of_improvement(y, x) == 1`. NaN input is a caller error
+/// (`debug_assert!`). Runs in `O((n + m) log m)`.
+pub fn probability_of_improvement(x: &[f64], y: &[f64]) -> f64 {
+    debug_assert_no_nan(x);
+    debug_assert_no_nan(y);
+    if x.is_empty() || y.is_empty() {
+        return f64::NAN;
+    }
+    let ys = sorted_copy(y);
+    // Twice U, counted in integers so the result is exact up to the final division.
+    let mut twice_u: u128 = 0;
+    for &xi in x {
+        let less = ys.partition_point(|&v| v < xi);
+        let less_or_equal = ys.partition_point(|&v| v <= xi);
+        twice_u += 2 * less as u128 + (less_or_equal - less) as u128;
+    }
+    twice_u as f64 / (2.0 * x.len() as f64 * y.len() as f64)
+}
+
+/// A confidence interval around a point estimate.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize)]
+pub struct Ci {
+    /// Statistic of the original (not resampled) data.
+    pub point: f64,
+    /// Lower bound: the `(1 - level) / 2` quantile of the bootstrap replicates.
+    pub lo: f64,
+    /// Upper bound: the `(1 + level) / 2` quantile of the bootstrap replicates.
+    pub hi: f64,
+    /// Nominal coverage, e.g. `0.95`.
+    pub level: f64,
+}
+
+impl Ci {
+    /// A degenerate interval `lo = hi = point`.
+    pub fn degenerate(point: f64, level: f64) -> Self {
+        Ci {
+            point,
+            lo: point,
+            hi: point,
+            level,
+        }
+    }
+
+    /// The interval of an empty sample: `point`, `lo`, `hi` all `NaN`; `level` kept.
+    pub fn nan(level: f64) -> Self {
+        Ci::degenerate(f64::NAN, level)
+    }
+
+    /// `hi - lo` (`+inf` if `hi` is `+inf` and `lo` finite).
+    pub fn width(&self) -> f64 {
+        self.hi - self.lo
+    }
+
+    /// Whether `lo <= v <= hi`.
+    pub fn contains(&self, v: f64) -> bool {
+        self.lo <= v && v <= self.hi
+    }
+}
+
+/// Settings for the bootstrap CIs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct BootstrapConfig {
+    /// Number of bootstrap replicates. `0` gives a degenerate interval at the point estimate.
+    pub reps: usize,
+    /// Nominal coverage in `[0, 1]`, e.g. `0.95`.
+    pub level: f64,
+}
+
+impl Default for BootstrapConfig {
+    /// 2000 replicates, 95 % level.
+    fn default() -> Self {
+        BootstrapConfig {
+            reps: 2000,
+            level: 0.95,
+        }
+    }
+}
+
+/// Percentile bootstrap CI over one sample.
+///
+/// Each of `cfg.reps` replicates resamples `n = xs.len()` values with replacement
+/// (indices `rng.random_range(0..n)`, in order, into one reusable buffer) and
+/// applies `stat`; the CI is
+/// `[quantile(r, (1 - level) / 2), quantile(r, (1 + level) / 2)]` of the sorted
+/// replicate statistics `r` (see [`quantile`]); `point = stat(xs)`.
+///
+/// Edge cases: `n = 0` ⇒ `point`, `lo`, `hi` are `NaN`; `n = 1` or `reps = 0` ⇒
+/// `lo = hi = point`, and **no random numbers are drawn** in these cases. Replicate
+/// statistics may be infinite (kept; bounds may then be infinite); they are sorted
+/// with [`f64::total_cmp`], so a NaN replicate statistic sorts above `+inf`.
+/// NaN in `xs` or a level outside `[0, 1]` is a caller error (`debug_assert!`).
+///
+/// Allocations: the replicate vector and one resample buffer, none per replicate
+/// (apart from whatever `stat` itself allocates, e.g. [`median`] sorts a copy).
+pub fn bootstrap_ci(
+    xs: &[f64],
+    stat: impl Fn(&[f64]) -> f64,
+    cfg: &BootstrapConfig,
+    rng: &mut impl rand::Rng,
+) -> Ci {
+    stratified_impl(std::slice::from_ref(&xs), stat, cfg, rng)
+}
+
+/// Stratified percentile bootstrap over a (seeds × conditions) matrix, rliable's
+/// aggregate-over-tasks bootstrap.
+///
+/// `matrix[c]` is the vector of per-seed scores of condition/task `c`; lengths may
+/// differ and empty strata are skipped. Each replicate resamples, independently
+/// within each stratum `c` (in order `c = 0, 1, ...`), `matrix[c].len()` values with
+/// replacement (indices `rng.random_range(0..n_c)`), writes them into one reusable
+/// buffer holding all strata back to back, and applies `stat` to that pooled buffer.
+/// `point = stat(concatenation of all strata)`. The CI is the percentile interval of
+/// the replicate statistics as in [`bootstrap_ci`].
+///
+/// With a single stratum this is exactly [`bootstrap_ci`] (same draws, same result
+/// for the same RNG state). Edge cases: no values at all ⇒ `NaN` fields; every stratum
+/// of size `<= 1` or `reps = 0` ⇒ `lo = hi = point` with no random numbers drawn.
+pub fn stratified_bootstrap_ci(
+    matrix: &[Vec<f64>],
+    stat: impl Fn(&[f64]) -> f64,
+    cfg: &BootstrapConfig,
+    rng: &mut impl rand::Rng,
+) -> Ci {
+    stratified_impl(matrix, stat, cfg, rng)
+}
+
+/// Shared implementation of [`bootstrap_ci`] and [`stratified_bootstrap_ci`] over any
+/// slice of strata (so the one-sample case needs no copy of the data).
+fn stratified_impl<S: AsRef<[f64]>>(
+    matrix: &[S],
+    stat: impl Fn(&[f64]) -> f64,
+    cfg: &BootstrapConfig,
+    rng: &mut impl rand::Rng,
+) -> Ci {
+    debug_assert_level(cfg.level);
+    let total: usize = matrix.iter().map(|s| s.as_ref().len()).sum();
+    if total == 0 {
+        return Ci::nan(cfg.level);
+    }
+    let mut buf = Vec::with_capacity(total);
+    for s in matrix {
+        debug_assert_no_nan(s.as_ref());
+        buf.extend_from_slice(s.as_ref());
+    }
+    let point = stat(&buf);
+    if cfg.reps == 0 || matrix.iter().all(|s| s.as_ref().len() <= 1) {
+        return Ci::degenerate(point, cfg.level);
+    }
+    let mut replicates = Vec::with_capacity(cfg.reps);
+    for _ in 0..cfg.reps {
+        let mut off = 0;
+        for s in matrix {
+            let s = s.as_ref();
+            let n = s.len();
+            for slot in &mut buf[off..off + n] {
+                *slot = s[rng.random_range(0..n)];
+            }
+            off += n;
+        }
+        replicates.push(stat(&buf));
+    }
+    percentile_ci(point, &mut replicates, cfg.level)
+}
+
+/// Two-sample percentile bootstrap CI for a statistic of two independent samples,
+/// e.g. [`probability_of_improvement`] (rliable resamples both algorithms'
+/// runs independently for it).
+///
+/// Each replicate resamples `x` (indices `rng.random_range(0..x.len())`) and then
+/// `y` in the same way, each with replacement into its own reusable buffer, and
+/// applies `stat(x_resampled, y_resampled)`; `point = stat(x, y)`.
+/// Edge cases: either sample empty ⇒ `NaN` fields; both of size `<= 1` or
+/// `reps = 0` ⇒ `lo = hi = point` with no random numbers drawn.
+pub fn two_sample_bootstrap_ci(
+    x: &[f64],
+    y: &[f64],
+    stat: impl Fn(&[f64], &[f64]) -> f64,
+    cfg: &BootstrapConfig,
+    rng: &mut impl rand::Rng,
+) -> Ci {
+    debug_assert_level(cfg.level);
+    debug_assert_no_nan(x);
+    debug_assert_no_nan(y);
+    if x.is_empty() || y.is_empty() {
+        return Ci::nan(cfg.level);
+    }
+    let point = stat(x, y);
+    if cfg.reps == 0 || (x.len() <= 1 && y.len() <= 1) {
+        return Ci::degenerate(point, cfg.level);
+    }
+    let mut bx = x.to_vec();
+    let mut by = y.to_vec();
+    let mut replicates = Vec::with_capacity(cfg.reps);
+    for _ in 0..cfg.reps {
+        for slot in bx.iter_mut() {
+            *slot = x[rng.random_range(0..x.len())];
+        }
+        for slot in by.iter_mut() {
+            *slot = y[rng.random_range(0..y.len())];
+        }
+        replicates.push(stat(&bx, &by));
+    }
+    percentile_ci(point, &mut replicates, cfg.level)
+}
+
+/// Percentile interval from bootstrap replicate statistics (sorted in place with
+/// [`f64::total_cmp`]): `lo = quantile((1 - level) / 2)`, `hi = quantile((1 + level) / 2)`.
+/// An empty `replicates` gives a degenerate interval at `point`.
+pub fn percentile_ci(point: f64, replicates: &mut [f64], level: f64) -> Ci {
+    debug_assert_level(level);
+    if replicates.is_empty() {
+        return Ci::degenerate(point, level);
+    }
+    replicates.sort_unstable_by(f64::total_cmp);
+    Ci {
+        point,
+        lo: quantile_unchecked(replicates, (1.0 - level) / 2.0),
+        hi: quantile_unchecked(replicates, (1.0 + level) / 2.0),
+        level,
+    }
+}
+
+/// [`quantile`] without the NaN/sortedness debug checks: bootstrap replicate
+/// statistics may legitimately be NaN (e.g. the mean of `-inf` and `+inf`); a NaN
+/// neighbour then makes the interpolated value NaN.
+fn quantile_unchecked(sorted: &[f64], q: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 || q.is_nan() {
+        return f64::NAN;
+    }
+    let q = q.clamp(0.0, 1.0);
+    let h = (n - 1) as f64 * q;
+    let i = (h.floor() as usize).min(n - 1);
+    let t = h - i as f64;
+    if t <= 0.0 || i + 1 >= n {
+        return sorted[i];
+    }
+    let (a, b) = (sorted[i], sorted[i + 1]);
+    if a == b {
+        return a;
+    }
+    if a.is_nan() || b.is_nan() {
+        return f64::NAN;
+    }
+    match (a.is_infinite(), b.is_infinite()) {
+        (true, true) => f64::NAN, // a = -inf, b = +inf (they differ and are sorted)
+        (true, false) => a,
+        (false, true) => b,
+        (false, false) => {
+            let d = b - a;
+            if t >= 0.5 {
+                b - d * (1.0 - t)
+            } else {
+                a + d * t
+            }
+        }
+    }
+}
+
+fn sorted_copy(xs: &[f64]) -> Vec<f64> {
+    let mut v = xs.to_vec();
+    v.sort_unstable_by(f64::total_cmp);
+    v
+}
+
+#[inline]
+fn debug_assert_no_nan(xs: &[f64]) {
+    debug_assert!(
+        xs.iter().all(|x| !x.is_nan()),
+        "stats: NaN in input data (caller error)"
+    );
+}
+
+#[inline]
+fn debug_assert_sorted(xs: &[f64]) {
+    debug_assert!(
+        xs.iter().all(|x| !x.is_nan()) && xs.windows(2).all(|w| w[0] <= w[1]),
+        "stats: input must be sorted ascending and NaN-free"
+    );
+}
+
+#[inline]
+fn debug_assert_level(level: f64) {
+    debug_assert!(
+        (0.0..=1.0).contains(&level),
+        "stats: bootstrap level {level} outside [0, 1]"
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+    use std::cmp::Ordering;
+
+    const INF: f64 = f64::INFINITY;
+
+    fn close(a: f64, b: f64) -> bool {
+        (a - b).abs() <= 1e-12 * (1.0 + a.abs().max(b.abs()))
+    }
+
+    #[test]
+    fn mean_by_hand() {
+        // (1 + 2 + 3 + 4) / 4 = 2.5
+        assert_eq!(mean(&[1.0, 2.0, 3.0, 4.0]), 2.5);
+        assert_eq!(mean(&[-3.0]), -3.0);
+        assert!(mean(&[]).is_nan());
+        assert_eq!(mean(&[1.0, INF]), INF);
+    }
+
+    #[test]
+    fn median_by_hand() {
+        assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0); // sorted [1,2,3] -> 2
+        assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5); // (2 + 3) / 2
+        assert_eq!(median(&[7.0]), 7.0);
+        assert!(median(&[]).is_nan());
+    }
+
+    #[test]
+    fn median_with_infinities() {
+        assert_eq!(median(&[1.0, INF, INF]), INF);
+        assert_eq!(median(&[INF, 2.0, 1.0]), 2.0);
+        assert_eq!(median(&[1.0, INF]), INF); // (1 + inf) / 2
+        assert_eq!(median(&[INF, INF]), INF);
+        assert_eq!(median(&[1.0, 2.0, INF, INF]), INF); // (2 + inf) / 2
+        assert_eq!(median(&[1.0, 2.0, 3.0, INF]), 2.5);
+    }
+
+    #[test]
+    fn iqm_by_hand() {
+        // n = 8, k = 2: mean of [3, 4, 5, 6] = 4.5
+        let v: Vec<f64> = (1..=8).map(f64::from).collect();
+        assert_eq!(iqm(&v), 4.5);
+        // n = 4, k = 1: mean of [2, 3] = 2.5
+        assert_eq!(iqm(&[100.0, 3.0, 1.0, 2.0]), 2.5);
+        // n = 3, k = 0: plain mean (1 + 2 + 9) / 3 = 4
+        assert_eq!(iqm(&[1.0, 2.0, 9.0]), 4.0);
+        // n = 5, k = 1: mean of [2, 3, 4] = 3
+        assert_eq!(iqm(&[100.0, 4.0, 3.0, 2.0, 1.0]), 3.0);
+        // n = 7, k = 1: mean of [1, 2, 3, 4, 5] = 3
+        assert_eq!(iqm(&[0.0, 1.0, 2.0, 3.0, 4.0, 5.0, 1000.0]), 3.0);
+        // n = 9, k = 2: mean of [3, 4, 5, 6, 7] = 5
+        let v: Vec<f64> = (1..=9).map(f64::from).collect();
+        assert_eq!(iqm(&v), 5.0);
+        assert_eq!(iqm(&[5.0]), 5.0);
+        assert!(iqm(&[]).is_nan());
+        // Censored values in the top quarter are trimmed: n = 4, k = 1 -> mean [2, 3]
+        assert_eq!(iqm(&[1.0, 2.0, 3.0, INF]), 2.5);
+        // ... but not when they reach the middle half: mean [2, inf] = inf
+        assert_eq!(iqm(&[1.0, 2.0, INF, INF]), INF);
+    }
+
+    #[test]
+    fn quantile_linear_interpolation() {
+        let v = [1.0, 2.0, 3.0, 4.0];
+        assert_eq!(quantile(&v, 0.0), 1.0);
+        assert_eq!(quantile(&v, 1.0), 4.0);
+        assert_eq!(quantile(&v, 0.5), 2.5); // h = 1.5
+        assert_eq!(quantile(&v, 0.25), 1.75); // h = 0.75 -> 1 + 0.75
+        assert_eq!(quantile(&v, 0.75), 3.25); // h = 2.25 -> 3 + 0.25
+        assert!(close(quantile(&v, 1.0 / 3.0), 2.0)); // h = 1
+        assert_eq!(quantile(&[0.0, 10.0], 0.1), 1.0);
+        assert_eq!(quantile(&[10.0], 0.3), 10.0);
+        // q is clamped
+        assert_eq!(quantile(&v, -0.5), 1.0);
+        assert_eq!(quantile(&v, 1.5), 4.0);
+        assert!(quantile(&[], 0.5).is_nan());
+        // 41 values 0..=40, q = 0.025 -> h = 1, q = 0.975 -> h = 39
+        let w: Vec<f64> = (0..=40).map(f64::from).collect();
+        assert!(close(quantile(&w, 0.025), 1.0));
+        assert!(close(quantile(&w, 0.975), 39.0));
+    }
+
+    #[test]
+    fn quantile_with_infinities() {
+        assert_eq!(quantile(&[1.0, INF], 0.0), 1.0);
+        assert_eq!(quantile(&[1.0, INF], 0.5), INF);
+        assert_eq!(quantile(&[1.0, INF], 1.0), INF);
+        assert_eq!(quantile(&[-INF, 1.0], 0.5), -INF);
+        assert_eq!(quantile(&[1.0, 2.0, INF], 0.5), 2.0); // h = 1 exactly
+        assert_eq!(quantile(&[1.0, 2.0, INF], 0.25), 1.5); // h = 0.5
+        assert_eq!(quantile(&[1.0, 2.0, INF], 0.75), INF); // h = 1.5
+        assert_eq!(quantile(&[INF, INF], 0.3), INF);
+        assert!(quantile(&[-INF, INF], 0.5).is_nan());
+        assert_eq!(quantile(&[-INF, INF], 0.0), -INF);
+    }
+
+    #[test]
+    fn fraction_by_hand() {
+        assert_eq!(fraction(&[true, false, true, true]), 0.75);
+        assert_eq!(fraction(&[false]), 0.0);
+        assert!(fraction(&[]).is_nan());
+    }
+
+    #[test]
+    fn probability_of_improvement_by_hand() {
+        // x = [1, 2], y = [1, 3]: pairs (1,1) tie .5, (1,3) 0, (2,1) 1, (2,3) 0 -> 1.5 / 4
+        assert_eq!(probability_of_improvement(&[1.0, 2.0], &[1.0, 3.0]), 0.375);
+        // reversed: (1,1) .5, (1,2) 0, (3,1) 1, (3,2) 1 -> 2.5 / 4
+        assert_eq!(probability_of_improvement(&[1.0, 3.0], &[1.0, 2.0]), 0.625);
+        assert_eq!(probability_of_improvement(&[3.0], &[1.0, 2.0]), 1.0);
+        assert_eq!(probability_of_improvement(&[0.0], &[1.0, 2.0]), 0.0);
+        assert_eq!(
+            probability_of_improvement(&[2.0, 2.0], &[2.0, 2.0, 2.0]),
+            0.5
+        );
+        // x = [inf], y = [inf, 1]: tie .5 + win 1 -> 1.5 / 2
+        assert_eq!(probability_of_improvement(&[INF], &[INF, 1.0]), 0.75);
+        // x = [1, 2, 3], y = [2]: 0 + .5 + 1 -> 1.5 / 3
+        assert_eq!(probability_of_improvement(&[3.0, 1.0, 2.0], &[2.0]), 0.5);
+        assert!(probability_of_improvement(&[], &[1.0]).is_nan());
+        assert!(probability_of_improvement(&[1.0], &[]).is_nan());
+    }
+
+    #[test]
+    fn poi_is_complementary() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let x: Vec<f64> = (0..17).map(|_| rng.random_range(0..5) as f64).collect();
+        let y: Vec<f64> = (0..11).map(|_| rng.random_range(0..5) as f64).collect();
+        let s = probability_of_improvement(&x, &y) + probability_of_improvement(&y, &x);
+        assert!(close(s, 1.0));
+        // Brute force over all pairs agrees.
+        let mut u = 0.0;
+        for &a in &x {
+            for &b in &y {
+                u += match a.partial_cmp(&b) {
+                    Some(Ordering::Greater) => 1.0,
+                    Some(Ordering::Equal) => 0.5,
+                    _ => 0.0,
+                };
+            }
+        }
+        assert!(close(probability_of_improvement(&x, &y), u / (17.0 * 11.0)));
+    }
+
+    #[test]
+    fn bootstrap_constant_sample_is_degenerate() {
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let xs = [5.0; 10];
+        let ci = bootstrap_ci(&xs, mean, &BootstrapConfig::default(), &mut rng);
+        assert_eq!(
+            ci,
+            Ci {
+                point: 5.0,
+                lo: 5.0,
+                hi: 5.0,
+                level: 0.95
+            }
+        );
+    }
+
+    #[test]
+    fn bootstrap_edge_cases() {
+        let cfg = BootstrapConfig::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let ci = bootstrap_ci(&[], mean, &cfg, &mut rng);
+        assert!(ci.point.is_nan() && ci.lo.is_nan() && ci.hi.is_nan());
+        assert_eq!(ci.level, 0.95);
+
+        let ci = bootstrap_ci(&[2.5], mean, &cfg, &mut rng);
+        assert_eq!(ci, Ci::degenerate(2.5, 0.95));
+
+        let zero = BootstrapConfig {
+            reps: 0,
+            level: 0.9,
+        };
+        let ci = bootstrap_ci(&[1.0, 2.0, 6.0], mean, &zero, &mut rng);
+        assert_eq!(ci, Ci::degenerate(3.0, 0.9));
+
+        // No random numbers were drawn by any of the above.
+        let mut fresh = ChaCha8Rng::seed_from_u64(1);
+        assert_eq!(rng.random::<u64>(), fresh.random::<u64>());
+    }
+
+    fn normalish(n: usize, seed: u64) -> Vec<f64> {
+        // Sum of 12 uniforms minus 6: approximately N(0, 1), shifted to mean 10.
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        (0..n)
+            .map(|_| 4.0 + (0..12).map(|_| rng.random::<f64>()).sum::<f64>())
+            .collect()
+    }
+
+    #[test]
+    fn bootstrap_ci_contains_point() {
+        let xs = normalish(50, 7);
+        let cfg = BootstrapConfig::default();
+        for stat in [mean as fn(&[f64]) -> f64, median, iqm] {
+            let mut rng = ChaCha8Rng::seed_from_u64(11);
+            let ci = bootstrap_ci(&xs, stat, &cfg, &mut rng);
+            assert!(ci.lo < ci.point && ci.point < ci.hi, "{ci:?}");
+            assert!(ci.contains(10.0), "{ci:?}");
+            // Standard error of the mean is ~1/sqrt(50) = 0.14; a 95 % CI is ~0.55 wide.
+            assert!(ci.width() > 0.2 && ci.width() < 1.2, "{ci:?}");
+        }
+    }
+
+    #[test]
+    fn bootstrap_is_deterministic() {
+        let xs = normalish(20, 5);
+        let cfg = BootstrapConfig::default();
+        let a = bootstrap_ci(&xs, iqm, &cfg, &mut ChaCha8Rng::seed_from_u64(42));
+        let b = bootstrap_ci(&xs, iqm, &cfg, &mut ChaCha8Rng::seed_from_u64(42));
+        assert_eq!(a, b);
+        let c = bootstrap_ci(&xs, iqm, &cfg, &mut ChaCha8Rng::seed_from_u64(43));
+        assert_eq!(a.point, c.point);
+        assert_ne!((a.lo, a.hi), (c.lo, c.hi));
+    }
+
+    #[test]
+    fn bootstrap_bernoulli_width_sanity() {
+        // p = 0.8, n = 30: normal-approximation 95 % width = 2 * 1.96 * sqrt(0.16 / 30) ~ 0.286.
+        let xs: Vec<f64> = (0..30).map(|i| if i < 24 { 1.0 } else { 0.0 }).collect();
+        let cfg = BootstrapConfig::default();
+        let ci = bootstrap_ci(&xs, mean, &cfg, &mut ChaCha8Rng::seed_from_u64(2024));
+        assert!(close(ci.point, 0.8));
+        assert!(ci.width() > 0.25 && ci.width() < 0.35, "{ci:?}");
+        assert!(ci.lo > 0.55 && ci.hi <= 1.0, "{ci:?}");
+    }
+
+    #[test]
+    fn bootstrap_keeps_infinite_replicates() {
+        // Median is inf (3 of 5 censored); many replicates are inf too.
+        let xs = [1.0, 2.0, INF, INF, INF];
+        let cfg = BootstrapConfig::default();
+        let ci = bootstrap_ci(&xs, median, &cfg, &mut ChaCha8Rng::seed_from_u64(9));
+        assert_eq!(ci.point, INF);
+        assert_eq!(ci.hi, INF);
+        assert!(!ci.lo.is_nan() && ci.lo <= ci.hi);
+        assert!(
+            ci.lo < INF,
+            "replicates with a finite median must occur: {ci:?}"
+        );
+    }
+
+    #[test]
+    fn percentile_ci_by_hand() {
+        // Replicates 0..=40 (41 values): 95 % -> quantiles 0.025 and 0.975 -> h = 1 and 39.
+        let mut r: Vec<f64> = (0..=40).rev().map(f64::from).collect();
+        let ci = percentile_ci(20.0, &mut r, 0.95);
+        assert!(close(ci.lo, 1.0) && close(ci.hi, 39.0), "{ci:?}");
+        // Level 0.5 over [1, 2, 3, 4, 5]: quantiles 0.25 / 0.75 -> 2 and 4.
+        let mut r = [5.0, 1.0, 4.0, 2.0, 3.0];
+        assert_eq!(
+            percentile_ci(3.0, &mut r, 0.5),
+            Ci {
+                point: 3.0,
+                lo: 2.0,
+                hi: 4.0,
+                level: 0.5
+            }
+        );
+    }
+
+    #[test]
+    fn stratified_with_one_stratum_equals_plain() {
+        let xs = normalish(25, 8);
+        let cfg = BootstrapConfig {
+            reps: 500,
+            level: 0.9,
+        };
+        for stat in [mean as fn(&[f64]) -> f64, median, iqm] {
+            let mut r1 = ChaCha8Rng::seed_from_u64(77);
+            let mut r2 = ChaCha8Rng::seed_from_u64(77);
+            let plain = bootstrap_ci(&xs, stat, &cfg, &mut r1);
+            let strat = stratified_bootstrap_ci(std::slice::from_ref(&xs), stat, &cfg, &mut r2);
+            assert_eq!(plain, strat);
+            // Same number of draws consumed.
+            assert_eq!(r1.random::<u64>(), r2.random::<u64>());
+            // Empty strata are skipped and change nothing.
+            let mut r3 = ChaCha8Rng::seed_from_u64(77);
+            let with_empty =
+                stratified_bootstrap_ci(&[vec![], xs.clone(), vec![]], stat, &cfg, &mut r3);
+            assert_eq!(plain, with_empty);
+        }
+    }
+
+    #[test]
+    fn stratification_holds_strata_fixed() {
+        // Two constant strata of equal size: every stratified replicate pools three 1s and
+        // three 3s, so the pooled mean is always 2 and the CI is degenerate. (An
+        // unstratified bootstrap of the pooled six values would not be.)
+        let m = vec![vec![1.0; 3], vec![3.0; 3]];
+        let cfg = BootstrapConfig::default();
+        let ci = stratified_bootstrap_ci(&m, mean, &cfg, &mut ChaCha8Rng::seed_from_u64(5));
+        assert_eq!(ci, Ci::degenerate(2.0, 0.95));
+        let pooled: Vec<f64> = m.concat();
+        let plain = bootstrap_ci(&pooled, mean, &cfg, &mut ChaCha8Rng::seed_from_u64(5));
+        assert!(plain.width() > 0.5, "{plain:?}");
+        // Unequal strata lengths: point is the statistic of the concatenation, (1 + 3 + 3) / 3.
+        let m = [vec![1.0], vec![3.0, 3.0]];
+        let ci = stratified_bootstrap_ci(&m, mean, &cfg, &mut ChaCha8Rng::seed_from_u64(5));
+        assert!(close(ci.point, 7.0 / 3.0) && close(ci.lo, ci.point) && close(ci.hi, ci.point));
+    }
+
+    #[test]
+    fn stratified_edge_cases() {
+        let cfg = BootstrapConfig::default();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let empty: [Vec<f64>; 0] = [];
+        assert!(stratified_bootstrap_ci(&empty, mean, &cfg, &mut rng)
+            .point
+            .is_nan());
+        let ci = stratified_bootstrap_ci(&[vec![], vec![]], mean, &cfg, &mut rng);
+        assert!(ci.point.is_nan() && ci.lo.is_nan() && ci.hi.is_nan());
+        // All strata of size one: degenerate, no draws.
+        let ci = stratified_bootstrap_ci(&[vec![1.0], vec![4.0]], mean, &cfg, &mut rng);
+        assert_eq!(ci, Ci::degenerate(2.5, 0.95));
+        let mut fresh = ChaCha8Rng::seed_from_u64(1);
+        assert_eq!(rng.random::<u64>(), fresh.random::<u64>());
+    }
+
+    #[test]
+    fn two_sample_bootstrap_poi() {
+        let cfg = BootstrapConfig::default();
+        // Every x beats every y, in every resample: degenerate at 1.
+        let x = [5.0, 6.0, 7.0];
+        let y = [1.0, 2.0];
+        let ci = two_sample_bootstrap_ci(
+            &x,
+            &y,
+            probability_of_improvement,
+            &cfg,
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert_eq!(ci, Ci::degenerate(1.0, 0.95));
+        // Overlapping samples: point = PoI, CI brackets it, deterministic.
+        let a = normalish(20, 1);
+        let b: Vec<f64> = normalish(20, 2).iter().map(|v| v - 0.5).collect();
+        let run = |seed| {
+            two_sample_bootstrap_ci(
+                &a,
+                &b,
+                probability_of_improvement,
+                &cfg,
+                &mut ChaCha8Rng::seed_from_u64(seed),
+            )
+        };
+        let ci = run(3);
+        assert_eq!(ci, run(3));
+        assert_eq!(ci.point, probability_of_improvement(&a, &b));
+        assert!(ci.lo < ci.point && ci.point < ci.hi && ci.lo >= 0.0 && ci.hi <= 1.0);
+        let ci = two_sample_bootstrap_ci(
+            &[],
+            &y,
+            probability_of_improvement,
+            &cfg,
+            &mut ChaCha8Rng::seed_from_u64(1),
+        );
+        assert!(ci.point.is_nan());
+    }
+
+    #[test]
+    #[cfg(debug_assertions)]
+    #[should_panic(expected = "NaN")]
+    fn nan_input_is_caller_error() {
+        median(&[1.0, f64::NAN]);
+    }
+}
