@@ -145,25 +145,17 @@ fn execute(path: &Path, opts: &RunOpts) -> Result<()> {
         .out
         .clone()
         .unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
-    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    // The program name, not the path it was started by, so that the record is the same anywhere.
+    let command = std::iter::once("qavoid".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
 
     let (log, summary) = with_threads(opts.threads, || compute(&plan))?;
     let written = output::write_run(&out, &plan, &log, &summary, &command, git_revision())?;
     println!("wrote {} files to {}", written.len(), out.display());
     for c in &summary.claims {
-        let v = c.value.map_or("—".into(), |v| format!("{v:.3}"));
-        let ci = match (c.ci_lo, c.ci_hi) {
-            (Some(lo), Some(hi)) => format!(" [{lo:.3}, {hi:.3}]"),
-            (Some(lo), None) => format!(" [{lo:.3}, ∞]"),
-            _ => String::new(),
-        };
-        println!(
-            "  {}: {v}{ci}{}",
-            c.id,
-            c.detail
-                .as_ref()
-                .map_or(String::new(), |d| format!(" ({d})"))
-        );
+        println!("  {}", report::claim_line(c));
     }
     Ok(())
 }

@@ -255,9 +255,17 @@ pub fn parse(text: &str, file: &Path, overrides: &Overrides) -> Result<Plan, Spe
         .map_err(|e| SpecError::Key {
             file: file.to_owned(),
             key: e.path().to_string(),
-            message: one_line(&e.inner().to_string()),
+            message: strip_key_suffix(&one_line(&e.inner().to_string())),
         })?;
     validate(spec, file, overrides)
+}
+
+/// toml's messages end in "in `key`"; the key is already in the error, so drop the repeat.
+fn strip_key_suffix(s: &str) -> String {
+    match s.rfind(" in `") {
+        Some(i) if s.ends_with('`') => s[..i].to_owned(),
+        _ => s.to_owned(),
+    }
 }
 
 fn one_line(s: &str) -> String {
@@ -568,47 +576,48 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
 
     let x = &spec.exploration;
     let start_v = c.positive("exploration.start", x.start)?;
-    let schedule =
-        match x.schedule.as_str() {
-            "constant" => Schedule::Constant(start_v),
-            kind @ ("linear" | "exponential") => {
-                let end = c.positive(
-                    "exploration.end",
-                    x.end.ok_or_else(|| {
-                        c.fail("exploration.end", format!("required by schedule {kind:?}"))
-                    })?,
-                )?;
-                let epochs = c.at_least(
-                    "exploration.decay_epochs",
-                    x.decay_epochs.ok_or_else(|| {
-                        c.fail(
-                            "exploration.decay_epochs",
-                            format!("required by schedule {kind:?}"),
-                        )
-                    })?,
-                    1,
-                )?;
-                if kind == "linear" {
-                    Schedule::Linear {
-                        start: start_v,
-                        end,
-                        epochs,
-                    }
-                } else {
-                    Schedule::Exponential {
-                        start: start_v,
-                        end,
-                        epochs,
-                    }
+    let schedule = match x.schedule.as_str() {
+        "constant" => Schedule::Constant(start_v),
+        kind @ ("linear" | "exponential") => {
+            let end = c.positive(
+                "exploration.end",
+                x.end.ok_or_else(|| {
+                    c.fail("exploration.end", format!("required by schedule {kind:?}"))
+                })?,
+            )?;
+            let epochs = c.at_least(
+                "exploration.decay_epochs",
+                x.decay_epochs.ok_or_else(|| {
+                    c.fail(
+                        "exploration.decay_epochs",
+                        format!("required by schedule {kind:?}"),
+                    )
+                })?,
+                1,
+            )?;
+            if kind == "linear" {
+                Schedule::Linear {
+                    start: start_v,
+                    end,
+                    epochs,
+                }
+            } else {
+                Schedule::Exponential {
+                    start: start_v,
+                    end,
+                    epochs,
                 }
             }
-            other => return Err(c.fail(
+        }
+        other => {
+            return Err(c.fail(
                 "exploration.schedule",
                 format!(
                     "unknown schedule {other:?} (known: \"constant\", \"linear\", \"exponential\")"
                 ),
-            )),
-        };
+            ))
+        }
+    };
     let exploration = match x.kind.as_str() {
         "boltzmann" => Exploration::Boltzmann(schedule),
         "epsilon_greedy" => {

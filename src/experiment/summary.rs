@@ -12,6 +12,9 @@ use crate::stats::{bootstrap_ci, mean, median, Ci};
 /// Width of the trailing window over which training collisions are averaged for the curve.
 pub const TRAIN_WINDOW: u32 = 10;
 
+/// The last stretch of training over which the stability of the greedy policy is measured.
+pub const LATE_WINDOW: u32 = 50;
+
 /// One measured claim. Non-finite values (a median of seeds that never succeeded) are `None`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Claim {
@@ -179,6 +182,40 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         criterion: Some(format!("≥ {target}")),
         met: Some(c.point >= target),
         detail: Some(format!("{} of {n} seeds", success.iter().filter(|&&x| x > 0.0).count())),
+    });
+
+    // Whether the learned policy stays learned: every greedy evaluation in the last stretch.
+    let from = last.saturating_sub(LATE_WINDOW);
+    let late: Vec<f64> = log
+        .seeds
+        .iter()
+        .map(|s| {
+            let evals: Vec<_> = s.eval.iter().filter(|e| e.epoch >= from).collect();
+            evals
+                .iter()
+                .filter(|e| e.stats.outcome == Outcome::Goal)
+                .count() as f64
+                / evals.len() as f64
+        })
+        .collect();
+    let n_late = log
+        .seeds
+        .first()
+        .map_or(0, |s| s.eval.iter().filter(|e| e.epoch >= from).count());
+    let c = ci(plan, 4, &late, mean);
+    claims.push(Claim {
+        id: "late_greedy_success".into(),
+        paper: claim_spec.quote.clone(),
+        measure: format!(
+            "fraction of the {n_late} greedy evaluations in epochs {from}–{last} that reach the target, mean over seeds"
+        ),
+        value: finite(c.point),
+        ci_lo: finite(c.lo),
+        ci_hi: finite(c.hi),
+        n,
+        criterion: Some(format!("≥ {target}")),
+        met: Some(c.point >= target),
+        detail: None,
     });
 
     // How long learning takes: the first greedy success.

@@ -4,21 +4,31 @@
 
 use crate::experiment::summary::{Claim, Summary};
 
-/// Formats an optional number for a table; `—` for a value that does not exist (a median of
-/// seeds that never succeeded).
-fn num(x: Option<f64>) -> String {
+/// Formats an optional number for a table: whole numbers above 1 (epochs) as integers, others
+/// (fractions) with three decimals; `—` for a value that does not exist (a median of seeds that
+/// never succeeded).
+pub fn num(x: Option<f64>) -> String {
     match x {
-        Some(v) if v.fract() == 0.0 && v.abs() < 1e9 => format!("{v:.0}"),
+        Some(v) if v.fract() == 0.0 && v.abs() > 1.0 && v.abs() < 1e9 => format!("{v:.0}"),
         Some(v) => format!("{v:.3}"),
         None => "—".into(),
     }
 }
 
-fn ci(c: &Claim) -> String {
+pub fn ci(c: &Claim) -> String {
     match (c.ci_lo, c.ci_hi) {
         (None, None) => "—".into(),
         (lo, hi) => format!("[{}, {}]", num(lo), hi.map_or("∞".into(), |h| num(Some(h)))),
     }
+}
+
+/// One claim as a line of terminal output: `id: value [lo, hi] (detail)`.
+pub fn claim_line(c: &Claim) -> String {
+    let detail = c
+        .detail
+        .as_ref()
+        .map_or(String::new(), |d| format!(" ({d})"));
+    format!("{}: {} {}{detail}", c.id, num(c.value), ci(c))
 }
 
 /// The claims table of one summary.

@@ -11,8 +11,8 @@ fn to_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<
     for row in rows {
         w.write_record(&row)?;
     }
-    Ok(w.into_inner()
-        .map_err(|e| anyhow::anyhow!("csv buffer: {e}"))?)
+    w.into_inner()
+        .map_err(|e| anyhow::anyhow!("csv buffer: {e}"))
 }
 
 fn episode_fields(e: &EpisodeStats) -> [String; 5] {

@@ -334,3 +334,197 @@ impl Env {
         }
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::geometry::{Arena, Shape};
+
+    fn reward() -> RewardConfig {
+        RewardConfig {
+            target_closer: 0.3,
+            target_farther: -0.3,
+            target_dead_band: 0.01,
+            static_closer: -0.6,
+            static_farther: 0.6,
+            static_collision: -1.2,
+            static_sense_range: 1.0,
+            static_dead_band: 0.01,
+            goal: 0.0,
+        }
+    }
+
+    fn config(obstacles: Vec<Shape>, start: Pose, target: V2, max_steps: u32) -> EnvConfig {
+        EnvConfig {
+            world: World {
+                arena: Arena {
+                    width: 10.0,
+                    height: 10.0,
+                },
+                obstacles,
+            },
+            start,
+            target,
+            goal_radius: 0.3,
+            robot: RobotConfig {
+                radius: 0.15,
+                wheel_base: 0.2,
+                speed: 0.3,
+                control_step: 0.5,
+                substeps: 5,
+            },
+            sonar: Sonar {
+                headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0]
+                    .iter()
+                    .map(|d| d.to_radians())
+                    .collect(),
+                half_width: 15f64.to_radians(),
+                min_range: 0.1,
+                max_range: 5.0,
+                mount_radius: 0.15,
+            },
+            reward: reward(),
+            actions: [0.0f64, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0]
+                .iter()
+                .map(|d| d.to_radians())
+                .collect(),
+            max_steps,
+            inputs: vec![Input::Sonar, Input::ThetaRt],
+        }
+    }
+
+    #[test]
+    fn eq6_each_case() {
+        let r = reward();
+        assert_eq!(target_reward(5.0, 4.85, &r), 0.3);
+        assert_eq!(target_reward(5.0, 5.15, &r), -0.3);
+        assert_eq!(target_reward(5.0, 5.005, &r), 0.0);
+        assert_eq!(target_reward(5.0, 4.995, &r), 0.0);
+    }
+
+    #[test]
+    fn eq8_each_case_collision_included() {
+        let r = reward();
+        assert_eq!(static_reward(0.8, 0.6, false, &r), -0.6);
+        assert_eq!(static_reward(0.6, 0.8, false, &r), 0.6);
+        assert_eq!(static_reward(0.8, 0.795, false, &r), 0.0);
+        // Both beyond the sensing range: clamped to it, so no change.
+        assert_eq!(static_reward(1.0, 1.0, false, &r), 0.0);
+        // Collision overrides the distance change.
+        assert_eq!(static_reward(0.8, 0.9, true, &r), -1.2);
+    }
+
+    #[test]
+    fn moving_toward_the_target_in_the_open_earns_eq6_only() {
+        let start = Pose {
+            pos: V2::new(2.0, 5.0),
+            heading: 0.0,
+        };
+        let mut env = Env::new(config(vec![], start, V2::new(8.0, 5.0), 100));
+        assert!((env.theta_rt()).abs() < 1e-12);
+        let r = env.step(0);
+        assert_eq!(
+            r.terms,
+            RewardTerms {
+                rt: 0.3,
+                rd: 0.0,
+                rs: 0.0,
+                goal: 0.0
+            }
+        );
+        assert!(!r.terminated && !r.truncated && r.outcome.is_none());
+        assert!((env.pose().pos.x - 2.15).abs() < 1e-12);
+        assert!((env.path_length() - 0.15).abs() < 1e-12);
+        // A 50° left arc: R = 0.3 / 1.74533 = 0.171887 m, so the centre moves to
+        // (2.15 + R sin 50°, 5 + R (1 − cos 50°)) = (2.281673, 5.061400); the target then lies at
+        // atan2(−0.061400, 5.718327) = −0.6152° and θ_rt = −50.6152°. The arc still closes the
+        // distance (5.85 → 5.718657), so eq. 6 pays +0.3.
+        let r = env.step(3);
+        assert!(
+            (env.pose().pos.x - 2.281673).abs() < 1e-6
+                && (env.pose().pos.y - 5.061400).abs() < 1e-6
+        );
+        assert!(
+            (env.theta_rt().to_degrees() + 50.6152).abs() < 1e-3,
+            "{}",
+            env.theta_rt().to_degrees()
+        );
+        assert_eq!(r.terms.rt, 0.3);
+    }
+
+    #[test]
+    fn driving_into_an_obstacle_terminates_with_eq8_collision() {
+        // Circle r = 0.5 at (3, 5); the robot's disc (0.15) touches it when its centre is at 2.35.
+        let start = Pose {
+            pos: V2::new(2.0, 5.0),
+            heading: 0.0,
+        };
+        let obstacle = Shape::Circle {
+            center: V2::new(3.0, 5.0),
+            radius: 0.5,
+        };
+        let mut env = Env::new(config(vec![obstacle], start, V2::new(8.0, 5.0), 100));
+        let first = env.step(0); // to 2.15: gap 0.2, sonar nearer: eq. 8 "closer"
+        assert_eq!(first.terms.rs, -0.6);
+        let second = env.step(0); // to 2.30: gap 0.05
+        assert!(second.outcome.is_none());
+        let third = env.step(0); // the substep at 2.36 touches
+        assert_eq!(third.outcome, Some(Outcome::Collision));
+        assert!(third.terminated && !third.truncated);
+        assert_eq!(third.terms.rs, -1.2);
+        assert!((third.reward - (0.3 - 1.2)).abs() < 1e-12);
+        assert!(
+            (env.pose().pos.x - 2.36).abs() < 1e-9,
+            "{}",
+            env.pose().pos.x
+        );
+        assert_eq!(env.min_clearance(), 0.0);
+    }
+
+    #[test]
+    fn step_limit_truncates_without_terminating() {
+        let start = Pose {
+            pos: V2::new(5.0, 5.0),
+            heading: 0.0,
+        };
+        let mut env = Env::new(config(vec![], start, V2::new(5.0, 8.0), 2));
+        assert!(env.step(3).outcome.is_none());
+        let r = env.step(3);
+        assert!(r.truncated && !r.terminated);
+        assert_eq!(r.outcome, Some(Outcome::Timeout));
+    }
+
+    #[test]
+    fn reaching_the_goal_terminates() {
+        let start = Pose {
+            pos: V2::new(5.0, 5.0),
+            heading: 0.0,
+        };
+        let mut env = Env::new(config(vec![], start, V2::new(5.5, 5.0), 100));
+        assert!(env.step(0).outcome.is_none()); // 0.35 from the target
+                                                // The second step's substeps reach x = 5.18 (0.32 away), then 5.21 (0.29): goal.
+        let r = env.step(0);
+        assert_eq!(r.outcome, Some(Outcome::Goal));
+        assert!(r.terminated && !r.truncated);
+        assert!((env.d_rt() - 0.29).abs() < 1e-9);
+    }
+
+    #[test]
+    fn observation_is_normalised() {
+        // Facing +y from (5, 3): the nearest walls inside any cone are over 5 m away (the ±10°
+        // cones reach the top wall at about 6.85 m; the ±50° cones' outer edges, at 25° to the
+        // side walls, reach them at 4.9 / cos 25° = 5.4 m).
+        let start = Pose {
+            pos: V2::new(5.0, 3.0),
+            heading: std::f64::consts::FRAC_PI_2,
+        };
+        let env = Env::new(config(vec![], start, V2::new(4.0, 3.0), 100));
+        let mut obs = vec![0.0; env.obs_dim()];
+        assert_eq!(obs.len(), 7);
+        env.observe(&mut obs);
+        // All transducers see at most 5 m of open arena: normalised to 1.
+        assert!(obs[..6].iter().all(|&v| v == 1.0));
+        // The target is to the left: θ_rt = +90° → 0.5.
+        assert!((obs[6] - 0.5).abs() < 1e-12);
+    }
+}

@@ -409,18 +409,18 @@ mod tests {
 
     #[test]
     fn cone_circle_seen_only_by_an_edge() {
-        // Circle r = 0.5 at (4, 1.6): its direction is atan(0.4) = 21.8°, outside a 15° cone, so
-        // the nearest visible point is on the upper edge ray; a single ray along the axis misses.
+        // Circle r = 0.5 at (4, 1.5): its direction is atan(1.5/4) = 20.56°, outside a 15° cone,
+        // so the nearest visible point is on the upper edge ray; a single ray along the axis misses.
         let c = Shape::Circle {
-            center: V2::new(4.0, 1.6),
+            center: V2::new(4.0, 1.5),
             radius: 0.5,
         };
         let half = 15f64.to_radians();
         let edge = V2::from_angle(half);
-        let expected = ray_circle(V2::default(), edge, V2::new(4.0, 1.6), 0.5).unwrap();
-        // Hand check of that edge hit: |m|² − r² = 18.31, b = −(4 cos15° + 1.6 sin15°) = −4.27784,
-        // t = −b − sqrt(b² − 18.31) = 4.27784 − sqrt(0.0894) ≈ 3.9788.
-        assert!((expected - 3.9788).abs() < 1e-3, "{expected}");
+        let expected = ray_circle(V2::default(), edge, V2::new(4.0, 1.5), 0.5).unwrap();
+        // Hand check of that edge hit: |m|² − r² = 18, b = −(4 cos15° + 1.5 sin15°) = −4.25193,
+        // t = −b − sqrt(b² − 18) = 4.25193 − sqrt(0.07891) = 3.97102.
+        assert!((expected - 3.97102).abs() < 1e-4, "{expected}");
         close(
             c.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(),
             expected,

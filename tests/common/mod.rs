@@ -1,0 +1,48 @@
+//! Helpers shared by the integration tests.
+#![allow(dead_code)]
+
+use std::path::{Path, PathBuf};
+
+use qavoid::experiment::spec::{self, Overrides, Plan};
+
+/// The repository root.
+pub fn root() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+}
+
+pub fn fig7_path() -> PathBuf {
+    root().join("experiments/fig7.toml")
+}
+
+pub fn fig7_text() -> String {
+    std::fs::read_to_string(fig7_path()).expect("experiments/fig7.toml")
+}
+
+/// The fig7 plan with overrides.
+pub fn fig7(overrides: &Overrides) -> Plan {
+    spec::load(&fig7_path(), overrides).expect("fig7 validates")
+}
+
+/// A fresh, empty temporary folder under the target directory (removed first if it exists).
+pub fn scratch(name: &str) -> PathBuf {
+    let dir = root().join("target").join("test-scratch").join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).expect("scratch dir");
+    dir
+}
+
+/// The bytes of every file in `dir`, sorted by name.
+pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
+    let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
+        .expect("read dir")
+        .map(|e| e.expect("entry").path())
+        .map(|p| {
+            (
+                p.file_name().unwrap().to_string_lossy().into_owned(),
+                std::fs::read(&p).expect("read"),
+            )
+        })
+        .collect();
+    v.sort();
+    v
+}

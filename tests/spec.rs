@@ -1,0 +1,113 @@
+//! Experiment files: bad input gives one error naming the file and the key.
+
+mod common;
+
+use std::path::Path;
+
+use qavoid::experiment::spec::{parse, Overrides};
+
+fn error_for(edit: impl Fn(String) -> String) -> String {
+    let text = edit(common::fig7_text());
+    let err = parse(
+        &text,
+        Path::new("experiments/fig7.toml"),
+        &Overrides::default(),
+    )
+    .expect_err("must fail");
+    let msg = err.to_string();
+    assert!(!msg.contains('\n'), "one line: {msg}");
+    assert!(
+        msg.starts_with("experiments/fig7.toml"),
+        "names the file: {msg}"
+    );
+    msg
+}
+
+#[test]
+fn the_shipped_file_validates_as_the_paper_describes() {
+    let plan = common::fig7(&Overrides::default());
+    assert_eq!(plan.epochs, 300);
+    assert!(plan.seeds >= 30);
+    assert_eq!(plan.env.actions.len(), 7);
+    assert_eq!(plan.env.sonar.headings.len(), 6);
+    assert_eq!(plan.learner.hidden, 18);
+    assert_eq!(plan.env.robot.wheel_base, 0.2);
+    assert_eq!(plan.eval_epochs().first(), Some(&0));
+    assert_eq!(plan.eval_epochs().last(), Some(&300));
+    assert_eq!(plan.eval_epochs().len(), 31);
+}
+
+#[test]
+fn overrides_apply() {
+    let q = common::fig7(&Overrides {
+        quick: true,
+        seeds: None,
+    });
+    assert_eq!((q.seeds, q.epochs), (4, 40));
+    let s = common::fig7(&Overrides {
+        quick: true,
+        seeds: Some(9),
+    });
+    assert_eq!((s.seeds, s.epochs), (9, 40));
+    assert_eq!(
+        s.spec.run.seeds, 9,
+        "the resolved config records the override"
+    );
+}
+
+#[test]
+fn a_bad_value_names_its_key() {
+    let msg = error_for(|t| t.replace("speed = 0.3", "speed = -0.3"));
+    assert!(
+        msg.contains("`robot.speed`") && msg.contains("> 0"),
+        "{msg}"
+    );
+    let msg = error_for(|t| t.replace("gamma = 0.9", "gamma = 1.5"));
+    assert!(msg.contains("`learner.gamma`"), "{msg}");
+    let msg = error_for(|t| t.replace("radius = 0.45", "radius = 0.0"));
+    assert!(msg.contains("`obstacles[3].radius`"), "{msg}");
+    let msg = error_for(|t| t.replace("activation = \"sigmoid\"", "activation = \"sigmod\""));
+    assert!(
+        msg.contains("`learner.activation`") && msg.contains("sigmod"),
+        "{msg}"
+    );
+    let msg = error_for(|t| t.replace("position = [7.0, 7.0]", "position = [9.0, 7.0]"));
+    assert!(
+        msg.contains("`target.position`") && msg.contains("outside the arena"),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_wrong_type_names_its_key() {
+    let msg = error_for(|t| t.replace("epochs = 300 ", "epochs = \"300\" "));
+    assert!(msg.contains("`run.epochs`"), "{msg}");
+}
+
+#[test]
+fn unknown_and_missing_keys_are_refused() {
+    let msg = error_for(|t| t.replace("substeps = 5", "substeps = 5\nsubstep = 5"));
+    assert!(msg.contains("unknown field `substep`"), "{msg}");
+    let msg = error_for(|t| t.replace("max_steps = 300\n", ""));
+    assert!(msg.contains("max_steps"), "{msg}");
+}
+
+#[test]
+fn a_syntax_error_gives_the_line() {
+    let msg = error_for(|t| t.replace("width = 8.0", "width = = 8.0"));
+    let line = common::fig7_text()
+        .lines()
+        .position(|l| l.starts_with("width"))
+        .unwrap()
+        + 1;
+    assert!(
+        msg.starts_with(&format!("experiments/fig7.toml:{line}:")),
+        "{msg}"
+    );
+}
+
+#[test]
+fn a_start_inside_an_obstacle_is_refused() {
+    let msg = error_for(|t| t.replace("position = [1.0, 1.0]", "position = [4.0, 4.0]"));
+    assert!(msg.contains("`start.position`"), "{msg}");
+}
