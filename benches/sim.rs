@@ -29,7 +29,7 @@ fn env_step(c: &mut Criterion) {
             // Cycle through the actions so the robot wanders; restart when an episode ends.
             k = (k + 1) % 7;
             if env.step(std::hint::black_box(k)).outcome.is_some() {
-                env.reset();
+                env.reset_with_phases(&[]);
             }
         })
     });
@@ -44,9 +44,7 @@ fn network(c: &mut Criterion) {
     let s2 = [0.1, 0.4, 1.0, 1.0, 0.6, 0.3, -0.2];
     let mut g = c.benchmark_group("nnq_7_18_7");
     g.throughput(Throughput::Elements(1));
-    g.bench_function("forward_per_sample_f64", |b| {
-        b.iter(|| agent.q_values(std::hint::black_box(&s))[0])
-    });
+    g.bench_function("forward_per_sample_f64", |b| b.iter(|| agent.q_values(std::hint::black_box(&s))[0]));
     g.bench_function("online_update", |b| {
         b.iter(|| {
             agent.update(&Transition {
@@ -67,11 +65,7 @@ fn whole_seed(c: &mut Criterion) {
     g.sample_size(10);
     g.throughput(Throughput::Elements(u64::from(plan.epochs)));
     g.bench_function("300_epochs", |b| {
-        b.iter_batched(
-            || (),
-            |()| run_seed(&plan, 0, &|| ()),
-            BatchSize::SmallInput,
-        )
+        b.iter_batched(|| (), |()| run_seed(&plan, 0, &|| ()), BatchSize::SmallInput)
     });
     g.finish();
 }

@@ -15,11 +15,7 @@ use qavoid::experiment::summary::{summarize, Summary};
 use qavoid::output::{self, atomic, report};
 
 #[derive(Parser)]
-#[command(
-    name = "qavoid",
-    version,
-    about = "Reproduce and extend the NN-Q obstacle-avoidance paper"
-)]
+#[command(name = "qavoid", version, about = "Reproduce and extend the NN-Q obstacle-avoidance paper")]
 struct Cli {
     #[command(subcommand)]
     command: Command,
@@ -88,22 +84,14 @@ fn main() -> ExitCode {
 
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
-        Command::Reproduce {
-            id,
-            opts,
-            experiments,
-        } => {
+        Command::Reproduce { id, opts, experiments } => {
             let path = experiments.join(format!("{id}.toml"));
             if !path.is_file() {
                 let known = list_ids(&experiments).unwrap_or_default();
                 bail!(
                     "no experiment {id:?}: {} does not exist (known: {})",
                     path.display(),
-                    if known.is_empty() {
-                        "none".into()
-                    } else {
-                        known.join(", ")
-                    }
+                    if known.is_empty() { "none".into() } else { known.join(", ") }
                 );
             }
             execute(&path, &opts)
@@ -111,10 +99,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Run { file, opts } => execute(&file, &opts),
         Command::List { experiments } => {
             for id in list_ids(&experiments)? {
-                let plan = spec::load(
-                    &experiments.join(format!("{id}.toml")),
-                    &Overrides::default(),
-                )?;
+                let plan = spec::load(&experiments.join(format!("{id}.toml")), &Overrides::default())?;
                 println!("{id}\t{}", plan.title);
             }
             Ok(())
@@ -136,20 +121,15 @@ fn list_ids(dir: &Path) -> Result<Vec<String>> {
 }
 
 fn execute(path: &Path, opts: &RunOpts) -> Result<()> {
-    let overrides = Overrides {
-        quick: opts.quick,
-        seeds: opts.seeds,
-    };
+    if opts.seeds == Some(0) {
+        bail!("--seeds must be ≥ 1");
+    }
+    let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
     let plan = spec::load(path, &overrides)?;
-    let out = opts
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
+    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
     // The program name, not the path it was started by, so that the record is the same anywhere.
-    let command = std::iter::once("qavoid".to_owned())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
+    let command =
+        std::iter::once("qavoid".to_owned()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
 
     let (log, summary) = with_threads(opts.threads, || compute(&plan))?;
     let written = output::write_run(&out, &plan, &log, &summary, &command, git_revision())?;
@@ -180,10 +160,8 @@ fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -
         None => Ok(f()),
         Some(0) => bail!("--threads must be ≥ 1"),
         Some(n) => {
-            let pool = rayon::ThreadPoolBuilder::new()
-                .num_threads(n)
-                .build()
-                .context("building the thread pool")?;
+            let pool =
+                rayon::ThreadPoolBuilder::new().num_threads(n).build().context("building the thread pool")?;
             Ok(pool.install(f))
         }
     }
@@ -191,16 +169,15 @@ fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -
 
 /// `git rev-parse --short HEAD`, with `-dirty` when the tree has changes; `None` outside git.
 fn git_revision() -> Option<String> {
-    let out = std::process::Command::new("git")
-        .args(["rev-parse", "--short=12", "HEAD"])
-        .output()
-        .ok()?;
+    let out = std::process::Command::new("git").args(["rev-parse", "--short=12", "HEAD"]).output().ok()?;
     if !out.status.success() {
         return None;
     }
     let rev = String::from_utf8(out.stdout).ok()?.trim().to_owned();
     let dirty = std::process::Command::new("git")
-        .args(["status", "--porcelain", "--untracked-files=no"])
+        // Committed results are regenerated after the code is committed: they do not make the
+        // code's revision dirty.
+        .args(["status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results"])
         .output()
         .ok()
         .is_some_and(|o| !o.stdout.is_empty());
@@ -208,12 +185,9 @@ fn git_revision() -> Option<String> {
 }
 
 fn regenerate_report(results: &Path, doc: &Path) -> Result<()> {
-    let mut text =
-        std::fs::read_to_string(doc).with_context(|| format!("reading {}", doc.display()))?;
+    let mut text = std::fs::read_to_string(doc).with_context(|| format!("reading {}", doc.display()))?;
     let mut updated = Vec::new();
-    for entry in
-        std::fs::read_dir(results).with_context(|| format!("reading {}", results.display()))?
-    {
+    for entry in std::fs::read_dir(results).with_context(|| format!("reading {}", results.display()))? {
         let dir = entry?.path();
         let summary_path = dir.join("summary.json");
         let Some(id) = dir.file_name().map(|n| n.to_string_lossy().into_owned()) else {
@@ -233,11 +207,7 @@ fn regenerate_report(results: &Path, doc: &Path) -> Result<()> {
     atomic::write(doc, text.as_bytes())?;
     println!(
         "updated {} in {}",
-        if updated.is_empty() {
-            "nothing".into()
-        } else {
-            updated.join(", ")
-        },
+        if updated.is_empty() { "nothing".into() } else { updated.join(", ") },
         doc.display()
     );
     Ok(())

@@ -166,12 +166,7 @@ pub struct Ci {
 impl Ci {
     /// A degenerate interval `lo = hi = point`.
     pub fn degenerate(point: f64, level: f64) -> Self {
-        Ci {
-            point,
-            lo: point,
-            hi: point,
-            level,
-        }
+        Ci { point, lo: point, hi: point, level }
     }
 
     /// The interval of an empty sample: `point`, `lo`, `hi` all `NaN`; `level` kept.
@@ -202,10 +197,7 @@ pub struct BootstrapConfig {
 impl Default for BootstrapConfig {
     /// 2000 replicates, 95 % level.
     fn default() -> Self {
-        BootstrapConfig {
-            reps: 2000,
-            level: 0.95,
-        }
+        BootstrapConfig { reps: 2000, level: 0.95 }
     }
 }
 
@@ -398,10 +390,7 @@ fn sorted_copy(xs: &[f64]) -> Vec<f64> {
 
 #[inline]
 fn debug_assert_no_nan(xs: &[f64]) {
-    debug_assert!(
-        xs.iter().all(|x| !x.is_nan()),
-        "stats: NaN in input data (caller error)"
-    );
+    debug_assert!(xs.iter().all(|x| !x.is_nan()), "stats: NaN in input data (caller error)");
 }
 
 #[inline]
@@ -414,10 +403,7 @@ fn debug_assert_sorted(xs: &[f64]) {
 
 #[inline]
 fn debug_assert_level(level: f64) {
-    debug_assert!(
-        (0.0..=1.0).contains(&level),
-        "stats: bootstrap level {level} outside [0, 1]"
-    );
+    debug_assert!((0.0..=1.0).contains(&level), "stats: bootstrap level {level} outside [0, 1]");
 }
 
 #[cfg(test)]
@@ -534,10 +520,7 @@ mod tests {
         assert_eq!(probability_of_improvement(&[1.0, 3.0], &[1.0, 2.0]), 0.625);
         assert_eq!(probability_of_improvement(&[3.0], &[1.0, 2.0]), 1.0);
         assert_eq!(probability_of_improvement(&[0.0], &[1.0, 2.0]), 0.0);
-        assert_eq!(
-            probability_of_improvement(&[2.0, 2.0], &[2.0, 2.0, 2.0]),
-            0.5
-        );
+        assert_eq!(probability_of_improvement(&[2.0, 2.0], &[2.0, 2.0, 2.0]), 0.5);
         // x = [inf], y = [inf, 1]: tie .5 + win 1 -> 1.5 / 2
         assert_eq!(probability_of_improvement(&[INF], &[INF, 1.0]), 0.75);
         // x = [1, 2, 3], y = [2]: 0 + .5 + 1 -> 1.5 / 3
@@ -572,15 +555,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let xs = [5.0; 10];
         let ci = bootstrap_ci(&xs, mean, &BootstrapConfig::default(), &mut rng);
-        assert_eq!(
-            ci,
-            Ci {
-                point: 5.0,
-                lo: 5.0,
-                hi: 5.0,
-                level: 0.95
-            }
-        );
+        assert_eq!(ci, Ci { point: 5.0, lo: 5.0, hi: 5.0, level: 0.95 });
     }
 
     #[test]
@@ -594,10 +569,7 @@ mod tests {
         let ci = bootstrap_ci(&[2.5], mean, &cfg, &mut rng);
         assert_eq!(ci, Ci::degenerate(2.5, 0.95));
 
-        let zero = BootstrapConfig {
-            reps: 0,
-            level: 0.9,
-        };
+        let zero = BootstrapConfig { reps: 0, level: 0.9 };
         let ci = bootstrap_ci(&[1.0, 2.0, 6.0], mean, &zero, &mut rng);
         assert_eq!(ci, Ci::degenerate(3.0, 0.9));
 
@@ -609,9 +581,7 @@ mod tests {
     fn normalish(n: usize, seed: u64) -> Vec<f64> {
         // Sum of 12 uniforms minus 6: approximately N(0, 1), shifted to mean 10.
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        (0..n)
-            .map(|_| 4.0 + (0..12).map(|_| rng.random::<f64>()).sum::<f64>())
-            .collect()
+        (0..n).map(|_| 4.0 + (0..12).map(|_| rng.random::<f64>()).sum::<f64>()).collect()
     }
 
     #[test]
@@ -660,10 +630,7 @@ mod tests {
         assert_eq!(ci.point, INF);
         assert_eq!(ci.hi, INF);
         assert!(!ci.lo.is_nan() && ci.lo <= ci.hi);
-        assert!(
-            ci.lo < INF,
-            "replicates with a finite median must occur: {ci:?}"
-        );
+        assert!(ci.lo < INF, "replicates with a finite median must occur: {ci:?}");
     }
 
     #[test]
@@ -674,24 +641,13 @@ mod tests {
         assert!(close(ci.lo, 1.0) && close(ci.hi, 39.0), "{ci:?}");
         // Level 0.5 over [1, 2, 3, 4, 5]: quantiles 0.25 / 0.75 -> 2 and 4.
         let mut r = [5.0, 1.0, 4.0, 2.0, 3.0];
-        assert_eq!(
-            percentile_ci(3.0, &mut r, 0.5),
-            Ci {
-                point: 3.0,
-                lo: 2.0,
-                hi: 4.0,
-                level: 0.5
-            }
-        );
+        assert_eq!(percentile_ci(3.0, &mut r, 0.5), Ci { point: 3.0, lo: 2.0, hi: 4.0, level: 0.5 });
     }
 
     #[test]
     fn stratified_with_one_stratum_equals_plain() {
         let xs = normalish(25, 8);
-        let cfg = BootstrapConfig {
-            reps: 500,
-            level: 0.9,
-        };
+        let cfg = BootstrapConfig { reps: 500, level: 0.9 };
         for stat in [mean as fn(&[f64]) -> f64, median, iqm] {
             let mut r1 = ChaCha8Rng::seed_from_u64(77);
             let mut r2 = ChaCha8Rng::seed_from_u64(77);
@@ -702,8 +658,7 @@ mod tests {
             assert_eq!(r1.random::<u64>(), r2.random::<u64>());
             // Empty strata are skipped and change nothing.
             let mut r3 = ChaCha8Rng::seed_from_u64(77);
-            let with_empty =
-                stratified_bootstrap_ci(&[vec![], xs.clone(), vec![]], stat, &cfg, &mut r3);
+            let with_empty = stratified_bootstrap_ci(&[vec![], xs.clone(), vec![]], stat, &cfg, &mut r3);
             assert_eq!(plain, with_empty);
         }
     }
@@ -731,9 +686,7 @@ mod tests {
         let cfg = BootstrapConfig::default();
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let empty: [Vec<f64>; 0] = [];
-        assert!(stratified_bootstrap_ci(&empty, mean, &cfg, &mut rng)
-            .point
-            .is_nan());
+        assert!(stratified_bootstrap_ci(&empty, mean, &cfg, &mut rng).point.is_nan());
         let ci = stratified_bootstrap_ci(&[vec![], vec![]], mean, &cfg, &mut rng);
         assert!(ci.point.is_nan() && ci.lo.is_nan() && ci.hi.is_nan());
         // All strata of size one: degenerate, no draws.

@@ -28,17 +28,10 @@ const FILES: [&str; 10] = [
 #[test]
 fn reproduce_quick_writes_every_file() {
     let out = common::scratch("cli-quick");
-    let o = qavoid()
-        .args(["reproduce", "fig7", "--quick", "--out"])
-        .arg(&out)
-        .output()
-        .unwrap();
+    let o = qavoid().args(["reproduce", "fig7", "--quick", "--out"]).arg(&out).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        stdout.contains(&out.display().to_string()),
-        "says where it wrote: {stdout}"
-    );
+    assert!(stdout.contains(&out.display().to_string()), "says where it wrote: {stdout}");
     let names: Vec<String> = common::files(&out).into_iter().map(|(n, _)| n).collect();
     let mut sorted = FILES.to_vec();
     sorted.sort();
@@ -47,9 +40,11 @@ fn reproduce_quick_writes_every_file() {
         assert!(!bytes.is_empty(), "{name} is empty");
     }
     let eval = std::fs::read_to_string(out.join("eval.csv")).unwrap();
-    assert!(eval.starts_with("seed,epoch,success,collision,steps,path_length,min_clearance"));
+    assert!(eval.starts_with("seed,epoch,success,collision,steps,return,outcome,collision_with,path_length,min_clearance,min_moving_distance\n"));
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    assert!(episodes.starts_with("seed,epoch,steps,return,outcome"));
+    assert!(episodes.starts_with(
+        "seed,epoch,steps,return,outcome,collision_with,path_length,min_clearance,min_moving_distance\n"
+    ));
     // 4 seeds × 40 epochs (the quick section), plus the header.
     assert_eq!(episodes.lines().count(), 4 * 40 + 1);
     let summary: serde_json::Value =
@@ -58,10 +53,7 @@ fn reproduce_quick_writes_every_file() {
     let manifest: serde_json::Value =
         serde_json::from_slice(&std::fs::read(out.join("manifest.json")).unwrap()).unwrap();
     assert_eq!(manifest["seeds"].as_array().unwrap().len(), 4);
-    assert!(manifest["command"]
-        .as_str()
-        .unwrap()
-        .starts_with("qavoid reproduce fig7 --quick"));
+    assert!(manifest["command"].as_str().unwrap().starts_with("qavoid reproduce fig7 --quick"));
 }
 
 #[test]
@@ -69,11 +61,7 @@ fn a_bad_config_fails_with_one_line_and_writes_nothing() {
     let dir = common::scratch("cli-bad");
     let exps = dir.join("experiments");
     std::fs::create_dir_all(&exps).unwrap();
-    std::fs::write(
-        exps.join("fig7.toml"),
-        common::fig7_text().replace("gamma = 0.9", "gamma = 0"),
-    )
-    .unwrap();
+    std::fs::write(exps.join("fig7.toml"), common::fig7_text().replace("gamma = 0.7", "gamma = 0")).unwrap();
     let out = dir.join("out");
     let o = qavoid()
         .args(["reproduce", "fig7", "--experiments"])
@@ -86,9 +74,7 @@ fn a_bad_config_fails_with_one_line_and_writes_nothing() {
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(stderr.lines().count(), 1, "one line: {stderr}");
     assert!(
-        stderr.starts_with("error: ")
-            && stderr.contains("fig7.toml")
-            && stderr.contains("`learner.gamma`"),
+        stderr.starts_with("error: ") && stderr.contains("fig7.toml") && stderr.contains("`learner.gamma`"),
         "{stderr}"
     );
     assert!(!out.exists(), "no output for a bad config");
@@ -100,23 +86,13 @@ fn an_unknown_experiment_lists_the_known_ones() {
     assert!(!o.status.success());
     let stderr = String::from_utf8_lossy(&o.stderr);
     assert_eq!(stderr.lines().count(), 1, "{stderr}");
-    assert!(
-        stderr.contains("fig99") && stderr.contains("known: ") && stderr.contains("fig7"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("fig99") && stderr.contains("known: ") && stderr.contains("fig7"), "{stderr}");
 }
 
 #[test]
 fn zero_seeds_is_refused() {
     let o = qavoid()
-        .args([
-            "reproduce",
-            "fig7",
-            "--seeds",
-            "0",
-            "--out",
-            "target/test-scratch/never",
-        ])
+        .args(["reproduce", "fig7", "--seeds", "0", "--out", "target/test-scratch/never"])
         .output()
         .unwrap();
     assert!(!o.status.success());

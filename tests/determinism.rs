@@ -9,26 +9,12 @@ use qavoid::experiment::summary::summarize;
 use qavoid::output::write_run;
 
 fn run_into(name: &str, threads: usize) -> Vec<(String, Vec<u8>)> {
-    let plan = common::fig7(&Overrides {
-        quick: true,
-        seeds: Some(6),
-    });
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(threads)
-        .build()
-        .unwrap();
+    let plan = common::fig7(&Overrides { quick: true, seeds: Some(6) });
+    let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let log = pool.install(|| run(&plan, &|| ()));
     let summary = summarize(&plan, &log);
     let dir = common::scratch(name);
-    write_run(
-        &dir,
-        &plan,
-        &log,
-        &summary,
-        "qavoid reproduce fig7 --quick --seeds 6",
-        None,
-    )
-    .unwrap();
+    write_run(&dir, &plan, &log, &summary, "qavoid reproduce fig7 --quick --seeds 6", None).unwrap();
     common::files(&dir)
 }
 
@@ -38,18 +24,10 @@ fn same_seed_same_bytes_on_one_and_two_threads() {
     let b = run_into("det-b-1", 1);
     let c = run_into("det-c-2", 2);
     let names: Vec<&str> = a.iter().map(|(n, _)| n.as_str()).collect();
-    for expected in [
-        "episodes.csv",
-        "eval.csv",
-        "summary.json",
-        "config.toml",
-        "manifest.json",
-        "trajectory.png",
-    ] {
-        assert!(
-            names.contains(&expected),
-            "{expected} missing from {names:?}"
-        );
+    for expected in
+        ["episodes.csv", "eval.csv", "summary.json", "config.toml", "manifest.json", "trajectory.png"]
+    {
+        assert!(names.contains(&expected), "{expected} missing from {names:?}");
     }
     for ((na, ba), ((nb, bb), (nc, bc))) in a.iter().zip(b.iter().zip(c.iter())) {
         assert_eq!(na, nb);
@@ -61,10 +39,7 @@ fn same_seed_same_bytes_on_one_and_two_threads() {
 
 #[test]
 fn a_different_master_seed_changes_the_run() {
-    let plan = common::fig7(&Overrides {
-        quick: true,
-        seeds: Some(2),
-    });
+    let plan = common::fig7(&Overrides { quick: true, seeds: Some(2) });
     let mut other = plan.clone();
     other.master_seed += 1;
     assert_ne!(run(&plan, &|| ()), run(&other, &|| ()));

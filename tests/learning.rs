@@ -8,39 +8,22 @@ use qavoid::sim::env::Outcome;
 
 #[test]
 fn a_short_seeded_run_beats_the_untrained_policy() {
-    let mut plan = common::fig7(&Overrides {
-        quick: false,
-        seeds: Some(8),
-    });
+    let mut plan = common::fig7(&Overrides { quick: false, seeds: Some(8) });
     plan.epochs = 150;
     let log = run(&plan, &|| ());
     let rate = |epoch: u32| {
-        log.seeds
-            .iter()
-            .filter(|s| s.eval_at(epoch).unwrap().stats.outcome == Outcome::Goal)
-            .count() as f64
+        log.seeds.iter().filter(|s| s.eval_at(epoch).unwrap().stats.outcome == Outcome::Goal).count() as f64
             / log.seeds.len() as f64
     };
     let before = rate(0);
     let after = rate(150);
-    assert!(
-        before <= 0.125,
-        "untrained greedy policies should rarely reach the target: {before}"
-    );
-    assert!(
-        after >= 0.75,
-        "after 150 epochs at least 6 of 8 seeds should reach the target: {after}"
-    );
+    assert!(before <= 0.125, "untrained greedy policies should rarely reach the target: {before}");
+    assert!(after >= 0.75, "after 150 epochs at least 6 of 8 seeds should reach the target: {after}");
     // Training collisions fall: the first 10 episodes vs the last 10.
     let collisions = |range: std::ops::Range<usize>| {
         log.seeds
             .iter()
-            .map(|s| {
-                s.train[range.clone()]
-                    .iter()
-                    .filter(|e| e.outcome == Outcome::Collision)
-                    .count()
-            })
+            .map(|s| s.train[range.clone()].iter().filter(|e| e.outcome == Outcome::Collision).count())
             .sum::<usize>() as f64
             / (8 * range.len()) as f64
     };

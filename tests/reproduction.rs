@@ -3,36 +3,48 @@
 mod common;
 
 use qavoid::experiment::run::run;
-use qavoid::experiment::spec::Overrides;
+use qavoid::experiment::spec::{self, Overrides};
 use qavoid::experiment::summary::{summarize, Summary};
 use qavoid::output::{report, write_run};
 
-/// Re-runs the default `reproduce fig7` and compares every committed output byte for byte
-/// (`manifest.json` records the git revision, so only its other fields are compared).
+/// Re-runs the default `reproduce <id>` of every committed result and compares every file byte
+/// for byte (`manifest.json` records the git revision, so only its other fields are compared).
 #[test]
-fn committed_fig7_results_are_what_the_code_computes() {
-    let committed = common::root().join("results/fig7");
-    let plan = common::fig7(&Overrides::default());
-    let log = run(&plan, &|| ());
-    let summary = summarize(&plan, &log);
-    let dir = common::scratch("reproduce-fig7");
-    write_run(&dir, &plan, &log, &summary, "qavoid reproduce fig7", None).unwrap();
-    for (name, bytes) in common::files(&dir) {
-        let path = committed.join(&name);
-        let old =
-            std::fs::read(&path).unwrap_or_else(|_| panic!("{} is not committed", path.display()));
-        if name == "manifest.json" {
-            let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
-            let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-            a["git_revision"] = serde_json::Value::Null;
-            b["git_revision"] = serde_json::Value::Null;
-            assert_eq!(a, b, "manifest.json differs");
-        } else {
-            assert!(
-                old == bytes,
-                "results/fig7/{name} is stale: rerun `cargo run --release -- reproduce fig7` and `cargo run --release -- report`"
-            );
+fn committed_results_are_what_the_code_computes() {
+    let mut checked = Vec::new();
+    for entry in std::fs::read_dir(common::root().join("results")).unwrap() {
+        let committed = entry.unwrap().path();
+        let id = committed.file_name().unwrap().to_string_lossy().into_owned();
+        let file = common::root().join("experiments").join(format!("{id}.toml"));
+        if !file.is_file() {
+            continue;
         }
+        let plan = spec::load(&file, &Overrides::default()).unwrap();
+        let log = run(&plan, &|| ());
+        let summary = summarize(&plan, &log);
+        let dir = common::scratch(&format!("reproduce-{id}"));
+        write_run(&dir, &plan, &log, &summary, &format!("qavoid reproduce {id}"), None).unwrap();
+        for (name, bytes) in common::files(&dir) {
+            let path = committed.join(&name);
+            let old = std::fs::read(&path).unwrap_or_else(|_| panic!("{} is not committed", path.display()));
+            if name == "manifest.json" {
+                let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
+                let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                a["git_revision"] = serde_json::Value::Null;
+                b["git_revision"] = serde_json::Value::Null;
+                assert_eq!(a, b, "results/{id}/manifest.json differs");
+            } else {
+                assert!(
+                    old == bytes,
+                    "results/{id}/{name} is stale: rerun `cargo run --release -- reproduce {id}` and `cargo run --release -- report`"
+                );
+            }
+        }
+        checked.push(id);
+    }
+    checked.sort();
+    for id in ["combined", "fig7", "fig8", "fig9"] {
+        assert!(checked.iter().any(|c| c == id), "results/{id} is not committed (checked {checked:?})");
     }
 }
 

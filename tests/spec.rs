@@ -8,18 +8,10 @@ use qavoid::experiment::spec::{parse, Overrides};
 
 fn error_for(edit: impl Fn(String) -> String) -> String {
     let text = edit(common::fig7_text());
-    let err = parse(
-        &text,
-        Path::new("experiments/fig7.toml"),
-        &Overrides::default(),
-    )
-    .expect_err("must fail");
+    let err = parse(&text, Path::new("experiments/fig7.toml"), &Overrides::default()).expect_err("must fail");
     let msg = err.to_string();
     assert!(!msg.contains('\n'), "one line: {msg}");
-    assert!(
-        msg.starts_with("experiments/fig7.toml"),
-        "names the file: {msg}"
-    );
+    assert!(msg.starts_with("experiments/fig7.toml"), "names the file: {msg}");
     msg
 }
 
@@ -39,43 +31,25 @@ fn the_shipped_file_validates_as_the_paper_describes() {
 
 #[test]
 fn overrides_apply() {
-    let q = common::fig7(&Overrides {
-        quick: true,
-        seeds: None,
-    });
+    let q = common::fig7(&Overrides { quick: true, seeds: None });
     assert_eq!((q.seeds, q.epochs), (4, 40));
-    let s = common::fig7(&Overrides {
-        quick: true,
-        seeds: Some(9),
-    });
+    let s = common::fig7(&Overrides { quick: true, seeds: Some(9) });
     assert_eq!((s.seeds, s.epochs), (9, 40));
-    assert_eq!(
-        s.spec.run.seeds, 9,
-        "the resolved config records the override"
-    );
+    assert_eq!(s.spec.run.seeds, 9, "the resolved config records the override");
 }
 
 #[test]
 fn a_bad_value_names_its_key() {
     let msg = error_for(|t| t.replace("speed = 0.3", "speed = -0.3"));
-    assert!(
-        msg.contains("`robot.speed`") && msg.contains("> 0"),
-        "{msg}"
-    );
-    let msg = error_for(|t| t.replace("gamma = 0.9", "gamma = 1.5"));
+    assert!(msg.contains("`robot.speed`") && msg.contains("> 0"), "{msg}");
+    let msg = error_for(|t| t.replace("gamma = 0.7", "gamma = 1.5"));
     assert!(msg.contains("`learner.gamma`"), "{msg}");
     let msg = error_for(|t| t.replace("radius = 0.45", "radius = 0.0"));
     assert!(msg.contains("`obstacles[3].radius`"), "{msg}");
     let msg = error_for(|t| t.replace("activation = \"sigmoid\"", "activation = \"sigmod\""));
-    assert!(
-        msg.contains("`learner.activation`") && msg.contains("sigmod"),
-        "{msg}"
-    );
+    assert!(msg.contains("`learner.activation`") && msg.contains("sigmod"), "{msg}");
     let msg = error_for(|t| t.replace("position = [7.0, 7.0]", "position = [9.0, 7.0]"));
-    assert!(
-        msg.contains("`target.position`") && msg.contains("outside the arena"),
-        "{msg}"
-    );
+    assert!(msg.contains("`target.position`") && msg.contains("outside the arena"), "{msg}");
 }
 
 #[test]
@@ -95,19 +69,74 @@ fn unknown_and_missing_keys_are_refused() {
 #[test]
 fn a_syntax_error_gives_the_line() {
     let msg = error_for(|t| t.replace("width = 8.0", "width = = 8.0"));
-    let line = common::fig7_text()
-        .lines()
-        .position(|l| l.starts_with("width"))
-        .unwrap()
-        + 1;
-    assert!(
-        msg.starts_with(&format!("experiments/fig7.toml:{line}:")),
-        "{msg}"
-    );
+    let line = common::fig7_text().lines().position(|l| l.starts_with("width")).unwrap() + 1;
+    assert!(msg.starts_with(&format!("experiments/fig7.toml:{line}:")), "{msg}");
 }
 
 #[test]
 fn a_start_inside_an_obstacle_is_refused() {
     let msg = error_for(|t| t.replace("position = [1.0, 1.0]", "position = [4.0, 4.0]"));
     assert!(msg.contains("`start.position`"), "{msg}");
+}
+
+fn fig8_error(edit: impl Fn(String) -> String) -> String {
+    let text = edit(std::fs::read_to_string(common::root().join("experiments/fig8.toml")).unwrap());
+    let err = parse(&text, &common::root().join("experiments/fig8.toml"), &Overrides::default())
+        .expect_err("must fail");
+    let msg = err.to_string();
+    assert!(!msg.contains('\n'), "one line: {msg}");
+    msg
+}
+
+#[test]
+fn values_that_would_break_the_run_are_refused() {
+    // Tunnelling: 0.3 m/s × 0.5 s over one check is 0.15 m = the radius (fine); 3 m/s is not.
+    let msg = error_for(|t| t.replace("speed = 0.3", "speed = 3.0"));
+    assert!(msg.contains("`robot.substeps`") && msg.contains("raise substeps to at least 10"), "{msg}");
+    let msg = error_for(|t| t.replace("init_range = 0.5", "init_range = 1e308"));
+    assert!(msg.contains("`learner.init_range`"), "{msg}");
+    let msg = error_for(|t| t.replace("hidden = 18", "hidden = 100000000000"));
+    assert!(msg.contains("`learner.hidden`"), "{msg}");
+    let msg = error_for(|t| t.replace("bootstrap_reps = 2000", "bootstrap_reps = 0"));
+    assert!(msg.contains("`stats.bootstrap_reps`"), "{msg}");
+    let msg = error_for(|t| t.replace("max = [6.2, 2.2]", "max = [9.2, 2.2]"));
+    assert!(msg.contains("`obstacles[2].max`") && msg.contains("outside the arena"), "{msg}");
+}
+
+#[test]
+fn moving_obstacles_are_validated() {
+    let msg = fig8_error(|t| t.replace("motion = \"straight\"", "motion = \"teleport\""));
+    assert!(msg.contains("`movers[0].motion`") && msg.contains("teleport"), "{msg}");
+    let msg = fig8_error(|t| t.replace("start = [5.0, 2.0]\n", ""));
+    assert!(msg.contains("`movers[0].start`") && msg.contains("required"), "{msg}");
+    // Onto the robot's start.
+    let msg = fig8_error(|t| t.replace("start = [5.0, 2.0]", "start = [1.0, 4.1]"));
+    assert!(msg.contains("starts on the robot"), "{msg}");
+    // A path through a static obstacle.
+    let msg = fig8_error(|t| {
+        t.replace("# No static obstacles", "[[obstacles]]\nshape = \"circle\"\ncenter = [5.0, 6.0]\nradius = 0.3\n# No static obstacles")
+    });
+    assert!(msg.contains("runs into obstacles[0]"), "{msg}");
+    // Dynamic inputs without a mover.
+    let msg = error_for(|t| t.replace("inputs = [\"sonar\", \"theta_rt\"]", "inputs = [\"sonar\", \"d_rd\"]"));
+    assert!(msg.contains("`learner.inputs[1]`") && msg.contains("moving obstacle"), "{msg}");
+}
+
+#[test]
+fn a_base_file_is_merged_key_by_key() {
+    let nine = qavoid::experiment::spec::load(&common::root().join("experiments/fig9.toml"), &Overrides::default())
+        .unwrap();
+    assert_eq!(nine.id, "fig9");
+    assert_eq!(nine.epochs, 1000);
+    assert_eq!(nine.spec.movers.len(), 1);
+    // The resolved config holds no `base` key: it stands alone.
+    let text = qavoid::output::config_toml(&nine).unwrap();
+    assert!(!text.lines().any(|l| l.starts_with("base")), "{text}");
+    let again = parse(&text, Path::new("results/fig9/config.toml"), &Overrides::default()).unwrap();
+    assert_eq!(again, nine);
+    // A missing base names the file.
+    let err = parse("base = \"nope.toml\"\n", &common::root().join("experiments/x.toml"), &Overrides::default())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("`base`") && err.contains("nope.toml"), "{err}");
 }

@@ -71,15 +71,16 @@ impl Exploration {
 }
 
 /// eq. 1, P(a_i|s) = e^{Q(s,a_i)/T} / Σ_a e^{Q(s,a)/T}, computed as
-/// exp(Q_i/T − max_j Q_j/T) / Σ exp(…) so that it is finite for any finite Q and any T > 0.
+/// exp((Q_i − max_j Q_j)/T) / Σ exp(…): the exponents are ≤ 0 and the largest is exactly 0, so the
+/// result is finite and sums to 1 for any finite Q and any T > 0 (a difference that overflows to
+/// −∞ gives probability 0).
 pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
     debug_assert!(temperature > 0.0);
-    let m = q
-        .iter()
-        .fold(f64::NEG_INFINITY, |m, &v| m.max(v / temperature));
+    debug_assert!(q.iter().all(|v| v.is_finite()), "non-finite Q: {q:?}");
+    let m = q.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
     let mut sum = 0.0;
     for (p, &v) in probs.iter_mut().zip(q) {
-        *p = (v / temperature - m).exp();
+        *p = ((v - m) / temperature).exp();
         sum += *p;
     }
     // sum ≥ 1 because the maximal term is exp(0) = 1.
@@ -126,6 +127,11 @@ mod tests {
         assert_eq!(p, [1.0, 0.0, 0.0]);
         boltzmann(&[800.0, 800.0, -800.0], 1e-3, &mut p);
         assert_eq!(p, [0.5, 0.5, 0.0]);
+        // Q/T overflows f64 here (1e300 / 1e-10); the difference form does not.
+        boltzmann(&[1e300, 0.0, -1e300], 1e-10, &mut p);
+        assert_eq!(p, [1.0, 0.0, 0.0]);
+        boltzmann(&[-1e308, 1e308, 0.0], 1e-300, &mut p);
+        assert_eq!(p, [0.0, 1.0, 0.0]);
         boltzmann(&[3.0, -2.0, 1.0], 1e12, &mut p);
         for v in p {
             assert!((v - 1.0 / 3.0).abs() < 1e-9);
@@ -164,20 +170,12 @@ mod tests {
 
     #[test]
     fn schedules_hit_their_end_points() {
-        let e = Schedule::Exponential {
-            start: 1.0,
-            end: 0.01,
-            epochs: 200,
-        };
+        let e = Schedule::Exponential { start: 1.0, end: 0.01, epochs: 200 };
         assert!((e.at(0) - 1.0).abs() < 1e-12);
         assert!((e.at(100) - 0.1).abs() < 1e-12);
         assert!((e.at(200) - 0.01).abs() < 1e-12);
         assert!((e.at(900) - 0.01).abs() < 1e-12);
-        let l = Schedule::Linear {
-            start: 1.0,
-            end: 0.2,
-            epochs: 100,
-        };
+        let l = Schedule::Linear { start: 1.0, end: 0.2, epochs: 100 };
         assert!((l.at(50) - 0.6).abs() < 1e-12);
         assert!((l.at(100) - 0.2).abs() < 1e-12);
     }
@@ -186,11 +184,7 @@ mod tests {
     fn greedy_and_epsilon_greedy() {
         assert_eq!(greedy(&[1.0, 3.0, 3.0, -1.0]), 1);
         let mut p = [0.0; 4];
-        Exploration::EpsilonGreedy(Schedule::Constant(0.2)).probabilities(
-            &[0.0, 5.0, 1.0, 2.0],
-            0,
-            &mut p,
-        );
+        Exploration::EpsilonGreedy(Schedule::Constant(0.2)).probabilities(&[0.0, 5.0, 1.0, 2.0], 0, &mut p);
         for (v, e) in p.iter().zip([0.05, 0.85, 0.05, 0.05]) {
             assert!((v - e).abs() < 1e-12, "{p:?}");
         }

@@ -61,11 +61,8 @@ impl Mlp {
         init_range: f64,
         rng: &mut impl Rng,
     ) -> Self {
-        let mut draw = |n: usize| -> Vec<f64> {
-            (0..n)
-                .map(|_| rng.random_range(-init_range..=init_range))
-                .collect()
-        };
+        let mut draw =
+            |n: usize| -> Vec<f64> { (0..n).map(|_| rng.random_range(-init_range..=init_range)).collect() };
         Mlp {
             inputs,
             hidden,

@@ -42,20 +42,8 @@ impl NnQ {
     /// A network with `inputs` inputs and `actions` outputs, weights drawn from `rng` (Step 1 of
     /// the paper's algorithm).
     pub fn new(inputs: usize, actions: usize, cfg: &NnQConfig, rng: &mut impl Rng) -> Self {
-        let net = Mlp::new(
-            inputs,
-            cfg.hidden,
-            actions,
-            cfg.activation,
-            cfg.init_range,
-            rng,
-        );
-        NnQ {
-            h: vec![0.0; cfg.hidden],
-            q: vec![0.0; actions],
-            net,
-            cfg: cfg.clone(),
-        }
+        let net = Mlp::new(inputs, cfg.hidden, actions, cfg.activation, cfg.init_range, rng);
+        NnQ { h: vec![0.0; cfg.hidden], q: vec![0.0; actions], net, cfg: cfg.clone() }
     }
 
     /// Q(s, ·) for every action.
@@ -71,11 +59,7 @@ impl NnQ {
         let target = if t.terminated {
             t.reward
         } else {
-            let next_max = self
-                .q_values(t.next_state)
-                .iter()
-                .copied()
-                .fold(f64::NEG_INFINITY, f64::max);
+            let next_max = self.q_values(t.next_state).iter().copied().fold(f64::NEG_INFINITY, f64::max);
             t.reward + self.cfg.gamma * next_max
         };
         // Forward s_t again (the weights have not changed since the action was chosen).
@@ -83,8 +67,7 @@ impl NnQ {
         // eq. 4 as a gradient step: Q(s_t, a_t) ← Q(s_t, a_t) + α·(target − Q(s_t, a_t)),
         // back-propagated through the network.
         let error = target - self.q[t.action];
-        self.net
-            .backprop_output(t.state, &self.h, t.action, error, self.cfg.learning_rate);
+        self.net.backprop_output(t.state, &self.h, t.action, error, self.cfg.learning_rate);
         error
     }
 }
@@ -118,43 +101,20 @@ mod tests {
             } else {
                 -1.2 + 0.9 * agent.q_values(&s2).iter().copied().fold(f64::MIN, f64::max)
             };
-            let t = Transition {
-                state: &s,
-                action: 2,
-                reward: -1.2,
-                next_state: &s2,
-                terminated,
-            };
+            let t = Transition { state: &s, action: 2, reward: -1.2, next_state: &s2, terminated };
             let err = agent.update(&t);
             assert!((err - (target - before)).abs() < 1e-12);
             let after = agent.q_values(&s)[2];
-            assert!(
-                (after - target).abs() < (before - target).abs(),
-                "{before} -> {after}, target {target}"
-            );
+            assert!((after - target).abs() < (before - target).abs(), "{before} -> {after}, target {target}");
         }
     }
 
     #[test]
     fn repeated_updates_converge_on_a_terminal_target() {
         let mut rng = ChaCha8Rng::seed_from_u64(4);
-        let mut agent = NnQ::new(
-            3,
-            3,
-            &NnQConfig {
-                hidden: 10,
-                ..cfg()
-            },
-            &mut rng,
-        );
+        let mut agent = NnQ::new(3, 3, &NnQConfig { hidden: 10, ..cfg() }, &mut rng);
         let s = [0.5, -0.5, 0.1];
-        let t = Transition {
-            state: &s,
-            action: 0,
-            reward: 0.8,
-            next_state: &s,
-            terminated: true,
-        };
+        let t = Transition { state: &s, action: 0, reward: 0.8, next_state: &s, terminated: true };
         for _ in 0..500 {
             agent.update(&t);
         }

@@ -11,6 +11,7 @@ use crate::agent::mlp::Activation;
 use crate::agent::nnq::NnQConfig;
 use crate::sim::env::{EnvConfig, Input, RewardConfig, RobotConfig};
 use crate::sim::geometry::{Arena, Shape, V2};
+use crate::sim::mover::{Motion, Mover};
 use crate::sim::robot::Pose;
 use crate::sim::sonar::Sonar;
 use crate::sim::world::World;
@@ -19,24 +20,12 @@ use crate::stats::BootstrapConfig;
 /// A spec or plan error: which file, which key, what is wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
-    #[error("{file}: cannot read: {source}")]
-    Io {
-        file: PathBuf,
-        source: std::io::Error,
-    },
+    #[error("{file}: cannot read: {message}")]
+    Io { file: PathBuf, message: String },
     #[error("{file}:{line}:{column}: {message}")]
-    Syntax {
-        file: PathBuf,
-        line: usize,
-        column: usize,
-        message: String,
-    },
+    Syntax { file: PathBuf, line: usize, column: usize, message: String },
     #[error("{file}: key `{key}`: {message}")]
-    Key {
-        file: PathBuf,
-        key: String,
-        message: String,
-    },
+    Key { file: PathBuf, key: String, message: String },
 }
 
 /// The whole experiment file as written.
@@ -52,6 +41,9 @@ pub struct ExperimentSpec {
     pub arena: ArenaSpec,
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
+    /// Moving obstacles (none in fig7).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub movers: Vec<MoverSpec>,
     pub start: StartSpec,
     pub target: TargetSpec,
     pub robot: RobotSpec,
@@ -62,6 +54,28 @@ pub struct ExperimentSpec {
     pub exploration: ExplorationSpec,
     pub stats: StatsSpec,
     pub claim: ClaimSpec,
+    /// How the trajectory plot is drawn.
+    #[serde(default)]
+    pub plot: PlotSpec,
+}
+
+/// Presentation of the trajectory plot; changes no number.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct PlotSpec {
+    /// With a moving obstacle, where the snapshots of both bodies are taken: "encounter" (around
+    /// the closest approach, Fig. 8) or "arrival" (from the closest approach to the target,
+    /// Fig. 9).
+    #[serde(default)]
+    pub snapshots: Snapshots,
+}
+
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Snapshots {
+    #[default]
+    Encounter,
+    Arrival,
 }
 
 /// The paper's claim this experiment measures.
@@ -105,6 +119,30 @@ pub struct ArenaSpec {
 pub enum ObstacleSpec {
     Circle { center: [f64; 2], radius: f64 },
     Rect { min: [f64; 2], max: [f64; 2] },
+}
+
+/// A moving obstacle: a disc with one of three motions.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct MoverSpec {
+    pub radius: f64,
+    /// m/s.
+    pub speed: f64,
+    /// "straight" (forward until a wall, then stop), "bounce" (reflects off walls) or
+    /// "waypoints" (a closed loop).
+    pub motion: String,
+    /// Start position for "straight" and "bounce".
+    #[serde(default)]
+    pub start: Option<[f64; 2]>,
+    /// Direction of motion for "straight" and "bounce".
+    #[serde(default)]
+    pub heading_deg: Option<f64>,
+    /// The loop for "waypoints" (at least two points).
+    #[serde(default)]
+    pub waypoints: Option<Vec<[f64; 2]>>,
+    /// Each episode's start phase is uniform in [−phase_jitter, +phase_jitter] seconds, drawn from
+    /// the seed's environment stream (training) or evaluation stream (greedy evaluations).
+    pub phase_jitter: f64,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -155,6 +193,11 @@ pub struct RewardSpec {
     pub target_closer: f64,
     pub target_farther: f64,
     pub target_dead_band: f64,
+    pub dynamic_closer: f64,
+    pub dynamic_farther: f64,
+    pub dynamic_collision: f64,
+    pub dynamic_sense_range: f64,
+    pub dynamic_dead_band: f64,
     pub static_closer: f64,
     pub static_farther: f64,
     pub static_collision: f64,
@@ -168,7 +211,7 @@ pub struct RewardSpec {
 pub struct LearnerSpec {
     /// Only "nn" for now.
     pub kind: String,
-    /// Observation features in order: "sonar", "theta_rt", "d_rt".
+    /// Observation features in order: "sonar", "theta_rt", "d_rt", "d_rd", "theta_rd", "v_do".
     pub inputs: Vec<String>,
     pub hidden: usize,
     /// "sigmoid", "tanh" or "relu".
@@ -229,9 +272,7 @@ impl Plan {
     /// The training epochs after which a greedy evaluation runs: 0 (untrained), every
     /// `eval_every`, and the last.
     pub fn eval_epochs(&self) -> Vec<u32> {
-        let mut v: Vec<u32> = (0..=self.epochs)
-            .step_by(self.eval_every as usize)
-            .collect();
+        let mut v: Vec<u32> = (0..=self.epochs).step_by(self.eval_every as usize).collect();
         if v.last() != Some(&self.epochs) {
             v.push(self.epochs);
         }
@@ -241,23 +282,53 @@ impl Plan {
 
 /// Reads, parses and validates an experiment file.
 pub fn load(path: &Path, overrides: &Overrides) -> Result<Plan, SpecError> {
-    let text = std::fs::read_to_string(path).map_err(|source| SpecError::Io {
-        file: path.to_owned(),
-        source,
-    })?;
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| SpecError::Io { file: path.to_owned(), message: e.to_string() })?;
     parse(&text, path, overrides)
 }
 
 /// Parses and validates experiment text; `file` is only used in messages.
 pub fn parse(text: &str, file: &Path, overrides: &Overrides) -> Result<Plan, SpecError> {
     let value: toml::Table = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
-    let spec: ExperimentSpec = serde_path_to_error::deserialize(toml::Value::Table(value))
-        .map_err(|e| SpecError::Key {
+    let value = resolve_base(value, file, 0)?;
+    let spec: ExperimentSpec =
+        serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| SpecError::Key {
             file: file.to_owned(),
             key: e.path().to_string(),
             message: strip_key_suffix(&one_line(&e.inner().to_string())),
         })?;
     validate(spec, file, overrides)
+}
+
+/// An experiment may start from another: `base = "fig8.toml"` (relative to the file's folder)
+/// takes every key of that file, and the keys written here replace the base's. Tables merge key by
+/// key; any other value, an array included, is replaced whole. Bases may chain.
+fn resolve_base(mut table: toml::Table, file: &Path, depth: usize) -> Result<toml::Table, SpecError> {
+    let Some(base) = table.remove("base") else { return Ok(table) };
+    let key_error = |message: String| SpecError::Key { file: file.to_owned(), key: "base".into(), message };
+    let name = base.as_str().ok_or_else(|| key_error(format!("must be a file name (got {base})")))?;
+    if depth >= 8 {
+        return Err(key_error("bases chain more than 8 deep (a cycle?)".into()));
+    }
+    let path = file.parent().unwrap_or(Path::new(".")).join(name);
+    let text = std::fs::read_to_string(&path)
+        .map_err(|e| key_error(format!("cannot read {}: {e}", path.display())))?;
+    let parsed: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(&text, &path, &e))?;
+    let mut merged = resolve_base(parsed, &path, depth + 1)?;
+    merge(&mut merged, table);
+    Ok(merged)
+}
+
+/// Writes `over` onto `base`: tables recursively, everything else replaced.
+fn merge(base: &mut toml::Table, over: toml::Table) {
+    for (k, v) in over {
+        match (base.get_mut(&k), v) {
+            (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),
+            (_, v) => {
+                base.insert(k, v);
+            }
+        }
+    }
 }
 
 /// toml's messages end in "in `key`"; the key is already in the error, so drop the repeat.
@@ -282,13 +353,11 @@ fn syntax_error(text: &str, file: &Path, e: &toml::de::Error) -> SpecError {
         }
         None => (0, 0),
     };
-    SpecError::Syntax {
-        file: file.to_owned(),
-        line,
-        column,
-        message: one_line(e.message()),
-    }
+    SpecError::Syntax { file: file.to_owned(), line, column, message: one_line(e.message()) }
 }
+
+const INPUT_NAMES: [&str; 6] =
+    ["\"sonar\"", "\"theta_rt\"", "\"d_rt\"", "\"d_rd\"", "\"theta_rd\"", "\"v_do\""];
 
 /// Collects the first validation failure with its key.
 struct Check<'a> {
@@ -297,11 +366,7 @@ struct Check<'a> {
 
 impl Check<'_> {
     fn fail(&self, key: &str, message: String) -> SpecError {
-        SpecError::Key {
-            file: self.file.to_owned(),
-            key: key.to_owned(),
-            message,
-        }
+        SpecError::Key { file: self.file.to_owned(), key: key.to_owned(), message }
     }
     fn positive(&self, key: &str, v: f64) -> Result<f64, SpecError> {
         if v.is_finite() && v > 0.0 {
@@ -322,6 +387,20 @@ impl Check<'_> {
             Ok(v)
         } else {
             Err(self.fail(key, format!("must be a finite number (got {v})")))
+        }
+    }
+    fn within(&self, key: &str, v: f64, hi: f64) -> Result<f64, SpecError> {
+        if v <= hi {
+            Ok(v)
+        } else {
+            Err(self.fail(key, format!("must be ≤ {hi} (got {v})")))
+        }
+    }
+    fn range_u(&self, key: &str, v: u64, lo: u64, hi: u64) -> Result<u64, SpecError> {
+        if (lo..=hi).contains(&v) {
+            Ok(v)
+        } else {
+            Err(self.fail(key, format!("must lie in {lo}..={hi} (got {v})")))
         }
     }
     fn at_least(&self, key: &str, v: u32, min: u32) -> Result<u32, SpecError> {
@@ -345,29 +424,126 @@ impl Check<'_> {
         } else {
             Err(self.fail(
                 key,
-                format!(
-                    "[{}, {}] lies outside the arena {} × {}",
-                    p[0], p[1], arena.width, arena.height
-                ),
+                format!("[{}, {}] lies outside the arena {} × {}", p[0], p[1], arena.width, arena.height),
             ))
         }
     }
 }
 
+/// Validates the moving obstacles: their geometry, that their paths over an episode (any phase)
+/// stay clear of the static obstacles, and that none starts on the robot.
+fn validate_movers(
+    c: &Check,
+    specs: &[MoverSpec],
+    world: &World,
+    start: Pose,
+    robot: &RobotConfig,
+    max_steps: u32,
+) -> Result<Vec<Mover>, SpecError> {
+    let arena = world.arena;
+    let mut movers = Vec::new();
+    for (i, m) in specs.iter().enumerate() {
+        let key = |k: &str| format!("movers[{i}].{k}");
+        let radius = c.positive(&key("radius"), m.radius)?;
+        let speed = c.positive(&key("speed"), m.speed)?;
+        let phase_jitter =
+            c.within(&key("phase_jitter"), c.non_negative(&key("phase_jitter"), m.phase_jitter)?, 1e6)?;
+        let h = robot.control_step / f64::from(robot.substeps);
+        if (robot.speed + speed) * h > radius + robot.radius {
+            return Err(c.fail(&key("speed"), format!("robot and obstacle close {:.3} m between collision checks, more than their radii sum {}: raise robot.substeps", (robot.speed + speed) * h, radius + robot.radius)));
+        }
+        let inside = |k: &str, p: [f64; 2]| -> Result<V2, SpecError> {
+            let v = c.point(k, p, arena)?;
+            if arena.clearance(v) < radius {
+                return Err(c.fail(k, format!("the disc at [{}, {}] overlaps a wall", p[0], p[1])));
+            }
+            Ok(v)
+        };
+        let line = |kind: &str| -> Result<(V2, f64), SpecError> {
+            if m.waypoints.is_some() {
+                return Err(c.fail(&key("waypoints"), format!("only for motion \"waypoints\", not {kind:?}")));
+            }
+            let p = m.start.ok_or_else(|| c.fail(&key("start"), format!("required by motion {kind:?}")))?;
+            let h = m
+                .heading_deg
+                .ok_or_else(|| c.fail(&key("heading_deg"), format!("required by motion {kind:?}")))?;
+            Ok((inside(&key("start"), p)?, c.finite(&key("heading_deg"), h)?.to_radians()))
+        };
+        let motion = match m.motion.as_str() {
+            "straight" => {
+                let (start, heading) = line("straight")?;
+                Motion::Straight { start, heading }
+            }
+            "bounce" => {
+                let (start, heading) = line("bounce")?;
+                Motion::Bounce { start, heading }
+            }
+            "waypoints" => {
+                if m.start.is_some() || m.heading_deg.is_some() {
+                    return Err(c.fail(
+                        &key("start"),
+                        "motion \"waypoints\" starts at its first waypoint; remove `start` and `heading_deg`"
+                            .into(),
+                    ));
+                }
+                let pts = m
+                    .waypoints
+                    .as_ref()
+                    .ok_or_else(|| c.fail(&key("waypoints"), "required by motion \"waypoints\"".into()))?;
+                if pts.len() < 2 {
+                    return Err(
+                        c.fail(&key("waypoints"), format!("needs at least two points (got {})", pts.len()))
+                    );
+                }
+                let mut points = Vec::new();
+                for (j, &p) in pts.iter().enumerate() {
+                    points.push(inside(&format!("movers[{i}].waypoints[{j}]"), p)?);
+                }
+                Motion::Waypoints { points }
+            }
+            other => {
+                return Err(c.fail(
+                    &key("motion"),
+                    format!("unknown motion {other:?} (known: \"straight\", \"bounce\", \"waypoints\")"),
+                ))
+            }
+        };
+        let mover = Mover { radius, speed, motion, phase_jitter };
+        // Sample the motion every 0.05 s over every time an episode can reach.
+        let horizon = f64::from(max_steps) * robot.control_step + phase_jitter;
+        let samples = ((horizon + phase_jitter) / 0.05).ceil() as u64 + 1;
+        for k in 0..samples {
+            let t = -phase_jitter + k as f64 * 0.05;
+            let p = mover.state(&arena, t).pos;
+            if let Some(j) = world.obstacles.iter().position(|o| o.distance(p) < radius) {
+                return Err(c.fail(
+                    &key("motion"),
+                    format!(
+                        "its path runs into obstacles[{j}] at t = {t:.2} s (movers pass through nothing)"
+                    ),
+                ));
+            }
+        }
+        let steps = (2.0 * phase_jitter / 0.05).ceil() as u64 + 1;
+        for k in 0..steps {
+            let phase = -phase_jitter + k as f64 * 0.05;
+            if (mover.state(&arena, phase).pos - start.pos).norm() <= radius + robot.radius {
+                return Err(
+                    c.fail(&key("motion"), format!("the disc starts on the robot (phase {phase:.2} s)"))
+                );
+            }
+        }
+        movers.push(mover);
+    }
+    Ok(movers)
+}
+
 fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan, SpecError> {
     let c = Check { file };
-    if spec.id.is_empty()
-        || !spec
-            .id
-            .chars()
-            .all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-')
-    {
+    if spec.id.is_empty() || !spec.id.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-') {
         return Err(c.fail(
             "id",
-            format!(
-                "must be a non-empty name of letters, digits, '_' or '-' (got {:?})",
-                spec.id
-            ),
+            format!("must be a non-empty name of letters, digits, '_' or '-' (got {:?})", spec.id),
         ));
     }
     c.at_least("quick.seeds", spec.quick.seeds, 1)?;
@@ -377,13 +553,11 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         spec.run.epochs = spec.quick.epochs;
     }
     if let Some(n) = o.seeds {
-        if n == 0 {
-            return Err(c.fail("--seeds", "must be ≥ 1 (got 0)".into()));
-        }
+        // The command line checks its own value; a 0 here is caught as `run.seeds` below.
         spec.run.seeds = n;
     }
-    let seeds = c.at_least("run.seeds", spec.run.seeds, 1)?;
-    let epochs = c.at_least("run.epochs", spec.run.epochs, 1)?;
+    let seeds = c.range_u("run.seeds", spec.run.seeds.into(), 1, 100_000)? as u32;
+    let epochs = c.range_u("run.epochs", spec.run.epochs.into(), 1, 10_000_000)? as u32;
     let eval_every = c.at_least("run.eval_every", spec.run.eval_every, 1)?;
 
     let arena = Arena {
@@ -400,19 +574,22 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
             },
             ObstacleSpec::Rect { min, max } => {
                 let (lo, hi) = (
-                    V2::new(
-                        c.finite(&key("min"), min[0])?,
-                        c.finite(&key("min"), min[1])?,
-                    ),
-                    V2::new(
-                        c.finite(&key("max"), max[0])?,
-                        c.finite(&key("max"), max[1])?,
-                    ),
+                    V2::new(c.finite(&key("min"), min[0])?, c.finite(&key("min"), min[1])?),
+                    V2::new(c.finite(&key("max"), max[0])?, c.finite(&key("max"), max[1])?),
                 );
                 if !(lo.x < hi.x && lo.y < hi.y) {
                     return Err(c.fail(
                         &key("max"),
                         format!("must exceed `min` in both coordinates (min {min:?}, max {max:?})"),
+                    ));
+                }
+                if lo.x < 0.0 || lo.y < 0.0 || hi.x > arena.width || hi.y > arena.height {
+                    return Err(c.fail(
+                        &key("max"),
+                        format!(
+                            "the box {min:?}–{max:?} reaches outside the arena {} × {}",
+                            arena.width, arena.height
+                        ),
                     ));
                 }
                 Shape::Rect { min: lo, max: hi }
@@ -429,34 +606,37 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         control_step: c.positive("robot.control_step", r.control_step)?,
         substeps: c.at_least("robot.substeps", r.substeps, 1)?,
     };
-    let max_steps = c.at_least("robot.max_steps", r.max_steps, 1)?;
+    let max_steps = c.range_u("robot.max_steps", r.max_steps.into(), 1, 1_000_000)? as u32;
+    // No tunnelling: between two collision checks the robot moves at most its own radius.
+    let per_substep = robot.speed * robot.control_step / f64::from(robot.substeps);
+    if per_substep > robot.radius {
+        return Err(c.fail(
+            "robot.substeps",
+            format!(
+                "the robot moves {per_substep:.3} m between collision checks, more than its radius {}: raise substeps to at least {}",
+                robot.radius,
+                (robot.speed * robot.control_step / robot.radius).ceil()
+            ),
+        ));
+    }
 
     let start = Pose {
         pos: c.point("start.position", spec.start.position, arena)?,
         heading: crate::sim::geometry::wrap_angle(
-            c.finite("start.heading_deg", spec.start.heading_deg)?
-                .to_radians(),
+            c.finite("start.heading_deg", spec.start.heading_deg)?.to_radians(),
         ),
     };
     if world.collides(start.pos, robot.radius) {
-        return Err(c.fail(
-            "start.position",
-            "the robot's disc overlaps a wall or an obstacle there".into(),
-        ));
+        return Err(c.fail("start.position", "the robot's disc overlaps a wall or an obstacle there".into()));
     }
     let target = c.point("target.position", spec.target.position, arena)?;
     let goal_radius = c.positive("target.radius", spec.target.radius)?;
     if (target - start.pos).norm() <= goal_radius {
-        return Err(c.fail(
-            "target.position",
-            "lies within the goal radius of the start".into(),
-        ));
+        return Err(c.fail("target.position", "lies within the goal radius of the start".into()));
     }
-    if world.clearance(target) < goal_radius.min(robot.radius) {
-        return Err(c.fail(
-            "target.position",
-            "lies inside or against an obstacle: unreachable".into(),
-        ));
+    // Some point within the goal radius must leave the robot's disc clear of everything.
+    if world.clearance(target) + goal_radius <= robot.radius {
+        return Err(c.fail("target.position", "lies inside or against an obstacle: unreachable".into()));
     }
 
     let s = &spec.sonar;
@@ -465,25 +645,18 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     }
     let beam = c.positive("sonar.beam_width_deg", s.beam_width_deg)?;
     if beam >= 180.0 {
-        return Err(c.fail(
-            "sonar.beam_width_deg",
-            format!("must be < 180 (got {beam})"),
-        ));
+        return Err(c.fail("sonar.beam_width_deg", format!("must be < 180 (got {beam})")));
     }
     let min_range = c.non_negative("sonar.min_range", s.min_range)?;
     let max_range = c.positive("sonar.max_range", s.max_range)?;
     if min_range >= max_range {
-        return Err(c.fail(
-            "sonar.min_range",
-            format!("must be below sonar.max_range ({min_range} ≥ {max_range})"),
-        ));
+        return Err(
+            c.fail("sonar.min_range", format!("must be below sonar.max_range ({min_range} ≥ {max_range})"))
+        );
     }
     let mut headings = Vec::new();
     for (i, &h) in s.headings_deg.iter().enumerate() {
-        headings.push(
-            c.finite(&format!("sonar.headings_deg[{i}]"), h)?
-                .to_radians(),
-        );
+        headings.push(c.finite(&format!("sonar.headings_deg[{i}]"), h)?.to_radians());
     }
     let sonar = Sonar {
         headings,
@@ -500,10 +673,9 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     for (i, &t) in spec.actions.turns_deg.iter().enumerate() {
         let t = c.finite(&format!("actions.turns_deg[{i}]"), t)?;
         if t.abs() >= 180.0 {
-            return Err(c.fail(
-                &format!("actions.turns_deg[{i}]"),
-                format!("must lie in (−180, 180) (got {t})"),
-            ));
+            return Err(
+                c.fail(&format!("actions.turns_deg[{i}]"), format!("must lie in (−180, 180) (got {t})"))
+            );
         }
         actions.push(t.to_radians());
     }
@@ -513,6 +685,11 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         target_closer: c.finite("reward.target_closer", w.target_closer)?,
         target_farther: c.finite("reward.target_farther", w.target_farther)?,
         target_dead_band: c.non_negative("reward.target_dead_band", w.target_dead_band)?,
+        dynamic_closer: c.finite("reward.dynamic_closer", w.dynamic_closer)?,
+        dynamic_farther: c.finite("reward.dynamic_farther", w.dynamic_farther)?,
+        dynamic_collision: c.finite("reward.dynamic_collision", w.dynamic_collision)?,
+        dynamic_sense_range: c.positive("reward.dynamic_sense_range", w.dynamic_sense_range)?,
+        dynamic_dead_band: c.non_negative("reward.dynamic_dead_band", w.dynamic_dead_band)?,
         static_closer: c.finite("reward.static_closer", w.static_closer)?,
         static_farther: c.finite("reward.static_farther", w.static_farther)?,
         static_collision: c.finite("reward.static_collision", w.static_collision)?,
@@ -523,10 +700,7 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
 
     let l = &spec.learner;
     if l.kind != "nn" {
-        return Err(c.fail(
-            "learner.kind",
-            format!("unknown learner {:?} (known: \"nn\")", l.kind),
-        ));
+        return Err(c.fail("learner.kind", format!("unknown learner {:?} (known: \"nn\")", l.kind)));
     }
     if l.inputs.is_empty() {
         return Err(c.fail("learner.inputs", "needs at least one input".into()));
@@ -537,18 +711,18 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
             "sonar" => Input::Sonar,
             "theta_rt" => Input::ThetaRt,
             "d_rt" => Input::DistanceRt,
+            "d_rd" => Input::DistanceRd,
+            "theta_rd" => Input::ThetaRd,
+            "v_do" => Input::SpeedDo,
             other => {
                 return Err(c.fail(
                     &format!("learner.inputs[{i}]"),
-                    format!("unknown input {other:?} (known: \"sonar\", \"theta_rt\", \"d_rt\")"),
+                    format!("unknown input {other:?} (known: {})", INPUT_NAMES.join(", ")),
                 ))
             }
         };
         if inputs.contains(&input) {
-            return Err(c.fail(
-                &format!("learner.inputs[{i}]"),
-                format!("{name:?} is listed twice"),
-            ));
+            return Err(c.fail(&format!("learner.inputs[{i}]"), format!("{name:?} is listed twice")));
         }
         inputs.push(input);
     }
@@ -563,15 +737,17 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
             ))
         }
     };
-    if l.hidden == 0 {
-        return Err(c.fail("learner.hidden", "must be ≥ 1 (got 0)".into()));
-    }
+    c.range_u("learner.hidden", l.hidden as u64, 1, 4096)?;
     let learner = NnQConfig {
         hidden: l.hidden,
         activation,
-        learning_rate: c.positive("learner.learning_rate", l.learning_rate)?,
+        learning_rate: c.within(
+            "learner.learning_rate",
+            c.positive("learner.learning_rate", l.learning_rate)?,
+            10.0,
+        )?,
         gamma: c.open_unit("learner.gamma", l.gamma)?,
-        init_range: c.positive("learner.init_range", l.init_range)?,
+        init_range: c.within("learner.init_range", c.positive("learner.init_range", l.init_range)?, 100.0)?,
     };
 
     let x = &spec.exploration;
@@ -581,40 +757,25 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         kind @ ("linear" | "exponential") => {
             let end = c.positive(
                 "exploration.end",
-                x.end.ok_or_else(|| {
-                    c.fail("exploration.end", format!("required by schedule {kind:?}"))
-                })?,
+                x.end.ok_or_else(|| c.fail("exploration.end", format!("required by schedule {kind:?}")))?,
             )?;
             let epochs = c.at_least(
                 "exploration.decay_epochs",
                 x.decay_epochs.ok_or_else(|| {
-                    c.fail(
-                        "exploration.decay_epochs",
-                        format!("required by schedule {kind:?}"),
-                    )
+                    c.fail("exploration.decay_epochs", format!("required by schedule {kind:?}"))
                 })?,
                 1,
             )?;
             if kind == "linear" {
-                Schedule::Linear {
-                    start: start_v,
-                    end,
-                    epochs,
-                }
+                Schedule::Linear { start: start_v, end, epochs }
             } else {
-                Schedule::Exponential {
-                    start: start_v,
-                    end,
-                    epochs,
-                }
+                Schedule::Exponential { start: start_v, end, epochs }
             }
         }
         other => {
             return Err(c.fail(
                 "exploration.schedule",
-                format!(
-                    "unknown schedule {other:?} (known: \"constant\", \"linear\", \"exponential\")"
-                ),
+                format!("unknown schedule {other:?} (known: \"constant\", \"linear\", \"exponential\")"),
             ))
         }
     };
@@ -637,19 +798,29 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
 
     let t = spec.claim.success_target;
     if !(0.0..=1.0).contains(&t) {
-        return Err(c.fail(
-            "claim.success_target",
-            format!("must lie in [0, 1] (got {t})"),
-        ));
+        return Err(c.fail("claim.success_target", format!("must lie in [0, 1] (got {t})")));
     }
     let st = &spec.stats;
     let bootstrap = BootstrapConfig {
-        reps: st.bootstrap_reps,
+        reps: c.range_u("stats.bootstrap_reps", st.bootstrap_reps as u64, 100, 1_000_000)? as usize,
         level: c.open_unit("stats.ci_level", st.ci_level)?,
     };
 
+    let movers = validate_movers(&c, &spec.movers, &world, start, &robot, max_steps)?;
+    if movers.is_empty() {
+        if let Some(i) =
+            inputs.iter().position(|i| matches!(i, Input::DistanceRd | Input::ThetaRd | Input::SpeedDo))
+        {
+            return Err(c.fail(
+                &format!("learner.inputs[{i}]"),
+                format!("{:?} needs a moving obstacle ([[movers]])", l.inputs[i]),
+            ));
+        }
+    }
+
     let env = EnvConfig {
         world,
+        movers,
         start,
         target,
         goal_radius,

@@ -3,13 +3,13 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::run::{RunLog, SeedLog};
+use super::run::{EpisodeStats, RunLog, SeedLog, TracedEpisode};
 use super::spec::Plan;
 use crate::seed::{stream, Purpose};
-use crate::sim::env::Outcome;
+use crate::sim::env::{Body, Outcome};
 use crate::stats::{bootstrap_ci, mean, median, Ci};
 
-/// Width of the trailing window over which training collisions are averaged for the curve.
+/// Width of the trailing window over which training outcomes are averaged for the curve.
 pub const TRAIN_WINDOW: u32 = 10;
 
 /// The last stretch of training over which the stability of the greedy policy is measured.
@@ -86,19 +86,34 @@ fn indicator(b: bool) -> f64 {
     }
 }
 
-/// The first evaluated epoch whose greedy episode reached the target (∞ if none did).
-pub fn first_success_epoch(seed: &SeedLog) -> f64 {
-    seed.eval
-        .iter()
-        .find(|e| e.stats.outcome == Outcome::Goal)
-        .map_or(f64::INFINITY, |e| f64::from(e.epoch))
+/// Fraction of `episodes` for which `pred` holds.
+fn rate(episodes: &[EpisodeStats], pred: impl Fn(&EpisodeStats) -> bool) -> f64 {
+    episodes.iter().filter(|e| pred(e)).count() as f64 / episodes.len() as f64
 }
 
-/// Per evaluated epoch, the fraction of seeds whose greedy episode ended in `outcome`, with CIs.
+fn is_goal(e: &EpisodeStats) -> bool {
+    e.outcome == Outcome::Goal
+}
+
+fn hit_moving(e: &EpisodeStats) -> bool {
+    e.collided_with == Some(Body::Moving)
+}
+
+/// The greedy evaluation after the last epoch `last`.
+fn final_stats(s: &SeedLog, last: u32) -> Option<EpisodeStats> {
+    s.eval_at(last).map(|e| e.stats)
+}
+
+/// The first evaluated epoch whose greedy episode reached the target (∞ if none did).
+pub fn first_success_epoch(seed: &SeedLog) -> f64 {
+    seed.eval.iter().find(|e| is_goal(&e.stats)).map_or(f64::INFINITY, |e| f64::from(e.epoch))
+}
+
+/// Per evaluated epoch, the fraction of seeds whose greedy episode satisfies `pred`, with CIs.
 pub fn greedy_curve(
     plan: &Plan,
     log: &RunLog,
-    outcome: Outcome,
+    pred: impl Fn(&EpisodeStats) -> bool,
     stream_base: u64,
 ) -> Vec<CurvePoint> {
     plan.eval_epochs()
@@ -108,187 +123,221 @@ pub fn greedy_curve(
             let xs: Vec<f64> = log
                 .seeds
                 .iter()
-                .map(|s| indicator(s.eval_at(epoch).is_some_and(|e| e.stats.outcome == outcome)))
+                .map(|s| indicator(s.eval_at(epoch).is_some_and(|e| pred(&e.stats))))
                 .collect();
             let c = ci(plan, stream_base + i as u64, &xs, mean);
-            CurvePoint {
-                epoch,
-                mean: r6(c.point),
-                lo: r6(c.lo),
-                hi: r6(c.hi),
-            }
+            CurvePoint { epoch, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect()
 }
 
 /// Per training epoch, the fraction of training episodes in the trailing `TRAIN_WINDOW` epochs
-/// that ended in `outcome`, averaged over seeds, with CIs over seeds.
+/// that satisfy `pred`, averaged over seeds, with CIs over seeds.
 pub fn training_curve(
     plan: &Plan,
     log: &RunLog,
-    outcome: Outcome,
+    pred: impl Fn(&EpisodeStats) -> bool,
     stream_base: u64,
 ) -> Vec<CurvePoint> {
     (1..=plan.epochs)
         .map(|epoch| {
             let lo = epoch.saturating_sub(TRAIN_WINDOW) as usize;
-            let xs: Vec<f64> = log
-                .seeds
-                .iter()
-                .map(|s| {
-                    let w = &s.train[lo..epoch as usize];
-                    w.iter().filter(|e| e.outcome == outcome).count() as f64 / w.len() as f64
-                })
-                .collect();
+            let xs: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[lo..epoch as usize], &pred)).collect();
             let c = ci(plan, stream_base + u64::from(epoch), &xs, mean);
-            CurvePoint {
-                epoch,
-                mean: r6(c.point),
-                lo: r6(c.lo),
-                hi: r6(c.hi),
-            }
+            CurvePoint { epoch, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect()
+}
+
+/// The moment of a traced episode at which the robot came closest to mover 0: (step index, or
+/// `None` for the start; gap between the discs).
+pub fn closest_approach(
+    t: &TracedEpisode,
+    robot_radius: f64,
+    mover_radius: f64,
+) -> Option<(Option<usize>, f64)> {
+    let gap = |p: crate::sim::geometry::V2, m: crate::sim::geometry::V2| {
+        (p - m).norm() - robot_radius - mover_radius
+    };
+    let first = t.trace.start_movers.first().map(|&m| (None, gap(t.trace.start.pos, m)))?;
+    Some(t.trace.steps.iter().enumerate().fold(first, |best, (i, s)| {
+        let g = gap(s.pose.pos, s.movers[0]);
+        if g < best.1 {
+            (Some(i), g)
+        } else {
+            best
+        }
+    }))
+}
+
+/// Evaluations per window of the plateau test.
+pub const PLATEAU_WINDOW: usize = 5;
+/// How far below the final level a window's mean may lie and still count as the plateau.
+pub const PLATEAU_TOLERANCE: f64 = 0.1;
+
+/// The level of a learning curve over its last fifth, and the first epoch from which every
+/// `PLATEAU_WINDOW`-point moving average stays within `PLATEAU_TOLERANCE` of it (`None` if the
+/// curve is too short or never settles).
+pub fn plateau(curve: &[CurvePoint]) -> (f64, Option<u32>) {
+    let n = curve.len();
+    let tail = (n / 5).max(1);
+    let level = curve[n - tail..].iter().map(|p| p.mean).sum::<f64>() / tail as f64;
+    if n < PLATEAU_WINDOW {
+        return (level, None);
+    }
+    let ok: Vec<bool> = curve
+        .windows(PLATEAU_WINDOW)
+        .map(|w| w.iter().map(|p| p.mean).sum::<f64>() / PLATEAU_WINDOW as f64 >= level - PLATEAU_TOLERANCE)
+        .collect();
+    // The first window from which all later windows pass.
+    let first = ok.iter().rposition(|&b| !b).map_or(0, |i| i + 1);
+    (level, (first < ok.len()).then(|| curve[first].epoch))
+}
+
+/// Builds claims with their shared fields.
+struct Claims<'a> {
+    plan: &'a Plan,
+    list: Vec<Claim>,
+}
+
+impl Claims<'_> {
+    #[allow(clippy::too_many_arguments)]
+    fn push(
+        &mut self,
+        id: &str,
+        paper: &str,
+        measure: String,
+        c: Ci,
+        criterion: Option<String>,
+        met: Option<bool>,
+        detail: Option<String>,
+    ) {
+        self.list.push(Claim {
+            id: id.into(),
+            paper: paper.into(),
+            measure,
+            value: finite(c.point),
+            ci_lo: finite(c.lo),
+            ci_hi: finite(c.hi),
+            n: self.plan.seeds,
+            criterion,
+            met,
+            detail,
+        });
+    }
 }
 
 /// Measures the paper's claims for a run.
 pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
     let n = plan.seeds;
     let last = plan.epochs;
-    let claim_spec = &plan.spec.claim;
-    let mut claims = Vec::new();
+    let quote = plan.spec.claim.quote.as_str();
+    let target = plan.spec.claim.success_target;
+    let mut claims = Claims { plan, list: Vec::new() };
+    let final_eval = |s: &SeedLog| final_stats(s, last);
 
     // The headline: greedy success after the last training epoch.
-    let success: Vec<f64> = log
-        .seeds
-        .iter()
-        .map(|s| {
-            indicator(
-                s.eval_at(last)
-                    .is_some_and(|e| e.stats.outcome == Outcome::Goal),
-            )
-        })
-        .collect();
+    let success: Vec<f64> =
+        log.seeds.iter().map(|s| indicator(final_eval(s).is_some_and(|e| is_goal(&e)))).collect();
     let c = ci(plan, 0, &success, mean);
-    let target = claim_spec.success_target;
-    claims.push(Claim {
-        id: "final_greedy_success".into(),
-        paper: claim_spec.quote.clone(),
-        measure: format!("fraction of seeds whose greedy episode after {last} training epochs reaches the target without collision"),
-        value: finite(c.point),
-        ci_lo: finite(c.lo),
-        ci_hi: finite(c.hi),
-        n,
-        criterion: Some(format!("≥ {target}")),
-        met: Some(c.point >= target),
-        detail: Some(format!("{} of {n} seeds", success.iter().filter(|&&x| x > 0.0).count())),
-    });
+    claims.push(
+        "final_greedy_success",
+        quote,
+        format!(
+            "fraction of seeds whose greedy episode after {last} training epochs reaches the target without collision"
+        ),
+        c,
+        Some(format!("≥ {target}")),
+        Some(c.point >= target),
+        Some(format!("{} of {n} seeds", success.iter().filter(|&&x| x > 0.0).count())),
+    );
 
     // Whether the learned policy stays learned: every greedy evaluation in the last stretch.
     let from = last.saturating_sub(LATE_WINDOW);
-    let late: Vec<f64> = log
-        .seeds
-        .iter()
-        .map(|s| {
-            let evals: Vec<_> = s.eval.iter().filter(|e| e.epoch >= from).collect();
-            evals
-                .iter()
-                .filter(|e| e.stats.outcome == Outcome::Goal)
-                .count() as f64
-                / evals.len() as f64
-        })
-        .collect();
-    let n_late = log
-        .seeds
-        .first()
-        .map_or(0, |s| s.eval.iter().filter(|e| e.epoch >= from).count());
+    let late_evals = |s: &SeedLog| -> Vec<EpisodeStats> {
+        s.eval.iter().filter(|e| e.epoch >= from).map(|e| e.stats).collect()
+    };
+    let late: Vec<f64> = log.seeds.iter().map(|s| rate(&late_evals(s), is_goal)).collect();
+    let n_late = log.seeds.first().map_or(0, |s| late_evals(s).len());
     let c = ci(plan, 4, &late, mean);
-    claims.push(Claim {
-        id: "late_greedy_success".into(),
-        paper: claim_spec.quote.clone(),
-        measure: format!(
+    claims.push(
+        "late_greedy_success",
+        quote,
+        format!(
             "fraction of the {n_late} greedy evaluations in epochs {from}–{last} that reach the target, mean over seeds"
         ),
-        value: finite(c.point),
-        ci_lo: finite(c.lo),
-        ci_hi: finite(c.hi),
-        n,
-        criterion: Some(format!("≥ {target}")),
-        met: Some(c.point >= target),
-        detail: None,
-    });
+        c,
+        Some(format!("≥ {target}")),
+        Some(c.point >= target),
+        None,
+    );
 
     // How long learning takes: the first greedy success.
     let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
     let never = first.iter().filter(|x| x.is_infinite()).count();
     let c = ci(plan, 1, &first, median);
-    claims.push(Claim {
-        id: "epochs_to_first_greedy_success".into(),
-        paper: claim_spec.quote.clone(),
-        measure: format!(
+    claims.push(
+        "epochs_to_first_greedy_success",
+        quote,
+        format!(
             "median over seeds of the first evaluated epoch (every {}) whose greedy episode reaches the target; seeds that never do count as infinite",
             plan.eval_every
         ),
-        value: finite(c.point),
-        ci_lo: finite(c.lo),
-        ci_hi: finite(c.hi),
-        n,
-        criterion: Some(format!("≤ {last}")),
-        met: Some(c.point <= f64::from(last)),
-        detail: Some(format!("{never} of {n} seeds never reached the target greedily within {last} epochs")),
-    });
+        c,
+        Some(format!("≤ {last}")),
+        Some(c.point <= f64::from(last)),
+        Some(format!("{never} of {n} seeds never reached the target greedily within {last} epochs")),
+    );
 
-    // Before learning: "the robot often collides with obstacles without arriving at the target".
-    let early = TRAIN_WINDOW.min(last);
-    let early_collisions: Vec<f64> = log
-        .seeds
-        .iter()
-        .map(|s| {
-            s.train[..early as usize]
-                .iter()
-                .filter(|e| e.outcome == Outcome::Collision)
-                .count() as f64
-                / f64::from(early)
-        })
-        .collect();
+    // Before learning: "the robot often collides ... without arriving at the target".
+    let early = TRAIN_WINDOW.min(last) as usize;
+    let early_collisions: Vec<f64> =
+        log.seeds.iter().map(|s| rate(&s.train[..early], |e| e.outcome == Outcome::Collision)).collect();
     let c = ci(plan, 2, &early_collisions, mean);
-    claims.push(Claim {
-        id: "early_training_collisions".into(),
-        paper: "At the beginning of the experiments the robot moves randomly because the Q values are initialized at random. Thus the robot often collides with obstacles without arriving at the target point.".into(),
-        measure: format!("fraction of the first {early} training episodes that end in a collision, mean over seeds"),
-        value: finite(c.point),
-        ci_lo: finite(c.lo),
-        ci_hi: finite(c.hi),
-        n,
-        criterion: Some("≥ 0.5 (\"often\")".into()),
-        met: Some(c.point >= 0.5),
-        detail: None,
-    });
+    claims.push(
+        "early_training_collisions",
+        "At the beginning ... the robot moves randomly because the Q values are initialized at random. Thus the robot often collides with obstacles without arriving at the target point.",
+        format!("fraction of the first {early} training episodes that end in a collision, mean over seeds"),
+        c,
+        Some("≥ 0.5 (\"often\")".into()),
+        Some(c.point >= 0.5),
+        None,
+    );
 
-    // After learning, the failures that remain: collisions vs timeouts of the greedy policy.
+    // After learning, the failures that remain.
     let final_collision: Vec<f64> = log
         .seeds
         .iter()
-        .map(|s| {
-            indicator(
-                s.eval_at(last)
-                    .is_some_and(|e| e.stats.outcome == Outcome::Collision),
-            )
-        })
+        .map(|s| indicator(final_eval(s).is_some_and(|e| e.outcome == Outcome::Collision)))
         .collect();
     let c = ci(plan, 3, &final_collision, mean);
-    claims.push(Claim {
-        id: "final_greedy_collision".into(),
-        paper: "... the robot can avoid obstacles ...".into(),
-        measure: format!("fraction of seeds whose greedy episode after {last} training epochs ends in a collision"),
-        value: finite(c.point),
-        ci_lo: finite(c.lo),
-        ci_hi: finite(c.hi),
-        n,
-        criterion: None,
-        met: None,
-        detail: None,
-    });
+    claims.push(
+        "final_greedy_collision",
+        "... the robot can avoid obstacles ...",
+        format!("fraction of seeds whose greedy episode after {last} training epochs ends in a collision"),
+        c,
+        None,
+        None,
+        None,
+    );
+
+    if !plan.env.movers.is_empty() {
+        moving_claims(plan, log, &mut claims);
+    }
+
+    let greedy_success_curve = greedy_curve(plan, log, is_goal, 1_000_000);
+    let (level, plateau) = plateau(&greedy_success_curve);
+    claims.push(
+        "plateau_epoch",
+        "(the epoch budget) \"after a long period of learning\"",
+        format!(
+            "first evaluated epoch from which every window of {PLATEAU_WINDOW} evaluations of the mean greedy success curve stays within {PLATEAU_TOLERANCE} of its level over the last fifth of training ({level:.3})"
+        ),
+        Ci { point: plateau.map_or(f64::INFINITY, f64::from), lo: f64::NAN, hi: f64::NAN, level: plan.bootstrap.level },
+        Some(format!("≤ {} (the curve is flat for at least the second half)", last / 2)),
+        Some(plateau.is_some_and(|p| p <= last / 2)),
+        Some("a point value: no CI".into()),
+    );
 
     Summary {
         id: plan.id.clone(),
@@ -300,8 +349,128 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         ci_method: "percentile bootstrap over seeds".into(),
         ci_level: plan.bootstrap.level,
         bootstrap_reps: plan.bootstrap.reps,
-        claims,
-        greedy_success_curve: greedy_curve(plan, log, Outcome::Goal, 1_000_000),
-        greedy_collision_curve: greedy_curve(plan, log, Outcome::Collision, 2_000_000),
+        claims: claims.list,
+        greedy_success_curve,
+        greedy_collision_curve: greedy_curve(plan, log, |e| e.outcome == Outcome::Collision, 2_000_000),
+    }
+}
+
+/// The claims of the dynamic experiment (Fig. 8 and 9).
+fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
+    let last = plan.epochs;
+    let n = plan.seeds;
+    // Collisions with the moving obstacle in the first and the last tenth of training. Early on the
+    // exploring robot mostly hits a wall before it gets near the obstacle, so the early rate is
+    // low; the claim is that the last rate is lower still.
+    let w = (last / 10).max(1) as usize;
+    let early: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[..w], hit_moving)).collect();
+    let late: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[s.train.len() - w..], hit_moving)).collect();
+    let drop: Vec<f64> = early.iter().zip(&late).map(|(a, b)| a - b).collect();
+    let c = ci(plan, 10, &drop, mean);
+    claims.push(
+        "moving_collisions_fall",
+        "With the learning goes on, the robot collides with the dynamic obstacles less and less.",
+        format!(
+            "fraction of training episodes ending in a collision with the moving obstacle, first {w} epochs minus last {w}, mean over seeds"
+        ),
+        c,
+        Some("> 0 (CI above 0)".into()),
+        Some(c.lo > 0.0),
+        Some(format!("first {w}: {:.3}; last {w}: {:.3}", mean(&early), mean(&late))),
+    );
+
+    // Fig. 8 then Fig. 9. A controller that only heads for the target collides with the moving
+    // obstacle at every phase an episode can draw (tests/scenario.rs), so a final greedy episode
+    // that arrives without touching it has avoided it first and then gone to the target.
+    let final_eval = |s: &SeedLog| final_stats(s, last);
+    let target = plan.spec.claim.success_target;
+    let arrived: Vec<f64> = log
+        .seeds
+        .iter()
+        .map(|s| indicator(final_eval(s).is_some_and(|e| is_goal(&e) && e.min_moving_gap > 0.0)))
+        .collect();
+    let c = ci(plan, 11, &arrived, mean);
+    claims.push(
+        "avoids_then_arrives",
+        "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
+        format!(
+            "fraction of seeds whose greedy episode after {last} epochs passes the moving obstacle without contact and then reaches the target (a target-seeking controller hits it at every phase)"
+        ),
+        c,
+        Some(format!("≥ {target}")),
+        Some(c.point >= target),
+        Some(format!("{} of {n} seeds", arrived.iter().filter(|&&x| x > 0.0).count())),
+    );
+
+    // How the learned robot avoids: by meeting the obstacle and turning away, as in Fig. 8 (it
+    // comes within the range at which eq. 7 responds), or by a detour that never lets it near.
+    let sense = plan.env.reward.dynamic_sense_range;
+    let reach = sense - plan.env.robot.radius - plan.env.movers[0].radius;
+    let met: Vec<f64> = log
+        .seeds
+        .iter()
+        .filter_map(final_eval)
+        .filter(is_goal)
+        .map(|e| indicator(e.min_moving_gap <= reach))
+        .collect();
+    let c = ci(plan, 13, &met, mean);
+    claims.push(
+        "meets_before_avoiding",
+        "When the mobile robot meets the dynamic obstacle ... it avoids the obstacle (Fig. 8 shows a close encounter)",
+        format!(
+            "among the final greedy episodes that reach the target ({} seeds), the fraction that come within eq. 7's sensing range ({sense} m centre to centre) of the obstacle",
+            met.len()
+        ),
+        c,
+        None,
+        None,
+        None,
+    );
+
+    // How close the learned robot passes: the closest approach of each final greedy episode that
+    // reached the target.
+    let gaps: Vec<f64> =
+        log.seeds.iter().filter_map(final_eval).filter(is_goal).map(|e| e.min_moving_gap).collect();
+    let c = ci(plan, 12, &gaps, median);
+    claims.push(
+        "closest_approach",
+        "... it avoids the obstacle at first ...",
+        format!(
+            "median gap (m) between the robot's and the obstacle's discs at their closest, over the final greedy episodes that reach the target ({} seeds)",
+            gaps.len()
+        ),
+        c,
+        None,
+        None,
+        None,
+    );
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn curve(means: &[f64]) -> Vec<CurvePoint> {
+        means
+            .iter()
+            .enumerate()
+            .map(|(i, &m)| CurvePoint { epoch: 10 * i as u32, mean: m, lo: m, hi: m })
+            .collect()
+    }
+
+    #[test]
+    fn plateau_hand_computed() {
+        // Ten points; the last fifth (2 points) averages 0.9. Windows of 5 from index 0: means
+        // 0.2, 0.36, 0.52, 0.68, 0.84, 0.9: the first passing window (≥ 0.8) starts at index 4.
+        let c = curve(&[0.0, 0.0, 0.0, 0.2, 0.8, 0.8, 1.0, 0.8, 0.9, 0.9]);
+        let (level, p) = plateau(&c);
+        assert!((level - 0.9).abs() < 1e-12);
+        assert_eq!(p, Some(40));
+        // A late dip moves the plateau past it: the level is 1.0 (threshold 0.9); every window that
+        // holds one of the zeros at indices 6 and 7 averages ≤ 0.8, the last such starts at 7, so
+        // the plateau starts at index 8.
+        let c = curve(&[0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]);
+        assert_eq!(plateau(&c).1, Some(80));
+        assert_eq!(plateau(&curve(&[0.5, 0.5])).1, None);
     }
 }

@@ -5,11 +5,14 @@ use std::path::Path;
 
 use anyhow::Result;
 
-use super::plot::{self, Band, LearningCurvePlot, PathEnd, PathLine, PathStyle, TrajectoryPlot};
+use super::plot::{
+    self, Band, ClosestApproach, LearningCurvePlot, MoverTrack, PathEnd, PathLine, PathStyle, Snapshot,
+    TrajectoryPlot,
+};
 use crate::experiment::run::{EpisodeKind, RunLog, TracedEpisode};
-use crate::experiment::spec::Plan;
-use crate::experiment::summary::{training_curve, CurvePoint, Summary, TRAIN_WINDOW};
-use crate::sim::env::Outcome;
+use crate::experiment::spec::{Plan, Snapshots};
+use crate::experiment::summary::{closest_approach, training_curve, CurvePoint, Summary, TRAIN_WINDOW};
+use crate::sim::env::{Body, Outcome};
 use crate::sim::geometry::Shape;
 
 fn band(label: &str, points: &[CurvePoint]) -> Band {
@@ -23,38 +26,28 @@ fn band(label: &str, points: &[CurvePoint]) -> Band {
 }
 
 /// `learning_curve.png` / `.svg`.
-pub fn learning_curve(
-    plan: &Plan,
-    log: &RunLog,
-    summary: &Summary,
-    png: &Path,
-    svg: &Path,
-) -> Result<()> {
+pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
     let level = (plan.bootstrap.level * 100.0).round();
-    let train_collisions = training_curve(plan, log, Outcome::Collision, 3_000_000);
-    let train_goals = training_curve(plan, log, Outcome::Goal, 4_000_000);
+    let train_collisions = training_curve(plan, log, |e| e.outcome == Outcome::Collision, 3_000_000);
+    let train_goals = training_curve(plan, log, |e| e.outcome == Outcome::Goal, 4_000_000);
+    let mut bottom = vec![
+        band("collision (Boltzmann)", &train_collisions),
+        band("reaches target (Boltzmann)", &train_goals),
+    ];
+    if !plan.env.movers.is_empty() {
+        let moving = training_curve(plan, log, |e| e.collided_with == Some(Body::Moving), 5_000_000);
+        bottom.push(band("collision with the moving obstacle", &moving));
+    }
     let spec = LearningCurvePlot {
-        title: format!(
-            "{}: learning over {} seeds (mean, {level:.0} % bootstrap CI)",
-            plan.id, plan.seeds
-        ),
+        title: format!("{}: learning over {} seeds (mean, {level:.0} % bootstrap CI)", plan.id, plan.seeds),
         x_label: "training epoch".into(),
         top_y_label: "fraction of seeds".into(),
         top: vec![
-            band(
-                "greedy evaluation reaches target",
-                &summary.greedy_success_curve,
-            ),
-            band(
-                "greedy evaluation collides",
-                &summary.greedy_collision_curve,
-            ),
+            band("greedy evaluation reaches target", &summary.greedy_success_curve),
+            band("greedy evaluation collides", &summary.greedy_collision_curve),
         ],
         bottom_y_label: format!("training episodes (last {TRAIN_WINDOW})"),
-        bottom: vec![
-            band("collision (Boltzmann)", &train_collisions),
-            band("reaches target (Boltzmann)", &train_goals),
-        ],
+        bottom,
     };
     plot::draw_learning_curve(&spec, png, svg)
 }
@@ -68,12 +61,7 @@ fn end(o: Outcome) -> PathEnd {
 }
 
 fn line(t: &TracedEpisode, label: Option<String>, style: PathStyle) -> PathLine {
-    PathLine {
-        label,
-        points: t.trace.path(),
-        style,
-        end: end(t.stats.outcome),
-    }
+    PathLine { label, points: t.trace.path(), style, end: end(t.stats.outcome) }
 }
 
 /// `trajectory.png` / `.svg`: the layout, seed 0's first training episode (exploring, untrained)
@@ -82,41 +70,30 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
     let env = &plan.env;
     let last = plan.epochs;
     let mut paths = Vec::new();
-    let others = log
-        .seeds
-        .iter()
-        .skip(1)
-        .filter_map(|s| s.trace(EpisodeKind::Eval, last));
-    let reached = others
-        .clone()
-        .filter(|t| t.stats.outcome == Outcome::Goal)
-        .count();
+    let others = log.seeds.iter().skip(1).filter_map(|s| s.trace(EpisodeKind::Eval, last));
+    let reached = others.clone().filter(|t| t.stats.outcome == Outcome::Goal).count();
     let n_others = others.clone().count();
     for (i, t) in others.enumerate() {
-        let label = (i == 0)
-            .then(|| format!("greedy after {last} epochs, seeds 1–{n_others} ({reached} reach)"));
+        let label =
+            (i == 0).then(|| format!("greedy after {last} epochs, seeds 1–{n_others} ({reached} reach)"));
         paths.push(line(t, label, PathStyle::Faint));
     }
+    let mut dynamics = Dynamics::default();
     if let Some(seed0) = log.seeds.first() {
         if let Some(t) = seed0.trace(EpisodeKind::Train, 1) {
             paths.push(line(
                 t,
-                Some(format!(
-                    "seed 0, training epoch 1: {}",
-                    t.stats.outcome.as_str()
-                )),
+                Some(format!("seed 0, training epoch 1: {}", t.stats.outcome.as_str())),
                 PathStyle::Early,
             ));
         }
         if let Some(t) = seed0.trace(EpisodeKind::Eval, last) {
             paths.push(line(
                 t,
-                Some(format!(
-                    "seed 0, greedy after {last} epochs: {}",
-                    t.stats.outcome.as_str()
-                )),
+                Some(format!("seed 0, greedy after {last} epochs: {}", t.stats.outcome.as_str())),
                 PathStyle::Learned,
             ));
+            dynamics = moving_scene(plan, t);
         }
     }
     let spec = TrajectoryPlot {
@@ -128,17 +105,10 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
             .obstacles
             .iter()
             .map(|s| match *s {
-                Shape::Circle { center, radius } => plot::Shape::Circle {
-                    x: center.x,
-                    y: center.y,
-                    r: radius,
-                },
-                Shape::Rect { min, max } => plot::Shape::Rect {
-                    x0: min.x,
-                    y0: min.y,
-                    x1: max.x,
-                    y1: max.y,
-                },
+                Shape::Circle { center, radius } => {
+                    plot::Shape::Circle { x: center.x, y: center.y, r: radius }
+                }
+                Shape::Rect { min, max } => plot::Shape::Rect { x0: min.x, y0: min.y, x1: max.x, y1: max.y },
             })
             .collect(),
         start: (env.start.pos.x, env.start.pos.y),
@@ -147,6 +117,78 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
         goal_radius: env.goal_radius,
         paths,
         robot_radius: env.robot.radius,
+        movers: dynamics.movers,
+        snapshots: dynamics.snapshots,
+        closest: dynamics.closest,
     };
     plot::draw_trajectory(&spec, png, svg)
+}
+
+/// The moving obstacles' part of a trajectory plot.
+#[derive(Default)]
+struct Dynamics {
+    movers: Vec<MoverTrack>,
+    snapshots: Vec<Snapshot>,
+    closest: Option<ClosestApproach>,
+}
+
+/// Snapshots are this far apart around the encounter (s).
+const SNAPSHOT_SPACING: f64 = 2.0;
+
+/// The mover tracks, snapshots and closest approach of one traced episode.
+fn moving_scene(plan: &Plan, t: &TracedEpisode) -> Dynamics {
+    let movers = &plan.env.movers;
+    if movers.is_empty() {
+        return Dynamics::default();
+    }
+    let trace = &t.trace;
+    let tracks = (0..movers.len())
+        .map(|i| MoverTrack {
+            label: Some(format!("moving obstacle (seed 0, phase {:+.2} s)", trace.phases[i])),
+            points: trace.mover_path(i),
+            radius: movers[i].radius,
+        })
+        .collect();
+    let Some((k, gap)) = closest_approach(t, plan.env.robot.radius, movers[0].radius) else {
+        return Dynamics { movers: tracks, ..Dynamics::default() };
+    };
+    // The state at step index `i` (`None` = the start) and its time.
+    let at = |i: Option<usize>| match i {
+        None => (0.0, trace.start.pos, trace.start_movers.clone()),
+        Some(i) => (trace.steps[i].time, trace.steps[i].pose.pos, trace.steps[i].movers.clone()),
+    };
+    let (t_close, robot_c, movers_c) = at(k);
+    let t_end = trace.steps.last().map_or(0.0, |s| s.time);
+    let times: Vec<f64> = match plan.spec.plot.snapshots {
+        Snapshots::Encounter => (-2..=1).map(|j| t_close + f64::from(j) * SNAPSHOT_SPACING).collect(),
+        Snapshots::Arrival => vec![t_close, 0.5 * (t_close + t_end), t_end],
+    };
+    // The recorded step nearest to each time, without repeats.
+    let mut picked: Vec<Option<usize>> = Vec::new();
+    for time in times.into_iter().filter(|&x| (0.0..=t_end).contains(&x)) {
+        let nearest = std::iter::once(None)
+            .chain((0..trace.steps.len()).map(Some))
+            .min_by(|&a, &b| (at(a).0 - time).abs().total_cmp(&(at(b).0 - time).abs()));
+        if let Some(n) = nearest {
+            if !picked.contains(&n) {
+                picked.push(n);
+            }
+        }
+    }
+    let snapshots = picked
+        .into_iter()
+        .map(|i| {
+            let (time, robot, ms) = at(i);
+            Snapshot { time, robot: (robot.x, robot.y), movers: ms.iter().map(|m| (m.x, m.y)).collect() }
+        })
+        .collect();
+    Dynamics {
+        movers: tracks,
+        snapshots,
+        closest: Some(ClosestApproach {
+            robot: (robot_c.x, robot_c.y),
+            mover: (movers_c[0].x, movers_c[0].y),
+            gap: gap.max(0.0),
+        }),
+    }
 }

@@ -37,9 +37,9 @@ pub struct Manifest {
 
 /// FNV-1a 64-bit: a stable, dependency-free fingerprint of the resolved configuration.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes.iter().fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 /// The resolved configuration, as `config.toml` holds it.
@@ -76,20 +76,14 @@ pub fn write_run(
     put("eval.csv", &tables::eval_csv(log)?)?;
     put("summary.json", &json(summary)?)?;
     put("report.md", report::report(summary, command).as_bytes())?;
-    let (lc_png, lc_svg) = (
-        dir.join("learning_curve.png"),
-        dir.join("learning_curve.svg"),
-    );
+    let (lc_png, lc_svg) = (dir.join("learning_curve.png"), dir.join("learning_curve.svg"));
     figures::learning_curve(plan, log, summary, &lc_png, &lc_svg)?;
     let (tr_png, tr_svg) = (dir.join("trajectory.png"), dir.join("trajectory.svg"));
     figures::trajectory(plan, log, &tr_png, &tr_svg)?;
     written.extend([lc_png, lc_svg, tr_png, tr_svg]);
 
-    let mut files: Vec<String> = written
-        .iter()
-        .filter_map(|p| p.file_name())
-        .map(|n| n.to_string_lossy().into_owned())
-        .collect();
+    let mut files: Vec<String> =
+        written.iter().filter_map(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).collect();
     files.push("manifest.json".into());
     let manifest = Manifest {
         crate_name: env!("CARGO_PKG_NAME").into(),

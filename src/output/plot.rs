@@ -4,12 +4,19 @@
 //! SVG, each written atomically through [`crate::output::atomic::write_with`]. Text uses DejaVu
 //! Sans from the `dejavu` crate, registered with plotters under the family name `sans-serif`, so
 //! no system fonts are needed.
+//!
+//! A trajectory map can also show moving obstacles (other robots, drawn as discs) in the manner
+//! of the paper's Fig. 8 and Fig. 9: each mover's path as a purple dash-dot line with an
+//! arrowhead, time-stamped snapshots of the robot and every mover, and the closest approach
+//! between them marked with its distance. Without movers, snapshots or a closest approach the
+//! map is exactly the static one.
 
 use std::f64::consts::PI;
 use std::path::Path;
 use std::sync::OnceLock;
 
 use anyhow::{anyhow, bail, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::element::DashedPathElement;
 use plotters::prelude::*;
@@ -49,6 +56,18 @@ const COLLISION_RED: RGBColor = RGBColor(215, 25, 28);
 const TIMEOUT_GREY: RGBColor = RGBColor(90, 90, 90);
 const GRID_LIGHT: RGBColor = RGBColor(238, 238, 238);
 const GRID_BOLD: RGBColor = RGBColor(215, 215, 215);
+/// Moving obstacles: their tracks, discs and legend samples.
+const MOVER_PURPLE: RGBColor = RGBColor(128, 60, 170);
+/// Opacity of a mover's disc fill in a snapshot.
+const MOVER_FILL_ALPHA: f64 = 0.35;
+/// The thin line joining the robot and a mover of the same snapshot.
+const LINK_GREY: RGBColor = RGBColor(130, 130, 130);
+/// Text of the closest-approach label (a darker shade of the marker line).
+const CLOSEST_TEXT_RED: RGBColor = RGBColor(175, 20, 25);
+/// Text of the snapshot time labels.
+const SNAPSHOT_TEXT: RGBColor = RGBColor(35, 35, 35);
+/// Font size of the in-map labels (snapshot times, closest approach).
+const MAP_LABEL_FONT: f64 = 15.0;
 
 /// One curve with a shaded band: `mean[i]` at `x[i]`, band between `lo[i]` and `hi[i]`.
 ///
@@ -169,8 +188,55 @@ pub struct TrajectoryPlot {
     pub goal_radius: f64,
     /// Paths; drawn Faint first, then Early, then Learned on top.
     pub paths: Vec<PathLine>,
-    /// Robot radius; its outline is drawn at the start and at the end of each Learned path.
+    /// Robot radius; its outline is drawn at the start and at the end of each Learned path, and
+    /// at every snapshot.
     pub robot_radius: f64,
+    /// Paths of moving obstacles over the shown episode.
+    pub movers: Vec<MoverTrack>,
+    /// Time-stamped snapshots of the robot and every mover (index i of `Snapshot::movers` is
+    /// `movers[i]`).
+    pub snapshots: Vec<Snapshot>,
+    /// The closest approach between the robot and a mover, marked with its distance.
+    pub closest: Option<ClosestApproach>,
+}
+
+/// The path of one moving obstacle (a disc), drawn as a purple dash-dot line with an arrowhead
+/// at its last point showing the direction of motion.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MoverTrack {
+    /// Legend text; `None` gives the entry "moving obstacle", an empty label gives no entry.
+    pub label: Option<String>,
+    /// Centre positions in arena coordinates (metres), in time order; non-finite points are
+    /// skipped.
+    pub points: Vec<(f64, f64)>,
+    /// Disc radius, used for the mover's discs in [`Snapshot`]s.
+    pub radius: f64,
+}
+
+/// The robot and every mover at one instant: the robot's disc outline (blue), each mover's disc
+/// (translucent purple) and a time label near the robot.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Snapshot {
+    /// Time in seconds since the episode start, shown as `t=12.5 s` (no label if non-finite).
+    pub time: f64,
+    /// Robot centre.
+    pub robot: (f64, f64),
+    /// Mover centres; entry i belongs to [`TrajectoryPlot::movers`]`[i]` (entries without a
+    /// track, or with a non-finite or non-positive radius, are not drawn).
+    pub movers: Vec<(f64, f64)>,
+}
+
+/// The closest approach between the robot and a mover: a thin red line between the two centres,
+/// labelled with the gap.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClosestApproach {
+    /// Robot centre at the closest approach.
+    pub robot: (f64, f64),
+    /// Mover centre at the closest approach.
+    pub mover: (f64, f64),
+    /// The distance shown in the label (metres, two decimals: `closest: 0.42 m`; no label if
+    /// non-finite).
+    pub gap: f64,
 }
 
 /// Registers DejaVu Sans (regular and bold) as `sans-serif`, once per process.
@@ -206,13 +272,11 @@ fn render_both(fig: &impl Figure, png: &Path, svg: &Path, size: (u32, u32)) -> R
     ensure_font()?;
     atomic::write_with(png, |tmp| {
         let root = BitMapBackend::new(tmp, size).into_drawing_area();
-        fig.render(root)
-            .map_err(|e| anyhow!("drawing {}: {e}", png.display()))
+        fig.render(root).map_err(|e| anyhow!("drawing {}: {e}", png.display()))
     })?;
     atomic::write_with(svg, |tmp| {
         let root = SVGBackend::new(tmp, size).into_drawing_area();
-        fig.render(root)
-            .map_err(|e| anyhow!("drawing {}: {e}", svg.display()))
+        fig.render(root).map_err(|e| anyhow!("drawing {}: {e}", svg.display()))
     })
 }
 
@@ -243,12 +307,7 @@ fn finite(v: f64) -> Option<f64> {
 impl Band {
     /// Runs of finite `(x, mean)` points.
     fn mean_runs(&self) -> Vec<Vec<(f64, f64)>> {
-        finite_runs(
-            self.x
-                .iter()
-                .zip(&self.mean)
-                .map(|(&x, &m)| Some((finite(x)?, finite(m)?))),
-        )
+        finite_runs(self.x.iter().zip(&self.mean).map(|(&x, &m)| Some((finite(x)?, finite(m)?))))
     }
 
     /// Runs of finite `(x, lo, hi)` points.
@@ -264,12 +323,10 @@ impl Band {
 
 /// `(min, max)` of the finite values, or `None` if there are none.
 fn finite_extent(values: impl Iterator<Item = f64>) -> Option<(f64, f64)> {
-    values
-        .filter(|v| v.is_finite())
-        .fold(None, |acc, v| match acc {
-            None => Some((v, v)),
-            Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
-        })
+    values.filter(|v| v.is_finite()).fold(None, |acc, v| match acc {
+        None => Some((v, v)),
+        Some((lo, hi)) => Some((lo.min(v), hi.max(v))),
+    })
 }
 
 /// The shared x range over all bands of both panels.
@@ -287,9 +344,7 @@ fn curve_x_range(plot: &LearningCurvePlot) -> (f64, f64) {
 
 /// A y range covering `0..1` and all data, with a little padding so lines at 0 and 1 stay visible.
 fn curve_y_range(bands: &[Band]) -> (f64, f64) {
-    let values = bands
-        .iter()
-        .flat_map(|b| b.mean.iter().chain(&b.lo).chain(&b.hi).copied());
+    let values = bands.iter().flat_map(|b| b.mean.iter().chain(&b.lo).chain(&b.hi).copied());
     let (lo, hi) = finite_extent(values).unwrap_or((0.0, 1.0));
     let (lo, hi) = (lo.min(0.0), hi.max(1.0));
     let pad = 0.03 * (hi - lo);
@@ -368,10 +423,7 @@ fn draw_panel<DB: DrawingBackend>(
                 .chain(run.iter().rev().map(|&(x, lo, _)| (x, lo)))
                 .collect();
             chart
-                .draw_series(std::iter::once(Polygon::new(
-                    outline,
-                    colour.mix(0.22).filled(),
-                )))
+                .draw_series(std::iter::once(Polygon::new(outline, colour.mix(0.22).filled())))
                 .map_err(e)?;
         }
         let mut labelled = false;
@@ -437,13 +489,7 @@ fn render_curve<DB: DrawingBackend>(
     let (top, bottom) = body.split_vertically((h as f64 * 0.55).round() as u32);
     let x_range = curve_x_range(plot);
     draw_panel(&top, x_range, "", &plot.top_y_label, &plot.top)?;
-    draw_panel(
-        &bottom,
-        x_range,
-        &plot.x_label,
-        &plot.bottom_y_label,
-        &plot.bottom,
-    )?;
+    draw_panel(&bottom, x_range, &plot.x_label, &plot.bottom_y_label, &plot.bottom)?;
     root.present().map_err(e)
 }
 
@@ -479,6 +525,9 @@ enum Glyph {
     Obstacle,
     Collision,
     Timeout,
+    Mover,
+    Snapshot,
+    Closest,
 }
 
 struct LegendItem {
@@ -518,6 +567,19 @@ fn legend_entries(plot: &TrajectoryPlot) -> Vec<(Glyph, String)> {
     if !plot.obstacles.is_empty() {
         push(Glyph::Obstacle, "obstacle");
     }
+    for (m, _) in drawn_movers(plot) {
+        match m.label.as_deref() {
+            None => push(Glyph::Mover, "moving obstacle"),
+            Some("") => {}
+            Some(label) => push(Glyph::Mover, label),
+        }
+    }
+    if plot.snapshots.iter().any(|s| snapshot_drawn(plot, s)) {
+        push(Glyph::Snapshot, "snapshot (robot / obstacle)");
+    }
+    if drawn_closest(plot).is_some() {
+        push(Glyph::Closest, "closest approach");
+    }
     let ends: Vec<PathEnd> = [PathStyle::Learned, PathStyle::Early, PathStyle::Faint]
         .into_iter()
         .flat_map(|style| drawn_paths(plot, style).map(|(_, p, _)| p.end))
@@ -546,16 +608,58 @@ fn drawn_paths(
         .map(|(i, (p, pts))| (i, p, pts))
 }
 
+/// The mover tracks with at least one finite point, with their finite points.
+fn drawn_movers(plot: &TrajectoryPlot) -> impl Iterator<Item = (&MoverTrack, Vec<(f64, f64)>)> {
+    plot.movers.iter().map(|m| (m, finite_points(&m.points))).filter(|(_, pts)| !pts.is_empty())
+}
+
+/// Whether the robot radius is usable for drawing discs.
+fn robot_radius_ok(plot: &TrajectoryPlot) -> bool {
+    plot.robot_radius.is_finite() && plot.robot_radius > 0.0
+}
+
+/// The finite point `p`, if it is one.
+fn finite_point(p: (f64, f64)) -> Option<(f64, f64)> {
+    (p.0.is_finite() && p.1.is_finite()).then_some(p)
+}
+
+/// The movers of snapshot `s` that are drawn: `(centre, radius)` of each entry that has a track
+/// with a valid radius and a finite centre.
+fn snapshot_movers<'a>(
+    plot: &'a TrajectoryPlot,
+    s: &'a Snapshot,
+) -> impl Iterator<Item = ((f64, f64), f64)> + 'a {
+    s.movers
+        .iter()
+        .zip(&plot.movers)
+        .filter(|(_, m)| m.radius.is_finite() && m.radius > 0.0)
+        .filter_map(|(&c, m)| Some((finite_point(c)?, m.radius)))
+}
+
+/// The robot centre of snapshot `s` if it is finite (drawn as a disc outline, or as a dot when
+/// the robot radius is unusable).
+fn snapshot_robot(s: &Snapshot) -> Option<(f64, f64)> {
+    finite_point(s.robot)
+}
+
+/// Whether snapshot `s` draws anything.
+fn snapshot_drawn(plot: &TrajectoryPlot, s: &Snapshot) -> bool {
+    snapshot_robot(s).is_some() || snapshot_movers(plot, s).next().is_some()
+}
+
+/// The closest approach's `(robot, mover)` centres if both are finite.
+fn drawn_closest(plot: &TrajectoryPlot) -> Option<((f64, f64), (f64, f64))> {
+    let c = plot.closest.as_ref()?;
+    Some((finite_point(c.robot)?, finite_point(c.mover)?))
+}
+
 fn map_layout(plot: &TrajectoryPlot) -> Result<MapLayout> {
     let (w, h) = (plot.width, plot.height);
     if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
         bail!("trajectory plot: invalid arena size {w} x {h}");
     }
     let scale = MAP_PX / w.max(h);
-    let plot_px = (
-        ((w * scale).round() as u32).max(40),
-        ((h * scale).round() as u32).max(40),
-    );
+    let plot_px = (((w * scale).round() as u32).max(40), ((h * scale).round() as u32).max(40));
     let (margin_left, margin_right, margin_top) = (12, 30, 6);
     let (y_label_area, x_label_area, title_h) = (72, 58, 52);
     let width = margin_left + y_label_area + plot_px.0 + margin_right;
@@ -567,9 +671,7 @@ fn map_layout(plot: &TrajectoryPlot) -> Result<MapLayout> {
     let mut row = LegendRow { items: Vec::new() };
     let mut x = 0;
     for (glyph, text) in legend_entries(plot) {
-        let (tw, _) = f
-            .box_size(&text)
-            .map_err(|e| anyhow!("measuring legend text {text:?}: {e}"))?;
+        let (tw, _) = f.box_size(&text).map_err(|e| anyhow!("measuring legend text {text:?}: {e}"))?;
         let item_w = LEGEND_SAMPLE_W + 8 + tw as i32;
         if !row.items.is_empty() && x + item_w > avail {
             rows.push(std::mem::replace(&mut row, LegendRow { items: Vec::new() }));
@@ -593,11 +695,7 @@ fn map_layout(plot: &TrajectoryPlot) -> Result<MapLayout> {
         }
     }
     let legend_row_h = 26;
-    let legend_h = if rows.is_empty() {
-        6
-    } else {
-        rows.len() as u32 * legend_row_h + 14
-    };
+    let legend_h = if rows.is_empty() { 6 } else { rows.len() as u32 * legend_row_h + 14 };
     let height = title_h + margin_top + plot_px.1 + x_label_area + legend_h;
     Ok(MapLayout {
         size: (width, height),
@@ -639,11 +737,7 @@ fn path_shape_style(style: PathStyle, variant: usize) -> ShapeStyle {
 }
 
 fn finite_points(points: &[(f64, f64)]) -> Vec<(f64, f64)> {
-    points
-        .iter()
-        .copied()
-        .filter(|p| p.0.is_finite() && p.1.is_finite())
-        .collect()
+    points.iter().copied().filter(|p| p.0.is_finite() && p.1.is_finite()).collect()
 }
 
 /// A trajectory plot together with its precomputed pixel layout.
@@ -670,9 +764,7 @@ fn render_map<DB: DrawingBackend>(
     title_area
         .draw_text(
             &plot.title,
-            &bold_font(22.0)
-                .into_text_style(&title_area)
-                .pos(Pos::new(HPos::Center, VPos::Center)),
+            &bold_font(22.0).into_text_style(&title_area).pos(Pos::new(HPos::Center, VPos::Center)),
             (tw as i32 / 2, layout.title_h as i32 / 2 + 4),
         )
         .map_err(e)?;
@@ -680,6 +772,7 @@ fn render_map<DB: DrawingBackend>(
     let (chart_area, legend_area) = rest.split_vertically(chart_h);
 
     let (w, h) = (plot.width, plot.height);
+    let px_per_m = f64::from(layout.plot_px.0) / w;
     let mut chart = ChartBuilder::on(&chart_area)
         .margin_left(layout.margin_left)
         .margin_right(layout.margin_right)
@@ -713,10 +806,7 @@ fn render_map<DB: DrawingBackend>(
                 if [x, y, r].iter().all(|v| v.is_finite()) && r > 0.0 {
                     let pts = circle_points(x, y, r);
                     chart
-                        .draw_series(std::iter::once(Polygon::new(
-                            pts.clone(),
-                            OBSTACLE_GREY.filled(),
-                        )))
+                        .draw_series(std::iter::once(Polygon::new(pts.clone(), OBSTACLE_GREY.filled())))
                         .map_err(e)?;
                     chart
                         .draw_series(std::iter::once(PathElement::new(
@@ -741,10 +831,7 @@ fn render_map<DB: DrawingBackend>(
 
     // Arena walls.
     chart
-        .draw_series(std::iter::once(Rectangle::new(
-            [(0.0, 0.0), (w, h)],
-            BLACK.stroke_width(3),
-        )))
+        .draw_series(std::iter::once(Rectangle::new([(0.0, 0.0), (w, h)], BLACK.stroke_width(3))))
         .map_err(e)?;
 
     // Goal region.
@@ -753,25 +840,13 @@ fn render_map<DB: DrawingBackend>(
         if plot.goal_radius.is_finite() && plot.goal_radius > 0.0 {
             let pts = circle_points(gx, gy, plot.goal_radius);
             chart
-                .draw_series(std::iter::once(Polygon::new(
-                    pts.clone(),
-                    GOAL_GREEN.mix(0.3).filled(),
-                )))
+                .draw_series(std::iter::once(Polygon::new(pts.clone(), GOAL_GREEN.mix(0.3).filled())))
                 .map_err(e)?;
             chart
-                .draw_series(std::iter::once(PathElement::new(
-                    pts,
-                    GOAL_GREEN.stroke_width(2),
-                )))
+                .draw_series(std::iter::once(PathElement::new(pts, GOAL_GREEN.stroke_width(2))))
                 .map_err(e)?;
         }
-        chart
-            .draw_series(std::iter::once(Circle::new(
-                (gx, gy),
-                3,
-                GOAL_GREEN.filled(),
-            )))
-            .map_err(e)?;
+        chart.draw_series(std::iter::once(Circle::new((gx, gy), 3, GOAL_GREEN.filled()))).map_err(e)?;
     }
 
     // Start marker: robot outline, heading arrow and a black triangle tip.
@@ -787,40 +862,24 @@ fn render_map<DB: DrawingBackend>(
                 )))
                 .map_err(e)?;
         }
-        let heading = if plot.start_heading.is_finite() {
-            plot.start_heading
-        } else {
-            0.0
-        };
+        let heading = if plot.start_heading.is_finite() { plot.start_heading } else { 0.0 };
         let size = w.max(h);
-        let len = (0.07 * size).max(if robot_ok {
-            2.5 * plot.robot_radius
-        } else {
-            0.0
-        });
+        let len = (0.07 * size).max(if robot_ok { 2.5 * plot.robot_radius } else { 0.0 });
         let head = 0.022 * size;
         let (c, s) = (heading.cos(), heading.sin());
         let tip = (sx + len * c, sy + len * s);
         let base = (tip.0 - head * c, tip.1 - head * s);
         let half = 0.5 * head;
-        let tri = vec![
-            tip,
-            (base.0 - half * s, base.1 + half * c),
-            (base.0 + half * s, base.1 - half * c),
-        ];
+        let tri = vec![tip, (base.0 - half * s, base.1 + half * c), (base.0 + half * s, base.1 - half * c)];
         chart
-            .draw_series(std::iter::once(PathElement::new(
-                vec![(sx, sy), base],
-                BLACK.stroke_width(2),
-            )))
+            .draw_series(std::iter::once(PathElement::new(vec![(sx, sy), base], BLACK.stroke_width(2))))
             .map_err(e)?;
-        chart
-            .draw_series(std::iter::once(Polygon::new(tri, BLACK.filled())))
-            .map_err(e)?;
-        chart
-            .draw_series(std::iter::once(Circle::new((sx, sy), 4, BLACK.filled())))
-            .map_err(e)?;
+        chart.draw_series(std::iter::once(Polygon::new(tri, BLACK.filled()))).map_err(e)?;
+        chart.draw_series(std::iter::once(Circle::new((sx, sy), 4, BLACK.filled()))).map_err(e)?;
     }
+
+    // Moving obstacles' tracks, under the robot paths.
+    draw_mover_tracks(&mut chart, plot, px_per_m)?;
 
     // Paths: Faint first, then Early, then Learned on top.
     for style in [PathStyle::Faint, PathStyle::Early, PathStyle::Learned] {
@@ -828,12 +887,8 @@ fn render_map<DB: DrawingBackend>(
             let Some(&last) = pts.last() else { continue };
             let ss = path_shape_style(style, variant);
             match style {
-                PathStyle::Early => chart
-                    .draw_series(DashedLineSeries::new(pts, 9, 5, ss))
-                    .map(|_| ()),
-                _ => chart
-                    .draw_series(std::iter::once(PathElement::new(pts, ss)))
-                    .map(|_| ()),
+                PathStyle::Early => chart.draw_series(DashedLineSeries::new(pts, 9, 5, ss)).map(|_| ()),
+                _ => chart.draw_series(std::iter::once(PathElement::new(pts, ss))).map(|_| ()),
             }
             .map_err(e)?;
             match path.end {
@@ -841,11 +896,7 @@ fn render_map<DB: DrawingBackend>(
                 PathEnd::Collision => {
                     let size = if style == PathStyle::Faint { 5 } else { 7 };
                     chart
-                        .draw_series(std::iter::once(Cross::new(
-                            last,
-                            size,
-                            COLLISION_RED.stroke_width(2),
-                        )))
+                        .draw_series(std::iter::once(Cross::new(last, size, COLLISION_RED.stroke_width(2))))
                         .map_err(e)?;
                 }
                 PathEnd::Timeout => {
@@ -869,22 +920,487 @@ fn render_map<DB: DrawingBackend>(
         }
     }
 
+    // Snapshots, the closest approach and their labels, on top of the paths.
+    draw_dynamic_overlay(&mut chart, plot, px_per_m)?;
+
     // Legend strip under the map.
-    let text_style = font(LEGEND_FONT)
-        .into_text_style(&legend_area)
-        .pos(Pos::new(HPos::Left, VPos::Center));
+    let text_style = font(LEGEND_FONT).into_text_style(&legend_area).pos(Pos::new(HPos::Left, VPos::Center));
     let x0 = layout.margin_left as i32;
     for (r, row) in layout.legend.iter().enumerate() {
         let y = 4 + (r as u32 * layout.legend_row_h + layout.legend_row_h / 2) as i32;
         for item in &row.items {
             let x = x0 + item.x;
             draw_legend_glyph(&legend_area, item.glyph, x, y).map_err(e)?;
-            legend_area
-                .draw_text(&item.text, &text_style, (x + LEGEND_SAMPLE_W + 8, y))
-                .map_err(e)?;
+            legend_area.draw_text(&item.text, &text_style, (x + LEGEND_SAMPLE_W + 8, y)).map_err(e)?;
         }
     }
     root.present().map_err(e)
+}
+
+/// The chart of the trajectory map (metres on both axes).
+type MapChart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// Dash length of a mover track's dash-dot line, in pixels.
+const MOVER_DASH: i32 = 10;
+/// Gap between two dashes of a mover track (a dot sits in its middle), in pixels.
+const MOVER_GAP: i32 = 8;
+/// Length of a mover track's arrowhead, in pixels.
+const MOVER_HEAD_PX: f64 = 14.0;
+
+/// Unit direction of motion at the end of `pts`: from the last point back to the most recent
+/// point at least `min_len` away (or the farthest earlier one), `None` if all points coincide.
+fn end_direction(pts: &[(f64, f64)], min_len: f64) -> Option<(f64, f64)> {
+    let (&last, earlier) = pts.split_last()?;
+    let dist = |p: &(f64, f64)| (last.0 - p.0).hypot(last.1 - p.1);
+    let from = earlier
+        .iter()
+        .rev()
+        .find(|p| dist(p) >= min_len)
+        .or_else(|| earlier.iter().max_by(|a, b| dist(a).total_cmp(&dist(b))))?;
+    let d = dist(from);
+    (d > 0.0).then(|| ((last.0 - from.0) / d, (last.1 - from.1) / d))
+}
+
+/// A filled arrowhead triangle with its tip at `tip`, pointing along the unit vector `dir`.
+fn arrowhead(tip: (f64, f64), dir: (f64, f64), len: f64) -> Vec<(f64, f64)> {
+    let (c, s) = dir;
+    let base = (tip.0 - len * c, tip.1 - len * s);
+    let half = 0.42 * len;
+    vec![tip, (base.0 - half * s, base.1 + half * c), (base.0 + half * s, base.1 - half * c)]
+}
+
+/// Draws every mover's track: a purple dash-dot line with an arrowhead at its last point (a lone
+/// point is a dot).
+fn draw_mover_tracks<DB: DrawingBackend>(
+    chart: &mut MapChart<'_, DB>,
+    plot: &TrajectoryPlot,
+    px_per_m: f64,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let head = MOVER_HEAD_PX / px_per_m;
+    for (_, pts) in drawn_movers(plot) {
+        let Some(&last) = pts.last() else { continue };
+        if pts.len() >= 2 {
+            chart
+                .draw_series(DashedLineSeries::new(
+                    pts.clone(),
+                    MOVER_DASH,
+                    MOVER_GAP,
+                    MOVER_PURPLE.stroke_width(2),
+                ))
+                .map_err(e)?;
+            chart
+                .draw_series(DottedLineSeries::new(
+                    pts.clone(),
+                    MOVER_DASH + MOVER_GAP / 2,
+                    MOVER_DASH + MOVER_GAP,
+                    |c| Circle::new(c, 1, MOVER_PURPLE.filled()),
+                ))
+                .map_err(e)?;
+        }
+        match end_direction(&pts, 0.5 * head) {
+            Some(dir) => chart
+                .draw_series(std::iter::once(Polygon::new(arrowhead(last, dir, head), MOVER_PURPLE.filled())))
+                .map(|_| ()),
+            None => {
+                chart.draw_series(std::iter::once(Circle::new(last, 4, MOVER_PURPLE.filled()))).map(|_| ())
+            }
+        }
+        .map_err(e)?;
+    }
+    Ok(())
+}
+
+/// An axis-aligned box in backend pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct PxBox {
+    x0: f64,
+    y0: f64,
+    x1: f64,
+    y1: f64,
+}
+
+impl PxBox {
+    /// The box with centre `c` and half extents `half`.
+    fn centred(c: (f64, f64), half: (f64, f64)) -> Self {
+        Self { x0: c.0 - half.0, y0: c.1 - half.1, x1: c.0 + half.0, y1: c.1 + half.1 }
+    }
+
+    fn area(&self) -> f64 {
+        (self.x1 - self.x0).max(0.0) * (self.y1 - self.y0).max(0.0)
+    }
+
+    /// Area shared with `other`.
+    fn overlap(&self, other: &Self) -> f64 {
+        let w = self.x1.min(other.x1) - self.x0.max(other.x0);
+        let h = self.y1.min(other.y1) - self.y0.max(other.y0);
+        w.max(0.0) * h.max(0.0)
+    }
+
+    fn contains(&self, p: (f64, f64)) -> bool {
+        (self.x0..=self.x1).contains(&p.0) && (self.y0..=self.y1).contains(&p.1)
+    }
+}
+
+/// A filled region in-map labels should avoid, in backend pixels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Blob {
+    /// A disc with centre `c` and radius `r`.
+    Disc { c: (f64, f64), r: f64 },
+    /// A box.
+    Box(PxBox),
+}
+
+impl Blob {
+    /// Area of the blob inside `b` (for discs estimated on a 2-pixel grid).
+    fn overlap(&self, b: &PxBox) -> f64 {
+        const STEP: f64 = 2.0;
+        match *self {
+            Blob::Box(p) => p.overlap(b),
+            Blob::Disc { c, r } => {
+                let clip = PxBox {
+                    x0: b.x0.max(c.0 - r),
+                    y0: b.y0.max(c.1 - r),
+                    x1: b.x1.min(c.0 + r),
+                    y1: b.y1.min(c.1 + r),
+                };
+                if clip.area() <= 0.0 {
+                    return 0.0;
+                }
+                let (nx, ny) = (
+                    ((clip.x1 - clip.x0) / STEP).ceil() as usize,
+                    ((clip.y1 - clip.y0) / STEP).ceil() as usize,
+                );
+                let inside = (0..nx)
+                    .flat_map(|i| (0..ny).map(move |j| (i, j)))
+                    .filter(|&(i, j)| {
+                        let x = clip.x0 + (i as f64 + 0.5) * STEP;
+                        let y = clip.y0 + (j as f64 + 0.5) * STEP;
+                        (x - c.0).hypot(y - c.1) <= r
+                    })
+                    .count();
+                inside as f64 * STEP * STEP
+            }
+        }
+    }
+}
+
+/// What in-map labels should avoid, in backend pixels, and the labels placed so far.
+struct LabelScene {
+    /// The plotting area; label area outside it is penalised.
+    bounds: PxBox,
+    /// Discs and obstacles.
+    blobs: Vec<Blob>,
+    /// Points along lines (paths, tracks), at most a few pixels apart.
+    points: Vec<(f64, f64)>,
+    /// Boxes of the labels placed so far.
+    placed: Vec<PxBox>,
+}
+
+impl LabelScene {
+    /// How badly a label box at `b` would cover things (0 = nothing).
+    fn cost(&self, b: &PxBox) -> f64 {
+        let labels: f64 = self.placed.iter().map(|p| p.overlap(b)).sum();
+        let blobs: f64 = self.blobs.iter().map(|p| p.overlap(b)).sum();
+        let points = self.points.iter().filter(|&&p| b.contains(p)).count() as f64;
+        let outside = b.area() - b.overlap(&self.bounds);
+        10.0 * labels + 3.0 * blobs + 30.0 * points + 50.0 * outside
+    }
+
+    /// Picks the cheapest box centre among `candidates` (earlier ones win near-ties), records
+    /// the box as placed and returns its centre.
+    fn place(&mut self, candidates: &[(f64, f64)], half: (f64, f64)) -> (f64, f64) {
+        let mut best: Option<(f64, (f64, f64))> = None;
+        for (rank, &c) in candidates.iter().enumerate() {
+            let cost = self.cost(&PxBox::centred(c, half)) + rank as f64;
+            if best.is_none_or(|(b, _)| cost < b) {
+                best = Some((cost, c));
+            }
+        }
+        let centre = best.map_or(candidates.first().copied().unwrap_or_default(), |b| b.1);
+        self.placed.push(PxBox::centred(centre, half));
+        centre
+    }
+}
+
+/// Backend pixel position of a data point, as floats.
+fn px<DB: DrawingBackend>(chart: &MapChart<'_, DB>, p: (f64, f64)) -> (f64, f64) {
+    let (x, y) = chart.backend_coord(&p);
+    (f64::from(x), f64::from(y))
+}
+
+/// Appends the pixel polyline through `pts` to `out`, subdivided so points are at most 4 px
+/// apart.
+fn push_dense_line(out: &mut Vec<(f64, f64)>, pts: &[(f64, f64)]) {
+    const STEP: f64 = 4.0;
+    if let Some(&first) = pts.first() {
+        out.push(first);
+    }
+    for w in pts.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let n = ((b.0 - a.0).hypot(b.1 - a.1) / STEP).ceil().clamp(1.0, 10_000.0) as usize;
+        out.extend((1..=n).map(|k| {
+            let t = k as f64 / n as f64;
+            (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))
+        }));
+    }
+}
+
+/// Everything labels should keep clear of: discs of snapshots, goal, start and closest approach,
+/// static obstacles, and the lines of robot paths, mover tracks and the closest approach.
+fn label_scene<DB: DrawingBackend>(chart: &MapChart<'_, DB>, plot: &TrajectoryPlot) -> LabelScene {
+    let (xr, yr) = chart.plotting_area().get_pixel_range();
+    let bounds = PxBox {
+        x0: f64::from(xr.start),
+        y0: f64::from(yr.start),
+        x1: f64::from(xr.end),
+        y1: f64::from(yr.end),
+    };
+    let px_per_m = (bounds.x1 - bounds.x0) / plot.width;
+    let disc = |c: (f64, f64), r: f64| Blob::Disc { c: px(chart, c), r: r * px_per_m };
+    let robot_r = if robot_radius_ok(plot) { plot.robot_radius } else { 0.05 };
+    let mut blobs = Vec::new();
+    for s in &plot.snapshots {
+        if let Some(r) = snapshot_robot(s) {
+            blobs.push(disc(r, robot_r));
+        }
+        blobs.extend(snapshot_movers(plot, s).map(|(c, r)| disc(c, r)));
+    }
+    if let Some((a, b)) = drawn_closest(plot) {
+        for p in [a, b] {
+            blobs.push(Blob::Disc { c: px(chart, p), r: 5.0 });
+        }
+    }
+    if let Some(t) = finite_point(plot.target) {
+        blobs.push(disc(t, plot.goal_radius.max(0.0)));
+    }
+    if let Some(s) = finite_point(plot.start) {
+        blobs.push(disc(s, robot_r));
+    }
+    for shape in &plot.obstacles {
+        match *shape {
+            Shape::Circle { x, y, r } if [x, y, r].iter().all(|v| v.is_finite()) => {
+                blobs.push(disc((x, y), r.max(0.0)));
+            }
+            Shape::Rect { x0, y0, x1, y1 } if [x0, y0, x1, y1].iter().all(|v| v.is_finite()) => {
+                let (a, b) = (px(chart, (x0, y0)), px(chart, (x1, y1)));
+                blobs.push(Blob::Box(PxBox {
+                    x0: a.0.min(b.0),
+                    y0: a.1.min(b.1),
+                    x1: a.0.max(b.0),
+                    y1: a.1.max(b.1),
+                }));
+            }
+            _ => {}
+        }
+    }
+    let mut points = Vec::new();
+    for style in [PathStyle::Early, PathStyle::Learned] {
+        for (_, _, pts) in drawn_paths(plot, style) {
+            let line: Vec<(f64, f64)> = pts.iter().map(|&p| px(chart, p)).collect();
+            push_dense_line(&mut points, &line);
+        }
+    }
+    for (_, pts) in drawn_movers(plot) {
+        let line: Vec<(f64, f64)> = pts.iter().map(|&p| px(chart, p)).collect();
+        push_dense_line(&mut points, &line);
+    }
+    if let Some((a, b)) = drawn_closest(plot) {
+        push_dense_line(&mut points, &[px(chart, a), px(chart, b)]);
+    }
+    LabelScene { bounds, blobs, points, placed: Vec::new() }
+}
+
+/// A text label to draw at a pixel offset from a data point, on a translucent white box.
+struct MapLabel {
+    anchor: (f64, f64),
+    /// Centre of the text relative to the anchor, in pixels.
+    offset: (i32, i32),
+    text: String,
+    colour: RGBColor,
+    /// Half extents of the text's box including its padding, in pixels.
+    half: (i32, i32),
+}
+
+/// Padding around an in-map label's text, in pixels.
+const LABEL_PAD: (i32, i32) = (3, 2);
+
+/// Half extents (with padding) of the box around `text` in the in-map label font.
+fn label_half(text: &str) -> Result<(i32, i32), String> {
+    let (w, h) = font(MAP_LABEL_FONT).box_size(text).map_err(|e| format!("measuring label {text:?}: {e}"))?;
+    Ok(((w as i32 + 1) / 2 + LABEL_PAD.0, (h as i32 + 1) / 2 + LABEL_PAD.1))
+}
+
+/// Places the in-map labels where they cover the least: the closest approach's first (beside
+/// the line's midpoint), then the snapshot times (alternately preferring above and below the
+/// robot disc).
+fn place_map_labels<DB: DrawingBackend>(
+    chart: &MapChart<'_, DB>,
+    plot: &TrajectoryPlot,
+    px_per_m: f64,
+) -> Result<Vec<MapLabel>, String> {
+    let robot_r = if robot_radius_ok(plot) { plot.robot_radius } else { 0.0 };
+    let mut labels = Vec::new();
+    if plot.closest.is_none() && plot.snapshots.is_empty() {
+        return Ok(labels);
+    }
+    let mut scene = label_scene(chart, plot);
+    // Clearance between a label's box and what it labels, in pixels.
+    let gap = 5.0;
+    if let (Some((a, b)), Some(c)) = (drawn_closest(plot), plot.closest.as_ref()) {
+        if c.gap.is_finite() {
+            let text = format!("closest: {:.2} m", c.gap);
+            let half = label_half(&text)?;
+            let (pa, pb) = (px(chart, a), px(chart, b));
+            let mid = (0.5 * (pa.0 + pb.0), 0.5 * (pa.1 + pb.1));
+            let (dx, dy) = (pb.0 - pa.0, pb.1 - pa.1);
+            let len = dx.hypot(dy);
+            let (nx, ny) = if len > 0.0 { (-dy / len, dx / len) } else { (0.0, -1.0) };
+            let (hx, hy) = (f64::from(half.0), f64::from(half.1));
+            let reach = gap + nx.abs() * hx + ny.abs() * hy;
+            // Beside the midpoint on either side, else shifted along the line or further out.
+            let mut candidates = Vec::new();
+            for (along, out) in [(0.0, 0.0), (0.3, 0.0), (-0.3, 0.0), (0.0, 12.0), (0.3, 12.0)] {
+                let c = (mid.0 + along * dx, mid.1 + along * dy);
+                for side in [1.0, -1.0] {
+                    let d = side * (reach + out);
+                    candidates.push((c.0 + d * nx, c.1 + d * ny));
+                }
+            }
+            let centre = scene.place(&candidates, (hx, hy));
+            labels.push(MapLabel {
+                anchor: a,
+                offset: ((centre.0 - pa.0).round() as i32, (centre.1 - pa.1).round() as i32),
+                text,
+                colour: CLOSEST_TEXT_RED,
+                half,
+            });
+        }
+    }
+    let r_px = robot_r * px_per_m;
+    let timed = plot.snapshots.iter().filter_map(|s| Some((snapshot_robot(s)?, finite(s.time)?)));
+    for (i, (r, time)) in timed.enumerate() {
+        let text = format!("t={} s", format_tick(time));
+        let half = label_half(&text)?;
+        let (hx, hy) = (f64::from(half.0), f64::from(half.1));
+        let c = px(chart, r);
+        let (ax, ay) = (r_px + gap + hx, r_px + gap + hy);
+        let (dx, dy) = (0.72 * r_px + gap + hx, 0.72 * r_px + gap + hy);
+        let above = (c.0, c.1 - ay);
+        let below = (c.0, c.1 + ay);
+        let (first, second) = if i % 2 == 0 { (above, below) } else { (below, above) };
+        let candidates = [
+            first,
+            second,
+            (c.0 + ax, c.1),
+            (c.0 - ax, c.1),
+            (c.0 + dx, c.1 - dy),
+            (c.0 + dx, c.1 + dy),
+            (c.0 - dx, c.1 - dy),
+            (c.0 - dx, c.1 + dy),
+        ];
+        let centre = scene.place(&candidates, (hx, hy));
+        labels.push(MapLabel {
+            anchor: r,
+            offset: ((centre.0 - c.0).round() as i32, (centre.1 - c.1).round() as i32),
+            text,
+            colour: SNAPSHOT_TEXT,
+            half,
+        });
+    }
+    Ok(labels)
+}
+
+/// Draws the snapshots (link lines, mover discs, robot outlines), the closest approach and the
+/// labels of both. A label's translucent white box goes under the discs and markers (it only
+/// hides lines and grid behind the text); its text goes on top of everything.
+fn draw_dynamic_overlay<DB: DrawingBackend>(
+    chart: &mut MapChart<'_, DB>,
+    plot: &TrajectoryPlot,
+    px_per_m: f64,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let robot_ok = robot_radius_ok(plot);
+    let robot_r = if robot_ok { plot.robot_radius } else { 0.0 };
+    let labels = place_map_labels(chart, plot, px_per_m)?;
+
+    // Thin grey links between the robot and each mover of a snapshot, edge to edge.
+    for s in &plot.snapshots {
+        let Some(r) = snapshot_robot(s) else { continue };
+        for (m, mr) in snapshot_movers(plot, s) {
+            let (dx, dy) = (m.0 - r.0, m.1 - r.1);
+            let d = dx.hypot(dy);
+            if d <= robot_r + mr + 2.0 / px_per_m {
+                continue;
+            }
+            let (ux, uy) = (dx / d, dy / d);
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    vec![(r.0 + robot_r * ux, r.1 + robot_r * uy), (m.0 - mr * ux, m.1 - mr * uy)],
+                    LINK_GREY.stroke_width(1),
+                )))
+                .map_err(e)?;
+        }
+    }
+    // Label boxes.
+    for label in &labels {
+        let (ox, oy) = label.offset;
+        let (hx, hy) = label.half;
+        chart
+            .draw_series(std::iter::once(
+                EmptyElement::at(label.anchor)
+                    + Rectangle::new([(ox - hx, oy - hy), (ox + hx, oy + hy)], WHITE.mix(0.82).filled()),
+            ))
+            .map_err(e)?;
+    }
+    // Mover discs, then robot outlines on top.
+    for s in &plot.snapshots {
+        for (m, mr) in snapshot_movers(plot, s) {
+            let pts = circle_points(m.0, m.1, mr);
+            chart
+                .draw_series(std::iter::once(Polygon::new(
+                    pts.clone(),
+                    MOVER_PURPLE.mix(MOVER_FILL_ALPHA).filled(),
+                )))
+                .map_err(e)?;
+            chart
+                .draw_series(std::iter::once(PathElement::new(pts, MOVER_PURPLE.stroke_width(2))))
+                .map_err(e)?;
+        }
+    }
+    for s in &plot.snapshots {
+        let Some(r) = snapshot_robot(s) else { continue };
+        if robot_ok {
+            chart
+                .draw_series(std::iter::once(PathElement::new(
+                    circle_points(r.0, r.1, robot_r),
+                    LEARNED_BLUE.stroke_width(2),
+                )))
+                .map_err(e)?;
+        } else {
+            chart.draw_series(std::iter::once(Circle::new(r, 3, LEARNED_BLUE.filled()))).map_err(e)?;
+        }
+    }
+
+    // Closest approach: a thin red line between the centres, with dots at both ends.
+    if let Some((a, b)) = drawn_closest(plot) {
+        chart
+            .draw_series(std::iter::once(PathElement::new(vec![a, b], COLLISION_RED.stroke_width(2))))
+            .map_err(e)?;
+        chart.draw_series([a, b].map(|p| Circle::new(p, 3, COLLISION_RED.filled()))).map_err(e)?;
+    }
+
+    // Label texts.
+    for label in labels {
+        let (ox, oy) = label.offset;
+        let style = font(MAP_LABEL_FONT).color(&label.colour).pos(Pos::new(HPos::Center, VPos::Center));
+        chart
+            .draw_series(std::iter::once(
+                EmptyElement::at(label.anchor) + Text::new(label.text, (ox, oy), style),
+            ))
+            .map_err(e)?;
+    }
+    Ok(())
 }
 
 /// Draws the sample of one legend entry, `LEGEND_SAMPLE_W` pixels wide, centred on row `y`.
@@ -925,15 +1441,36 @@ fn draw_legend_glyph<DB: DrawingBackend>(
             area.draw(&Circle::new((mid, y), 8, GOAL_GREEN.mix(0.3).filled()))?;
             area.draw(&Circle::new((mid, y), 8, GOAL_GREEN.stroke_width(2)))
         }
-        Glyph::Obstacle => area.draw(&Rectangle::new(
-            [(mid - 9, y - 7), (mid + 9, y + 7)],
-            OBSTACLE_GREY.filled(),
-        )),
+        Glyph::Obstacle => {
+            area.draw(&Rectangle::new([(mid - 9, y - 7), (mid + 9, y + 7)], OBSTACLE_GREY.filled()))
+        }
         Glyph::Collision => area.draw(&Cross::new((mid, y), 7, COLLISION_RED.stroke_width(2))),
-        Glyph::Timeout => area.draw(&Rectangle::new(
-            [(mid - 4, y - 4), (mid + 4, y + 4)],
-            TIMEOUT_GREY.filled(),
-        )),
+        Glyph::Timeout => {
+            area.draw(&Rectangle::new([(mid - 4, y - 4), (mid + 4, y + 4)], TIMEOUT_GREY.filled()))
+        }
+        Glyph::Mover => {
+            let end = x + LEGEND_SAMPLE_W;
+            for (a, b) in [(x, x + 8), (x + 16, x + 24)] {
+                area.draw(&PathElement::new(vec![(a, y), (b, y)], MOVER_PURPLE.stroke_width(2)))?;
+            }
+            area.draw(&Circle::new((x + 12, y), 1, MOVER_PURPLE.filled()))?;
+            area.draw(&Polygon::new(
+                vec![(end, y), (end - 11, y - 5), (end - 11, y + 5)],
+                MOVER_PURPLE.filled(),
+            ))
+        }
+        Glyph::Snapshot => {
+            area.draw(&Circle::new((x + 8, y), 7, LEARNED_BLUE.stroke_width(2)))?;
+            let m = (x + LEGEND_SAMPLE_W - 8, y);
+            area.draw(&Circle::new(m, 7, MOVER_PURPLE.mix(MOVER_FILL_ALPHA).filled()))?;
+            area.draw(&Circle::new(m, 7, MOVER_PURPLE.stroke_width(2)))
+        }
+        Glyph::Closest => {
+            let (a, b) = ((x + 4, y + 4), (x + LEGEND_SAMPLE_W - 4, y - 4));
+            area.draw(&PathElement::new(vec![a, b], COLLISION_RED.stroke_width(2)))?;
+            area.draw(&Circle::new(a, 3, COLLISION_RED.filled()))?;
+            area.draw(&Circle::new(b, 3, COLLISION_RED.filled()))
+        }
     }
 }
 
@@ -1005,12 +1542,7 @@ mod tests {
                 band("tabular Q", 51, |e| 0.8 * (1.0 - (-e / 250.0).exp()), 0.1),
             ],
             bottom_y_label: "training collisions".to_string(),
-            bottom: vec![band(
-                "collision fraction",
-                51,
-                |e| 0.9 * (-e / 150.0).exp(),
-                0.08,
-            )],
+            bottom: vec![band("collision fraction", 51, |e| 0.9 * (-e / 150.0).exp(), 0.08)],
         };
         draw_learning_curve(&plot, &png, &svg).expect("draw curve");
         check_outputs(&png, &svg, title);
@@ -1020,13 +1552,7 @@ mod tests {
             title: "empty".to_string(),
             x_label: String::new(),
             top_y_label: String::new(),
-            top: vec![Band {
-                label: "nothing".to_string(),
-                x: vec![],
-                mean: vec![],
-                lo: vec![],
-                hi: vec![],
-            }],
+            top: vec![Band { label: "nothing".to_string(), x: vec![], mean: vec![], lo: vec![], hi: vec![] }],
             bottom_y_label: String::new(),
             bottom: vec![Band {
                 label: String::new(),
@@ -1063,26 +1589,18 @@ mod tests {
                     .take(if k == 3 { 25 } else { 60 })
                     .collect(),
                 style: PathStyle::Faint,
-                end: if k == 3 {
-                    PathEnd::Collision
-                } else {
-                    PathEnd::Goal
-                },
+                end: if k == 3 { PathEnd::Collision } else { PathEnd::Goal },
             });
         }
         paths.push(PathLine {
             label: Some("epoch 1".to_string()),
-            points: (0..40)
-                .map(|i| (1.0 + i as f64 * 0.1, 1.0 + (i as f64 * 0.3).sin() * 0.5))
-                .collect(),
+            points: (0..40).map(|i| (1.0 + i as f64 * 0.1, 1.0 + (i as f64 * 0.3).sin() * 0.5)).collect(),
             style: PathStyle::Early,
             end: PathEnd::Collision,
         });
         paths.push(PathLine {
             label: Some("epoch 20".to_string()),
-            points: (0..50)
-                .map(|i| (1.0 + i as f64 * 0.05, 1.0 + i as f64 * 0.12))
-                .collect(),
+            points: (0..50).map(|i| (1.0 + i as f64 * 0.05, 1.0 + i as f64 * 0.12)).collect(),
             style: PathStyle::Early,
             end: PathEnd::Timeout,
         });
@@ -1103,22 +1621,9 @@ mod tests {
             width: 10.0,
             height: 10.0,
             obstacles: vec![
-                Shape::Circle {
-                    x: 4.0,
-                    y: 3.0,
-                    r: 0.8,
-                },
-                Shape::Circle {
-                    x: 6.5,
-                    y: 6.0,
-                    r: 0.6,
-                },
-                Shape::Rect {
-                    x0: 2.0,
-                    y0: 6.0,
-                    x1: 3.5,
-                    y1: 8.5,
-                },
+                Shape::Circle { x: 4.0, y: 3.0, r: 0.8 },
+                Shape::Circle { x: 6.5, y: 6.0, r: 0.6 },
+                Shape::Rect { x0: 2.0, y0: 6.0, x1: 3.5, y1: 8.5 },
             ],
             start: (1.0, 1.0),
             start_heading: 0.6,
@@ -1126,6 +1631,9 @@ mod tests {
             goal_radius: 0.5,
             paths,
             robot_radius: 0.2,
+            movers: vec![],
+            snapshots: vec![],
+            closest: None,
         };
         draw_trajectory(&plot, &png, &svg).expect("draw trajectory");
         check_outputs(&png, &svg, title);
@@ -1142,15 +1650,120 @@ mod tests {
             goal_radius: 0.6,
             paths: vec![],
             robot_radius: 0.25,
+            movers: vec![],
+            snapshots: vec![],
+            closest: None,
         };
-        draw_trajectory(&wide, &dir.join("wide.png"), &dir.join("wide.svg"))
-            .expect("draw wide trajectory");
+        draw_trajectory(&wide, &dir.join("wide.png"), &dir.join("wide.svg")).expect("draw wide trajectory");
 
         // Invalid arena sizes are an error naming the file.
         let bad = TrajectoryPlot { width: 0.0, ..wide };
-        let err = draw_trajectory(&bad, &dir.join("bad.png"), &dir.join("bad.svg"))
-            .expect_err("zero width");
+        let err = draw_trajectory(&bad, &dir.join("bad.png"), &dir.join("bad.svg")).expect_err("zero width");
         assert!(err.to_string().contains("bad.png"));
+        cleanup(&dir);
+    }
+
+    /// A Fig. 8/9-style scene: the robot crosses a 10×8 arena from (1, 4) to (9, 4), swerving
+    /// south to pass behind another robot that drives north along x = 5 from (5, 2).
+    fn dynamic_scene() -> TrajectoryPlot {
+        let (robot_r, mover_r) = (0.2, 0.3);
+        let robot = |t: f64| {
+            let x = 1.0 + 0.5 * t;
+            (x, 4.0 - 1.1 * (-((x - 5.4) / 1.2).powi(2)).exp())
+        };
+        let mover = |t: f64| (5.0, 2.0 + 0.3 * t);
+        let times: Vec<f64> = (0..=160).map(|i| i as f64 * 0.1).collect();
+        let (t_min, d_min) = times
+            .iter()
+            .map(|&t| {
+                let (r, m) = (robot(t), mover(t));
+                (t, (r.0 - m.0).hypot(r.1 - m.1))
+            })
+            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .expect("non-empty times");
+        TrajectoryPlot {
+            title: "Moving obstacle: the robot yields, then reaches the target".to_string(),
+            width: 10.0,
+            height: 8.0,
+            obstacles: vec![],
+            start: (1.0, 4.0),
+            start_heading: 0.0,
+            target: (9.0, 4.0),
+            goal_radius: 0.4,
+            paths: vec![PathLine {
+                label: Some("learned (greedy)".to_string()),
+                points: times.iter().map(|&t| robot(t)).collect(),
+                style: PathStyle::Learned,
+                end: PathEnd::Goal,
+            }],
+            robot_radius: robot_r,
+            movers: vec![MoverTrack {
+                label: None,
+                points: times.iter().map(|&t| mover(t)).collect(),
+                radius: mover_r,
+            }],
+            snapshots: [2.0, 6.0, 8.5, 12.5]
+                .into_iter()
+                .map(|t| Snapshot { time: t, robot: robot(t), movers: vec![mover(t)] })
+                .collect(),
+            closest: Some(ClosestApproach {
+                robot: robot(t_min),
+                mover: mover(t_min),
+                gap: d_min - robot_r - mover_r,
+            }),
+        }
+    }
+
+    #[test]
+    fn draws_dynamic_scene() {
+        let dir = scratch_dir("dynamic");
+        let (png, svg) = (dir.join("dynamic.png"), dir.join("dynamic.svg"));
+        let plot = dynamic_scene();
+        draw_trajectory(&plot, &png, &svg).expect("draw dynamic scene");
+        check_outputs(&png, &svg, &plot.title);
+        let svg_text = fs::read_to_string(&svg).expect("read svg");
+        let gap = plot.closest.as_ref().map(|c| c.gap).unwrap_or(f64::NAN);
+        for text in [
+            "moving obstacle".to_string(),
+            "snapshot (robot / obstacle)".to_string(),
+            "closest approach".to_string(),
+            format!("closest: {gap:.2} m"),
+            "t=2 s".to_string(),
+            "t=8.5 s".to_string(),
+        ] {
+            assert!(svg_text.contains(&text), "SVG contains {text:?}");
+        }
+
+        // Degenerate dynamic input is skipped without error: non-finite points, a mover that
+        // never moves, snapshot entries without a track, no usable robot radius, a NaN gap.
+        let odd = TrajectoryPlot {
+            title: "odd".to_string(),
+            robot_radius: 0.0,
+            movers: vec![
+                MoverTrack {
+                    label: Some(String::new()),
+                    points: vec![(3.0, 3.0), (f64::NAN, 1.0), (3.0, 3.0)],
+                    radius: f64::INFINITY,
+                },
+                MoverTrack { label: Some("parked robot".to_string()), points: vec![(7.0, 6.0)], radius: 0.3 },
+                MoverTrack { label: None, points: vec![], radius: 0.3 },
+            ],
+            snapshots: vec![
+                Snapshot {
+                    time: f64::NAN,
+                    robot: (2.0, 2.0),
+                    movers: vec![(3.0, 3.0), (7.0, 6.0), (1.0, 1.0), (5.0, 5.0)],
+                },
+                Snapshot { time: 1.0, robot: (f64::NAN, 2.0), movers: vec![] },
+                Snapshot { time: 2.0, robot: (7.0, 6.0), movers: vec![(f64::INFINITY, 0.0), (7.0, 6.0)] },
+            ],
+            closest: Some(ClosestApproach { robot: (7.0, 6.0), mover: (7.0, 6.0), gap: f64::NAN }),
+            ..dynamic_scene()
+        };
+        draw_trajectory(&odd, &dir.join("odd.png"), &dir.join("odd.svg")).expect("draw odd dynamic scene");
+        let odd_svg = fs::read_to_string(dir.join("odd.svg")).expect("read odd svg");
+        assert!(odd_svg.contains("parked robot"));
+        assert!(!odd_svg.contains("closest: "));
         cleanup(&dir);
     }
 }

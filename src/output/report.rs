@@ -24,11 +24,12 @@ pub fn ci(c: &Claim) -> String {
 
 /// One claim as a line of terminal output: `id: value [lo, hi] (detail)`.
 pub fn claim_line(c: &Claim) -> String {
-    let detail = c
-        .detail
-        .as_ref()
-        .map_or(String::new(), |d| format!(" ({d})"));
-    format!("{}: {} {}{detail}", c.id, num(c.value), ci(c))
+    let detail = c.detail.as_ref().map_or(String::new(), |d| format!(" ({d})"));
+    let interval = match (c.ci_lo, c.ci_hi) {
+        (None, None) => String::new(),
+        _ => format!(" {}", ci(c)),
+    };
+    format!("{}: {}{interval}{detail}", c.id, num(c.value))
 }
 
 /// The claims table of one summary.
@@ -42,7 +43,9 @@ pub fn claims_table(s: &Summary) -> String {
         s.ci_method,
         s.bootstrap_reps
     );
-    out.push_str("| claim | measured | value | CI | criterion | met | detail |\n|---|---|---|---|---|---|---|\n");
+    out.push_str(
+        "| claim | measured | value | CI | criterion | met | detail |\n|---|---|---|---|---|---|---|\n",
+    );
     for c in &s.claims {
         out.push_str(&format!(
             "| `{}` | {} | {} | {} | {} | {} | {} |\n",
@@ -64,10 +67,7 @@ pub fn claims_table(s: &Summary) -> String {
 
 /// The marker lines around the generated block for experiment `id`.
 pub fn markers(id: &str) -> (String, String) {
-    (
-        format!("<!-- BEGIN GENERATED {id} (qavoid report) -->"),
-        format!("<!-- END GENERATED {id} -->"),
-    )
+    (format!("<!-- BEGIN GENERATED {id} (qavoid report) -->"), format!("<!-- END GENERATED {id} -->"))
 }
 
 /// Replaces the generated block for `id` in `doc` with `table`; `None` if the markers are absent.

@@ -4,6 +4,7 @@
 use anyhow::Result;
 
 use crate::experiment::run::{EpisodeStats, RunLog};
+use crate::sim::env::Outcome;
 
 fn to_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<Vec<u8>> {
     let mut w = csv::Writer::from_writer(Vec::new());
@@ -11,21 +12,31 @@ fn to_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<
     for row in rows {
         w.write_record(&row)?;
     }
-    w.into_inner()
-        .map_err(|e| anyhow::anyhow!("csv buffer: {e}"))
+    w.into_inner().map_err(|e| anyhow::anyhow!("csv buffer: {e}"))
 }
 
-fn episode_fields(e: &EpisodeStats) -> [String; 5] {
+/// The columns every episode row ends with.
+const EPISODE_COLUMNS: [&str; 7] =
+    ["steps", "return", "outcome", "collision_with", "path_length", "min_clearance", "min_moving_distance"];
+
+fn episode_fields(e: &EpisodeStats) -> [String; 7] {
     [
         e.steps.to_string(),
         format!("{:.6}", e.ret),
         e.outcome.as_str().to_owned(),
+        e.collided_with.map_or(String::new(), |b| b.as_str().to_owned()),
         format!("{:.6}", e.path_length),
         format!("{:.6}", e.min_clearance),
+        // Empty without a moving obstacle.
+        if e.min_moving_gap.is_finite() { format!("{:.6}", e.min_moving_gap) } else { String::new() },
     ]
 }
 
-/// `episodes.csv`: seed, epoch (1-based), steps, return, outcome, path_length, min_clearance.
+fn header(first: &[&'static str]) -> Vec<&'static str> {
+    first.iter().copied().chain(EPISODE_COLUMNS).collect()
+}
+
+/// `episodes.csv`: seed, epoch (1-based), then the episode columns.
 pub fn episodes_csv(log: &RunLog) -> Result<Vec<u8>> {
     let rows = log.seeds.iter().flat_map(|s| {
         s.train.iter().enumerate().map(move |(i, e)| {
@@ -34,53 +45,21 @@ pub fn episodes_csv(log: &RunLog) -> Result<Vec<u8>> {
             row
         })
     });
-    to_bytes(
-        &[
-            "seed",
-            "epoch",
-            "steps",
-            "return",
-            "outcome",
-            "path_length",
-            "min_clearance",
-        ],
-        rows,
-    )
+    to_bytes(&header(&["seed", "epoch"]), rows)
 }
 
-/// `eval.csv`: seed, epoch (training epochs completed), success, collision, steps, path_length,
-/// min_clearance, return, outcome.
+/// `eval.csv`: seed, epoch (training epochs completed), success and collision as 0/1, then the
+/// episode columns.
 pub fn eval_csv(log: &RunLog) -> Result<Vec<u8>> {
     let rows = log.seeds.iter().flat_map(|s| {
         s.eval.iter().map(move |r| {
             let e = &r.stats;
-            let [steps, ret, outcome, path, clearance] = episode_fields(e);
             let flag = |o| if e.outcome == o { "1" } else { "0" }.to_owned();
-            vec![
-                s.index.to_string(),
-                r.epoch.to_string(),
-                flag(crate::sim::env::Outcome::Goal),
-                flag(crate::sim::env::Outcome::Collision),
-                steps,
-                path,
-                clearance,
-                ret,
-                outcome,
-            ]
+            let mut row =
+                vec![s.index.to_string(), r.epoch.to_string(), flag(Outcome::Goal), flag(Outcome::Collision)];
+            row.extend(episode_fields(e));
+            row
         })
     });
-    to_bytes(
-        &[
-            "seed",
-            "epoch",
-            "success",
-            "collision",
-            "steps",
-            "path_length",
-            "min_clearance",
-            "return",
-            "outcome",
-        ],
-        rows,
-    )
+    to_bytes(&header(&["seed", "epoch", "success", "collision"]), rows)
 }

@@ -1,7 +1,11 @@
-//! The environment: reset and step with a Gymnasium-shaped result, the robot's percepts, and the
-//! shaped reward of the paper's eq. 6 (target) and eq. 8 (static obstacles).
+//! The environment: reset and step with a Gymnasium-shaped result, the robot's percepts (sonar
+//! and camera), and the shaped reward of the paper's eq. 6 (target), eq. 7 (moving obstacle) and
+//! eq. 8 (static obstacles).
+
+use rand::Rng;
 
 use super::geometry::{wrap_angle, V2};
+use super::mover::{relative_heading, Mover, MoverState};
 use super::robot::{integrate, wheel_speeds, Pose};
 use super::sonar::Sonar;
 use super::world::World;
@@ -21,7 +25,7 @@ pub struct RobotConfig {
     pub substeps: u32,
 }
 
-/// The reward of eq. 6 and eq. 8, and where the paper leaves "closer" open, how it is measured.
+/// The reward of eq. 6–8, and where the paper leaves "closer" open, how it is measured.
 #[derive(Clone, Debug, PartialEq)]
 pub struct RewardConfig {
     /// eq. 6: closer to the target (+0.3).
@@ -30,6 +34,17 @@ pub struct RewardConfig {
     pub target_farther: f64,
     /// A change of the target distance within ± this (m) is "otherwise" (0).
     pub target_dead_band: f64,
+    /// eq. 7: closer to the moving obstacle (−0.5).
+    pub dynamic_closer: f64,
+    /// eq. 7: farther from the moving obstacle (+0.5).
+    pub dynamic_farther: f64,
+    /// eq. 7: collision with the moving obstacle (−1.0).
+    pub dynamic_collision: f64,
+    /// d_rd is clamped to this range (m) before it is compared: beyond it the moving obstacle does
+    /// not count as near.
+    pub dynamic_sense_range: f64,
+    /// A change of d_rd within ± this (m) is "otherwise" (0).
+    pub dynamic_dead_band: f64,
     /// eq. 8: closer to a static obstacle (−0.6).
     pub static_closer: f64,
     /// eq. 8: farther from a static obstacle (+0.6).
@@ -54,12 +69,20 @@ pub enum Input {
     ThetaRt,
     /// d_rt divided by the arena's diagonal: [0, 1].
     DistanceRt,
+    /// d_rd divided by the sonar's maximum range, capped at 1: the same scale as the sonar.
+    DistanceRd,
+    /// θ_rd / π: (−1, 1].
+    ThetaRd,
+    /// v_do divided by the robot's own speed.
+    SpeedDo,
 }
 
 /// Everything that defines one environment. Built by the experiment plan.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvConfig {
     pub world: World,
+    /// Moving obstacles; the camera percepts and eq. 7 concern the nearest one.
+    pub movers: Vec<Mover>,
     pub start: Pose,
     pub target: V2,
     /// The target is reached when the robot's centre is within this distance (m).
@@ -93,6 +116,24 @@ impl Outcome {
     }
 }
 
+/// What a collision was with.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Body {
+    /// A wall or a static obstacle.
+    Static,
+    /// A moving obstacle.
+    Moving,
+}
+
+impl Body {
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Body::Static => "static",
+            Body::Moving => "moving",
+        }
+    }
+}
+
 /// The reward's parts; `total()` is what the learner receives.
 #[derive(Clone, Copy, Debug, PartialEq, Default)]
 pub struct RewardTerms {
@@ -122,17 +163,34 @@ pub struct StepResult {
     pub truncated: bool,
     /// Set on the last step of an episode.
     pub outcome: Option<Outcome>,
+    /// Set when the step ended in a collision.
+    pub collided_with: Option<Body>,
 }
 
-/// eq. 6: +closer when the target distance fell by more than the dead band, farther when it rose
-/// by more, 0 otherwise.
-pub fn target_reward(prev: f64, now: f64, cfg: &RewardConfig) -> f64 {
-    if now < prev - cfg.target_dead_band {
-        cfg.target_closer
-    } else if now > prev + cfg.target_dead_band {
-        cfg.target_farther
+/// The three-way comparison shared by eq. 6, 7 and 8: `closer` when the distance fell by more than
+/// the dead band, `farther` when it rose by more, 0 otherwise.
+fn closer_farther(prev: f64, now: f64, dead_band: f64, closer: f64, farther: f64) -> f64 {
+    if now < prev - dead_band {
+        closer
+    } else if now > prev + dead_band {
+        farther
     } else {
         0.0
+    }
+}
+
+/// eq. 6 on the target distance before and after a step.
+pub fn target_reward(prev: f64, now: f64, cfg: &RewardConfig) -> f64 {
+    closer_farther(prev, now, cfg.target_dead_band, cfg.target_closer, cfg.target_farther)
+}
+
+/// eq. 7 on d_rd before and after a step (each already clamped to the sensing range): collision
+/// overrides; then closer / farther beyond the dead band; 0 otherwise.
+pub fn dynamic_reward(prev: f64, now: f64, collided: bool, cfg: &RewardConfig) -> f64 {
+    if collided {
+        cfg.dynamic_collision
+    } else {
+        closer_farther(prev, now, cfg.dynamic_dead_band, cfg.dynamic_closer, cfg.dynamic_farther)
     }
 }
 
@@ -141,12 +199,8 @@ pub fn target_reward(prev: f64, now: f64, cfg: &RewardConfig) -> f64 {
 pub fn static_reward(prev: f64, now: f64, collided: bool, cfg: &RewardConfig) -> f64 {
     if collided {
         cfg.static_collision
-    } else if now < prev - cfg.static_dead_band {
-        cfg.static_closer
-    } else if now > prev + cfg.static_dead_band {
-        cfg.static_farther
     } else {
-        0.0
+        closer_farther(prev, now, cfg.static_dead_band, cfg.static_closer, cfg.static_farther)
     }
 }
 
@@ -156,25 +210,34 @@ pub struct Env {
     cfg: EnvConfig,
     pose: Pose,
     steps: u32,
+    /// Simulated time since the episode started (s).
+    time: f64,
+    /// Each mover's start phase for this episode (s).
+    phases: Vec<f64>,
     sonar: Vec<f64>,
     path_length: f64,
     min_clearance: f64,
+    min_moving_gap: f64,
     done: bool,
 }
 
 impl Env {
+    /// A new environment, reset with every mover at phase 0.
     pub fn new(cfg: EnvConfig) -> Self {
         let n = cfg.sonar.headings.len();
         let mut env = Env {
             pose: cfg.start,
+            phases: vec![0.0; cfg.movers.len()],
             cfg,
             steps: 0,
+            time: 0.0,
             sonar: vec![0.0; n],
             path_length: 0.0,
             min_clearance: f64::INFINITY,
+            min_moving_gap: f64::INFINITY,
             done: false,
         };
-        env.reset();
+        env.restart();
         env
     }
 
@@ -183,15 +246,31 @@ impl Env {
     }
 
     /// Starts a new episode from the initial point (the paper restarts there after a collision).
-    pub fn reset(&mut self) {
+    /// Draws each mover's start phase from `rng`: one uniform draw per mover, always, so that the
+    /// stream advances the same way whatever the jitter.
+    pub fn reset(&mut self, rng: &mut impl Rng) {
+        for (phase, m) in self.phases.iter_mut().zip(&self.cfg.movers) {
+            let u: f64 = rng.random();
+            *phase = m.phase_jitter * (2.0 * u - 1.0);
+        }
+        self.restart();
+    }
+
+    /// Starts a new episode with the given mover phases (s), one per mover.
+    pub fn reset_with_phases(&mut self, phases: &[f64]) {
+        self.phases.copy_from_slice(phases);
+        self.restart();
+    }
+
+    fn restart(&mut self) {
         self.pose = self.cfg.start;
         self.steps = 0;
+        self.time = 0.0;
         self.path_length = 0.0;
         self.done = false;
-        self.min_clearance = self.surface_clearance();
-        self.cfg
-            .sonar
-            .read(&self.cfg.world, self.pose, &mut self.sonar);
+        self.min_clearance = self.surface_clearance().max(0.0);
+        self.min_moving_gap = self.nearest_mover().map_or(f64::INFINITY, |(_, gap)| gap.max(0.0));
+        self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
     }
 
     pub fn pose(&self) -> Pose {
@@ -199,6 +278,14 @@ impl Env {
     }
     pub fn steps(&self) -> u32 {
         self.steps
+    }
+    /// Simulated time since the episode started (s).
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+    /// This episode's mover phases (s).
+    pub fn phases(&self) -> &[f64] {
+        &self.phases
     }
     /// Current sonar ranges (m).
     pub fn sonar(&self) -> &[f64] {
@@ -208,9 +295,14 @@ impl Env {
     pub fn path_length(&self) -> f64 {
         self.path_length
     }
-    /// Smallest gap between the robot's disc and any wall or obstacle in this episode (m).
+    /// Smallest gap between the robot's disc and any wall or static obstacle in this episode (m).
     pub fn min_clearance(&self) -> f64 {
         self.min_clearance
+    }
+    /// Smallest gap between the robot's disc and a moving obstacle's disc in this episode (m;
+    /// infinite without movers).
+    pub fn min_moving_gap(&self) -> f64 {
+        self.min_moving_gap
     }
     /// Camera percept d_rt: distance from the robot to the target (m).
     pub fn d_rt(&self) -> f64 {
@@ -223,6 +315,29 @@ impl Env {
     /// Gap between the robot's disc and the nearest wall or obstacle now (m, ≤ 0 on contact).
     pub fn surface_clearance(&self) -> f64 {
         self.cfg.world.clearance(self.pose.pos) - self.cfg.robot.radius
+    }
+    /// Every mover's state now.
+    pub fn mover_state(&self, i: usize) -> MoverState {
+        self.cfg.movers[i].state(&self.cfg.world.arena, self.time + self.phases[i])
+    }
+    /// The nearest mover (by centre distance) and the gap between the two discs.
+    fn nearest_mover(&self) -> Option<(MoverState, f64)> {
+        let mut best: Option<(MoverState, f64, f64)> = None;
+        for (i, m) in self.cfg.movers.iter().enumerate() {
+            let st = self.mover_state(i);
+            let d = (st.pos - self.pose.pos).norm();
+            if best.is_none_or(|(_, bd, _)| d < bd) {
+                best = Some((st, d, d - m.radius - self.cfg.robot.radius));
+            }
+        }
+        best.map(|(st, _, gap)| (st, gap))
+    }
+    /// Camera percepts of the nearest moving obstacle: d_rd (centre distance, m), θ_rd (rad) and
+    /// v_do (m/s). `None` without movers.
+    pub fn moving_percepts(&self) -> Option<(f64, f64, f64)> {
+        self.nearest_mover().map(|(st, _)| {
+            ((st.pos - self.pose.pos).norm(), relative_heading(self.pose.heading, &st), st.speed)
+        })
     }
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
@@ -238,25 +353,29 @@ impl Env {
 
     /// Writes the normalised observation into `out` (length `obs_dim()`).
     pub fn observe(&self, out: &mut [f64]) {
+        use std::f64::consts::PI;
         let mut k = 0;
+        let moving = self.moving_percepts().unwrap_or((self.cfg.sonar.max_range, 0.0, 0.0));
         for input in &self.cfg.inputs {
-            match input {
+            let v = match input {
                 Input::Sonar => {
                     for &r in &self.sonar {
                         out[k] = r / self.cfg.sonar.max_range;
                         k += 1;
                     }
+                    continue;
                 }
-                Input::ThetaRt => {
-                    out[k] = self.theta_rt() / std::f64::consts::PI;
-                    k += 1;
-                }
+                Input::ThetaRt => self.theta_rt() / PI,
                 Input::DistanceRt => {
                     let a = self.cfg.world.arena;
-                    out[k] = self.d_rt() / a.width.hypot(a.height);
-                    k += 1;
+                    self.d_rt() / a.width.hypot(a.height)
                 }
-            }
+                Input::DistanceRd => (moving.0 / self.cfg.sonar.max_range).min(1.0),
+                Input::ThetaRd => moving.1 / PI,
+                Input::SpeedDo => moving.2 / self.cfg.robot.speed,
+            };
+            out[k] = v;
+            k += 1;
         }
         debug_assert_eq!(k, out.len());
     }
@@ -264,36 +383,45 @@ impl Env {
     /// The obstacle distance that eq. 8 compares: the minimum sonar range, clamped to the sensing
     /// range.
     fn static_distance(&self) -> f64 {
-        self.sonar
-            .iter()
-            .copied()
-            .fold(self.cfg.reward.static_sense_range, f64::min)
+        self.sonar.iter().copied().fold(self.cfg.reward.static_sense_range, f64::min)
+    }
+
+    /// The distance that eq. 7 compares: d_rd clamped to the sensing range (the range itself
+    /// without movers, so eq. 7 is then always 0).
+    fn dynamic_distance(&self) -> f64 {
+        let range = self.cfg.reward.dynamic_sense_range;
+        self.moving_percepts().map_or(range, |(d, _, _)| d.min(range))
     }
 
     /// Executes action `action` for one control step. Panics if the episode has already ended
     /// (call `reset`), or if `action` is out of range.
     pub fn step(&mut self, action: usize) -> StepResult {
         assert!(!self.done, "step after the episode ended; call reset()");
-        let robot = &self.cfg.robot;
-        let (vl, vr) = wheel_speeds(
-            robot.speed,
-            self.cfg.actions[action],
-            robot.control_step,
-            robot.wheel_base,
-        );
+        let robot = self.cfg.robot.clone();
+        let (vl, vr) =
+            wheel_speeds(robot.speed, self.cfg.actions[action], robot.control_step, robot.wheel_base);
         let h = robot.control_step / f64::from(robot.substeps);
         let d_prev = self.d_rt();
         let s_prev = self.static_distance();
+        let m_prev = self.dynamic_distance();
 
-        let (mut collided, mut reached) = (false, false);
+        let mut collided_with = None;
+        let mut reached = false;
         for _ in 0..robot.substeps {
             let next = integrate(self.pose, vl, vr, robot.wheel_base, h);
             self.path_length += (next.pos - self.pose.pos).norm();
             self.pose = next;
+            self.time += h;
             let gap = self.surface_clearance();
             self.min_clearance = self.min_clearance.min(gap.max(0.0));
+            let moving_gap = self.nearest_mover().map_or(f64::INFINITY, |(_, g)| g);
+            self.min_moving_gap = self.min_moving_gap.min(moving_gap.max(0.0));
             if gap <= 0.0 {
-                collided = true;
+                collided_with = Some(Body::Static);
+                break;
+            }
+            if moving_gap <= 0.0 {
+                collided_with = Some(Body::Moving);
                 break;
             }
             if self.d_rt() <= self.cfg.goal_radius {
@@ -302,20 +430,22 @@ impl Env {
             }
         }
         self.steps += 1;
-        self.cfg
-            .sonar
-            .read(&self.cfg.world, self.pose, &mut self.sonar);
+        self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
 
         let rcfg = &self.cfg.reward;
         let terms = RewardTerms {
             rt: target_reward(d_prev, self.d_rt(), rcfg),
-            rd: 0.0,
-            rs: static_reward(s_prev, self.static_distance(), collided, rcfg),
+            rd: if self.cfg.movers.is_empty() {
+                0.0
+            } else {
+                dynamic_reward(m_prev, self.dynamic_distance(), collided_with == Some(Body::Moving), rcfg)
+            },
+            rs: static_reward(s_prev, self.static_distance(), collided_with == Some(Body::Static), rcfg),
             goal: if reached { rcfg.goal } else { 0.0 },
         };
-        let terminated = collided || reached;
+        let terminated = collided_with.is_some() || reached;
         let truncated = !terminated && self.steps >= self.cfg.max_steps;
-        let outcome = if collided {
+        let outcome = if collided_with.is_some() {
             Some(Outcome::Collision)
         } else if reached {
             Some(Outcome::Goal)
@@ -325,13 +455,7 @@ impl Env {
             None
         };
         self.done = outcome.is_some();
-        StepResult {
-            reward: terms.total(),
-            terms,
-            terminated,
-            truncated,
-            outcome,
-        }
+        StepResult { reward: terms.total(), terms, terminated, truncated, outcome, collided_with }
     }
 }
 
@@ -345,6 +469,11 @@ mod tests {
             target_closer: 0.3,
             target_farther: -0.3,
             target_dead_band: 0.01,
+            dynamic_closer: -0.5,
+            dynamic_farther: 0.5,
+            dynamic_collision: -1.0,
+            dynamic_sense_range: 1.5,
+            dynamic_dead_band: 0.01,
             static_closer: -0.6,
             static_farther: 0.6,
             static_collision: -1.2,
@@ -356,38 +485,21 @@ mod tests {
 
     fn config(obstacles: Vec<Shape>, start: Pose, target: V2, max_steps: u32) -> EnvConfig {
         EnvConfig {
-            world: World {
-                arena: Arena {
-                    width: 10.0,
-                    height: 10.0,
-                },
-                obstacles,
-            },
+            world: World { arena: Arena { width: 10.0, height: 10.0 }, obstacles },
+            movers: vec![],
             start,
             target,
             goal_radius: 0.3,
-            robot: RobotConfig {
-                radius: 0.15,
-                wheel_base: 0.2,
-                speed: 0.3,
-                control_step: 0.5,
-                substeps: 5,
-            },
+            robot: RobotConfig { radius: 0.15, wheel_base: 0.2, speed: 0.3, control_step: 0.5, substeps: 5 },
             sonar: Sonar {
-                headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0]
-                    .iter()
-                    .map(|d| d.to_radians())
-                    .collect(),
+                headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
                 half_width: 15f64.to_radians(),
                 min_range: 0.1,
                 max_range: 5.0,
                 mount_radius: 0.15,
             },
             reward: reward(),
-            actions: [0.0f64, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0]
-                .iter()
-                .map(|d| d.to_radians())
-                .collect(),
+            actions: [0.0f64, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
             max_steps,
             inputs: vec![Input::Sonar, Input::ThetaRt],
         }
@@ -400,6 +512,101 @@ mod tests {
         assert_eq!(target_reward(5.0, 5.15, &r), -0.3);
         assert_eq!(target_reward(5.0, 5.005, &r), 0.0);
         assert_eq!(target_reward(5.0, 4.995, &r), 0.0);
+    }
+
+    #[test]
+    fn eq7_each_case_collision_included() {
+        let r = reward();
+        assert_eq!(dynamic_reward(1.2, 1.0, false, &r), -0.5);
+        assert_eq!(dynamic_reward(1.0, 1.2, false, &r), 0.5);
+        assert_eq!(dynamic_reward(1.0, 1.005, false, &r), 0.0);
+        assert_eq!(dynamic_reward(1.5, 1.5, false, &r), 0.0);
+        assert_eq!(dynamic_reward(1.0, 1.2, true, &r), -1.0);
+    }
+
+    fn crossing(start_y: f64, jitter: f64) -> Mover {
+        Mover {
+            radius: 0.15,
+            speed: 0.15,
+            motion: crate::sim::mover::Motion::Straight {
+                start: V2::new(5.0, start_y),
+                heading: std::f64::consts::FRAC_PI_2,
+            },
+            phase_jitter: jitter,
+        }
+    }
+
+    #[test]
+    fn moving_percepts_hand_computed() {
+        // Robot at (2, 5) facing +x; the mover at (5, 2) moving +y at 0.15 m/s.
+        let start = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
+        let mut cfg = config(vec![], start, V2::new(8.0, 5.0), 100);
+        cfg.movers = vec![crossing(2.0, 0.0)];
+        cfg.inputs = vec![Input::DistanceRd, Input::ThetaRd, Input::ThetaRt, Input::SpeedDo];
+        let env = Env::new(cfg);
+        let (d, th, v) = env.moving_percepts().unwrap();
+        assert!((d - 18f64.sqrt()).abs() < 1e-12);
+        assert!((th - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
+        assert_eq!(v, 0.15);
+        let mut obs = [0.0; 4];
+        env.observe(&mut obs);
+        // d_rd / 5 m = 0.848528; θ_rd / π = 0.5; θ_rt = 0; v_do / v = 0.5.
+        assert!((obs[0] - 18f64.sqrt() / 5.0).abs() < 1e-12 && (obs[1] - 0.5).abs() < 1e-12);
+        assert!(obs[2].abs() < 1e-12 && (obs[3] - 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn driving_into_a_moving_obstacle_terminates_with_eq7_collision() {
+        // The mover starts at (3, 4.6) moving +y at 0.15 m/s; the robot at (2, 5) drives +x at
+        // 0.3 m/s, so after about 2.35 s the centres come within 0.3 m and the discs touch.
+        let start = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
+        let mut cfg = config(vec![], start, V2::new(8.0, 5.0), 100);
+        cfg.movers = vec![Mover {
+            motion: crate::sim::mover::Motion::Straight {
+                start: V2::new(3.0, 4.6),
+                heading: std::f64::consts::FRAC_PI_2,
+            },
+            ..crossing(0.0, 0.0)
+        }];
+        let mut env = Env::new(cfg);
+        let mut last = None;
+        for _ in 0..20 {
+            let r = env.step(0);
+            if r.outcome.is_some() {
+                last = Some(r);
+                break;
+            }
+        }
+        let r = last.expect("collides");
+        assert_eq!(r.outcome, Some(Outcome::Collision));
+        assert_eq!(r.collided_with, Some(Body::Moving));
+        assert!(r.terminated && !r.truncated);
+        assert_eq!(r.terms.rd, -1.0);
+        assert_eq!(r.terms.rs, 0.0);
+        assert_eq!(env.min_moving_gap(), 0.0);
+        // Contact: centre distance ≤ 0.3 at the collision substep, > 0.3 one substep (0.03 m,
+        // 0.1 s) earlier.
+        let (d, _, _) = env.moving_percepts().unwrap();
+        assert!(d <= 0.3 + 1e-12, "{d}");
+    }
+
+    #[test]
+    fn reset_draws_mover_phases_from_the_stream() {
+        use rand::SeedableRng;
+        let start = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
+        let mut cfg = config(vec![], start, V2::new(8.0, 5.0), 100);
+        cfg.movers = vec![crossing(2.0, 1.5)];
+        let mut env = Env::new(cfg);
+        assert_eq!(env.phases(), &[0.0]);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        env.reset(&mut rng);
+        let p = env.phases()[0];
+        assert!(p.abs() <= 1.5 && p != 0.0);
+        // The mover's position is its motion at the phase: y = 2 + 0.15 · phase.
+        assert!((env.mover_state(0).pos.y - (2.0 + 0.15 * p)).abs() < 1e-12);
+        let mut again = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        env.reset(&mut again);
+        assert_eq!(env.phases()[0], p);
     }
 
     #[test]
@@ -416,22 +623,11 @@ mod tests {
 
     #[test]
     fn moving_toward_the_target_in_the_open_earns_eq6_only() {
-        let start = Pose {
-            pos: V2::new(2.0, 5.0),
-            heading: 0.0,
-        };
+        let start = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
         let mut env = Env::new(config(vec![], start, V2::new(8.0, 5.0), 100));
         assert!((env.theta_rt()).abs() < 1e-12);
         let r = env.step(0);
-        assert_eq!(
-            r.terms,
-            RewardTerms {
-                rt: 0.3,
-                rd: 0.0,
-                rs: 0.0,
-                goal: 0.0
-            }
-        );
+        assert_eq!(r.terms, RewardTerms { rt: 0.3, rd: 0.0, rs: 0.0, goal: 0.0 });
         assert!(!r.terminated && !r.truncated && r.outcome.is_none());
         assert!((env.pose().pos.x - 2.15).abs() < 1e-12);
         assert!((env.path_length() - 0.15).abs() < 1e-12);
@@ -440,29 +636,16 @@ mod tests {
         // atan2(−0.061400, 5.718327) = −0.6152° and θ_rt = −50.6152°. The arc still closes the
         // distance (5.85 → 5.718657), so eq. 6 pays +0.3.
         let r = env.step(3);
-        assert!(
-            (env.pose().pos.x - 2.281673).abs() < 1e-6
-                && (env.pose().pos.y - 5.061400).abs() < 1e-6
-        );
-        assert!(
-            (env.theta_rt().to_degrees() + 50.6152).abs() < 1e-3,
-            "{}",
-            env.theta_rt().to_degrees()
-        );
+        assert!((env.pose().pos.x - 2.281673).abs() < 1e-6 && (env.pose().pos.y - 5.061400).abs() < 1e-6);
+        assert!((env.theta_rt().to_degrees() + 50.6152).abs() < 1e-3, "{}", env.theta_rt().to_degrees());
         assert_eq!(r.terms.rt, 0.3);
     }
 
     #[test]
     fn driving_into_an_obstacle_terminates_with_eq8_collision() {
         // Circle r = 0.5 at (3, 5); the robot's disc (0.15) touches it when its centre is at 2.35.
-        let start = Pose {
-            pos: V2::new(2.0, 5.0),
-            heading: 0.0,
-        };
-        let obstacle = Shape::Circle {
-            center: V2::new(3.0, 5.0),
-            radius: 0.5,
-        };
+        let start = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
+        let obstacle = Shape::Circle { center: V2::new(3.0, 5.0), radius: 0.5 };
         let mut env = Env::new(config(vec![obstacle], start, V2::new(8.0, 5.0), 100));
         let first = env.step(0); // to 2.15: gap 0.2, sonar nearer: eq. 8 "closer"
         assert_eq!(first.terms.rs, -0.6);
@@ -473,20 +656,13 @@ mod tests {
         assert!(third.terminated && !third.truncated);
         assert_eq!(third.terms.rs, -1.2);
         assert!((third.reward - (0.3 - 1.2)).abs() < 1e-12);
-        assert!(
-            (env.pose().pos.x - 2.36).abs() < 1e-9,
-            "{}",
-            env.pose().pos.x
-        );
+        assert!((env.pose().pos.x - 2.36).abs() < 1e-9, "{}", env.pose().pos.x);
         assert_eq!(env.min_clearance(), 0.0);
     }
 
     #[test]
     fn step_limit_truncates_without_terminating() {
-        let start = Pose {
-            pos: V2::new(5.0, 5.0),
-            heading: 0.0,
-        };
+        let start = Pose { pos: V2::new(5.0, 5.0), heading: 0.0 };
         let mut env = Env::new(config(vec![], start, V2::new(5.0, 8.0), 2));
         assert!(env.step(3).outcome.is_none());
         let r = env.step(3);
@@ -496,10 +672,7 @@ mod tests {
 
     #[test]
     fn reaching_the_goal_terminates() {
-        let start = Pose {
-            pos: V2::new(5.0, 5.0),
-            heading: 0.0,
-        };
+        let start = Pose { pos: V2::new(5.0, 5.0), heading: 0.0 };
         let mut env = Env::new(config(vec![], start, V2::new(5.5, 5.0), 100));
         assert!(env.step(0).outcome.is_none()); // 0.35 from the target
                                                 // The second step's substeps reach x = 5.18 (0.32 away), then 5.21 (0.29): goal.
@@ -514,10 +687,7 @@ mod tests {
         // Facing +y from (5, 3): the nearest walls inside any cone are over 5 m away (the ±10°
         // cones reach the top wall at about 6.85 m; the ±50° cones' outer edges, at 25° to the
         // side walls, reach them at 4.9 / cos 25° = 5.4 m).
-        let start = Pose {
-            pos: V2::new(5.0, 3.0),
-            heading: std::f64::consts::FRAC_PI_2,
-        };
+        let start = Pose { pos: V2::new(5.0, 3.0), heading: std::f64::consts::FRAC_PI_2 };
         let env = Env::new(config(vec![], start, V2::new(4.0, 3.0), 100));
         let mut obs = vec![0.0; env.obs_dim()];
         assert_eq!(obs.len(), 7);

@@ -140,9 +140,7 @@ impl Shape {
     /// Distance between the shape and the segment `a`–`b`; 0 when they touch.
     pub fn segment_distance(&self, a: V2, b: V2) -> f64 {
         match *self {
-            Shape::Circle { center, radius } => {
-                (point_segment_distance(center, a, b) - radius).max(0.0)
-            }
+            Shape::Circle { center, radius } => (point_segment_distance(center, a, b) - radius).max(0.0),
             Shape::Rect { min, max } => {
                 let ab = b - a;
                 let len = ab.norm();
@@ -155,10 +153,7 @@ impl Shape {
                 }
                 let corners = [min, V2::new(max.x, min.y), max, V2::new(min.x, max.y)];
                 let from_ends = self.distance(a).min(self.distance(b));
-                corners
-                    .iter()
-                    .map(|&c| point_segment_distance(c, a, b))
-                    .fold(from_ends, f64::min)
+                corners.iter().map(|&c| point_segment_distance(c, a, b)).fold(from_ends, f64::min)
             }
         }
     }
@@ -180,11 +175,7 @@ fn edge_rays(apex: V2, axis: V2, half: f64, cast: impl Fn(V2, V2) -> Option<f64>
 pub fn point_segment_distance(p: V2, a: V2, b: V2) -> f64 {
     let ab = b - a;
     let l2 = ab.norm2();
-    let t = if l2 == 0.0 {
-        0.0
-    } else {
-        ((p - a).dot(ab) / l2).clamp(0.0, 1.0)
-    };
+    let t = if l2 == 0.0 { 0.0 } else { ((p - a).dot(ab) / l2).clamp(0.0, 1.0) };
     (p - (a + ab * t)).norm()
 }
 
@@ -210,10 +201,7 @@ pub fn ray_circle(origin: V2, dir: V2, center: V2, radius: f64) -> Option<f64> {
 pub fn ray_rect(origin: V2, dir: V2, min: V2, max: V2) -> Option<f64> {
     let mut t0 = 0.0_f64;
     let mut t1 = f64::INFINITY;
-    for (o, d, lo, hi) in [
-        (origin.x, dir.x, min.x, max.x),
-        (origin.y, dir.y, min.y, max.y),
-    ] {
+    for (o, d, lo, hi) in [(origin.x, dir.x, min.x, max.x), (origin.y, dir.y, min.y, max.y)] {
         if d == 0.0 {
             if o < lo || o > hi {
                 return None;
@@ -244,10 +232,7 @@ pub struct Arena {
 impl Arena {
     /// Distance from an interior point to the nearest wall; 0 on or outside the boundary.
     pub fn clearance(&self, p: V2) -> f64 {
-        p.x.min(self.width - p.x)
-            .min(p.y)
-            .min(self.height - p.y)
-            .max(0.0)
+        p.x.min(self.width - p.x).min(p.y).min(self.height - p.y).max(0.0)
     }
 
     /// Distance along the ray from an interior point to the first wall; `Some(0)` outside.
@@ -322,73 +307,35 @@ mod tests {
     #[test]
     fn ray_circle_hand_computed() {
         // From the origin along +x to a circle of radius 1 centred at (3, 0): hits at 2.
-        close(
-            ray_circle(V2::new(0.0, 0.0), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0).unwrap(),
-            2.0,
-        );
+        close(ray_circle(V2::new(0.0, 0.0), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0).unwrap(), 2.0);
         // Offset by 0.6 in y: chord at x = 3 - sqrt(1 - 0.36) = 3 - 0.8 = 2.2.
-        close(
-            ray_circle(V2::new(0.0, 0.6), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0).unwrap(),
-            2.2,
-        );
+        close(ray_circle(V2::new(0.0, 0.6), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0).unwrap(), 2.2);
         // Pointing away, or passing beside: no hit.
-        assert_eq!(
-            ray_circle(
-                V2::new(0.0, 0.0),
-                V2::new(-1.0, 0.0),
-                V2::new(3.0, 0.0),
-                1.0
-            ),
-            None
-        );
-        assert_eq!(
-            ray_circle(V2::new(0.0, 1.5), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0),
-            None
-        );
+        assert_eq!(ray_circle(V2::new(0.0, 0.0), V2::new(-1.0, 0.0), V2::new(3.0, 0.0), 1.0), None);
+        assert_eq!(ray_circle(V2::new(0.0, 1.5), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0), None);
         // Inside: zero.
-        assert_eq!(
-            ray_circle(V2::new(3.0, 0.2), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0),
-            Some(0.0)
-        );
+        assert_eq!(ray_circle(V2::new(3.0, 0.2), V2::new(1.0, 0.0), V2::new(3.0, 0.0), 1.0), Some(0.0));
     }
 
     #[test]
     fn ray_rect_hand_computed() {
         let (min, max) = (V2::new(2.0, -1.0), V2::new(4.0, 1.0));
-        close(
-            ray_rect(V2::new(0.0, 0.0), V2::new(1.0, 0.0), min, max).unwrap(),
-            2.0,
-        );
+        close(ray_rect(V2::new(0.0, 0.0), V2::new(1.0, 0.0), min, max).unwrap(), 2.0);
         // At 45° from (0, -2): enters the bottom face y = -1 at x = 1 (outside), the left face
         // x = 2 at y = 0: distance 2·√2.
         let d = V2::from_angle(FRAC_PI_4);
-        close(
-            ray_rect(V2::new(0.0, -2.0), d, min, max).unwrap(),
-            2.0 * 2f64.sqrt(),
-        );
-        assert_eq!(
-            ray_rect(V2::new(0.0, 2.0), V2::new(1.0, 0.0), min, max),
-            None
-        );
-        assert_eq!(
-            ray_rect(V2::new(3.0, 0.0), V2::new(0.0, 1.0), min, max),
-            Some(0.0)
-        );
+        close(ray_rect(V2::new(0.0, -2.0), d, min, max).unwrap(), 2.0 * 2f64.sqrt());
+        assert_eq!(ray_rect(V2::new(0.0, 2.0), V2::new(1.0, 0.0), min, max), None);
+        assert_eq!(ray_rect(V2::new(3.0, 0.0), V2::new(0.0, 1.0), min, max), Some(0.0));
     }
 
     #[test]
     fn arena_ray_and_clearance() {
-        let a = Arena {
-            width: 8.0,
-            height: 6.0,
-        };
+        let a = Arena { width: 8.0, height: 6.0 };
         close(a.ray(V2::new(2.0, 3.0), V2::new(1.0, 0.0)).unwrap(), 6.0);
         close(a.ray(V2::new(2.0, 3.0), V2::new(0.0, -1.0)).unwrap(), 3.0);
         // 45° from (2, 3): top wall y = 6 at distance 3·√2, right wall at 6·√2: top first.
-        close(
-            a.ray(V2::new(2.0, 3.0), V2::from_angle(FRAC_PI_4)).unwrap(),
-            3.0 * 2f64.sqrt(),
-        );
+        close(a.ray(V2::new(2.0, 3.0), V2::from_angle(FRAC_PI_4)).unwrap(), 3.0 * 2f64.sqrt());
         close(a.clearance(V2::new(2.0, 3.0)), 2.0);
         assert_eq!(a.clearance(V2::new(-1.0, 3.0)), 0.0);
     }
@@ -396,41 +343,25 @@ mod tests {
     #[test]
     fn cone_circle_centre_inside_cone() {
         // Circle r = 1 at (4, 0), cone along +x of half-angle 15°: the nearest point (3, 0).
-        let c = Shape::Circle {
-            center: V2::new(4.0, 0.0),
-            radius: 1.0,
-        };
-        close(
-            c.cone(V2::new(0.0, 0.0), V2::new(1.0, 0.0), 15f64.to_radians())
-                .unwrap(),
-            3.0,
-        );
+        let c = Shape::Circle { center: V2::new(4.0, 0.0), radius: 1.0 };
+        close(c.cone(V2::new(0.0, 0.0), V2::new(1.0, 0.0), 15f64.to_radians()).unwrap(), 3.0);
     }
 
     #[test]
     fn cone_circle_seen_only_by_an_edge() {
         // Circle r = 0.5 at (4, 1.5): its direction is atan(1.5/4) = 20.56°, outside a 15° cone,
         // so the nearest visible point is on the upper edge ray; a single ray along the axis misses.
-        let c = Shape::Circle {
-            center: V2::new(4.0, 1.5),
-            radius: 0.5,
-        };
+        let c = Shape::Circle { center: V2::new(4.0, 1.5), radius: 0.5 };
         let half = 15f64.to_radians();
         let edge = V2::from_angle(half);
         let expected = ray_circle(V2::default(), edge, V2::new(4.0, 1.5), 0.5).unwrap();
         // Hand check of that edge hit: |m|² − r² = 18, b = −(4 cos15° + 1.5 sin15°) = −4.25193,
         // t = −b − sqrt(b² − 18) = 4.25193 − sqrt(0.07891) = 3.97102.
         assert!((expected - 3.97102).abs() < 1e-4, "{expected}");
-        close(
-            c.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(),
-            expected,
-        );
+        close(c.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), expected);
         assert_eq!(c.ray(V2::default(), V2::new(1.0, 0.0)), None);
         // Outside the cone entirely: miss.
-        let far = Shape::Circle {
-            center: V2::new(0.0, 4.0),
-            radius: 0.5,
-        };
+        let far = Shape::Circle { center: V2::new(0.0, 4.0), radius: 0.5 };
         assert_eq!(far.cone(V2::default(), V2::new(1.0, 0.0), half), None);
     }
 
@@ -438,97 +369,46 @@ mod tests {
     fn cone_rect_corner_and_face() {
         let half = 15f64.to_radians();
         // Face straight ahead: box x in [2, 3], y in [-1, 1]; nearest point (2, 0).
-        let face = Shape::Rect {
-            min: V2::new(2.0, -1.0),
-            max: V2::new(3.0, 1.0),
-        };
-        close(
-            face.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(),
-            2.0,
-        );
+        let face = Shape::Rect { min: V2::new(2.0, -1.0), max: V2::new(3.0, 1.0) };
+        close(face.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), 2.0);
         // Box above the axis, x in [2, 3], y in [0.3, 2]: closest point (2, 0.3) at 8.53° lies in
         // the cone: distance sqrt(4 + 0.09).
-        let corner = Shape::Rect {
-            min: V2::new(2.0, 0.3),
-            max: V2::new(3.0, 2.0),
-        };
-        close(
-            corner.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(),
-            4.09f64.sqrt(),
-        );
+        let corner = Shape::Rect { min: V2::new(2.0, 0.3), max: V2::new(3.0, 2.0) };
+        close(corner.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), 4.09f64.sqrt());
         // Box x in [2, 3], y in [0.8, 2]: closest point (2, 0.8) at 21.8°, outside; the upper
         // edge at 15° enters the bottom face y = 0.8 at t = 0.8 / sin 15° = 3.0910, x = 2.986.
-        let edge = Shape::Rect {
-            min: V2::new(2.0, 0.8),
-            max: V2::new(3.0, 2.0),
-        };
-        close(
-            edge.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(),
-            0.8 / half.sin(),
-        );
+        let edge = Shape::Rect { min: V2::new(2.0, 0.8), max: V2::new(3.0, 2.0) };
+        close(edge.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), 0.8 / half.sin());
     }
 
     #[test]
     fn cone_walls_perpendicular_and_oblique() {
-        let a = Arena {
-            width: 8.0,
-            height: 6.0,
-        };
+        let a = Arena { width: 8.0, height: 6.0 };
         let half = 15f64.to_radians();
         // Facing the right wall from (2, 3): 6.
-        close(
-            a.cone(V2::new(2.0, 3.0), V2::new(1.0, 0.0), half).unwrap(),
-            6.0,
-        );
+        close(a.cone(V2::new(2.0, 3.0), V2::new(1.0, 0.0), half).unwrap(), 6.0);
         // Facing 60° from (2, 1): the bottom wall is behind; the right wall's perpendicular (0°)
         // is outside the cone [45°, 75°]; the top wall's (90°) too. Top wall along the 75° edge:
         // 5 / sin 75° = 5.1764; right wall along the 45° edge: 6 / cos 45° = 8.485. Nearest 5.1764.
         let axis = V2::from_angle(60f64.to_radians());
-        close(
-            a.cone(V2::new(2.0, 1.0), axis, half).unwrap(),
-            5.0 / 75f64.to_radians().sin(),
-        );
+        close(a.cone(V2::new(2.0, 1.0), axis, half).unwrap(), 5.0 / 75f64.to_radians().sin());
         // Facing 30° from (7.5, 3): right wall at 0°... axis·normal = cos 30° < cos 15°, so the
         // 15° edge: 0.5 / cos 15° = 0.51764.
         let axis = V2::from_angle(FRAC_PI_6);
-        close(
-            a.cone(V2::new(7.5, 3.0), axis, half).unwrap(),
-            0.5 / half.cos(),
-        );
+        close(a.cone(V2::new(7.5, 3.0), axis, half).unwrap(), 0.5 / half.cos());
     }
 
     #[test]
     fn segment_distance_to_shapes() {
-        let c = Shape::Circle {
-            center: V2::new(2.0, 1.0),
-            radius: 0.5,
-        };
-        close(
-            c.segment_distance(V2::new(0.0, 0.0), V2::new(4.0, 0.0)),
-            0.5,
-        );
-        close(
-            c.segment_distance(V2::new(0.0, 1.0), V2::new(4.0, 1.0)),
-            0.0,
-        );
-        let r = Shape::Rect {
-            min: V2::new(1.0, 1.0),
-            max: V2::new(2.0, 2.0),
-        };
-        close(
-            r.segment_distance(V2::new(0.0, 0.0), V2::new(3.0, 3.0)),
-            0.0,
-        );
+        let c = Shape::Circle { center: V2::new(2.0, 1.0), radius: 0.5 };
+        close(c.segment_distance(V2::new(0.0, 0.0), V2::new(4.0, 0.0)), 0.5);
+        close(c.segment_distance(V2::new(0.0, 1.0), V2::new(4.0, 1.0)), 0.0);
+        let r = Shape::Rect { min: V2::new(1.0, 1.0), max: V2::new(2.0, 2.0) };
+        close(r.segment_distance(V2::new(0.0, 0.0), V2::new(3.0, 3.0)), 0.0);
         // Segment y = 0 from x = 0 to 3: the box's bottom face is 1 away.
-        close(
-            r.segment_distance(V2::new(0.0, 0.0), V2::new(3.0, 0.0)),
-            1.0,
-        );
+        close(r.segment_distance(V2::new(0.0, 0.0), V2::new(3.0, 0.0)), 1.0);
         // Diagonal segment below the box corner (2, 1): from (2, 0) to (3, 1), the corner is
         // at distance 1/√2 from the line x - y = 2.
-        close(
-            r.segment_distance(V2::new(2.0, 0.0), V2::new(3.0, 1.0)),
-            0.5f64.sqrt(),
-        );
+        close(r.segment_distance(V2::new(2.0, 0.0), V2::new(3.0, 1.0)), 0.5f64.sqrt());
     }
 }

@@ -14,10 +14,7 @@ pub struct Pose {
 /// `dt` seconds: ω = turn / dt, v_l = v − ω·L/2, v_r = v + ω·L/2.
 pub fn wheel_speeds(speed: f64, turn: f64, dt: f64, wheel_base: f64) -> (f64, f64) {
     let omega = turn / dt;
-    (
-        speed - omega * wheel_base / 2.0,
-        speed + omega * wheel_base / 2.0,
-    )
+    (speed - omega * wheel_base / 2.0, speed + omega * wheel_base / 2.0)
 }
 
 /// The pose after holding wheel speeds (`v_left`, `v_right`) for `dt` seconds: v = (v_r + v_l)/2,
@@ -33,15 +30,9 @@ pub fn integrate(pose: Pose, v_left: f64, v_right: f64, wheel_base: f64, dt: f64
         V2::new(v * dt * mid.cos(), v * dt * mid.sin())
     } else {
         let r = v / omega;
-        V2::new(
-            r * ((th + dth).sin() - th.sin()),
-            -r * ((th + dth).cos() - th.cos()),
-        )
+        V2::new(r * ((th + dth).sin() - th.sin()), -r * ((th + dth).cos() - th.cos()))
     };
-    Pose {
-        pos: pose.pos + delta,
-        heading: wrap_angle(th + dth),
-    }
+    Pose { pos: pose.pos + delta, heading: wrap_angle(th + dth) }
 }
 
 #[cfg(test)]
@@ -93,10 +84,7 @@ mod tests {
     #[test]
     fn substeps_compose_to_the_full_arc() {
         let (l, r) = wheel_speeds(0.3, 50f64.to_radians(), 0.5, 0.2);
-        let start = Pose {
-            pos: V2::new(1.0, 2.0),
-            heading: 2.0,
-        };
+        let start = Pose { pos: V2::new(1.0, 2.0), heading: 2.0 };
         let full = integrate(start, l, r, 0.2, 0.5);
         let mut p = start;
         for _ in 0..5 {

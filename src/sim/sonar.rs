@@ -28,9 +28,7 @@ impl Sonar {
         for (r, &h) in out.iter_mut().zip(&self.headings) {
             let axis = V2::from_angle(pose.heading + h);
             let apex = pose.pos + axis * self.mount_radius;
-            let hit = world
-                .cone(apex, axis, self.half_width)
-                .unwrap_or(self.max_range);
+            let hit = world.cone(apex, axis, self.half_width).unwrap_or(self.max_range);
             *r = hit.clamp(self.min_range, self.max_range);
         }
     }
@@ -43,10 +41,7 @@ mod tests {
 
     fn sonar() -> Sonar {
         Sonar {
-            headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0]
-                .iter()
-                .map(|d| d.to_radians())
-                .collect(),
+            headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
             half_width: 15f64.to_radians(),
             min_range: 0.1,
             max_range: 5.0,
@@ -58,19 +53,10 @@ mod tests {
     fn ring_reads_a_circle_ahead_and_the_walls() {
         // Robot at (2, 5) facing +x in a 20 × 10 arena; circle r = 0.5 at (4, 5).
         let world = World {
-            arena: Arena {
-                width: 20.0,
-                height: 10.0,
-            },
-            obstacles: vec![Shape::Circle {
-                center: V2::new(4.0, 5.0),
-                radius: 0.5,
-            }],
+            arena: Arena { width: 20.0, height: 10.0 },
+            obstacles: vec![Shape::Circle { center: V2::new(4.0, 5.0), radius: 0.5 }],
         };
-        let pose = Pose {
-            pos: V2::new(2.0, 5.0),
-            heading: 0.0,
-        };
+        let pose = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
         let mut out = [0.0; 6];
         sonar().read(&world, pose, &mut out);
         // ±10° transducers: apex at 0.15 (cos 10°, ±sin 10°) from the centre; the circle centre
@@ -89,32 +75,12 @@ mod tests {
 
     #[test]
     fn blind_zone_and_max_range_clamp() {
-        let world = World {
-            arena: Arena {
-                width: 100.0,
-                height: 100.0,
-            },
-            obstacles: vec![],
-        };
+        let world = World { arena: Arena { width: 100.0, height: 100.0 }, obstacles: vec![] };
         let mut out = [0.0; 6];
-        sonar().read(
-            &world,
-            Pose {
-                pos: V2::new(50.0, 50.0),
-                heading: 0.3,
-            },
-            &mut out,
-        );
+        sonar().read(&world, Pose { pos: V2::new(50.0, 50.0), heading: 0.3 }, &mut out);
         assert!(out.iter().all(|&r| r == 5.0));
         // Touching the wall: the rim transducer is at the wall, reading clamps to 0.1.
-        sonar().read(
-            &world,
-            Pose {
-                pos: V2::new(99.85, 50.0),
-                heading: 0.0,
-            },
-            &mut out,
-        );
+        sonar().read(&world, Pose { pos: V2::new(99.85, 50.0), heading: 0.0 }, &mut out);
         assert_eq!(out[2], 0.1);
     }
 }

@@ -12,10 +12,7 @@ pub struct World {
 impl World {
     /// Distance from `p` to the nearest wall or obstacle surface (0 when inside one).
     pub fn clearance(&self, p: V2) -> f64 {
-        self.obstacles
-            .iter()
-            .map(|s| s.distance(p))
-            .fold(self.arena.clearance(p), f64::min)
+        self.obstacles.iter().map(|s| s.distance(p)).fold(self.arena.clearance(p), f64::min)
     }
 
     /// Whether a disc of `radius` at `p` touches a wall or an obstacle.

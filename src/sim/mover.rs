@@ -1,0 +1,206 @@
+//! Moving obstacles: discs whose position is a closed-form function of time, so motion is exact,
+//! free of integration drift, and deterministic given the episode's start phase.
+
+use super::geometry::{wrap_angle, Arena, V2};
+
+/// How a moving obstacle moves.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Motion {
+    /// The paper's case, another robot "moving forward at a small speed": a straight line from
+    /// `start` along `heading` until its disc touches a wall, where it stops.
+    Straight { start: V2, heading: f64 },
+    /// Constant velocity from `start` along `heading`, reflecting off the walls.
+    Bounce { start: V2, heading: f64 },
+    /// A closed loop through `points` (back to the first) at constant speed, from `points[0]`.
+    Waypoints { points: Vec<V2> },
+}
+
+/// A moving disc.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Mover {
+    pub radius: f64,
+    /// m/s along the motion.
+    pub speed: f64,
+    pub motion: Motion,
+    /// Each episode starts the motion at a phase drawn uniformly from [−jitter, +jitter] seconds.
+    pub phase_jitter: f64,
+}
+
+/// Where a mover is and how it moves at one instant: what the camera sees.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MoverState {
+    pub pos: V2,
+    /// Direction of motion (rad); kept after a straight mover stops.
+    pub heading: f64,
+    /// Current speed v_do (m/s).
+    pub speed: f64,
+}
+
+/// Distance the disc can travel from `start` along `dir` before it touches a wall.
+fn travel_to_wall(arena: &Arena, start: V2, dir: V2, radius: f64) -> f64 {
+    let walls = [
+        (V2::new(1.0, 0.0), arena.width - start.x),
+        (V2::new(-1.0, 0.0), start.x),
+        (V2::new(0.0, 1.0), arena.height - start.y),
+        (V2::new(0.0, -1.0), start.y),
+    ];
+    walls
+        .iter()
+        .filter(|(n, _)| dir.dot(*n) > 0.0)
+        .map(|&(n, d)| ((d - radius) / dir.dot(n)).max(0.0))
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Reflects the free coordinate `u` (start offset plus travel) into [lo, hi]; returns the
+/// position and the sign of the velocity there.
+fn fold(lo: f64, hi: f64, start: f64, travel: f64) -> (f64, f64) {
+    let len = hi - lo;
+    if len <= 0.0 {
+        return (lo, 1.0);
+    }
+    let m = (start - lo + travel).rem_euclid(2.0 * len);
+    if m <= len {
+        (lo + m, 1.0)
+    } else {
+        (lo + 2.0 * len - m, -1.0)
+    }
+}
+
+impl Mover {
+    /// The mover's state at motion time `t` (s; may be negative, which runs the motion backward
+    /// from its start for a straight or bouncing mover, and around the loop for waypoints).
+    pub fn state(&self, arena: &Arena, t: f64) -> MoverState {
+        let s = self.speed * t;
+        match &self.motion {
+            Motion::Straight { start, heading } => {
+                let dir = V2::from_angle(*heading);
+                let max = travel_to_wall(arena, *start, dir, self.radius);
+                let stopped = s >= max;
+                let travel = s.min(max);
+                MoverState {
+                    pos: *start + dir * travel,
+                    heading: *heading,
+                    speed: if stopped { 0.0 } else { self.speed },
+                }
+            }
+            Motion::Bounce { start, heading } => {
+                let dir = V2::from_angle(*heading);
+                let r = self.radius;
+                let (x, sx) = fold(r, arena.width - r, start.x, s * dir.x);
+                let (y, sy) = fold(r, arena.height - r, start.y, s * dir.y);
+                MoverState {
+                    pos: V2::new(x, y),
+                    heading: V2::new(sx * dir.x, sy * dir.y).angle(),
+                    speed: self.speed,
+                }
+            }
+            Motion::Waypoints { points } => {
+                let n = points.len();
+                let seg = |i: usize| (points[i], points[(i + 1) % n]);
+                let perimeter: f64 = (0..n).map(|i| (seg(i).1 - seg(i).0).norm()).sum();
+                let mut rest = if perimeter > 0.0 { s.rem_euclid(perimeter) } else { 0.0 };
+                for i in 0..n {
+                    let (a, b) = seg(i);
+                    let len = (b - a).norm();
+                    if rest <= len && len > 0.0 {
+                        return MoverState {
+                            pos: a + (b - a) * (rest / len),
+                            heading: (b - a).angle(),
+                            speed: self.speed,
+                        };
+                    }
+                    rest -= len;
+                }
+                MoverState { pos: points[0], heading: 0.0, speed: 0.0 }
+            }
+        }
+    }
+}
+
+/// θ_rd: the angle from the robot's heading to the mover's direction of motion, (−π, π].
+pub fn relative_heading(robot_heading: f64, mover: &MoverState) -> f64 {
+    wrap_angle(mover.heading - robot_heading)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+
+    const ARENA: Arena = Arena { width: 10.0, height: 8.0 };
+
+    fn close(a: V2, x: f64, y: f64) {
+        assert!((a.x - x).abs() < 1e-9 && (a.y - y).abs() < 1e-9, "{a:?} != ({x}, {y})");
+    }
+
+    #[test]
+    fn straight_moves_then_stops_at_the_wall() {
+        let m = Mover {
+            radius: 0.15,
+            speed: 0.2,
+            motion: Motion::Straight { start: V2::new(5.0, 2.0), heading: FRAC_PI_2 },
+            phase_jitter: 0.0,
+        };
+        let s = m.state(&ARENA, 10.0);
+        close(s.pos, 5.0, 4.0);
+        assert_eq!(s.speed, 0.2);
+        assert!((s.heading - FRAC_PI_2).abs() < 1e-12);
+        // The disc touches the top wall when its centre is at 8 − 0.15: after 5.85 m, 29.25 s.
+        let s = m.state(&ARENA, 100.0);
+        close(s.pos, 5.0, 7.85);
+        assert_eq!(s.speed, 0.0);
+        // Negative time runs backward along the line.
+        close(m.state(&ARENA, -5.0).pos, 5.0, 1.0);
+    }
+
+    #[test]
+    fn bounce_reflects_off_walls() {
+        // From (9, 4) heading +x at 1 m/s: the right wall (x = 9.85 for r = 0.15) after 0.85 s,
+        // then back: at t = 2 the centre is at 9.85 − 1.15 = 8.7, moving −x.
+        let m = Mover {
+            radius: 0.15,
+            speed: 1.0,
+            motion: Motion::Bounce { start: V2::new(9.0, 4.0), heading: 0.0 },
+            phase_jitter: 0.0,
+        };
+        let s = m.state(&ARENA, 2.0);
+        close(s.pos, 8.7, 4.0);
+        assert!((s.heading.abs() - PI).abs() < 1e-12);
+        // Diagonal at 45° from (1, 1): after √2·7 m it has moved (7, 7) unfolded; y folds off the
+        // top wall (7.85): 1 + 7 = 8 → 7.85 − 0.15 = 7.7, moving down; x = 8.
+        let d = Mover { motion: Motion::Bounce { start: V2::new(1.0, 1.0), heading: FRAC_PI_4 }, ..m };
+        let s = d.state(&ARENA, 7.0 * 2f64.sqrt());
+        close(s.pos, 8.0, 7.7);
+        assert!((s.heading + FRAC_PI_4).abs() < 1e-12);
+    }
+
+    #[test]
+    fn waypoints_loop() {
+        // A 2 × 1 rectangle: perimeter 6.
+        let m = Mover {
+            radius: 0.1,
+            speed: 1.0,
+            motion: Motion::Waypoints {
+                points: vec![V2::new(1.0, 1.0), V2::new(3.0, 1.0), V2::new(3.0, 2.0), V2::new(1.0, 2.0)],
+            },
+            phase_jitter: 0.0,
+        };
+        close(m.state(&ARENA, 0.5).pos, 1.5, 1.0);
+        let s = m.state(&ARENA, 2.5);
+        close(s.pos, 3.0, 1.5);
+        assert!((s.heading - FRAC_PI_2).abs() < 1e-12);
+        close(m.state(&ARENA, 5.5).pos, 1.0, 1.5);
+        close(m.state(&ARENA, 6.5).pos, 1.5, 1.0);
+        close(m.state(&ARENA, -0.5).pos, 1.0, 1.5);
+    }
+
+    #[test]
+    fn relative_heading_hand_computed() {
+        let s = MoverState { pos: V2::default(), heading: FRAC_PI_2, speed: 0.1 };
+        assert!((relative_heading(0.0, &s) - FRAC_PI_2).abs() < 1e-12);
+        // Robot heading 135°, obstacle moving at 90°: −45°.
+        assert!((relative_heading(3.0 * FRAC_PI_4, &s) + FRAC_PI_4).abs() < 1e-12);
+        // Robot heading −135°, obstacle at 90°: 225° → −135°.
+        assert!((relative_heading(-3.0 * FRAC_PI_4, &s) + 3.0 * FRAC_PI_4).abs() < 1e-12);
+    }
+}
