@@ -114,18 +114,23 @@ fn moving_obstacles_are_validated() {
     assert!(msg.contains("starts on the robot"), "{msg}");
     // A path through a static obstacle.
     let msg = fig8_error(|t| {
-        t.replace("# No static obstacles", "[[obstacles]]\nshape = \"circle\"\ncenter = [5.0, 6.0]\nradius = 0.3\n# No static obstacles")
+        t.replace(
+            "# No static obstacles",
+            "[[obstacles]]\nshape = \"circle\"\ncenter = [5.0, 6.0]\nradius = 0.3\n# No static obstacles",
+        )
     });
     assert!(msg.contains("runs into obstacles[0]"), "{msg}");
     // Dynamic inputs without a mover.
-    let msg = error_for(|t| t.replace("inputs = [\"sonar\", \"theta_rt\"]", "inputs = [\"sonar\", \"d_rd\"]"));
+    let msg =
+        error_for(|t| t.replace("inputs = [\"sonar\", \"theta_rt\"]", "inputs = [\"sonar\", \"d_rd\"]"));
     assert!(msg.contains("`learner.inputs[1]`") && msg.contains("moving obstacle"), "{msg}");
 }
 
 #[test]
 fn a_base_file_is_merged_key_by_key() {
-    let nine = qavoid::experiment::spec::load(&common::root().join("experiments/fig9.toml"), &Overrides::default())
-        .unwrap();
+    let nine =
+        qavoid::experiment::spec::load(&common::root().join("experiments/fig9.toml"), &Overrides::default())
+            .unwrap();
     assert_eq!(nine.id, "fig9");
     assert_eq!(nine.epochs, 1000);
     assert_eq!(nine.spec.movers.len(), 1);
@@ -135,8 +140,30 @@ fn a_base_file_is_merged_key_by_key() {
     let again = parse(&text, Path::new("results/fig9/config.toml"), &Overrides::default()).unwrap();
     assert_eq!(again, nine);
     // A missing base names the file.
-    let err = parse("base = \"nope.toml\"\n", &common::root().join("experiments/x.toml"), &Overrides::default())
-        .unwrap_err()
-        .to_string();
+    let err =
+        parse("base = \"nope.toml\"\n", &common::root().join("experiments/x.toml"), &Overrides::default())
+            .unwrap_err()
+            .to_string();
     assert!(err.contains("`base`") && err.contains("nope.toml"), "{err}");
+}
+
+#[test]
+fn every_shipped_experiment_file_validates() {
+    let mut n = 0;
+    for dir in ["experiments", "experiments/tuning"] {
+        for entry in std::fs::read_dir(common::root().join(dir)).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_some_and(|x| x == "toml") {
+                let plan = qavoid::experiment::spec::load(&path, &Overrides::default())
+                    .unwrap_or_else(|e| panic!("{e}"));
+                assert_eq!(
+                    Some(plan.id.as_str()),
+                    path.file_stem().and_then(|s| s.to_str()),
+                    "id matches file name"
+                );
+                n += 1;
+            }
+        }
+    }
+    assert!(n >= 16, "{n} experiment files");
 }
