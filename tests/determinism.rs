@@ -8,21 +8,30 @@ use qavoid::experiment::spec::Overrides;
 use qavoid::experiment::summary::summarize;
 use qavoid::output::write_run;
 
-fn run_into(name: &str, threads: usize) -> Vec<(String, Vec<u8>)> {
-    let plan = common::fig7(&Overrides { quick: true, seeds: Some(6) });
+fn run_into(id: &str, name: &str, threads: usize) -> Vec<(String, Vec<u8>)> {
+    let path = common::root().join(format!("experiments/{id}.toml"));
+    let plan = qavoid::experiment::spec::load(&path, &Overrides { quick: true, seeds: Some(6) }).unwrap();
     let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
     let log = pool.install(|| run(&plan, &|| ()));
     let summary = summarize(&plan, &log);
     let dir = common::scratch(name);
-    write_run(&dir, &plan, &log, &summary, "qavoid reproduce fig7 --quick --seeds 6", None).unwrap();
+    write_run(&dir, &plan, &log, &summary, &format!("qavoid reproduce {id} --quick --seeds 6"), None)
+        .unwrap();
     common::files(&dir)
 }
 
+/// fig7 (static) and combined (static and a moving obstacle with per-episode phases).
 #[test]
 fn same_seed_same_bytes_on_one_and_two_threads() {
-    let a = run_into("det-a-1", 1);
-    let b = run_into("det-b-1", 1);
-    let c = run_into("det-c-2", 2);
+    for id in ["fig7", "combined"] {
+        same_bytes(id);
+    }
+}
+
+fn same_bytes(id: &str) {
+    let a = run_into(id, &format!("det-{id}-a-1"), 1);
+    let b = run_into(id, &format!("det-{id}-b-1"), 1);
+    let c = run_into(id, &format!("det-{id}-c-2"), 2);
     let names: Vec<&str> = a.iter().map(|(n, _)| n.as_str()).collect();
     for expected in
         ["episodes.csv", "eval.csv", "summary.json", "config.toml", "manifest.json", "trajectory.png"]
@@ -32,8 +41,8 @@ fn same_seed_same_bytes_on_one_and_two_threads() {
     for ((na, ba), ((nb, bb), (nc, bc))) in a.iter().zip(b.iter().zip(c.iter())) {
         assert_eq!(na, nb);
         assert_eq!(na, nc);
-        assert!(ba == bb, "{na} differs between two identical runs");
-        assert!(ba == bc, "{na} differs between 1 and 2 threads");
+        assert!(ba == bb, "{id}: {na} differs between two identical runs");
+        assert!(ba == bc, "{id}: {na} differs between 1 and 2 threads");
     }
 }
 

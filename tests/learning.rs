@@ -34,3 +34,24 @@ fn a_short_seeded_run_beats_the_untrained_policy() {
         collisions(140..150)
     );
 }
+
+#[test]
+fn the_dynamic_learner_learns_to_pass_the_moving_obstacle() {
+    let path = common::root().join("experiments/fig8.toml");
+    let mut plan =
+        qavoid::experiment::spec::load(&path, &Overrides { quick: false, seeds: Some(8) }).unwrap();
+    plan.epochs = 600;
+    let log = run(&plan, &|| ());
+    let reached = |lo: u32| {
+        log.seeds
+            .iter()
+            .flat_map(|s| s.eval.iter().filter(move |e| e.epoch >= lo))
+            .filter(|e| e.stats.outcome == Outcome::Goal)
+            .count() as f64
+            / log.seeds.iter().map(|s| s.eval.iter().filter(|e| e.epoch >= lo).count()).sum::<usize>() as f64
+    };
+    let untrained = log.seeds.iter().filter(|s| s.eval_at(0).unwrap().stats.outcome == Outcome::Goal).count();
+    assert_eq!(untrained, 0, "an untrained greedy policy does not pass the obstacle");
+    // Over the greedy evaluations of epochs 500–600, most reach the target.
+    assert!(reached(500) >= 0.7, "{}", reached(500));
+}
