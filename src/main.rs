@@ -134,6 +134,9 @@ fn execute(path: &Path, opts: &RunOpts) -> Result<()> {
     let (log, summary) = with_threads(opts.threads, || compute(&plan))?;
     let written = output::write_run(&out, &plan, &log, &summary, &command, git_revision())?;
     println!("wrote {} files to {}", written.len(), out.display());
+    if !output::RECORDINGS {
+        println!("  no Rerun recording written: this build has the `rerun` feature off");
+    }
     for c in &summary.claims {
         println!("  {}", report::claim_line(c));
     }

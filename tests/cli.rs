@@ -34,6 +34,11 @@ fn reproduce_quick_writes_every_file() {
     assert!(stdout.contains(&out.display().to_string()), "says where it wrote: {stdout}");
     let names: Vec<String> = common::files(&out).into_iter().map(|(n, _)| n).collect();
     let mut sorted = FILES.to_vec();
+    if cfg!(feature = "rerun") {
+        sorted.push("fig7.rrd");
+    } else {
+        assert!(stdout.contains("no Rerun recording written"), "{stdout}");
+    }
     sorted.sort();
     assert_eq!(names, sorted);
     for (name, bytes) in common::files(&out) {

@@ -26,7 +26,8 @@ fn committed_results_are_what_the_code_computes() {
         write_run(&dir, &plan, &log, &summary, &format!("qavoid reproduce {id}"), None).unwrap();
         for (name, bytes) in common::files(&dir) {
             let path = committed.join(&name);
-            let old = std::fs::read(&path).unwrap_or_else(|_| panic!("{} is not committed", path.display()));
+            assert!(path.is_file(), "{} is not committed", path.display());
+            let old = common::content(&path);
             if name == "manifest.json" {
                 let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
                 let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();

@@ -22,17 +22,7 @@ fn the_straight_segment_from_start_to_target_crosses_an_obstacle() {
 fn a_controller_that_only_turns_toward_the_target_collides() {
     let plan = common::fig7(&Overrides::default());
     let mut env = Env::new(plan.env.clone());
-    let actions = plan.env.actions.clone();
-    let outcome = loop {
-        // The action whose turn is nearest to the target bearing.
-        let bearing = env.theta_rt();
-        let a = (0..actions.len())
-            .min_by(|&i, &j| (actions[i] - bearing).abs().total_cmp(&(actions[j] - bearing).abs()))
-            .unwrap();
-        if let Some(o) = env.step(a).outcome {
-            break o;
-        }
-    };
+    let (outcome, _) = seek_target(&mut env, &[]);
     assert_eq!(outcome, Outcome::Collision, "after {} steps", env.steps());
     // It hits the circle on the diagonal, not a wall: the robot is about its radius from the
     // circle's surface, near (4, 4) − 0.95·(1, 1)/√2.
@@ -66,23 +56,20 @@ fn seek_target(env: &mut Env, phases: &[f64]) -> (Outcome, Option<qavoid::sim::e
 
 #[test]
 fn the_moving_obstacle_crosses_the_straight_path_at_every_phase() {
-    {
-        let id = "fig8";
-        let plan = load(id);
-        let mut env = Env::new(plan.env.clone());
-        let jitter = plan.env.movers[0].phase_jitter;
-        // Every phase the episode can draw, in steps of 0.1 s: a target-seeking controller hits the
-        // moving obstacle.
-        let n = (2.0 * jitter / 0.1).round() as i32;
-        for k in 0..=n {
-            let phase = -jitter + f64::from(k) * 0.1;
-            let (outcome, with) = seek_target(&mut env, &[phase]);
-            assert_eq!(
-                (outcome, with),
-                (Outcome::Collision, Some(qavoid::sim::env::Body::Moving)),
-                "{id}: phase {phase:.1} s"
-            );
-        }
+    let plan = load("fig8");
+    let mut env = Env::new(plan.env.clone());
+    let jitter = plan.env.movers[0].phase_jitter;
+    // Every phase the episode can draw, in steps of 0.1 s: a target-seeking controller hits the
+    // moving obstacle.
+    let n = (2.0 * jitter / 0.1).round() as i32;
+    for k in 0..=n {
+        let phase = -jitter + f64::from(k) * 0.1;
+        let (outcome, with) = seek_target(&mut env, &[phase]);
+        assert_eq!(
+            (outcome, with),
+            (Outcome::Collision, Some(qavoid::sim::env::Body::Moving)),
+            "phase {phase:.1} s"
+        );
     }
 }
 

@@ -28,6 +28,8 @@ pub struct EpisodeStats {
     /// Smallest gap between the robot's disc and a moving obstacle's (m; 0 on collision; infinite
     /// without movers).
     pub min_moving_gap: f64,
+    /// Where that closest approach happened: (time, robot position, mover position).
+    pub closest_moving: Option<(f64, V2, V2)>,
 }
 
 /// One control step as the agent saw and did it.
@@ -277,6 +279,7 @@ pub fn episode(
                 path_length: env.path_length(),
                 min_clearance: env.min_clearance(),
                 min_moving_gap: env.min_moving_gap(),
+                closest_moving: env.closest_approach(),
             };
         }
         std::mem::swap(&mut s, &mut s_next);

@@ -3,7 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::run::{EpisodeStats, RunLog, SeedLog, TracedEpisode};
+use super::run::{EpisodeStats, RunLog, SeedLog};
 use super::spec::Plan;
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Body, Outcome};
@@ -72,7 +72,8 @@ fn finite(x: f64) -> Option<f64> {
 }
 
 /// Bootstrap CIs draw from their own stream per statistic `k`, so adding a statistic never
-/// shifts another's interval.
+/// shifts another's interval. Claims use small `k`; each curve has its own block of 2^32 keys
+/// (`n << 32` plus the point's index), so no two statistics share a stream.
 fn ci(plan: &Plan, k: u64, xs: &[f64], stat: impl Fn(&[f64]) -> f64) -> Ci {
     let mut rng = stream(plan.master_seed, k, Purpose::Bootstrap);
     bootstrap_ci(xs, stat, &plan.bootstrap, &mut rng)
@@ -149,34 +150,13 @@ pub fn training_curve(
         .collect()
 }
 
-/// The moment of a traced episode at which the robot came closest to mover 0: (step index, or
-/// `None` for the start; gap between the discs).
-pub fn closest_approach(
-    t: &TracedEpisode,
-    robot_radius: f64,
-    mover_radius: f64,
-) -> Option<(Option<usize>, f64)> {
-    let gap = |p: crate::sim::geometry::V2, m: crate::sim::geometry::V2| {
-        (p - m).norm() - robot_radius - mover_radius
-    };
-    let first = t.trace.start_movers.first().map(|&m| (None, gap(t.trace.start.pos, m)))?;
-    Some(t.trace.steps.iter().enumerate().fold(first, |best, (i, s)| {
-        let g = gap(s.pose.pos, s.movers[0]);
-        if g < best.1 {
-            (Some(i), g)
-        } else {
-            best
-        }
-    }))
-}
-
 /// Evaluations per window of the plateau test.
 pub const PLATEAU_WINDOW: usize = 5;
 /// How far below the final level a window's mean may lie and still count as the plateau.
 pub const PLATEAU_TOLERANCE: f64 = 0.1;
 
 /// The level of a learning curve over its last fifth, and the first epoch from which every
-/// `PLATEAU_WINDOW`-point moving average stays within `PLATEAU_TOLERANCE` of it (`None` if the
+/// `PLATEAU_WINDOW`-point moving average falls no more than `PLATEAU_TOLERANCE` below it (`None` if the
 /// curve is too short or never settles).
 pub fn plateau(curve: &[CurvePoint]) -> (f64, Option<u32>) {
     let n = curve.len();
@@ -325,13 +305,13 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         moving_claims(plan, log, &mut claims);
     }
 
-    let greedy_success_curve = greedy_curve(plan, log, is_goal, 1_000_000);
+    let greedy_success_curve = greedy_curve(plan, log, is_goal, 1 << 32);
     let (level, plateau) = plateau(&greedy_success_curve);
     claims.push(
         "plateau_epoch",
         "(the epoch budget) \"after a long period of learning\"",
         format!(
-            "first evaluated epoch from which every window of {PLATEAU_WINDOW} evaluations of the mean greedy success curve stays within {PLATEAU_TOLERANCE} of its level over the last fifth of training ({level:.3})"
+            "first evaluated epoch from which every window of {PLATEAU_WINDOW} evaluations of the mean greedy success curve falls no more than {PLATEAU_TOLERANCE} below its level over the last fifth of training ({level:.3})"
         ),
         Ci { point: plateau.map_or(f64::INFINITY, f64::from), lo: f64::NAN, hi: f64::NAN, level: plan.bootstrap.level },
         Some(format!("≤ {} (the curve is flat for at least the second half)", last / 2)),
@@ -351,7 +331,7 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         bootstrap_reps: plan.bootstrap.reps,
         claims: claims.list,
         greedy_success_curve,
-        greedy_collision_curve: greedy_curve(plan, log, |e| e.outcome == Outcome::Collision, 2_000_000),
+        greedy_collision_curve: greedy_curve(plan, log, |e| e.outcome == Outcome::Collision, 2 << 32),
     }
 }
 
@@ -379,52 +359,32 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
         Some(format!("first {w}: {:.3}; last {w}: {:.3}", mean(&early), mean(&late))),
     );
 
-    // Fig. 8 then Fig. 9. A controller that only heads for the target collides with the moving
-    // obstacle at every phase an episode can draw (tests/scenario.rs), so a final greedy episode
-    // that arrives without touching it has avoided it first and then gone to the target.
-    let final_eval = |s: &SeedLog| final_stats(s, last);
+    // Fig. 8 then Fig. 9. Arriving without a collision already implies passing the obstacle, and
+    // a learner blind to it can learn a detour that misses it at most phases (experiments
+    // fig8_blind), so arrival alone does not show avoidance. What the paper's sentence adds is the
+    // encounter: the robot meets the obstacle, turns away, then goes on to the target.
     let target = plan.spec.claim.success_target;
-    let arrived: Vec<f64> = log
-        .seeds
-        .iter()
-        .map(|s| indicator(final_eval(s).is_some_and(|e| is_goal(&e) && e.min_moving_gap > 0.0)))
-        .collect();
-    let c = ci(plan, 11, &arrived, mean);
-    claims.push(
-        "avoids_then_arrives",
-        "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
-        format!(
-            "fraction of seeds whose greedy episode after {last} epochs passes the moving obstacle without contact and then reaches the target (a target-seeking controller hits it at every phase)"
-        ),
-        c,
-        Some(format!("≥ {target}")),
-        Some(c.point >= target),
-        Some(format!("{} of {n} seeds", arrived.iter().filter(|&&x| x > 0.0).count())),
-    );
-
     // How the learned robot avoids: by meeting the obstacle and turning away, as in Fig. 8 (it
     // comes within the range at which eq. 7 responds), or by a detour that never lets it near.
     let sense = plan.env.reward.dynamic_sense_range;
     let reach = sense - plan.env.robot.radius - plan.env.movers[0].radius;
+    let final_eval = |s: &SeedLog| final_stats(s, last);
     let met: Vec<f64> = log
         .seeds
         .iter()
-        .filter_map(final_eval)
-        .filter(is_goal)
-        .map(|e| indicator(e.min_moving_gap <= reach))
+        .map(|s| indicator(final_eval(s).is_some_and(|e| is_goal(&e) && e.min_moving_gap <= reach)))
         .collect();
     let c = ci(plan, 13, &met, mean);
     claims.push(
-        "meets_before_avoiding",
-        "When the mobile robot meets the dynamic obstacle ... it avoids the obstacle (Fig. 8 shows a close encounter)",
+        "meets_avoids_arrives",
+        "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
         format!(
-            "among the final greedy episodes that reach the target ({} seeds), the fraction that come within eq. 7's sensing range ({sense} m centre to centre) of the obstacle",
-            met.len()
+            "fraction of seeds whose greedy episode after {last} epochs comes within eq. 7's sensing range ({sense} m centre to centre) of the obstacle, passes it without contact, then reaches the target"
         ),
         c,
-        None,
-        None,
-        None,
+        Some(format!("≥ {target}")),
+        Some(c.point >= target),
+        Some(format!("{} of {n} seeds", met.iter().filter(|&&x| x > 0.0).count())),
     );
 
     // How close the learned robot passes: the closest approach of each final greedy episode that

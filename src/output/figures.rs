@@ -11,7 +11,7 @@ use super::plot::{
 };
 use crate::experiment::run::{EpisodeKind, RunLog, TracedEpisode};
 use crate::experiment::spec::{Plan, Snapshots};
-use crate::experiment::summary::{closest_approach, training_curve, CurvePoint, Summary, TRAIN_WINDOW};
+use crate::experiment::summary::{training_curve, CurvePoint, Summary, TRAIN_WINDOW};
 use crate::sim::env::{Body, Outcome};
 use crate::sim::geometry::Shape;
 
@@ -28,14 +28,15 @@ fn band(label: &str, points: &[CurvePoint]) -> Band {
 /// `learning_curve.png` / `.svg`.
 pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
     let level = (plan.bootstrap.level * 100.0).round();
-    let train_collisions = training_curve(plan, log, |e| e.outcome == Outcome::Collision, 3_000_000);
-    let train_goals = training_curve(plan, log, |e| e.outcome == Outcome::Goal, 4_000_000);
+    let train_collisions = training_curve(plan, log, |e| e.outcome == Outcome::Collision, 3 << 32);
+    let train_goals = training_curve(plan, log, |e| e.outcome == Outcome::Goal, 4 << 32);
+    // The same colour order as the top panel: reaching the target first, collisions second.
     let mut bottom = vec![
-        band("collision (Boltzmann)", &train_collisions),
         band("reaches target (Boltzmann)", &train_goals),
+        band("collision (Boltzmann)", &train_collisions),
     ];
     if !plan.env.movers.is_empty() {
-        let moving = training_curve(plan, log, |e| e.collided_with == Some(Body::Moving), 5_000_000);
+        let moving = training_curve(plan, log, |e| e.collided_with == Some(Body::Moving), 5 << 32);
         bottom.push(band("collision with the moving obstacle", &moving));
     }
     let spec = LearningCurvePlot {
@@ -149,18 +150,18 @@ fn moving_scene(plan: &Plan, t: &TracedEpisode) -> Dynamics {
             radius: movers[i].radius,
         })
         .collect();
-    let Some((k, gap)) = closest_approach(t, plan.env.robot.radius, movers[0].radius) else {
+    let Some((t_close, robot_c, mover_c)) = t.stats.closest_moving else {
         return Dynamics { movers: tracks, ..Dynamics::default() };
     };
-    // The state at step index `i` (`None` = the start) and its time.
+    let gap = t.stats.min_moving_gap;
+    // The recorded state at step index `i` (`None` = the start) and its time.
     let at = |i: Option<usize>| match i {
         None => (0.0, trace.start.pos, trace.start_movers.clone()),
         Some(i) => (trace.steps[i].time, trace.steps[i].pose.pos, trace.steps[i].movers.clone()),
     };
-    let (t_close, robot_c, movers_c) = at(k);
     let t_end = trace.steps.last().map_or(0.0, |s| s.time);
     let times: Vec<f64> = match plan.spec.plot.snapshots {
-        Snapshots::Encounter => (-2..=1).map(|j| t_close + f64::from(j) * SNAPSHOT_SPACING).collect(),
+        Snapshots::Encounter => (-2..=2).map(|j| t_close + f64::from(j) * SNAPSHOT_SPACING).collect(),
         Snapshots::Arrival => vec![t_close, 0.5 * (t_close + t_end), t_end],
     };
     // The recorded step nearest to each time, without repeats.
@@ -185,10 +186,6 @@ fn moving_scene(plan: &Plan, t: &TracedEpisode) -> Dynamics {
     Dynamics {
         movers: tracks,
         snapshots,
-        closest: Some(ClosestApproach {
-            robot: (robot_c.x, robot_c.y),
-            mover: (movers_c[0].x, movers_c[0].y),
-            gap: gap.max(0.0),
-        }),
+        closest: Some(ClosestApproach { robot: (robot_c.x, robot_c.y), mover: (mover_c.x, mover_c.y), gap }),
     }
 }

@@ -4,6 +4,8 @@
 pub mod atomic;
 pub mod figures;
 pub mod plot;
+#[cfg(feature = "rerun")]
+pub mod recording;
 pub mod report;
 pub mod tables;
 
@@ -34,6 +36,9 @@ pub struct Manifest {
     /// The files written, in order.
     pub files: Vec<String>,
 }
+
+/// Whether this build writes Rerun recordings (the `rerun` cargo feature).
+pub const RECORDINGS: bool = cfg!(feature = "rerun");
 
 /// FNV-1a 64-bit: a stable, dependency-free fingerprint of the resolved configuration.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
@@ -81,6 +86,13 @@ pub fn write_run(
     let (tr_png, tr_svg) = (dir.join("trajectory.png"), dir.join("trajectory.svg"));
     figures::trajectory(plan, log, &tr_png, &tr_svg)?;
     written.extend([lc_png, lc_svg, tr_png, tr_svg]);
+    let config_hash = format!("{:016x}", fnv1a64(config.as_bytes()));
+    #[cfg(feature = "rerun")]
+    {
+        let p = dir.join(format!("{}.rrd", plan.id));
+        recording::write(&p, plan, log, summary, &format!("qavoid-{}-{config_hash}", plan.id))?;
+        written.push(p);
+    }
 
     let mut files: Vec<String> =
         written.iter().filter_map(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).collect();
@@ -93,7 +105,7 @@ pub fn write_run(
         master_seed: plan.master_seed,
         seeds: (0..plan.seeds).collect(),
         epochs: plan.epochs,
-        config_hash: format!("{:016x}", fnv1a64(config.as_bytes())),
+        config_hash,
         command: command.to_owned(),
         files,
     };

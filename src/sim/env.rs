@@ -218,6 +218,7 @@ pub struct Env {
     path_length: f64,
     min_clearance: f64,
     min_moving_gap: f64,
+    closest: Option<(f64, V2, V2)>,
     done: bool,
 }
 
@@ -235,6 +236,7 @@ impl Env {
             path_length: 0.0,
             min_clearance: f64::INFINITY,
             min_moving_gap: f64::INFINITY,
+            closest: None,
             done: false,
         };
         env.restart();
@@ -269,7 +271,9 @@ impl Env {
         self.path_length = 0.0;
         self.done = false;
         self.min_clearance = self.surface_clearance().max(0.0);
-        self.min_moving_gap = self.nearest_mover().map_or(f64::INFINITY, |(_, gap)| gap.max(0.0));
+        self.min_moving_gap = f64::INFINITY;
+        self.closest = None;
+        self.track_moving_gap();
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
     }
 
@@ -320,24 +324,49 @@ impl Env {
     pub fn mover_state(&self, i: usize) -> MoverState {
         self.cfg.movers[i].state(&self.cfg.world.arena, self.time + self.phases[i])
     }
-    /// The nearest mover (by centre distance) and the gap between the two discs.
-    fn nearest_mover(&self) -> Option<(MoverState, f64)> {
-        let mut best: Option<(MoverState, f64, f64)> = None;
-        for (i, m) in self.cfg.movers.iter().enumerate() {
-            let st = self.mover_state(i);
-            let d = (st.pos - self.pose.pos).norm();
-            if best.is_none_or(|(_, bd, _)| d < bd) {
-                best = Some((st, d, d - m.radius - self.cfg.robot.radius));
+    /// The nearest mover by centre distance (what the camera reports).
+    fn nearest_mover(&self) -> Option<MoverState> {
+        (0..self.cfg.movers.len())
+            .map(|i| self.mover_state(i))
+            .min_by(|a, b| (a.pos - self.pose.pos).norm().total_cmp(&(b.pos - self.pose.pos).norm()))
+    }
+    /// The smallest gap between the robot's disc and any mover's disc, with that mover's position
+    /// (what collisions and clearances use: a large mover can be nearer by surface than the mover
+    /// nearest by centre).
+    fn closest_mover_gap(&self) -> Option<(f64, V2)> {
+        self.cfg
+            .movers
+            .iter()
+            .enumerate()
+            .map(|(i, m)| {
+                let p = self.mover_state(i).pos;
+                ((p - self.pose.pos).norm() - m.radius - self.cfg.robot.radius, p)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+    /// Where the robot and a mover came closest in this episode, at substep resolution:
+    /// (time, robot position, mover position). `None` without movers.
+    pub fn closest_approach(&self) -> Option<(f64, V2, V2)> {
+        self.closest
+    }
+    /// Records the current gap to the movers; returns it (infinite without movers).
+    fn track_moving_gap(&mut self) -> f64 {
+        match self.closest_mover_gap() {
+            Some((gap, at)) => {
+                if self.closest.is_none() || gap.max(0.0) < self.min_moving_gap {
+                    self.min_moving_gap = gap.max(0.0);
+                    self.closest = Some((self.time, self.pose.pos, at));
+                }
+                gap
             }
+            None => f64::INFINITY,
         }
-        best.map(|(st, _, gap)| (st, gap))
     }
     /// Camera percepts of the nearest moving obstacle: d_rd (centre distance, m), θ_rd (rad) and
     /// v_do (m/s). `None` without movers.
     pub fn moving_percepts(&self) -> Option<(f64, f64, f64)> {
-        self.nearest_mover().map(|(st, _)| {
-            ((st.pos - self.pose.pos).norm(), relative_heading(self.pose.heading, &st), st.speed)
-        })
+        self.nearest_mover()
+            .map(|st| ((st.pos - self.pose.pos).norm(), relative_heading(self.pose.heading, &st), st.speed))
     }
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
@@ -414,8 +443,7 @@ impl Env {
             self.time += h;
             let gap = self.surface_clearance();
             self.min_clearance = self.min_clearance.min(gap.max(0.0));
-            let moving_gap = self.nearest_mover().map_or(f64::INFINITY, |(_, g)| g);
-            self.min_moving_gap = self.min_moving_gap.min(moving_gap.max(0.0));
+            let moving_gap = self.track_moving_gap();
             if gap <= 0.0 {
                 collided_with = Some(Body::Static);
                 break;
@@ -588,6 +616,32 @@ mod tests {
         // 0.1 s) earlier.
         let (d, _, _) = env.moving_percepts().unwrap();
         assert!(d <= 0.3 + 1e-12, "{d}");
+    }
+
+    #[test]
+    fn collisions_use_the_nearest_surface_not_the_nearest_centre() {
+        // A small mover whose centre is nearer (1.2 m) and a large one (r 1.0) whose centre is
+        // farther (1.25 m) but whose surface is nearer: gaps 1.2 − 0.3 = 0.9 and 1.25 − 1.15 = 0.1.
+        let start = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
+        let mut cfg = config(vec![], start, V2::new(8.0, 5.0), 100);
+        let still = |p: V2, r: f64| Mover {
+            radius: r,
+            speed: 1e-9,
+            motion: crate::sim::mover::Motion::Straight { start: p, heading: 0.0 },
+            phase_jitter: 0.0,
+        };
+        cfg.movers = vec![still(V2::new(2.0, 6.2), 0.15), still(V2::new(3.25, 5.0), 1.0)];
+        let mut env = Env::new(cfg);
+        // The camera reports the nearest centre...
+        let (d, _, _) = env.moving_percepts().unwrap();
+        assert!((d - 1.2).abs() < 1e-6);
+        // ...the clearance the nearest surface.
+        assert!((env.min_moving_gap() - 0.1).abs() < 1e-6);
+        // Driving +x closes the 0.1 m gap within the first step (0.15 m): collision.
+        let r = env.step(0);
+        assert_eq!(r.collided_with, Some(Body::Moving));
+        let (_, robot, mover) = env.closest_approach().unwrap();
+        assert!((mover.x - 3.25).abs() < 1e-6 && robot.x > 2.09, "{robot:?} {mover:?}");
     }
 
     #[test]

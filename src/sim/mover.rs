@@ -7,7 +7,9 @@ use super::geometry::{wrap_angle, Arena, V2};
 #[derive(Clone, Debug, PartialEq)]
 pub enum Motion {
     /// The paper's case, another robot "moving forward at a small speed": a straight line from
-    /// `start` along `heading` until its disc touches a wall, where it stops.
+    /// `start` along `heading` until its disc touches a wall, where it stops. At negative times
+    /// (an episode whose phase starts before the motion) it is on the same line behind `start`,
+    /// waiting at the wall behind it if it would be further back than that.
     Straight { start: V2, heading: f64 },
     /// Constant velocity from `start` along `heading`, reflecting off the walls.
     Bounce { start: V2, heading: f64 },
@@ -75,8 +77,11 @@ impl Mover {
             Motion::Straight { start, heading } => {
                 let dir = V2::from_angle(*heading);
                 let max = travel_to_wall(arena, *start, dir, self.radius);
-                let stopped = s >= max;
-                let travel = s.min(max);
+                // Before its start (negative time) it came along the same line, from no further
+                // back than the wall behind it, where it waited.
+                let min = -travel_to_wall(arena, *start, -dir, self.radius);
+                let stopped = s >= max || s <= min;
+                let travel = s.clamp(min, max);
                 MoverState {
                     pos: *start + dir * travel,
                     heading: *heading,
@@ -149,8 +154,12 @@ mod tests {
         let s = m.state(&ARENA, 100.0);
         close(s.pos, 5.0, 7.85);
         assert_eq!(s.speed, 0.0);
-        // Negative time runs backward along the line.
+        // Negative time runs backward along the line, down to the wall behind (y = 0.15 after
+        // 1.85 m, 9.25 s), where it waits.
         close(m.state(&ARENA, -5.0).pos, 5.0, 1.0);
+        let s = m.state(&ARENA, -20.0);
+        close(s.pos, 5.0, 0.15);
+        assert_eq!(s.speed, 0.0);
     }
 
     #[test]

@@ -31,13 +31,22 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The bytes of every file in `dir`, sorted by name.
+/// The content of every file in `dir`, sorted by name, for comparing runs. A Rerun recording
+/// embeds wall-clock row ids, so it stands as its decoded rows; every other file as its bytes.
 pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .expect("read dir")
         .map(|e| e.expect("entry").path())
-        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), std::fs::read(&p).expect("read")))
+        .map(|p| (p.file_name().unwrap().to_string_lossy().into_owned(), content(&p)))
         .collect();
     v.sort();
     v
+}
+
+pub fn content(p: &Path) -> Vec<u8> {
+    #[cfg(feature = "rerun")]
+    if p.extension().is_some_and(|x| x == "rrd") {
+        return qavoid::output::recording::decode_rows(p).expect("decodes").join("\n").into_bytes();
+    }
+    std::fs::read(p).expect("read")
 }
