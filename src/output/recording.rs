@@ -15,7 +15,8 @@
 //!   epoch.
 //!
 //! Timelines: `step` (control step within an episode), `sim_time` (simulated seconds) and `epoch`
-//! (the episode's training epoch; the learning curve lives on it alone).
+//! (the episode's training epoch; the learning curve lives on it alone). A blueprint stored with
+//! the recording lays the viewer out: arena views beside time series.
 
 use std::path::Path;
 
@@ -223,12 +224,45 @@ fn log_learning(rec: &RecordingStream, summary: &Summary) -> Result<()> {
     Ok(())
 }
 
+/// The viewer layout stored with the recording: the arena views (seed 0 learned, seed 0 early,
+/// every seed's final path) beside the learned episode's Q-values, probabilities and rewards and
+/// the learning curve.
+fn blueprint() -> re_sdk::blueprint::Blueprint {
+    use re_sdk::blueprint::{
+        Blueprint, Horizontal, Spatial2DView, Tabs, TimePanel, TimeSeriesView, Vertical,
+    };
+    let arena = |name: &str, episodes: &str| {
+        Spatial2DView::new(name)
+            .with_origin("/")
+            .with_contents(["+ /world/**".to_owned(), format!("+ /episodes/{episodes}/**")])
+    };
+    let series = |name: &str, query: &str| TimeSeriesView::new(name).with_contents([format!("+ {query}")]);
+    Blueprint::new(Horizontal::new([
+        Tabs::new([
+            arena("seed 0 after learning", "seed_0/learned").into(),
+            arena("seed 0 at epoch 1", "seed_0/early").into(),
+            arena("every seed after learning", "final").into(),
+        ])
+        .into(),
+        Vertical::new([
+            series("Q-values (seed 0, learned)", "/episodes/seed_0/learned/q/**").into(),
+            series("probabilities (seed 0, learned)", "/episodes/seed_0/learned/p/**").into(),
+            series("rewards (seed 0, learned)", "/episodes/seed_0/learned/reward/**").into(),
+            series("learning curve (timeline: epoch)", "/learning/**").into(),
+        ])
+        .into(),
+    ]))
+    // Open on the per-step timeline, where the episodes play.
+    .with_time_panel(TimePanel::new().with_timeline("step"))
+}
+
 /// Writes the recording of a run to `path` (atomically: a temporary sibling, then a rename).
 pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recording_id: &str) -> Result<()> {
     super::atomic::write_with(path, |tmp| {
         let rec = re_sdk::RecordingStreamBuilder::new("qavoid")
             .recording_id(recording_id)
             .enabled(true)
+            .with_blueprint(blueprint())
             .save(tmp)
             .with_context(|| format!("creating {}", tmp.display()))?;
         // No wall-clock timeline: the recording's times are the run's own.
@@ -254,7 +288,11 @@ pub fn decode_rows(path: &Path) -> Result<Vec<String>> {
     let mut rows = Vec::new();
     for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
         let msg = msg.with_context(|| format!("decoding {}", path.display()))?;
-        let re_sdk::log::LogMsg::ArrowMsg(_, arrow) = msg else { continue };
+        let re_sdk::log::LogMsg::ArrowMsg(store, arrow) = msg else { continue };
+        // The blueprint (the viewer layout, with random view ids) is not the run's data.
+        if store.kind() != re_sdk::StoreKind::Recording {
+            continue;
+        }
         let chunk = re_sdk::log::Chunk::from_arrow_msg(&arrow)?;
         let mut timelines: Vec<_> = chunk.timelines().iter().collect();
         timelines.sort_by(|a, b| a.0.as_str().cmp(b.0.as_str()));
@@ -288,7 +326,10 @@ pub fn decode_row_counts(path: &Path) -> Result<std::collections::BTreeMap<Strin
     let mut counts = std::collections::BTreeMap::new();
     for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
         let msg = msg.with_context(|| format!("decoding {}", path.display()))?;
-        let re_sdk::log::LogMsg::ArrowMsg(_, arrow) = msg else { continue };
+        let re_sdk::log::LogMsg::ArrowMsg(store, arrow) = msg else { continue };
+        if store.kind() != re_sdk::StoreKind::Recording {
+            continue;
+        }
         let chunk = re_sdk::log::Chunk::from_arrow_msg(&arrow)?;
         *counts.entry(chunk.entity_path().to_string()).or_insert(0) += chunk.num_rows();
     }
