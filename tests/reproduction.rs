@@ -31,8 +31,15 @@ fn committed_results_are_what_the_code_computes() {
             if name == "manifest.json" {
                 let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
                 let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                a["git_revision"] = serde_json::Value::Null;
-                b["git_revision"] = serde_json::Value::Null;
+                for m in [&mut a, &mut b] {
+                    m["git_revision"] = serde_json::Value::Null;
+                    // A build without the `rerun` feature writes no recording; it lists the rest.
+                    if !cfg!(feature = "rerun") {
+                        if let Some(files) = m["files"].as_array_mut() {
+                            files.retain(|f| !f.as_str().is_some_and(|n| n.ends_with(".rrd")));
+                        }
+                    }
+                }
                 assert_eq!(a, b, "results/{id}/manifest.json differs");
             } else {
                 assert!(
