@@ -9,6 +9,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use qavoid::experiment::ablation;
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::{self, Overrides, Plan};
 use qavoid::experiment::summary::{summarize, Summary};
@@ -25,7 +26,7 @@ struct Cli {
 enum Command {
     /// Run the experiment `experiments/<ID>.toml` and write its outputs to results/<ID>.
     Reproduce {
-        /// Experiment id, e.g. fig7 (see `qavoid list`).
+        /// Experiment id, e.g. fig7 (see `qavoid list`), or `ablations` (every ablation) or `all`.
         id: String,
         #[command(flatten)]
         opts: RunOpts,
@@ -53,7 +54,7 @@ enum Command {
     },
 }
 
-#[derive(Args)]
+#[derive(Args, Clone)]
 struct RunOpts {
     /// Number of seeds (overrides the file).
     #[arg(long)]
@@ -85,11 +86,30 @@ fn main() -> ExitCode {
 fn dispatch(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Reproduce { id, opts, experiments } => {
+            // Several experiments at once: `--out` is then the parent folder.
+            let group: Option<Vec<String>> = match id.as_str() {
+                "all" => Some(list_ids(&experiments)?),
+                "ablations" => {
+                    Some(list_ids(&experiments)?.into_iter().filter(|i| i.starts_with("ablation_")).collect())
+                }
+                _ => None,
+            };
+            if let Some(ids) = group {
+                if ids.is_empty() {
+                    bail!("no experiments in {}", experiments.display());
+                }
+                let parent = opts.out.clone().unwrap_or_else(|| PathBuf::from("results"));
+                for id in ids {
+                    let one = RunOpts { out: Some(parent.join(&id)), ..opts.clone() };
+                    execute(&experiments.join(format!("{id}.toml")), &one)?;
+                }
+                return Ok(());
+            }
             let path = experiments.join(format!("{id}.toml"));
             if !path.is_file() {
                 let known = list_ids(&experiments).unwrap_or_default();
                 bail!(
-                    "no experiment {id:?}: {} does not exist (known: {})",
+                    "no experiment {id:?}: {} does not exist (known: {}, and the groups all, ablations)",
                     path.display(),
                     if known.is_empty() { "none".into() } else { known.join(", ") }
                 );
@@ -99,8 +119,13 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Run { file, opts } => execute(&file, &opts),
         Command::List { experiments } => {
             for id in list_ids(&experiments)? {
-                let plan = spec::load(&experiments.join(format!("{id}.toml")), &Overrides::default())?;
-                println!("{id}\t{}", plan.title);
+                let path = experiments.join(format!("{id}.toml"));
+                let title = if ablation::is_ablation(&path) {
+                    ablation::load(&path, &Overrides::default())?.title
+                } else {
+                    spec::load(&path, &Overrides::default())?.title
+                };
+                println!("{id}\t{title}");
             }
             Ok(())
         }
@@ -124,6 +149,9 @@ fn execute(path: &Path, opts: &RunOpts) -> Result<()> {
     if opts.seeds == Some(0) {
         bail!("--seeds must be ≥ 1");
     }
+    if ablation::is_ablation(path) {
+        return execute_ablation(path, opts);
+    }
     let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
     let plan = spec::load(path, &overrides)?;
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
@@ -143,15 +171,42 @@ fn execute(path: &Path, opts: &RunOpts) -> Result<()> {
     Ok(())
 }
 
-fn compute(plan: &Plan) -> (qavoid::experiment::run::RunLog, Summary) {
-    let total = u64::from(plan.seeds) * u64::from(plan.epochs);
+fn execute_ablation(path: &Path, opts: &RunOpts) -> Result<()> {
+    let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
+    let plan = ablation::load(path, &overrides)?;
+    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
+    let command =
+        std::iter::once("qavoid".to_owned()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
+    let total: u64 = plan.conditions.iter().map(|(_, p)| u64::from(p.seeds) * u64::from(p.epochs)).sum();
+    let bar = progress_bar(total, &plan.id);
+    let (logs, summary) = with_threads(opts.threads, || {
+        let logs = ablation::run_all(&plan, &|| bar.inc(1));
+        let summary = ablation::summarize(&plan, &logs);
+        (logs, summary)
+    })?;
+    bar.finish_and_clear();
+    let written = output::write_ablation(&out, &plan, &logs, &summary, &command, git_revision())?;
+    println!("wrote {} files to {}", written.len(), out.display());
+    for c in &summary.conditions {
+        println!("  {}: IQM {}", c.name, report::num(c.iqm.point));
+    }
+    println!("  {}", summary.answer);
+    Ok(())
+}
+
+fn progress_bar(total: u64, prefix: &str) -> ProgressBar {
     let bar = ProgressBar::new(total);
     bar.set_style(
         ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} episodes, eta {eta}")
             .expect("valid template")
             .progress_chars("=> "),
     );
-    bar.set_prefix(plan.id.clone());
+    bar.set_prefix(prefix.to_owned());
+    bar
+}
+
+fn compute(plan: &Plan) -> (qavoid::experiment::run::RunLog, Summary) {
+    let bar = progress_bar(u64::from(plan.seeds) * u64::from(plan.epochs), &plan.id);
     let log = run(plan, &|| bar.inc(1));
     bar.finish_and_clear();
     let summary = summarize(plan, &log);
@@ -199,9 +254,14 @@ fn regenerate_report(results: &Path, doc: &Path) -> Result<()> {
         if !summary_path.is_file() {
             continue;
         }
-        let summary: Summary = serde_json::from_str(&std::fs::read_to_string(&summary_path)?)
-            .with_context(|| format!("parsing {}", summary_path.display()))?;
-        let table = report::claims_table(&summary);
+        let json = std::fs::read_to_string(&summary_path)?;
+        let table = match serde_json::from_str::<Summary>(&json) {
+            Ok(summary) => report::claims_table(&summary),
+            Err(_) => report::ablation_table(
+                &serde_json::from_str::<ablation::AblationSummary>(&json)
+                    .with_context(|| format!("parsing {}", summary_path.display()))?,
+            ),
+        };
         if let Some(t) = report::splice(&text, &id, &table) {
             text = t;
             updated.push(id);

@@ -16,7 +16,7 @@ fn committed_results_are_what_the_code_computes() {
         let committed = entry.unwrap().path();
         let id = committed.file_name().unwrap().to_string_lossy().into_owned();
         let file = common::root().join("experiments").join(format!("{id}.toml"));
-        if !file.is_file() {
+        if !file.is_file() || qavoid::experiment::ablation::is_ablation(&file) {
             continue;
         }
         let plan = spec::load(&file, &Overrides::default()).unwrap();
@@ -76,4 +76,47 @@ fn reproduction_md_tables_match_the_committed_summaries() {
         checked += 1;
     }
     assert!(checked >= 1, "no committed summaries found");
+}
+
+/// The committed ablation results are what the code computes. Slow (every ablation in full), so
+/// only with QAVOID_SLOW=1 (CI sets it).
+#[test]
+fn committed_ablations_are_what_the_code_computes() {
+    use qavoid::experiment::ablation;
+    if std::env::var_os("QAVOID_SLOW").is_none() {
+        eprintln!("skipped: set QAVOID_SLOW=1 to rerun the ablations");
+        return;
+    }
+    let mut n = 0;
+    for entry in std::fs::read_dir(common::root().join("results")).unwrap() {
+        let committed = entry.unwrap().path();
+        let id = committed.file_name().unwrap().to_string_lossy().into_owned();
+        let file = common::root().join("experiments").join(format!("{id}.toml"));
+        if !file.is_file() || !ablation::is_ablation(&file) {
+            continue;
+        }
+        let plan = ablation::load(&file, &Overrides::default()).unwrap();
+        let logs = ablation::run_all(&plan, &|| ());
+        let summary = ablation::summarize(&plan, &logs);
+        let dir = common::scratch(&format!("reproduce-{id}"));
+        qavoid::output::write_ablation(&dir, &plan, &logs, &summary, &format!("qavoid reproduce {id}"), None)
+            .unwrap();
+        for (name, bytes) in common::files(&dir) {
+            let old = common::content(&committed.join(&name));
+            if name == "manifest.json" {
+                let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
+                let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+                a["git_revision"] = serde_json::Value::Null;
+                b["git_revision"] = serde_json::Value::Null;
+                assert_eq!(a, b, "results/{id}/manifest.json differs");
+            } else {
+                assert!(
+                    old == bytes,
+                    "results/{id}/{name} is stale: rerun `cargo run --release -- reproduce {id}`"
+                );
+            }
+        }
+        n += 1;
+    }
+    assert!(n >= 4, "{n} ablations checked");
 }

@@ -153,7 +153,9 @@ fn every_shipped_experiment_file_validates() {
     for dir in ["experiments", "experiments/tuning"] {
         for entry in std::fs::read_dir(common::root().join(dir)).unwrap() {
             let path = entry.unwrap().path();
-            if path.extension().is_some_and(|x| x == "toml") {
+            if path.extension().is_some_and(|x| x == "toml")
+                && !qavoid::experiment::ablation::is_ablation(&path)
+            {
                 let plan = qavoid::experiment::spec::load(&path, &Overrides::default())
                     .unwrap_or_else(|e| panic!("{e}"));
                 assert_eq!(

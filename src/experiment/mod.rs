@@ -1,5 +1,6 @@
 //! Experiments: spec → validated plan → the one run loop → summary statistics.
 
+pub mod ablation;
 pub mod run;
 pub mod spec;
 pub mod summary;

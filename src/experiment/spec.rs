@@ -282,15 +282,30 @@ impl Plan {
 
 /// Reads, parses and validates an experiment file.
 pub fn load(path: &Path, overrides: &Overrides) -> Result<Plan, SpecError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SpecError::Io { file: path.to_owned(), message: e.to_string() })?;
-    parse(&text, path, overrides)
+    plan_from_table(read_table(path)?, path, overrides)
 }
 
-/// Parses and validates experiment text; `file` is only used in messages.
+/// Parses and validates experiment text; `file` is only used in messages (and to find a base).
 pub fn parse(text: &str, file: &Path, overrides: &Overrides) -> Result<Plan, SpecError> {
+    let value = parse_table(text, file)?;
+    plan_from_table(value, file, overrides)
+}
+
+/// Reads a TOML file into a table, its `base` (if any) merged in.
+pub fn read_table(path: &Path) -> Result<toml::Table, SpecError> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| SpecError::Io { file: path.to_owned(), message: e.to_string() })?;
+    parse_table(&text, path)
+}
+
+/// Parses TOML text into a table, its `base` (if any) merged in.
+pub fn parse_table(text: &str, file: &Path) -> Result<toml::Table, SpecError> {
     let value: toml::Table = toml::from_str(text).map_err(|e| syntax_error(text, file, &e))?;
-    let value = resolve_base(value, file, 0)?;
+    resolve_base(value, file, 0)
+}
+
+/// Validates a resolved table into a plan; `file` names the errors.
+pub fn plan_from_table(value: toml::Table, file: &Path, overrides: &Overrides) -> Result<Plan, SpecError> {
     let spec: ExperimentSpec =
         serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| SpecError::Key {
             file: file.to_owned(),
@@ -320,7 +335,7 @@ fn resolve_base(mut table: toml::Table, file: &Path, depth: usize) -> Result<tom
 }
 
 /// Writes `over` onto `base`: tables recursively, everything else replaced.
-fn merge(base: &mut toml::Table, over: toml::Table) {
+pub fn merge(base: &mut toml::Table, over: toml::Table) {
     for (k, v) in over {
         match (base.get_mut(&k), v) {
             (Some(toml::Value::Table(b)), toml::Value::Table(o)) => merge(b, o),

@@ -6,9 +6,10 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::plot::{
-    self, Band, ClosestApproach, LearningCurvePlot, MoverTrack, PathEnd, PathLine, PathStyle, Snapshot,
-    TrajectoryPlot,
+    self, Band, ClosestApproach, IntervalPlot, IntervalRow, LearningCurvePlot, MoverTrack, PathEnd, PathLine,
+    PathStyle, Snapshot, TrajectoryPlot,
 };
+use crate::experiment::ablation::{AblationPlan, AblationSummary};
 use crate::experiment::run::{EpisodeKind, RunLog, TracedEpisode};
 use crate::experiment::spec::{Plan, Snapshots};
 use crate::experiment::summary::{training_curve, CurvePoint, Summary, TRAIN_WINDOW};
@@ -188,4 +189,62 @@ fn moving_scene(plan: &Plan, t: &TracedEpisode) -> Dynamics {
         snapshots,
         closest: Some(ClosestApproach { robot: (robot_c.x, robot_c.y), mover: (mover_c.x, mover_c.y), gap }),
     }
+}
+
+/// An ablation's `learning_curve.png` / `.svg`: each condition's greedy success (top) and
+/// training collisions (bottom).
+pub fn ablation_curves(
+    plan: &AblationPlan,
+    logs: &[RunLog],
+    summary: &AblationSummary,
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
+    let level = (summary.ci_level * 100.0).round();
+    let top = plan.conditions.iter().zip(&summary.curves).map(|((name, _), c)| band(name, c)).collect();
+    let bottom = plan
+        .conditions
+        .iter()
+        .zip(logs)
+        .enumerate()
+        .map(|(k, ((name, p), log))| {
+            band(name, &training_curve(p, log, |e| e.outcome == Outcome::Collision, (40 + k as u64) << 32))
+        })
+        .collect();
+    let spec = LearningCurvePlot {
+        title: format!(
+            "{}: {} seeds per condition (mean, {level:.0} % bootstrap CI)",
+            plan.id, summary.seeds
+        ),
+        x_label: "training epoch".into(),
+        top_y_label: "greedy evaluation reaches target".into(),
+        top,
+        bottom_y_label: format!("training collisions (last {TRAIN_WINDOW})"),
+        bottom,
+    };
+    plot::draw_learning_curve(&spec, png, svg)
+}
+
+/// An ablation's `intervals.png` / `.svg`: each condition's IQM with its CI.
+pub fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
+    let rows = summary
+        .conditions
+        .iter()
+        .map(|c| IntervalRow {
+            label: c.name.clone(),
+            point: c.iqm.point.unwrap_or(f64::NAN),
+            lo: c.iqm.lo.unwrap_or(f64::NAN),
+            hi: c.iqm.hi.unwrap_or(f64::INFINITY),
+            highlight: c.reference,
+        })
+        .collect();
+    let reference = summary.conditions.iter().find(|c| c.reference).and_then(|c| c.iqm.point);
+    let spec = IntervalPlot {
+        title: format!("{}: IQM of the per-seed score, {:.0} % CI", summary.id, summary.ci_level * 100.0),
+        x_label: "late greedy success (fraction of evaluations in the last 50 epochs)".into(),
+        rows,
+        reference,
+        x_range: Some((0.0, 1.0)),
+    };
+    plot::draw_intervals(&spec, png, svg)
 }

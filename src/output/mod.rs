@@ -14,6 +14,7 @@ use std::path::{Path, PathBuf};
 use anyhow::{Context, Result};
 use serde::Serialize;
 
+use crate::experiment::ablation::{AblationPlan, AblationSummary};
 use crate::experiment::run::RunLog;
 use crate::experiment::spec::Plan;
 use crate::experiment::summary::Summary;
@@ -106,6 +107,58 @@ pub fn write_run(
         seeds: (0..plan.seeds).collect(),
         epochs: plan.epochs,
         config_hash,
+        command: command.to_owned(),
+        files,
+    };
+    let p = dir.join("manifest.json");
+    atomic::write(&p, &json(&manifest)?)?;
+    written.push(p);
+    Ok(written)
+}
+
+/// Writes every output of an ablation into `dir` and returns the paths written: `config.toml`
+/// (every condition's resolved experiment), `long.csv`, `summary.json`, `report.md`, the learning
+/// curves, the interval plot and `manifest.json`.
+pub fn write_ablation(
+    dir: &Path,
+    plan: &AblationPlan,
+    logs: &[RunLog],
+    summary: &AblationSummary,
+    command: &str,
+    git_revision: Option<String>,
+) -> Result<Vec<PathBuf>> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let mut written = Vec::new();
+    let mut put = |name: &str, bytes: &[u8]| -> Result<()> {
+        let p = dir.join(name);
+        atomic::write(&p, bytes)?;
+        written.push(p);
+        Ok(())
+    };
+    let config = toml::to_string(&plan.resolved()).context("serialising the resolved ablation")?;
+    put("config.toml", config.as_bytes())?;
+    let named: Vec<(&str, &RunLog)> = plan.conditions.iter().map(|(n, _)| n.as_str()).zip(logs).collect();
+    put("long.csv", &tables::long_csv(&named)?)?;
+    put("summary.json", &json(summary)?)?;
+    put("report.md", report::ablation_report(summary, command).as_bytes())?;
+    let (lc_png, lc_svg) = (dir.join("learning_curve.png"), dir.join("learning_curve.svg"));
+    figures::ablation_curves(plan, logs, summary, &lc_png, &lc_svg)?;
+    let (iv_png, iv_svg) = (dir.join("intervals.png"), dir.join("intervals.svg"));
+    figures::ablation_intervals(summary, &iv_png, &iv_svg)?;
+    written.extend([lc_png, lc_svg, iv_png, iv_svg]);
+    let mut files: Vec<String> =
+        written.iter().filter_map(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).collect();
+    files.push("manifest.json".into());
+    let reference = &plan.conditions[plan.reference].1;
+    let manifest = Manifest {
+        crate_name: env!("CARGO_PKG_NAME").into(),
+        crate_version: env!("CARGO_PKG_VERSION").into(),
+        git_revision,
+        experiment: plan.id.clone(),
+        master_seed: reference.master_seed,
+        seeds: (0..reference.seeds).collect(),
+        epochs: reference.epochs,
+        config_hash: format!("{:016x}", fnv1a64(config.as_bytes())),
         command: command.to_owned(),
         files,
     };

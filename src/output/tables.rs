@@ -48,10 +48,14 @@ pub fn episodes_csv(log: &RunLog) -> Result<Vec<u8>> {
     to_bytes(&header(&["seed", "epoch"]), rows)
 }
 
-/// `eval.csv`: seed, epoch (training epochs completed), success and collision as 0/1, then the
-/// episode columns.
-pub fn eval_csv(log: &RunLog) -> Result<Vec<u8>> {
-    let rows = log.seeds.iter().flat_map(|s| {
+/// The columns of `eval.csv`.
+pub fn eval_header() -> Vec<&'static str> {
+    header(&["seed", "epoch", "success", "collision"])
+}
+
+/// One `eval.csv` row per (seed, evaluated epoch).
+pub fn eval_rows(log: &RunLog) -> impl Iterator<Item = Vec<String>> + '_ {
+    log.seeds.iter().flat_map(|s| {
         s.eval.iter().map(move |r| {
             let e = &r.stats;
             let flag = |o| if e.outcome == o { "1" } else { "0" }.to_owned();
@@ -60,6 +64,20 @@ pub fn eval_csv(log: &RunLog) -> Result<Vec<u8>> {
             row.extend(episode_fields(e));
             row
         })
+    })
+}
+
+/// `eval.csv`: seed, epoch (training epochs completed), success and collision as 0/1, then the
+/// episode columns.
+pub fn eval_csv(log: &RunLog) -> Result<Vec<u8>> {
+    to_bytes(&eval_header(), eval_rows(log))
+}
+
+/// An ablation's `long.csv`: `eval.csv` of every condition, with the condition first.
+pub fn long_csv(conditions: &[(&str, &RunLog)]) -> Result<Vec<u8>> {
+    let head: Vec<&str> = std::iter::once("condition").chain(eval_header()).collect();
+    let rows = conditions.iter().flat_map(|&(name, log)| {
+        eval_rows(log).map(move |r| std::iter::once(name.to_owned()).chain(r).collect::<Vec<String>>())
     });
-    to_bytes(&header(&["seed", "epoch", "success", "collision"]), rows)
+    to_bytes(&head, rows)
 }

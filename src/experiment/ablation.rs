@@ -1,0 +1,349 @@
+//! Ablations as data: one base experiment (the paper's configuration as we run it) and conditions
+//! that override only the knobs they study. Every condition is validated into an ordinary `Plan`
+//! and runs through the one loop, on the same seeds (common random numbers); the comparison uses
+//! `stats` on the (seeds × conditions) matrix of per-seed scores.
+
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::run::{run, RunLog};
+use super::spec::{self, ExperimentSpec, Overrides, Plan, SpecError};
+use super::summary::{first_success_epoch, greedy_curve, CurvePoint, LATE_WINDOW};
+use crate::seed::{stream, Purpose};
+use crate::sim::env::Outcome;
+use crate::stats::{
+    bootstrap_ci, iqm, mean, median, probability_of_improvement, stratified_bootstrap_ci,
+    two_sample_bootstrap_ci, Ci,
+};
+
+/// An ablation file as written.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct AblationSpec {
+    pub id: String,
+    pub title: String,
+    /// The experiment every condition starts from, relative to this file.
+    pub ablation_of: String,
+    /// The question the ablation answers, in a sentence.
+    pub question: String,
+    /// The condition the others are compared with (by name): the paper's configuration.
+    pub reference: String,
+    pub conditions: Vec<ConditionSpec>,
+}
+
+/// One condition: a name and the keys it changes (a partial experiment file).
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ConditionSpec {
+    pub name: String,
+    #[serde(default)]
+    pub set: toml::Table,
+}
+
+/// A validated ablation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct AblationPlan {
+    pub id: String,
+    pub title: String,
+    pub question: String,
+    /// Index of the reference condition.
+    pub reference: usize,
+    /// Each condition's name and plan.
+    pub conditions: Vec<(String, Plan)>,
+    pub spec: AblationSpec,
+}
+
+/// Whether the file at `path` is an ablation (it names `ablation_of`).
+pub fn is_ablation(path: &Path) -> bool {
+    spec::read_table(path).map(|t| t.contains_key("ablation_of")).unwrap_or(false)
+}
+
+/// Reads and validates an ablation file. Errors name the file, the condition and the key.
+pub fn load(path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecError> {
+    let table = spec::read_table(path)?;
+    let key_error =
+        |key: &str, message: String| SpecError::Key { file: path.to_owned(), key: key.into(), message };
+    let a: AblationSpec = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
+        key_error(
+            &e.path().to_string(),
+            e.inner().to_string().split_whitespace().collect::<Vec<_>>().join(" "),
+        )
+    })?;
+    if a.conditions.len() < 2 {
+        return Err(key_error(
+            "conditions",
+            format!("needs at least two conditions (got {})", a.conditions.len()),
+        ));
+    }
+    let base_path = path.parent().unwrap_or(Path::new(".")).join(&a.ablation_of);
+    let base = spec::read_table(&base_path)?;
+    let mut conditions = Vec::new();
+    for (i, c) in a.conditions.iter().enumerate() {
+        if a.conditions[..i].iter().any(|o| o.name == c.name) {
+            return Err(key_error(&format!("conditions[{i}].name"), format!("{:?} is used twice", c.name)));
+        }
+        let mut t = base.clone();
+        spec::merge(&mut t, c.set.clone());
+        let plan = spec::plan_from_table(t, path, overrides).map_err(|e| match e {
+            SpecError::Key { file, key, message } => {
+                SpecError::Key { file, key: format!("conditions[{i}] ({}): {key}", c.name), message }
+            }
+            other => other,
+        })?;
+        conditions.push((c.name.clone(), plan));
+    }
+    let reference = a
+        .conditions
+        .iter()
+        .position(|c| c.name == a.reference)
+        .ok_or_else(|| key_error("reference", format!("names no condition ({:?})", a.reference)))?;
+    Ok(AblationPlan {
+        id: a.id.clone(),
+        title: a.title.clone(),
+        question: a.question.clone(),
+        reference,
+        conditions,
+        spec: a,
+    })
+}
+
+/// The resolved ablation, as `config.toml` holds it: every condition's full experiment.
+#[derive(Clone, Debug, Serialize)]
+pub struct ResolvedAblation<'a> {
+    pub id: &'a str,
+    pub title: &'a str,
+    pub question: &'a str,
+    pub reference: &'a str,
+    pub conditions: Vec<ResolvedCondition<'a>>,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct ResolvedCondition<'a> {
+    pub name: &'a str,
+    pub experiment: &'a ExperimentSpec,
+}
+
+impl AblationPlan {
+    pub fn resolved(&self) -> ResolvedAblation<'_> {
+        ResolvedAblation {
+            id: &self.id,
+            title: &self.title,
+            question: &self.question,
+            reference: &self.conditions[self.reference].0,
+            conditions: self
+                .conditions
+                .iter()
+                .map(|(name, p)| ResolvedCondition { name, experiment: &p.spec })
+                .collect(),
+        }
+    }
+}
+
+/// Runs every condition through the one loop, in order.
+pub fn run_all(plan: &AblationPlan, progress: &(dyn Fn() + Sync)) -> Vec<RunLog> {
+    plan.conditions.iter().map(|(_, p)| run(p, progress)).collect()
+}
+
+/// One condition's numbers.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ConditionSummary {
+    pub name: String,
+    pub reference: bool,
+    /// Interquartile mean of the per-seed score, with a stratified-bootstrap CI.
+    pub iqm: Interval,
+    pub mean: f64,
+    pub median: f64,
+    /// P(this condition's score > the reference's) over seed pairs, with a CI; `None` for the
+    /// reference itself.
+    pub poi_vs_reference: Option<Interval>,
+    /// Greedy success after the last epoch: fraction of seeds, with a CI.
+    pub final_success: Interval,
+    /// Median first evaluated epoch with a greedy success (∞ = never), with a CI.
+    pub epochs_to_first_success: Interval,
+    pub never_succeeded: usize,
+}
+
+/// The ablation's summary, written as `summary.json`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct AblationSummary {
+    pub id: String,
+    pub title: String,
+    pub question: String,
+    /// What the per-seed score is.
+    pub score: String,
+    pub seeds: u32,
+    pub ci_level: f64,
+    pub bootstrap_reps: usize,
+    pub conditions: Vec<ConditionSummary>,
+    /// One sentence, generated from the numbers: which conditions differ from the reference.
+    pub answer: String,
+    /// Greedy success curve of each condition, in condition order.
+    pub curves: Vec<Vec<CurvePoint>>,
+}
+
+/// The per-seed score: the fraction of greedy evaluations in the last `LATE_WINDOW` epochs that
+/// reach the target.
+pub fn late_success(log: &RunLog, epochs: u32) -> Vec<f64> {
+    let from = epochs.saturating_sub(LATE_WINDOW);
+    log.seeds
+        .iter()
+        .map(|s| {
+            let evals: Vec<_> = s.eval.iter().filter(|e| e.epoch >= from).collect();
+            evals.iter().filter(|e| e.stats.outcome == Outcome::Goal).count() as f64 / evals.len() as f64
+        })
+        .collect()
+}
+
+/// A CI as JSON holds it: numbers rounded to 6 decimals; `None` for a value that is not finite
+/// (a median over seeds that mostly never succeeded, or an unbounded upper end).
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Interval {
+    pub point: Option<f64>,
+    pub lo: Option<f64>,
+    pub hi: Option<f64>,
+}
+
+fn r6(c: Ci) -> Interval {
+    let r = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
+    Interval { point: r(c.point), lo: r(c.lo), hi: r(c.hi) }
+}
+
+/// Compares the conditions.
+pub fn summarize(plan: &AblationPlan, logs: &[RunLog]) -> AblationSummary {
+    let reference = &plan.conditions[plan.reference].1;
+    let cfg = reference.bootstrap;
+    let master = reference.master_seed;
+    let scores: Vec<Vec<f64>> =
+        plan.conditions.iter().zip(logs).map(|((_, p), log)| late_success(log, p.epochs)).collect();
+    let ref_scores = &scores[plan.reference];
+    let mut conditions = Vec::new();
+    for (k, (((name, p), log), xs)) in plan.conditions.iter().zip(logs).zip(&scores).enumerate() {
+        let key = 100 * k as u64;
+        let mut rng = stream(master, key, Purpose::Bootstrap);
+        let iqm_ci = stratified_bootstrap_ci(std::slice::from_ref(xs), iqm, &cfg, &mut rng);
+        let poi = (k != plan.reference).then(|| {
+            let mut rng = stream(master, key + 1, Purpose::Bootstrap);
+            two_sample_bootstrap_ci(xs, ref_scores, probability_of_improvement, &cfg, &mut rng)
+        });
+        let fin: Vec<f64> = log
+            .seeds
+            .iter()
+            .map(|s| {
+                if s.eval_at(p.epochs).is_some_and(|e| e.stats.outcome == Outcome::Goal) {
+                    1.0
+                } else {
+                    0.0
+                }
+            })
+            .collect();
+        let mut rng = stream(master, key + 2, Purpose::Bootstrap);
+        let final_success = bootstrap_ci(&fin, mean, &cfg, &mut rng);
+        let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
+        let mut rng = stream(master, key + 3, Purpose::Bootstrap);
+        let epochs_ci = bootstrap_ci(&first, median, &cfg, &mut rng);
+        conditions.push(ConditionSummary {
+            name: name.clone(),
+            reference: k == plan.reference,
+            iqm: r6(iqm_ci),
+            mean: (mean(xs) * 1e6).round() / 1e6,
+            median: (median(xs) * 1e6).round() / 1e6,
+            poi_vs_reference: poi.map(r6),
+            final_success: r6(final_success),
+            epochs_to_first_success: r6(epochs_ci),
+            never_succeeded: first.iter().filter(|x| x.is_infinite()).count(),
+        });
+    }
+    let curves = plan
+        .conditions
+        .iter()
+        .zip(logs)
+        .enumerate()
+        .map(|(k, ((_, p), log))| greedy_curve(p, log, |e| e.outcome == Outcome::Goal, (10 + k as u64) << 32))
+        .collect();
+    let answer = answer(&conditions);
+    AblationSummary {
+        id: plan.id.clone(),
+        title: plan.title.clone(),
+        question: plan.question.clone(),
+        score: format!(
+            "per seed: the fraction of greedy evaluations in the last {LATE_WINDOW} training epochs that reach the target without collision"
+        ),
+        seeds: reference.seeds,
+        ci_level: cfg.level,
+        bootstrap_reps: cfg.reps,
+        conditions,
+        answer,
+        curves,
+    }
+}
+
+/// The generated one-sentence answer: the conditions whose probability of improvement over the
+/// reference has a CI that excludes ½, better or worse.
+pub fn answer(conditions: &[ConditionSummary]) -> String {
+    let reference = conditions.iter().find(|c| c.reference).map_or("the reference", |c| c.name.as_str());
+    let mut better = Vec::new();
+    let mut worse = Vec::new();
+    for c in conditions {
+        if let Some(Interval { lo: Some(lo), hi: Some(hi), .. }) = c.poi_vs_reference {
+            if lo > 0.5 {
+                better.push(c.name.as_str());
+            } else if hi < 0.5 {
+                worse.push(c.name.as_str());
+            }
+        }
+    }
+    let list = |v: &[&str]| v.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
+    match (better.is_empty(), worse.is_empty()) {
+        (true, true) => format!(
+            "No condition differs from `{reference}` at this number of seeds: every probability-of-improvement CI contains ½."
+        ),
+        (false, true) => format!("Better than `{reference}`: {}; the others are indistinguishable from it.", list(&better)),
+        (true, false) => format!("Worse than `{reference}`: {}; the others are indistinguishable from it.", list(&worse)),
+        (false, false) => format!(
+            "Better than `{reference}`: {}; worse: {}; the others are indistinguishable from it.",
+            list(&better),
+            list(&worse)
+        ),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cond(name: &str, poi: Option<(f64, f64)>) -> ConditionSummary {
+        let ci = |p: f64| Interval { point: Some(p), lo: Some(p), hi: Some(p) };
+        ConditionSummary {
+            name: name.into(),
+            reference: poi.is_none(),
+            iqm: ci(0.5),
+            mean: 0.5,
+            median: 0.5,
+            poi_vs_reference: poi.map(|(lo, hi)| Interval {
+                point: Some(0.5 * (lo + hi)),
+                lo: Some(lo),
+                hi: Some(hi),
+            }),
+            final_success: ci(0.5),
+            epochs_to_first_success: ci(10.0),
+            never_succeeded: 0,
+        }
+    }
+
+    #[test]
+    fn the_answer_names_only_conditions_whose_poi_ci_excludes_a_half() {
+        let cs = vec![
+            cond("paper", None),
+            cond("a", Some((0.55, 0.9))),
+            cond("b", Some((0.1, 0.45))),
+            cond("c", Some((0.4, 0.7))),
+        ];
+        assert_eq!(
+            answer(&cs),
+            "Better than `paper`: `a`; worse: `b`; the others are indistinguishable from it."
+        );
+        let cs = vec![cond("paper", None), cond("c", Some((0.4, 0.7)))];
+        assert!(answer(&cs).starts_with("No condition differs from `paper`"));
+    }
+}
