@@ -99,9 +99,10 @@ fn dispatch(cli: Cli) -> Result<()> {
                     bail!("no experiments in {}", experiments.display());
                 }
                 let parent = opts.out.clone().unwrap_or_else(|| PathBuf::from("results"));
-                for id in ids {
-                    let one = RunOpts { out: Some(parent.join(&id)), ..opts.clone() };
-                    execute(&experiments.join(format!("{id}.toml")), &one)?;
+                for one_id in ids {
+                    let one = RunOpts { out: Some(parent.join(&one_id)), ..opts.clone() };
+                    let command = invocation(Some((&id, &one_id)));
+                    execute(&experiments.join(format!("{one_id}.toml")), &one, &command)?;
                 }
                 return Ok(());
             }
@@ -114,9 +115,9 @@ fn dispatch(cli: Cli) -> Result<()> {
                     if known.is_empty() { "none".into() } else { known.join(", ") }
                 );
             }
-            execute(&path, &opts)
+            execute(&path, &opts, &invocation(None))
         }
-        Command::Run { file, opts } => execute(&file, &opts),
+        Command::Run { file, opts } => execute(&file, &opts, &invocation(None)),
         Command::List { experiments } => {
             for id in list_ids(&experiments)? {
                 let path = experiments.join(format!("{id}.toml"));
@@ -145,22 +146,30 @@ fn list_ids(dir: &Path) -> Result<Vec<String>> {
     Ok(ids)
 }
 
-fn execute(path: &Path, opts: &RunOpts) -> Result<()> {
+/// The command line as recorded in outputs: the program name (not the path it was started by)
+/// and the arguments, with a group id (`all`, `ablations`) replaced by the experiment it ran, so
+/// that an experiment's files are the same however it was started.
+fn invocation(group: Option<(&str, &str)>) -> String {
+    let args = std::env::args().skip(1).map(|a| match group {
+        Some((g, id)) if a == g => id.to_owned(),
+        _ => a,
+    });
+    std::iter::once("qavoid".to_owned()).chain(args).collect::<Vec<_>>().join(" ")
+}
+
+fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     if opts.seeds == Some(0) {
         bail!("--seeds must be ≥ 1");
     }
     if ablation::is_ablation(path) {
-        return execute_ablation(path, opts);
+        return execute_ablation(path, opts, command);
     }
     let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
     let plan = spec::load(path, &overrides)?;
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
-    // The program name, not the path it was started by, so that the record is the same anywhere.
-    let command =
-        std::iter::once("qavoid".to_owned()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
 
     let (log, summary) = with_threads(opts.threads, || compute(&plan))?;
-    let written = output::write_run(&out, &plan, &log, &summary, &command, git_revision())?;
+    let written = output::write_run(&out, &plan, &log, &summary, command, git_revision())?;
     println!("wrote {} files to {}", written.len(), out.display());
     if !output::RECORDINGS {
         println!("  no Rerun recording written: this build has the `rerun` feature off");
@@ -171,12 +180,10 @@ fn execute(path: &Path, opts: &RunOpts) -> Result<()> {
     Ok(())
 }
 
-fn execute_ablation(path: &Path, opts: &RunOpts) -> Result<()> {
+fn execute_ablation(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
     let plan = ablation::load(path, &overrides)?;
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
-    let command =
-        std::iter::once("qavoid".to_owned()).chain(std::env::args().skip(1)).collect::<Vec<_>>().join(" ");
     let total: u64 = plan.conditions.iter().map(|(_, p)| u64::from(p.seeds) * u64::from(p.epochs)).sum();
     let bar = progress_bar(total, &plan.id);
     let (logs, summary) = with_threads(opts.threads, || {
@@ -185,7 +192,7 @@ fn execute_ablation(path: &Path, opts: &RunOpts) -> Result<()> {
         (logs, summary)
     })?;
     bar.finish_and_clear();
-    let written = output::write_ablation(&out, &plan, &logs, &summary, &command, git_revision())?;
+    let written = output::write_ablation(&out, &plan, &logs, &summary, command, git_revision())?;
     println!("wrote {} files to {}", written.len(), out.display());
     for c in &summary.conditions {
         println!("  {}: IQM {}", c.name, report::num(c.iqm.point));

@@ -24,30 +24,7 @@ fn committed_results_are_what_the_code_computes() {
         let summary = summarize(&plan, &log);
         let dir = common::scratch(&format!("reproduce-{id}"));
         write_run(&dir, &plan, &log, &summary, &format!("qavoid reproduce {id}"), None).unwrap();
-        for (name, bytes) in common::files(&dir) {
-            let path = committed.join(&name);
-            assert!(path.is_file(), "{} is not committed", path.display());
-            let old = common::content(&path);
-            if name == "manifest.json" {
-                let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
-                let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                for m in [&mut a, &mut b] {
-                    m["git_revision"] = serde_json::Value::Null;
-                    // A build without the `rerun` feature writes no recording; it lists the rest.
-                    if !cfg!(feature = "rerun") {
-                        if let Some(files) = m["files"].as_array_mut() {
-                            files.retain(|f| !f.as_str().is_some_and(|n| n.ends_with(".rrd")));
-                        }
-                    }
-                }
-                assert_eq!(a, b, "results/{id}/manifest.json differs");
-            } else {
-                assert!(
-                    old == bytes,
-                    "results/{id}/{name} is stale: rerun `cargo run --release -- reproduce {id}` and `cargo run --release -- report`"
-                );
-            }
-        }
+        assert_same_outputs(&committed, &dir, &id);
         checked.push(id);
     }
     checked.sort();
@@ -65,14 +42,17 @@ fn reproduction_md_tables_match_the_committed_summaries() {
         let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
             continue;
         };
-        let summary: Summary = serde_json::from_str(&text).unwrap();
-        let block = report::extract(&doc, &summary.id)
-            .unwrap_or_else(|| panic!("REPRODUCTION.md has no generated block for {}", summary.id));
-        assert_eq!(
-            block,
-            report::claims_table(&summary),
-            "REPRODUCTION.md is stale: run `cargo run --release -- report`"
-        );
+        let (id, table) = match serde_json::from_str::<Summary>(&text) {
+            Ok(summary) => (summary.id.clone(), report::claims_table(&summary)),
+            Err(_) => {
+                let summary: qavoid::experiment::ablation::AblationSummary =
+                    serde_json::from_str(&text).unwrap();
+                (summary.id.clone(), report::ablation_table(&summary))
+            }
+        };
+        let block = report::extract(&doc, &id)
+            .unwrap_or_else(|| panic!("REPRODUCTION.md has no generated block for {id}"));
+        assert_eq!(block, table, "REPRODUCTION.md is stale for {id}: run `cargo run --release -- report`");
         checked += 1;
     }
     assert!(checked >= 1, "no committed summaries found");
@@ -101,22 +81,37 @@ fn committed_ablations_are_what_the_code_computes() {
         let dir = common::scratch(&format!("reproduce-{id}"));
         qavoid::output::write_ablation(&dir, &plan, &logs, &summary, &format!("qavoid reproduce {id}"), None)
             .unwrap();
-        for (name, bytes) in common::files(&dir) {
-            let old = common::content(&committed.join(&name));
-            if name == "manifest.json" {
-                let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
-                let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
-                a["git_revision"] = serde_json::Value::Null;
-                b["git_revision"] = serde_json::Value::Null;
-                assert_eq!(a, b, "results/{id}/manifest.json differs");
-            } else {
-                assert!(
-                    old == bytes,
-                    "results/{id}/{name} is stale: rerun `cargo run --release -- reproduce {id}`"
-                );
-            }
-        }
+        assert_same_outputs(&committed, &dir, &id);
         n += 1;
     }
     assert!(n >= 4, "{n} ablations checked");
+}
+
+/// Every file of a fresh run in `dir` equals its committed copy (recordings by decoded content;
+/// `manifest.json` but for its git revision, and for the recording a build without the `rerun`
+/// feature does not write).
+fn assert_same_outputs(committed: &std::path::Path, dir: &std::path::Path, id: &str) {
+    for (name, bytes) in common::files(dir) {
+        let path = committed.join(&name);
+        assert!(path.is_file(), "{} is not committed", path.display());
+        let old = common::content(&path);
+        if name == "manifest.json" {
+            let mut a: serde_json::Value = serde_json::from_slice(&old).unwrap();
+            let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
+            for m in [&mut a, &mut b] {
+                m["git_revision"] = serde_json::Value::Null;
+                if !cfg!(feature = "rerun") {
+                    if let Some(files) = m["files"].as_array_mut() {
+                        files.retain(|f| !f.as_str().is_some_and(|n| n.ends_with(".rrd")));
+                    }
+                }
+            }
+            assert_eq!(a, b, "results/{id}/manifest.json differs");
+        } else {
+            assert!(
+                old == bytes,
+                "results/{id}/{name} is stale: rerun `cargo run --release -- reproduce {id}` and `cargo run --release -- report`"
+            );
+        }
+    }
 }

@@ -59,6 +59,70 @@ fn json<T: Serialize>(v: &T) -> Result<Vec<u8>> {
     Ok(b)
 }
 
+/// One output folder: files are written into it atomically and recorded in order, and
+/// `finish` writes the manifest that lists them.
+struct Folder {
+    dir: PathBuf,
+    written: Vec<PathBuf>,
+}
+
+impl Folder {
+    fn create(dir: &Path) -> Result<Self> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        Ok(Folder { dir: dir.to_owned(), written: Vec::new() })
+    }
+
+    fn put(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
+        let p = self.dir.join(name);
+        atomic::write(&p, bytes)?;
+        self.written.push(p);
+        Ok(())
+    }
+
+    /// The path for a file that another writer (a plot, a recording) puts there itself.
+    fn path(&mut self, name: &str) -> PathBuf {
+        let p = self.dir.join(name);
+        self.written.push(p.clone());
+        p
+    }
+
+    /// Writes `manifest.json` and returns every path written.
+    fn finish(mut self, mut manifest: Manifest) -> Result<Vec<PathBuf>> {
+        manifest.files = self
+            .written
+            .iter()
+            .filter_map(|p| p.file_name())
+            .map(|n| n.to_string_lossy().into_owned())
+            .chain(std::iter::once("manifest.json".to_owned()))
+            .collect();
+        self.put("manifest.json", &json(&manifest)?)?;
+        Ok(self.written)
+    }
+}
+
+impl Manifest {
+    fn new(
+        experiment: &str,
+        reference: &Plan,
+        config: &str,
+        command: &str,
+        git_revision: Option<String>,
+    ) -> Self {
+        Manifest {
+            crate_name: env!("CARGO_PKG_NAME").into(),
+            crate_version: env!("CARGO_PKG_VERSION").into(),
+            git_revision,
+            experiment: experiment.to_owned(),
+            master_seed: reference.master_seed,
+            seeds: (0..reference.seeds).collect(),
+            epochs: reference.epochs,
+            config_hash: format!("{:016x}", fnv1a64(config.as_bytes())),
+            command: command.to_owned(),
+            files: Vec::new(),
+        }
+    }
+}
+
 /// Writes every output of a run into `dir` (created if missing) and returns the paths written.
 pub fn write_run(
     dir: &Path,
@@ -68,52 +132,24 @@ pub fn write_run(
     command: &str,
     git_revision: Option<String>,
 ) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let mut written = Vec::new();
-    let mut put = |name: &str, bytes: &[u8]| -> Result<()> {
-        let p = dir.join(name);
-        atomic::write(&p, bytes)?;
-        written.push(p);
-        Ok(())
-    };
+    let mut out = Folder::create(dir)?;
     let config = config_toml(plan)?;
-    put("config.toml", config.as_bytes())?;
-    put("episodes.csv", &tables::episodes_csv(log)?)?;
-    put("eval.csv", &tables::eval_csv(log)?)?;
-    put("summary.json", &json(summary)?)?;
-    put("report.md", report::report(summary, command).as_bytes())?;
-    let (lc_png, lc_svg) = (dir.join("learning_curve.png"), dir.join("learning_curve.svg"));
-    figures::learning_curve(plan, log, summary, &lc_png, &lc_svg)?;
-    let (tr_png, tr_svg) = (dir.join("trajectory.png"), dir.join("trajectory.svg"));
-    figures::trajectory(plan, log, &tr_png, &tr_svg)?;
-    written.extend([lc_png, lc_svg, tr_png, tr_svg]);
-    let config_hash = format!("{:016x}", fnv1a64(config.as_bytes()));
+    out.put("config.toml", config.as_bytes())?;
+    out.put("episodes.csv", &tables::episodes_csv(log)?)?;
+    out.put("eval.csv", &tables::eval_csv(log)?)?;
+    out.put("summary.json", &json(summary)?)?;
+    out.put("report.md", report::report(summary, command).as_bytes())?;
+    let (png, svg) = (out.path("learning_curve.png"), out.path("learning_curve.svg"));
+    figures::learning_curve(plan, log, summary, &png, &svg)?;
+    let (png, svg) = (out.path("trajectory.png"), out.path("trajectory.svg"));
+    figures::trajectory(plan, log, &png, &svg)?;
+    let manifest = Manifest::new(&plan.id, plan, &config, command, git_revision);
     #[cfg(feature = "rerun")]
     {
-        let p = dir.join(format!("{}.rrd", plan.id));
-        recording::write(&p, plan, log, summary, &format!("qavoid-{}-{config_hash}", plan.id))?;
-        written.push(p);
+        let p = out.path(&format!("{}.rrd", plan.id));
+        recording::write(&p, plan, log, summary, &format!("qavoid-{}-{}", plan.id, manifest.config_hash))?;
     }
-
-    let mut files: Vec<String> =
-        written.iter().filter_map(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).collect();
-    files.push("manifest.json".into());
-    let manifest = Manifest {
-        crate_name: env!("CARGO_PKG_NAME").into(),
-        crate_version: env!("CARGO_PKG_VERSION").into(),
-        git_revision,
-        experiment: plan.id.clone(),
-        master_seed: plan.master_seed,
-        seeds: (0..plan.seeds).collect(),
-        epochs: plan.epochs,
-        config_hash,
-        command: command.to_owned(),
-        files,
-    };
-    let p = dir.join("manifest.json");
-    atomic::write(&p, &json(&manifest)?)?;
-    written.push(p);
-    Ok(written)
+    out.finish(manifest)
 }
 
 /// Writes every output of an ablation into `dir` and returns the paths written: `config.toml`
@@ -127,43 +163,17 @@ pub fn write_ablation(
     command: &str,
     git_revision: Option<String>,
 ) -> Result<Vec<PathBuf>> {
-    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-    let mut written = Vec::new();
-    let mut put = |name: &str, bytes: &[u8]| -> Result<()> {
-        let p = dir.join(name);
-        atomic::write(&p, bytes)?;
-        written.push(p);
-        Ok(())
-    };
+    let mut out = Folder::create(dir)?;
     let config = toml::to_string(&plan.resolved()).context("serialising the resolved ablation")?;
-    put("config.toml", config.as_bytes())?;
+    out.put("config.toml", config.as_bytes())?;
     let named: Vec<(&str, &RunLog)> = plan.conditions.iter().map(|(n, _)| n.as_str()).zip(logs).collect();
-    put("long.csv", &tables::long_csv(&named)?)?;
-    put("summary.json", &json(summary)?)?;
-    put("report.md", report::ablation_report(summary, command).as_bytes())?;
-    let (lc_png, lc_svg) = (dir.join("learning_curve.png"), dir.join("learning_curve.svg"));
-    figures::ablation_curves(plan, logs, summary, &lc_png, &lc_svg)?;
-    let (iv_png, iv_svg) = (dir.join("intervals.png"), dir.join("intervals.svg"));
-    figures::ablation_intervals(summary, &iv_png, &iv_svg)?;
-    written.extend([lc_png, lc_svg, iv_png, iv_svg]);
-    let mut files: Vec<String> =
-        written.iter().filter_map(|p| p.file_name()).map(|n| n.to_string_lossy().into_owned()).collect();
-    files.push("manifest.json".into());
+    out.put("long.csv", &tables::long_csv(&named)?)?;
+    out.put("summary.json", &json(summary)?)?;
+    out.put("report.md", report::ablation_report(summary, command).as_bytes())?;
+    let (png, svg) = (out.path("learning_curve.png"), out.path("learning_curve.svg"));
+    figures::ablation_curves(plan, logs, summary, &png, &svg)?;
+    let (png, svg) = (out.path("intervals.png"), out.path("intervals.svg"));
+    figures::ablation_intervals(summary, &png, &svg)?;
     let reference = &plan.conditions[plan.reference].1;
-    let manifest = Manifest {
-        crate_name: env!("CARGO_PKG_NAME").into(),
-        crate_version: env!("CARGO_PKG_VERSION").into(),
-        git_revision,
-        experiment: plan.id.clone(),
-        master_seed: reference.master_seed,
-        seeds: (0..reference.seeds).collect(),
-        epochs: reference.epochs,
-        config_hash: format!("{:016x}", fnv1a64(config.as_bytes())),
-        command: command.to_owned(),
-        files,
-    };
-    let p = dir.join("manifest.json");
-    atomic::write(&p, &json(&manifest)?)?;
-    written.push(p);
-    Ok(written)
+    out.finish(Manifest::new(&plan.id, reference, &config, command, git_revision))
 }

@@ -279,21 +279,27 @@ pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recordin
     })
 }
 
-/// The rows of a recording, decoded with the SDK's own decoder, as sorted text lines
-/// `entity | timepoint | component = value` (row ids, which hold wall-clock time, left out), so
-/// that two recordings can be compared by content.
-pub fn decode_rows(path: &Path) -> Result<Vec<String>> {
-    use re_sdk::external::arrow::array::Array as _;
+/// The recording-store chunks of an `.rrd` file, decoded with the SDK's own decoder. The
+/// blueprint (the viewer layout, with random view ids) is left out: it is not the run's data.
+fn recording_chunks(path: &Path) -> Result<Vec<re_sdk::log::Chunk>> {
     let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
-    let mut rows = Vec::new();
+    let mut chunks = Vec::new();
     for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
         let msg = msg.with_context(|| format!("decoding {}", path.display()))?;
         let re_sdk::log::LogMsg::ArrowMsg(store, arrow) = msg else { continue };
-        // The blueprint (the viewer layout, with random view ids) is not the run's data.
-        if store.kind() != re_sdk::StoreKind::Recording {
-            continue;
+        if store.kind() == re_sdk::StoreKind::Recording {
+            chunks.push(re_sdk::log::Chunk::from_arrow_msg(&arrow)?);
         }
-        let chunk = re_sdk::log::Chunk::from_arrow_msg(&arrow)?;
+    }
+    Ok(chunks)
+}
+
+/// The rows of a recording as sorted text lines `entity | timepoint | component = value` (row
+/// ids, which hold wall-clock time, left out), so that two recordings can be compared by content.
+pub fn decode_rows(path: &Path) -> Result<Vec<String>> {
+    use re_sdk::external::arrow::array::Array as _;
+    let mut rows = Vec::new();
+    for chunk in recording_chunks(path)? {
         let mut timelines: Vec<_> = chunk.timelines().iter().collect();
         timelines.sort_by(|a, b| a.0.as_str().cmp(b.0.as_str()));
         for i in 0..chunk.num_rows() {
@@ -322,15 +328,8 @@ pub fn decode_rows(path: &Path) -> Result<Vec<String>> {
 
 /// Entity path → number of rows logged to it, from a decoded recording.
 pub fn decode_row_counts(path: &Path) -> Result<std::collections::BTreeMap<String, usize>> {
-    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
     let mut counts = std::collections::BTreeMap::new();
-    for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
-        let msg = msg.with_context(|| format!("decoding {}", path.display()))?;
-        let re_sdk::log::LogMsg::ArrowMsg(store, arrow) = msg else { continue };
-        if store.kind() != re_sdk::StoreKind::Recording {
-            continue;
-        }
-        let chunk = re_sdk::log::Chunk::from_arrow_msg(&arrow)?;
+    for chunk in recording_chunks(path)? {
         *counts.entry(chunk.entity_path().to_string()).or_insert(0) += chunk.num_rows();
     }
     Ok(counts)
