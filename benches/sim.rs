@@ -47,13 +47,8 @@ fn network(c: &mut Criterion) {
     g.bench_function("forward_per_sample_f64", |b| b.iter(|| agent.q_values(std::hint::black_box(&s))[0]));
     g.bench_function("online_update", |b| {
         b.iter(|| {
-            agent.update(&Transition {
-                state: &s,
-                action: 3,
-                reward: -0.3,
-                next_state: &s2,
-                terminated: false,
-            })
+            let t = Transition { state: &s, action: 3, reward: -0.3, next_state: &s2, terminated: false };
+            agent.update(&t, &mut rng)
         })
     });
     g.finish();

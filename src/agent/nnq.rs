@@ -16,6 +16,76 @@ pub struct NnQConfig {
     pub gamma: f64,
     /// Initial weights are uniform in [−init_range, init_range].
     pub init_range: f64,
+    /// Experience replay (not in the paper): each step stores its transition and learns from a
+    /// minibatch drawn uniformly from the buffer. `None` = the paper's online update.
+    pub replay: Option<Replay>,
+    /// A target network (not in the paper), copied from the online network every this many
+    /// updates, supplies the bootstrap of eq. 5. `None` = bootstrap from the online network.
+    pub target_sync: Option<u32>,
+    /// Double Q (not in the paper): the online network picks the next action, the target network
+    /// values it. Needs `target_sync`.
+    pub double: bool,
+}
+
+/// Experience replay's knobs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Replay {
+    /// Transitions kept (the oldest are overwritten).
+    pub capacity: usize,
+    /// Transitions learned from per step, each as its own gradient step.
+    pub batch: usize,
+}
+
+/// A ring buffer of transitions with states stored flat, allocated once.
+#[derive(Clone, Debug)]
+struct ReplayBuffer {
+    dim: usize,
+    capacity: usize,
+    len: usize,
+    next: usize,
+    states: Vec<f64>,
+    next_states: Vec<f64>,
+    actions: Vec<usize>,
+    rewards: Vec<f64>,
+    terminated: Vec<bool>,
+}
+
+impl ReplayBuffer {
+    fn new(dim: usize, capacity: usize) -> Self {
+        ReplayBuffer {
+            dim,
+            capacity,
+            len: 0,
+            next: 0,
+            states: vec![0.0; dim * capacity],
+            next_states: vec![0.0; dim * capacity],
+            actions: vec![0; capacity],
+            rewards: vec![0.0; capacity],
+            terminated: vec![false; capacity],
+        }
+    }
+
+    fn push(&mut self, t: &Transition) {
+        let (i, d) = (self.next, self.dim);
+        self.states[i * d..(i + 1) * d].copy_from_slice(t.state);
+        self.next_states[i * d..(i + 1) * d].copy_from_slice(t.next_state);
+        self.actions[i] = t.action;
+        self.rewards[i] = t.reward;
+        self.terminated[i] = t.terminated;
+        self.next = (i + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+    }
+
+    fn get(&self, i: usize) -> Transition<'_> {
+        let d = self.dim;
+        Transition {
+            state: &self.states[i * d..(i + 1) * d],
+            action: self.actions[i],
+            reward: self.rewards[i],
+            next_state: &self.next_states[i * d..(i + 1) * d],
+            terminated: self.terminated[i],
+        }
+    }
 }
 
 /// One transition (s_t, a_t, r_{t+1}, s_{t+1}) and whether s_{t+1} is terminal.
@@ -29,13 +99,17 @@ pub struct Transition<'a> {
     pub terminated: bool,
 }
 
-/// NN-Q: the MLP and scratch buffers, so that acting and learning allocate nothing.
+/// NN-Q: the MLP and scratch buffers, so that acting and learning allocate nothing; with the
+/// variants on, a replay buffer and a target network.
 #[derive(Clone, Debug)]
 pub struct NnQ {
     pub net: Mlp,
     cfg: NnQConfig,
     h: Vec<f64>,
     q: Vec<f64>,
+    target: Option<Mlp>,
+    replay: Option<ReplayBuffer>,
+    updates: u64,
 }
 
 impl NnQ {
@@ -43,7 +117,15 @@ impl NnQ {
     /// the paper's algorithm).
     pub fn new(inputs: usize, actions: usize, cfg: &NnQConfig, rng: &mut impl Rng) -> Self {
         let net = Mlp::new(inputs, cfg.hidden, actions, cfg.activation, cfg.init_range, rng);
-        NnQ { h: vec![0.0; cfg.hidden], q: vec![0.0; actions], net, cfg: cfg.clone() }
+        NnQ {
+            h: vec![0.0; cfg.hidden],
+            q: vec![0.0; actions],
+            target: cfg.target_sync.map(|_| net.clone()),
+            replay: cfg.replay.map(|r| ReplayBuffer::new(inputs, r.capacity)),
+            updates: 0,
+            net,
+            cfg: cfg.clone(),
+        }
     }
 
     /// Q(s, ·) for every action.
@@ -52,22 +134,70 @@ impl NnQ {
         &self.q
     }
 
-    /// Step 4 of the paper's algorithm for one transition; returns the TD error before the step.
-    pub fn update(&mut self, t: &Transition) -> f64 {
-        // eq. 5: Q_target(s_t, a_t) = r_{t+1} + γ · max_{a'} Q(s_{t+1}, a'); no bootstrap from a
-        // terminal state (goal or collision).
-        let target = if t.terminated {
-            t.reward
-        } else {
-            let next_max = self.q_values(t.next_state).iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            t.reward + self.cfg.gamma * next_max
+    /// eq. 5's target for one transition. The paper bootstraps from the network itself; with a
+    /// target network the bootstrap comes from it, and with double Q the online network picks
+    /// the action that the target network values.
+    fn td_target(&mut self, reward: f64, next_state: &[f64], terminated: bool) -> f64 {
+        if terminated {
+            // No bootstrap from a terminal state (goal or collision).
+            return reward;
+        }
+        let bootstrap = match (&self.target, self.cfg.double) {
+            (None, _) => self.q_values(next_state).iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            (Some(_), false) => {
+                let target = self.target.as_ref().expect("matched");
+                target.forward(next_state, &mut self.h, &mut self.q);
+                self.q.iter().copied().fold(f64::NEG_INFINITY, f64::max)
+            }
+            (Some(_), true) => {
+                let best = crate::agent::explore::greedy(self.q_values(next_state));
+                let target = self.target.as_ref().expect("matched");
+                target.forward(next_state, &mut self.h, &mut self.q);
+                self.q[best]
+            }
         };
+        // eq. 5: Q_target(s_t, a_t) = r_{t+1} + γ · max_{a'} Q(s_{t+1}, a').
+        reward + self.cfg.gamma * bootstrap
+    }
+
+    /// One gradient step of Q(s_t, a_t) toward its eq. 5 target; returns the TD error before it.
+    fn learn(&mut self, t: &Transition) -> f64 {
+        let target = self.td_target(t.reward, t.next_state, t.terminated);
         // Forward s_t again (the weights have not changed since the action was chosen).
         self.net.forward(t.state, &mut self.h, &mut self.q);
         // eq. 4 as a gradient step: Q(s_t, a_t) ← Q(s_t, a_t) + α·(target − Q(s_t, a_t)),
         // back-propagated through the network.
         let error = target - self.q[t.action];
         self.net.backprop_output(t.state, &self.h, t.action, error, self.cfg.learning_rate);
+        error
+    }
+
+    /// Step 4 of the paper's algorithm for one transition; returns the TD error of that
+    /// transition before the update. Online (the paper): one step on it. With replay: store it,
+    /// then one step on each of a minibatch drawn from `rng`. The target network, if any, is
+    /// synchronised every `target_sync` updates. Draws from `rng` only with replay on.
+    pub fn update(&mut self, t: &Transition, rng: &mut impl Rng) -> f64 {
+        let error = match self.cfg.replay {
+            None => self.learn(t),
+            Some(r) => {
+                let mut buffer = self.replay.take().expect("replay buffer exists when replay is on");
+                buffer.push(t);
+                let error =
+                    self.td_target(t.reward, t.next_state, t.terminated) - self.q_values(t.state)[t.action];
+                for _ in 0..r.batch {
+                    let i = rng.random_range(0..buffer.len);
+                    self.learn(&buffer.get(i));
+                }
+                self.replay = Some(buffer);
+                error
+            }
+        };
+        self.updates += 1;
+        if let Some(k) = self.cfg.target_sync {
+            if self.updates % u64::from(k) == 0 {
+                self.target = Some(self.net.clone());
+            }
+        }
         error
     }
 }
@@ -85,6 +215,9 @@ mod tests {
             learning_rate: 0.1,
             gamma: 0.9,
             init_range: 0.5,
+            replay: None,
+            target_sync: None,
+            double: false,
         }
     }
 
@@ -102,7 +235,7 @@ mod tests {
                 -1.2 + 0.9 * agent.q_values(&s2).iter().copied().fold(f64::MIN, f64::max)
             };
             let t = Transition { state: &s, action: 2, reward: -1.2, next_state: &s2, terminated };
-            let err = agent.update(&t);
+            let err = agent.update(&t, &mut rng);
             assert!((err - (target - before)).abs() < 1e-12);
             let after = agent.q_values(&s)[2];
             assert!((after - target).abs() < (before - target).abs(), "{before} -> {after}, target {target}");
@@ -116,8 +249,86 @@ mod tests {
         let s = [0.5, -0.5, 0.1];
         let t = Transition { state: &s, action: 0, reward: 0.8, next_state: &s, terminated: true };
         for _ in 0..500 {
-            agent.update(&t);
+            agent.update(&t, &mut rng);
         }
         assert!((agent.q_values(&s)[0] - 0.8).abs() < 1e-3);
+    }
+}
+
+#[cfg(test)]
+mod variant_tests {
+    use super::*;
+    use rand::SeedableRng;
+    use rand_chacha::ChaCha8Rng;
+
+    fn cfg(replay: Option<Replay>, target_sync: Option<u32>, double: bool) -> NnQConfig {
+        NnQConfig {
+            hidden: 10,
+            activation: Activation::Sigmoid,
+            learning_rate: 0.1,
+            gamma: 0.9,
+            init_range: 0.5,
+            replay,
+            target_sync,
+            double,
+        }
+    }
+
+    #[test]
+    fn the_target_network_holds_the_bootstrap_until_it_syncs() {
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut agent = NnQ::new(3, 3, &cfg(None, Some(3), false), &mut rng);
+        let frozen = agent.net.clone();
+        let s = [0.1, 0.2, 0.3];
+        let s2 = [0.3, 0.2, 0.1];
+        let t = Transition { state: &s, action: 1, reward: 0.3, next_state: &s2, terminated: false };
+        // The bootstrap is the frozen copy's max over s2, whatever the online net has learned.
+        let (mut h, mut q) = (vec![0.0; 10], vec![0.0; 3]);
+        frozen.forward(&s2, &mut h, &mut q);
+        let expected = 0.3 + 0.9 * q.iter().copied().fold(f64::MIN, f64::max);
+        agent.update(&t, &mut rng);
+        agent.update(&t, &mut rng);
+        assert_eq!(agent.td_target(0.3, &s2, false), expected);
+        assert_eq!(agent.target.as_ref(), Some(&frozen));
+        // The third update syncs the copy.
+        agent.update(&t, &mut rng);
+        assert_eq!(agent.target.as_ref(), Some(&agent.net));
+    }
+
+    #[test]
+    fn double_q_values_the_online_argmax_with_the_target_network() {
+        let mut rng = ChaCha8Rng::seed_from_u64(6);
+        let mut agent = NnQ::new(3, 3, &cfg(None, Some(1000), true), &mut rng);
+        // Make the two networks differ.
+        let s = [0.1, 0.2, 0.3];
+        let s2 = [0.3, 0.2, 0.1];
+        for _ in 0..50 {
+            agent.learn(&Transition { state: &s2, action: 2, reward: 5.0, next_state: &s, terminated: true });
+        }
+        let online = agent.q_values(&s2).to_vec();
+        let best = crate::agent::explore::greedy(&online);
+        let (mut h, mut q) = (vec![0.0; 10], vec![0.0; 3]);
+        agent.target.as_ref().unwrap().forward(&s2, &mut h, &mut q);
+        assert_eq!(agent.td_target(0.0, &s2, false), 0.9 * q[best]);
+        assert_ne!(q[best], online[best]);
+    }
+
+    #[test]
+    fn replay_learns_from_stored_transitions_and_draws_only_when_on() {
+        let s = [0.5, -0.5, 0.1];
+        let t = Transition { state: &s, action: 0, reward: 0.8, next_state: &s, terminated: true };
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut agent = NnQ::new(3, 3, &cfg(Some(Replay { capacity: 4, batch: 8 }), None, false), &mut rng);
+        for _ in 0..100 {
+            agent.update(&t, &mut rng);
+        }
+        // 8 steps per update on the one stored transition: it converges much faster than online.
+        assert!((agent.q_values(&s)[0] - 0.8).abs() < 1e-3);
+        // Online draws nothing from the generator.
+        let mut a = ChaCha8Rng::seed_from_u64(9);
+        let b = a.clone();
+        let mut online = NnQ::new(3, 3, &cfg(None, None, false), &mut ChaCha8Rng::seed_from_u64(1));
+        online.update(&t, &mut a);
+        assert_eq!(a, b);
     }
 }

@@ -249,14 +249,15 @@ pub fn episode(
         env.observe(&mut s_next);
         ret += result.reward;
         // Step 4: update the network toward eq. 5.
-        if let Mode::Train { .. } = mode {
-            agent.update(&Transition {
+        if let Mode::Train { rng, .. } = &mut mode {
+            let t = Transition {
                 state: &s,
                 action,
                 reward: result.reward,
                 next_state: &s_next,
                 terminated: result.terminated,
-            });
+            };
+            agent.update(&t, *rng);
         }
         if let (Some(t), Some((sonar, q, probs))) = (trace.as_mut(), seen) {
             t.steps.push(StepRecord {

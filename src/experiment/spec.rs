@@ -8,7 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::agent::explore::{Exploration, Schedule};
 use crate::agent::mlp::Activation;
-use crate::agent::nnq::NnQConfig;
+use crate::agent::nnq::{NnQConfig, Replay};
 use crate::sim::env::{EnvConfig, Input, RewardConfig, RobotConfig};
 use crate::sim::geometry::{Arena, Shape, V2};
 use crate::sim::mover::{Motion, Mover};
@@ -219,6 +219,18 @@ pub struct LearnerSpec {
     pub learning_rate: f64,
     pub gamma: f64,
     pub init_range: f64,
+    /// Experience replay buffer size; 0 (the default) = the paper's online update.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub replay_capacity: usize,
+    /// Transitions learned from per step with replay on.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub replay_batch: usize,
+    /// Target network copied every this many updates; 0 (the default) = none, as in the paper.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub target_sync: u32,
+    /// Double Q (needs `target_sync`); false by default, as in the paper.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub double: bool,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -242,6 +254,10 @@ pub struct ExplorationSpec {
 pub struct StatsSpec {
     pub bootstrap_reps: usize,
     pub ci_level: f64,
+}
+
+fn is_zero<T: Default + PartialEq>(v: &T) -> bool {
+    *v == T::default()
 }
 
 /// Overrides from the command line.
@@ -763,7 +779,29 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         )?,
         gamma: c.open_unit("learner.gamma", l.gamma)?,
         init_range: c.within("learner.init_range", c.positive("learner.init_range", l.init_range)?, 100.0)?,
+        replay: match (l.replay_capacity, l.replay_batch) {
+            (0, 0) => None,
+            (0, _) => {
+                return Err(
+                    c.fail("learner.replay_capacity", "must be ≥ 1 when learner.replay_batch is set".into())
+                )
+            }
+            (_, 0) => {
+                return Err(
+                    c.fail("learner.replay_batch", "must be ≥ 1 when learner.replay_capacity is set".into())
+                )
+            }
+            (cap, batch) => Some(Replay {
+                capacity: c.range_u("learner.replay_capacity", cap as u64, 1, 10_000_000)? as usize,
+                batch: c.range_u("learner.replay_batch", batch as u64, 1, 4096)? as usize,
+            }),
+        },
+        target_sync: (l.target_sync > 0).then_some(l.target_sync),
+        double: l.double,
     };
+    if learner.double && learner.target_sync.is_none() {
+        return Err(c.fail("learner.double", "needs a target network (learner.target_sync ≥ 1)".into()));
+    }
 
     let x = &spec.exploration;
     let start_v = c.positive("exploration.start", x.start)?;
