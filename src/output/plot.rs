@@ -752,22 +752,34 @@ impl Figure for MapFigure<'_> {
     }
 }
 
+/// Fills the figure white and centres the bold title in a strip `title_h` pixels high; returns
+/// the area below it.
+fn white_with_title<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    title_h: u32,
+) -> Result<DrawingArea<DB, Shift>, String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    root.fill(&WHITE).map_err(e)?;
+    let (title_area, rest) = root.split_vertically(title_h);
+    let (tw, _) = title_area.dim_in_pixel();
+    title_area
+        .draw_text(
+            title,
+            &bold_font(22.0).into_text_style(&title_area).pos(Pos::new(HPos::Center, VPos::Center)),
+            (tw as i32 / 2, title_h as i32 / 2 + 4),
+        )
+        .map_err(e)?;
+    Ok(rest)
+}
+
 fn render_map<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     plot: &TrajectoryPlot,
     layout: &MapLayout,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let (title_area, rest) = root.split_vertically(layout.title_h);
-    let (tw, _) = title_area.dim_in_pixel();
-    title_area
-        .draw_text(
-            &plot.title,
-            &bold_font(22.0).into_text_style(&title_area).pos(Pos::new(HPos::Center, VPos::Center)),
-            (tw as i32 / 2, layout.title_h as i32 / 2 + 4),
-        )
-        .map_err(e)?;
+    let rest = white_with_title(&root, &plot.title, layout.title_h)?;
     let chart_h = layout.margin_top + layout.plot_px.1 + layout.x_label_area;
     let (chart_area, legend_area) = rest.split_vertically(chart_h);
 
@@ -1669,16 +1681,7 @@ fn render_intervals<DB: DrawingBackend>(
     layout: &IntervalLayout,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    root.fill(&WHITE).map_err(e)?;
-    let (title_area, rest) = root.split_vertically(layout.title_h);
-    let (tw, _) = title_area.dim_in_pixel();
-    title_area
-        .draw_text(
-            &plot.title,
-            &bold_font(22.0).into_text_style(&title_area).pos(Pos::new(HPos::Center, VPos::Center)),
-            (tw as i32 / 2, layout.title_h as i32 / 2 + 4),
-        )
-        .map_err(e)?;
+    let rest = white_with_title(&root, &plot.title, layout.title_h)?;
 
     let n = plot.rows.len();
     let (x0, x1) = layout.x_range;
