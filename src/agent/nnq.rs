@@ -194,7 +194,7 @@ impl NnQ {
         };
         self.updates += 1;
         if let Some(k) = self.cfg.target_sync {
-            if self.updates % u64::from(k) == 0 {
+            if self.updates.is_multiple_of(u64::from(k)) {
                 self.target = Some(self.net.clone());
             }
         }
