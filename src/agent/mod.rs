@@ -3,3 +3,34 @@
 pub mod explore;
 pub mod mlp;
 pub mod nnq;
+pub mod tabular;
+
+use rand::Rng;
+
+use nnq::{NnQ, Transition};
+use tabular::TabularQ;
+
+/// The learner a run trains: the paper's NN-Q or the tabular baseline, behind one interface.
+#[derive(Clone, Debug)]
+pub enum Learner {
+    Nn(NnQ),
+    Tabular(TabularQ),
+}
+
+impl Learner {
+    /// Q(s, ·) for every action.
+    pub fn q_values(&mut self, state: &[f64]) -> &[f64] {
+        match self {
+            Learner::Nn(q) => q.q_values(state),
+            Learner::Tabular(q) => q.q_values(state),
+        }
+    }
+
+    /// One learning step on a transition; returns its TD error before the step.
+    pub fn update(&mut self, t: &Transition, rng: &mut impl Rng) -> f64 {
+        match self {
+            Learner::Nn(q) => q.update(t, rng),
+            Learner::Tabular(q) => q.update(t),
+        }
+    }
+}

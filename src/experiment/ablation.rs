@@ -294,17 +294,15 @@ pub fn answer(conditions: &[ConditionSummary]) -> String {
         }
     }
     let list = |v: &[&str]| v.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
+    let others = conditions.len() - 1 - better.len() - worse.len();
+    let rest = if others > 0 { "; the others are indistinguishable from it" } else { "" };
     match (better.is_empty(), worse.is_empty()) {
         (true, true) => format!(
             "No condition differs from `{reference}` at this number of seeds: every probability-of-improvement CI contains ½."
         ),
-        (false, true) => format!("Better than `{reference}`: {}; the others are indistinguishable from it.", list(&better)),
-        (true, false) => format!("Worse than `{reference}`: {}; the others are indistinguishable from it.", list(&worse)),
-        (false, false) => format!(
-            "Better than `{reference}`: {}; worse: {}; the others are indistinguishable from it.",
-            list(&better),
-            list(&worse)
-        ),
+        (false, true) => format!("Better than `{reference}`: {}{rest}.", list(&better)),
+        (true, false) => format!("Worse than `{reference}`: {}{rest}.", list(&worse)),
+        (false, false) => format!("Better than `{reference}`: {}; worse: {}{rest}.", list(&better), list(&worse)),
     }
 }
 
@@ -345,5 +343,7 @@ mod tests {
         );
         let cs = vec![cond("paper", None), cond("c", Some((0.4, 0.7)))];
         assert!(answer(&cs).starts_with("No condition differs from `paper`"));
+        let cs = vec![cond("paper", None), cond("b", Some((0.1, 0.45)))];
+        assert_eq!(answer(&cs), "Worse than `paper`: `b`.");
     }
 }

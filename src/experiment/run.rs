@@ -7,6 +7,8 @@ use rayon::prelude::*;
 use super::spec::Plan;
 use crate::agent::explore::{greedy, sample, Exploration};
 use crate::agent::nnq::{NnQ, Transition};
+use crate::agent::tabular::TabularQ;
+use crate::agent::Learner;
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Body, Env, Outcome, RewardTerms};
 use crate::sim::geometry::V2;
@@ -158,7 +160,11 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
 
     let mut env = Env::new(plan.env.clone());
     // Step 1: initialise the network at random.
-    let mut agent = NnQ::new(env.obs_dim(), plan.env.actions.len(), &plan.learner, &mut agent_rng);
+    let n_actions = plan.env.actions.len();
+    let mut agent = match &plan.tabular {
+        Some(cfg) => Learner::Tabular(TabularQ::new(env.obs_ranges(), n_actions, cfg)),
+        None => Learner::Nn(NnQ::new(env.obs_dim(), n_actions, &plan.learner, &mut agent_rng)),
+    };
     let eval_epochs = plan.eval_epochs();
     let mut log = SeedLog {
         index,
@@ -167,7 +173,7 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
         traces: Vec::new(),
     };
 
-    let mut evaluate = |agent: &mut NnQ, env: &mut Env, log: &mut SeedLog, epoch: u32| {
+    let mut evaluate = |agent: &mut Learner, env: &mut Env, log: &mut SeedLog, epoch: u32| {
         let mut trace = is_traced(plan, index, EpisodeKind::Eval, epoch).then(Trace::default);
         let stats = episode(env, agent, Mode::Greedy, &mut eval_rng, trace.as_mut());
         log.eval.push(EvalRecord { epoch, stats });
@@ -208,7 +214,7 @@ pub enum Mode<'a> {
 /// draws the episode's environment randomness at reset. Fills `trace` step by step when given.
 pub fn episode(
     env: &mut Env,
-    agent: &mut NnQ,
+    agent: &mut Learner,
     mut mode: Mode,
     env_rng: &mut ChaCha8Rng,
     mut trace: Option<&mut Trace>,

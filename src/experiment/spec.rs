@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::agent::explore::{Exploration, Schedule};
 use crate::agent::mlp::Activation;
 use crate::agent::nnq::{NnQConfig, Replay};
+use crate::agent::tabular::TabularConfig;
 use crate::sim::env::{EnvConfig, Input, RewardConfig, RobotConfig};
 use crate::sim::geometry::{Arena, Shape, V2};
 use crate::sim::mover::{Motion, Mover};
@@ -219,6 +220,9 @@ pub struct LearnerSpec {
     pub learning_rate: f64,
     pub gamma: f64,
     pub init_range: f64,
+    /// Cells per input for `kind = "tabular"` (ignored by "nn").
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub bins: usize,
     /// Experience replay buffer size; 0 (the default) = the paper's online update.
     #[serde(default, skip_serializing_if = "is_zero")]
     pub replay_capacity: usize,
@@ -280,6 +284,8 @@ pub struct Plan {
     pub eval_every: u32,
     pub env: EnvConfig,
     pub learner: NnQConfig,
+    /// `Some` when `learner.kind = "tabular"`: the tabular baseline replaces the network.
+    pub tabular: Option<TabularConfig>,
     pub exploration: Exploration,
     pub bootstrap: BootstrapConfig,
 }
@@ -730,8 +736,10 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     };
 
     let l = &spec.learner;
-    if l.kind != "nn" {
-        return Err(c.fail("learner.kind", format!("unknown learner {:?} (known: \"nn\")", l.kind)));
+    if l.kind != "nn" && l.kind != "tabular" {
+        return Err(
+            c.fail("learner.kind", format!("unknown learner {:?} (known: \"nn\", \"tabular\")", l.kind))
+        );
     }
     if l.inputs.is_empty() {
         return Err(c.fail("learner.inputs", "needs at least one input".into()));
@@ -798,6 +806,24 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         },
         target_sync: (l.target_sync > 0).then_some(l.target_sync),
         double: l.double,
+    };
+    let tabular = if l.kind == "tabular" {
+        let bins = c.range_u("learner.bins", l.bins as u64, 2, 64)? as usize;
+        let states = (bins as f64).powi(
+            inputs
+                .iter()
+                .map(|i| if *i == Input::Sonar { sonar.headings.len() as i32 } else { 1 })
+                .sum::<i32>(),
+        );
+        if states > 5e7 {
+            return Err(c.fail(
+                "learner.bins",
+                format!("{bins} cells per input make {states:.0} states: too many for a table"),
+            ));
+        }
+        Some(TabularConfig { bins, learning_rate: learner.learning_rate, gamma: learner.gamma })
+    } else {
+        None
     };
     if learner.double && learner.target_sync.is_none() {
         return Err(c.fail("learner.double", "needs a target network (learner.target_sync ≥ 1)".into()));
@@ -893,6 +919,7 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         eval_every,
         env,
         learner,
+        tabular,
         exploration,
         bootstrap,
         spec,

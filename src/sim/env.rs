@@ -380,6 +380,20 @@ impl Env {
             .sum()
     }
 
+    /// The range of each normalised observation input, in order (what a discretiser cuts).
+    pub fn obs_ranges(&self) -> Vec<(f64, f64)> {
+        let mut out = Vec::with_capacity(self.obs_dim());
+        for input in &self.cfg.inputs {
+            match input {
+                Input::Sonar => out.extend(self.sonar.iter().map(|_| (0.0, 1.0))),
+                Input::ThetaRt | Input::ThetaRd => out.push((-1.0, 1.0)),
+                Input::DistanceRt | Input::DistanceRd => out.push((0.0, 1.0)),
+                Input::SpeedDo => out.push((0.0, 2.0)),
+            }
+        }
+        out
+    }
+
     /// Writes the normalised observation into `out` (length `obs_dim()`).
     pub fn observe(&self, out: &mut [f64]) {
         use std::f64::consts::PI;
