@@ -13,7 +13,8 @@ use tabular::TabularQ;
 /// The learner a run trains: the paper's NN-Q or the tabular baseline, behind one interface.
 #[derive(Clone, Debug)]
 pub enum Learner {
-    Nn(NnQ),
+    /// Boxed: the network and its buffers are much larger than a table's header.
+    Nn(Box<NnQ>),
     Tabular(TabularQ),
 }
 

@@ -163,7 +163,7 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
     let n_actions = plan.env.actions.len();
     let mut agent = match &plan.tabular {
         Some(cfg) => Learner::Tabular(TabularQ::new(env.obs_ranges(), n_actions, cfg)),
-        None => Learner::Nn(NnQ::new(env.obs_dim(), n_actions, &plan.learner, &mut agent_rng)),
+        None => Learner::Nn(Box::new(NnQ::new(env.obs_dim(), n_actions, &plan.learner, &mut agent_rng))),
     };
     let eval_epochs = plan.eval_epochs();
     let mut log = SeedLog {
