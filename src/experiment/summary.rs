@@ -217,9 +217,17 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
     let final_eval = |s: &SeedLog| final_stats(s, last);
 
     // The headline: greedy success after the last training epoch.
-    let success: Vec<f64> =
-        log.seeds.iter().map(|s| indicator(final_eval(s).is_some_and(|e| is_goal(&e)))).collect();
-    let c = ci(plan, 0, &success, mean);
+    // The learning curves' last points are the final greedy evaluation: the two final-epoch claims
+    // take their numbers from there rather than bootstrapping the same fractions again.
+    let greedy_success_curve = greedy_curve(plan, log, is_goal, 1 << 32);
+    let greedy_collision_curve = greedy_curve(plan, log, |e| e.outcome == Outcome::Collision, 2 << 32);
+    let at_last = |curve: &[CurvePoint]| {
+        let p = curve.last().expect("the last epoch is always evaluated");
+        debug_assert_eq!(p.epoch, last);
+        Ci { point: p.mean, lo: p.lo, hi: p.hi, level: plan.bootstrap.level }
+    };
+    let successes = log.seeds.iter().filter(|s| final_eval(s).is_some_and(|e| is_goal(&e))).count();
+    let c = at_last(&greedy_success_curve);
     claims.push(
         "final_greedy_success",
         quote,
@@ -229,7 +237,7 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         c,
         Some(format!("≥ {target}")),
         Some(c.point >= target),
-        Some(format!("{} of {n} seeds", success.iter().filter(|&&x| x > 0.0).count())),
+        Some(format!("{successes} of {n} seeds")),
     );
 
     // Whether the learned policy stays learned: every greedy evaluation in the last stretch.
@@ -285,12 +293,7 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
     );
 
     // After learning, the failures that remain.
-    let final_collision: Vec<f64> = log
-        .seeds
-        .iter()
-        .map(|s| indicator(final_eval(s).is_some_and(|e| e.outcome == Outcome::Collision)))
-        .collect();
-    let c = ci(plan, 3, &final_collision, mean);
+    let c = at_last(&greedy_collision_curve);
     claims.push(
         "final_greedy_collision",
         "... the robot can avoid obstacles ...",
@@ -305,7 +308,6 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         moving_claims(plan, log, &mut claims);
     }
 
-    let greedy_success_curve = greedy_curve(plan, log, is_goal, 1 << 32);
     let (level, plateau) = plateau(&greedy_success_curve);
     claims.push(
         "plateau_epoch",
@@ -331,7 +333,7 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         bootstrap_reps: plan.bootstrap.reps,
         claims: claims.list,
         greedy_success_curve,
-        greedy_collision_curve: greedy_curve(plan, log, |e| e.outcome == Outcome::Collision, 2 << 32),
+        greedy_collision_curve,
     }
 }
 

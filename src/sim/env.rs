@@ -11,7 +11,7 @@ use super::sonar::Sonar;
 use super::world::World;
 
 /// The robot body and its motion per control step.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotConfig {
     /// Radius of the robot's disc (m).
     pub radius: f64,
@@ -440,7 +440,7 @@ impl Env {
     /// (call `reset`), or if `action` is out of range.
     pub fn step(&mut self, action: usize) -> StepResult {
         assert!(!self.done, "step after the episode ended; call reset()");
-        let robot = self.cfg.robot.clone();
+        let robot = self.cfg.robot;
         let (vl, vr) =
             wheel_speeds(robot.speed, self.cfg.actions[action], robot.control_step, robot.wheel_base);
         let h = robot.control_step / f64::from(robot.substeps);
