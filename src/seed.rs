@@ -15,8 +15,12 @@ pub enum Purpose {
     Agent = 2,
     /// Evaluation episodes (tie-breaking, randomised evaluation layouts).
     Eval = 3,
+    /// Draws of hand-made behaviours (Wander) in greedy evaluations.
+    Behaviour = 6,
     /// Bootstrap resampling of the statistics over seeds.
     Bootstrap = 4,
+    /// Procedural layouts: one stream per layout seed.
+    Layout = 5,
 }
 
 /// SplitMix64 finaliser: a bijective mix, so distinct (master, index) pairs give distinct keys.

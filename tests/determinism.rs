@@ -20,10 +20,11 @@ fn run_into(id: &str, name: &str, threads: usize) -> Vec<(String, Vec<u8>)> {
     common::files(&dir)
 }
 
-/// fig7 (static) and combined (static and a moving obstacle with per-episode phases).
+/// fig7 (static), combined (static and a moving obstacle with per-episode phases) and
+/// generalise_combined (training on generated layouts, evaluation on held-out ones).
 #[test]
 fn same_seed_same_bytes_on_one_and_two_threads() {
-    for id in ["fig7", "combined"] {
+    for id in ["fig7", "combined", "generalise_combined"] {
         same_bytes(id);
     }
 }
@@ -37,6 +38,9 @@ fn same_bytes(id: &str) {
         ["episodes.csv", "eval.csv", "summary.json", "config.toml", "manifest.json", "trajectory.png"]
     {
         assert!(names.contains(&expected), "{expected} missing from {names:?}");
+    }
+    if id.starts_with("generalise") {
+        assert!(names.contains(&"heldout.csv"), "heldout.csv missing from {names:?}");
     }
     for ((na, ba), ((nb, bb), (nc, bc))) in a.iter().zip(b.iter().zip(c.iter())) {
         assert_eq!(na, nb);

@@ -55,3 +55,21 @@ fn the_dynamic_learner_learns_to_pass_the_moving_obstacle() {
     // Over the greedy evaluations of epochs 500–600, most reach the target.
     assert!(reached(500) >= 0.7, "{}", reached(500));
 }
+
+/// Behaviour-level selection learns the dynamic task: the learner picks Obstacle Avoidance, Move
+/// To Target or Wander each step (its Q-network has three outputs), and after 600 epochs most
+/// greedy evaluations reach the target, none before training does.
+#[test]
+fn behaviour_selection_learns_the_dynamic_task() {
+    let path = common::root().join("experiments/fig8.toml");
+    let text = std::fs::read_to_string(&path).unwrap()
+        + "\n[behaviours]\nchoices = [\"obstacle_avoidance\", \"move_to_target\", \"wander\"]\n\
+           avoid_range = 1.0\nwander_turn_probability = 0.3\n";
+    let mut plan =
+        qavoid::experiment::spec::parse(&text, &path, &Overrides { quick: false, seeds: Some(8) }).unwrap();
+    plan.epochs = 600;
+    let log = run(&plan, &|| ());
+    let late: Vec<_> = log.seeds.iter().flat_map(|s| s.eval.iter().filter(|e| e.epoch >= 550)).collect();
+    let reached = late.iter().filter(|e| e.stats.outcome == Outcome::Goal).count() as f64 / late.len() as f64;
+    assert!(reached >= 0.7, "{reached}");
+}

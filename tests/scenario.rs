@@ -96,3 +96,32 @@ fn the_combined_scenario_blocks_the_straight_path_twice() {
     assert!(lo < a.y.min(b.y) - 1.0 && hi > a.y.max(b.y) + 1.0, "{lo}..{hi}");
     assert!((m.state(&env.world.arena, 12.3).pos.x - 5.3).abs() < 1e-12);
 }
+
+/// The hand-made behaviours are capable: with a fixed arbitration (avoid when something is near,
+/// else go to the target) they reach the target in every episode of fig7, fig8 and combined,
+/// over 20 mover phases each. What a learner selecting among them fails to do is its own doing.
+#[test]
+fn the_behaviours_under_a_fixed_arbitration_solve_every_figure() {
+    use qavoid::agent::behaviour::{fixed_arbitration, Behaviour, BehaviourSet};
+    use rand::SeedableRng;
+    let range = 1.0;
+    let set =
+        BehaviourSet { choices: Behaviour::ALL.to_vec(), avoid_range: range, wander_turn_probability: 0.3 };
+    for id in ["fig7", "fig8", "combined"] {
+        let plan = load(id);
+        let mut env = Env::new(plan.env.clone());
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+        for episode in 0..20 {
+            env.reset(&mut rng);
+            let outcome = loop {
+                let p = env.percepts();
+                let choice = set.choices.iter().position(|&b| b == fixed_arbitration(&p, range)).unwrap();
+                let action = set.action(choice, &p, &plan.env.actions, &mut rng);
+                if let Some(o) = env.step(action).outcome {
+                    break o;
+                }
+            };
+            assert_eq!(outcome, Outcome::Goal, "{id} episode {episode} after {} steps", env.steps());
+        }
+    }
+}

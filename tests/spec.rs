@@ -169,3 +169,54 @@ fn every_shipped_experiment_file_validates() {
     }
     assert!(n >= 16, "{n} experiment files");
 }
+
+#[test]
+fn behaviour_selection_is_validated() {
+    let with = |body: &str| {
+        let body = body.to_owned();
+        move |t: String| format!("{t}\n[behaviours]\n{body}\n")
+    };
+    let ok = "choices = [\"obstacle_avoidance\", \"move_to_target\", \"wander\"]\navoid_range = 1.0\nwander_turn_probability = 0.3";
+    let plan =
+        parse(&with(ok)(common::fig7_text()), Path::new("experiments/fig7.toml"), &Overrides::default())
+            .expect("validates");
+    // Three outputs, one per behaviour, named for the outputs.
+    assert_eq!(plan.n_choices(), 3);
+    assert_eq!(plan.choice_names(), ["obstacle_avoidance", "move_to_target", "wander"]);
+    let e = error_for(with(&ok.replace("\"wander\"", "\"dance\"")));
+    assert!(e.contains("behaviours.choices[2]") && e.contains("unknown behaviour \"dance\""), "{e}");
+    let e = error_for(with(&ok.replace("\"wander\"", "\"move_to_target\"")));
+    assert!(e.contains("behaviours.choices[2]") && e.contains("twice"), "{e}");
+    let e = error_for(with(&ok.replace("0.3", "1.5")));
+    assert!(e.contains("behaviours.wander_turn_probability"), "{e}");
+    let e = error_for(with(&ok.replace("avoid_range = 1.0", "avoid_range = 9.0")));
+    assert!(e.contains("behaviours.avoid_range"), "{e}");
+}
+
+#[test]
+fn held_out_layouts_never_overlap_the_training_layouts() {
+    let text = std::fs::read_to_string(common::root().join("experiments/generalise_fig7.toml")).unwrap();
+    let file = common::root().join("experiments/generalise_fig7.toml");
+    let plan = parse(&text, &file, &Overrides::default()).expect("validates");
+    let g = plan.generalisation.as_ref().unwrap();
+    assert_eq!(g.train.len(), 1000);
+    assert_eq!(g.heldout.len(), 100);
+    assert!(g.heldout.iter().all(|(k, _)| *k >= 1000), "held-out seeds start after the training seeds");
+    // The same seed is the same layout (the generator is a pure function of the seed) ...
+    let again = parse(&text, &file, &Overrides::default()).unwrap();
+    assert_eq!(again.generalisation, plan.generalisation);
+    // ... and no held-out layout is one of the training layouts.
+    assert!(g
+        .heldout
+        .iter()
+        .all(|(_, h)| g.train.iter().all(|t| t.start != h.start || t.obstacles != h.obstacles)));
+    let bad = text.replace("heldout_first = 1000000", "heldout_first = 999");
+    let e = parse(&bad, &file, &Overrides::default()).expect_err("overlap").to_string();
+    assert!(e.contains("generalisation.heldout_first") && e.contains("overlap"), "{e}");
+    let bad = text.replace("train = \"generated\"", "train = \"some\"");
+    let e = parse(&bad, &file, &Overrides::default()).expect_err("unknown").to_string();
+    assert!(e.contains("generalisation.train"), "{e}");
+    let bad = text.replace("min_start_target = 4.0", "min_start_target = 40.0");
+    let e = parse(&bad, &file, &Overrides::default()).expect_err("unsatisfiable").to_string();
+    assert!(e.contains("generalisation") && e.contains("no solvable layout"), "{e}");
+}

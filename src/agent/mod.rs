@@ -1,5 +1,6 @@
 //! Agents: the Q-function approximators, action selection and learners.
 
+pub mod behaviour;
 pub mod explore;
 pub mod mlp;
 pub mod nnq;

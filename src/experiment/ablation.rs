@@ -7,6 +7,7 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
+use super::generalisation::{self, success_rates, HeldoutSummary};
 use super::run::{run, RunLog};
 use super::spec::{self, ExperimentSpec, Overrides, Plan, SpecError};
 use super::summary::{first_success_epoch, greedy_curve, CurvePoint, LATE_WINDOW};
@@ -98,6 +99,15 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecErro
         .iter()
         .position(|c| c.name == a.reference)
         .ok_or_else(|| key_error("reference", format!("names no condition ({:?})", a.reference)))?;
+    // Compared on held-out layouts, every condition must meet the same ones.
+    let heldout = |p: &Plan| p.generalisation.as_ref().map(|g| g.heldout.clone());
+    let want = heldout(&conditions[reference].1);
+    if let Some(i) = conditions.iter().position(|(_, p)| heldout(p) != want) {
+        return Err(key_error(
+            &format!("conditions[{i}] ({}): generalisation", conditions[i].0),
+            "every condition must be evaluated on the reference's held-out layouts".into(),
+        ));
+    }
     Ok(AblationPlan {
         id: a.id.clone(),
         title: a.title.clone(),
@@ -162,6 +172,9 @@ pub struct ConditionSummary {
     /// Median first evaluated epoch with a greedy success (∞ = never), with a CI.
     pub epochs_to_first_success: Interval,
     pub never_succeeded: usize,
+    /// The final policy on held-out generated layouts, when the experiment has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heldout: Option<HeldoutSummary>,
 }
 
 /// The ablation's summary, written as `summary.json`.
@@ -214,8 +227,15 @@ pub fn summarize(plan: &AblationPlan, logs: &[RunLog]) -> AblationSummary {
     let reference = &plan.conditions[plan.reference].1;
     let cfg = reference.bootstrap;
     let master = reference.master_seed;
-    let scores: Vec<Vec<f64>> =
-        plan.conditions.iter().zip(logs).map(|((_, p), log)| late_success(log, p.epochs)).collect();
+    // With held-out layouts the question is generalisation, and the score is the held-out
+    // success rate; otherwise late greedy success on the experiment's own layout.
+    let heldout = reference.generalisation.is_some();
+    let scores: Vec<Vec<f64>> = plan
+        .conditions
+        .iter()
+        .zip(logs)
+        .map(|((_, p), log)| if heldout { success_rates(log) } else { late_success(log, p.epochs) })
+        .collect();
     let ref_scores = &scores[plan.reference];
     let mut conditions = Vec::new();
     for (k, (((name, p), log), xs)) in plan.conditions.iter().zip(logs).zip(&scores).enumerate() {
@@ -252,6 +272,7 @@ pub fn summarize(plan: &AblationPlan, logs: &[RunLog]) -> AblationSummary {
             final_success: r6(final_success),
             epochs_to_first_success: r6(epochs_ci),
             never_succeeded: first.iter().filter(|x| x.is_infinite()).count(),
+            heldout: generalisation::summarize(p, log, key + 10),
         });
     }
     let curves = plan
@@ -266,9 +287,16 @@ pub fn summarize(plan: &AblationPlan, logs: &[RunLog]) -> AblationSummary {
         id: plan.id.clone(),
         title: plan.title.clone(),
         question: plan.question.clone(),
-        score: format!(
-            "per seed: the fraction of greedy evaluations in the last {LATE_WINDOW} training epochs that reach the target without collision"
-        ),
+        score: if heldout {
+            format!(
+                "per seed: the fraction of the {} held-out generated layouts that the final greedy policy reaches without collision",
+                reference.generalisation.as_ref().map_or(0, |g| g.heldout.len())
+            )
+        } else {
+            format!(
+                "per seed: the fraction of greedy evaluations in the last {LATE_WINDOW} training epochs that reach the target without collision"
+            )
+        },
         seeds: reference.seeds,
         ci_level: cfg.level,
         bootstrap_reps: cfg.reps,
@@ -326,6 +354,7 @@ mod tests {
             final_success: ci(0.5),
             epochs_to_first_success: ci(10.0),
             never_succeeded: 0,
+            heldout: None,
         }
     }
 

@@ -1,10 +1,12 @@
 //! The one training and evaluation loop. Every experiment runs through `run`; it returns the run's
 //! data (`RunLog`) and touches no file, clock or global state.
 
+use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::spec::Plan;
+use crate::agent::behaviour::BehaviourSet;
 use crate::agent::explore::{greedy, sample, Exploration};
 use crate::agent::nnq::{NnQ, Transition};
 use crate::agent::tabular::TabularQ;
@@ -43,6 +45,9 @@ pub struct StepRecord {
     pub q: Vec<f64>,
     /// The selection probabilities (one-hot for greedy).
     pub probs: Vec<f64>,
+    /// What the learner selected: an action, or a behaviour when the plan has behaviours.
+    pub choice: usize,
+    /// The basic action executed (equal to `choice` without behaviours).
     pub action: usize,
     pub terms: RewardTerms,
     /// The pose after the step.
@@ -114,6 +119,11 @@ pub struct SeedLog {
     pub train: Vec<EpisodeStats>,
     pub eval: Vec<EvalRecord>,
     pub traces: Vec<TracedEpisode>,
+    /// With generalisation: the greedy policy after the last epoch on each held-out layout, in
+    /// the plan's order.
+    pub heldout: Vec<EpisodeStats>,
+    /// Seed 0's held-out episodes, step by step, for the first `HELDOUT_TRACED` layouts.
+    pub heldout_traces: Vec<Trace>,
 }
 
 impl SeedLog {
@@ -131,6 +141,9 @@ impl SeedLog {
 pub struct RunLog {
     pub seeds: Vec<SeedLog>,
 }
+
+/// How many held-out layouts seed 0 records step by step (for the trajectory panels).
+pub const HELDOUT_TRACED: usize = 6;
 
 /// Which episodes are recorded step by step: every seed's evaluations before training and after
 /// the last epoch, and for seed 0 the first and last training episodes.
@@ -157,25 +170,41 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
     // Evaluation episodes draw their environment randomness from their own stream, so that the
     // cadence of evaluation never shifts what training sees.
     let mut eval_rng = stream(plan.master_seed, key, Purpose::Eval);
+    // Wander's draws in evaluations (training draws them from the agent stream, with exploration).
+    let mut eval_behaviour_rng = stream(plan.master_seed, key, Purpose::Behaviour);
 
     let mut env = Env::new(plan.env.clone());
     // Step 1: initialise the network at random.
-    let n_actions = plan.env.actions.len();
+    let n_choices = plan.n_choices();
     let mut agent = match &plan.tabular {
-        Some(cfg) => Learner::Tabular(TabularQ::new(env.obs_ranges(), n_actions, cfg)),
-        None => Learner::Nn(Box::new(NnQ::new(env.obs_dim(), n_actions, &plan.learner, &mut agent_rng))),
+        Some(cfg) => Learner::Tabular(TabularQ::new(env.obs_ranges(), n_choices, cfg)),
+        None => Learner::Nn(Box::new(NnQ::new(env.obs_dim(), n_choices, &plan.learner, &mut agent_rng))),
     };
+    let behaviours = plan.behaviours.as_ref();
     let eval_epochs = plan.eval_epochs();
     let mut log = SeedLog {
         index,
         train: Vec::with_capacity(plan.epochs as usize),
         eval: Vec::new(),
         traces: Vec::new(),
+        heldout: Vec::new(),
+        heldout_traces: Vec::new(),
+    };
+    // Training on generated layouts: each episode draws one; evaluations go back to the
+    // experiment's own layout.
+    let train_layouts = plan.generalisation.as_ref().map_or(&[][..], |g| &g.train[..]);
+    let own = &plan.env;
+    let use_own_layout = |env: &mut Env| {
+        if !train_layouts.is_empty() {
+            env.set_layout(&own.world.obstacles, own.start, own.target, &own.movers);
+        }
     };
 
     let mut evaluate = |agent: &mut Learner, env: &mut Env, log: &mut SeedLog, epoch: u32| {
+        use_own_layout(env);
         let mut trace = is_traced(plan, index, EpisodeKind::Eval, epoch).then(Trace::default);
-        let stats = episode(env, agent, Mode::Greedy, &mut eval_rng, trace.as_mut());
+        let mode = Mode::Greedy { rng: &mut eval_behaviour_rng };
+        let stats = episode(env, agent, behaviours, mode, &mut eval_rng, trace.as_mut());
         log.eval.push(EvalRecord { epoch, stats });
         if let Some(trace) = trace {
             log.traces.push(TracedEpisode { kind: EpisodeKind::Eval, epoch, stats, trace });
@@ -184,10 +213,14 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
 
     evaluate(&mut agent, &mut env, &mut log, 0);
     for epoch in 1..=plan.epochs {
+        if !train_layouts.is_empty() {
+            let l = &train_layouts[env_rng.random_range(0..train_layouts.len())];
+            env.set_layout(&l.obstacles, l.start, l.target, &l.movers);
+        }
         let mut trace = is_traced(plan, index, EpisodeKind::Train, epoch).then(Trace::default);
         let mode =
             Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: &mut agent_rng };
-        let stats = episode(&mut env, &mut agent, mode, &mut env_rng, trace.as_mut());
+        let stats = episode(&mut env, &mut agent, behaviours, mode, &mut env_rng, trace.as_mut());
         log.train.push(stats);
         if let Some(trace) = trace {
             log.traces.push(TracedEpisode { kind: EpisodeKind::Train, epoch, stats, trace });
@@ -196,6 +229,19 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
             evaluate(&mut agent, &mut env, &mut log, epoch);
         }
         progress();
+    }
+    // Generalisation: the final greedy policy on every held-out layout. Each layout's mover
+    // phases come from its own stream, so every seed and condition meets the same episodes.
+    if let Some(g) = &plan.generalisation {
+        for (k, (layout_seed, l)) in g.heldout.iter().enumerate() {
+            env.set_layout(&l.obstacles, l.start, l.target, &l.movers);
+            let mut phases = stream(*layout_seed, 0, Purpose::Eval);
+            let mut trace = (index == 0 && k < HELDOUT_TRACED).then(Trace::default);
+            let mode = Mode::Greedy { rng: &mut eval_behaviour_rng };
+            let stats = episode(&mut env, &mut agent, behaviours, mode, &mut phases, trace.as_mut());
+            log.heldout.push(stats);
+            log.heldout_traces.extend(trace);
+        }
     }
     log
 }
@@ -206,15 +252,17 @@ pub enum Mode<'a> {
     /// Explore with `exploration` at the schedule's epoch, drawing from `rng`, and learn from
     /// every transition.
     Train { exploration: &'a Exploration, schedule_epoch: u32, rng: &'a mut ChaCha8Rng },
-    /// eq. 2, no learning.
-    Greedy,
+    /// eq. 2, no learning; a behaviour that draws (Wander) draws from `rng`.
+    Greedy { rng: &'a mut ChaCha8Rng },
 }
 
-/// One episode from the start (Step 2–5 of the paper's algorithm when training). `env_rng`
-/// draws the episode's environment randomness at reset. Fills `trace` step by step when given.
+/// One episode from the start (Step 2–5 of the paper's algorithm when training). The learner
+/// selects an action, or with `behaviours` a behaviour that picks the action. `env_rng` draws the
+/// episode's environment randomness at reset. Fills `trace` step by step when given.
 pub fn episode(
     env: &mut Env,
     agent: &mut Learner,
+    behaviours: Option<&BehaviourSet>,
     mut mode: Mode,
     env_rng: &mut ChaCha8Rng,
     mut trace: Option<&mut Trace>,
@@ -228,21 +276,21 @@ pub fn episode(
         t.phases = env.phases().to_vec();
         t.steps.clear();
     }
-    let n_actions = env.config().actions.len();
+    let n_choices = behaviours.map_or(env.config().actions.len(), |b| b.choices.len());
     let mut s = vec![0.0; env.obs_dim()];
     let mut s_next = s.clone();
-    let mut probs = vec![0.0; n_actions];
+    let mut probs = vec![0.0; n_choices];
     env.observe(&mut s);
     let mut ret = 0.0;
     loop {
-        // Step 2: select an action.
+        // Step 2: select an action (or a behaviour, which then picks the action).
         let q = agent.q_values(&s);
-        let action = match &mut mode {
+        let choice = match &mut mode {
             Mode::Train { exploration, schedule_epoch, rng } => {
                 exploration.probabilities(q, *schedule_epoch, &mut probs);
                 sample(&probs, *rng)
             }
-            Mode::Greedy => {
+            Mode::Greedy { .. } => {
                 let a = greedy(q);
                 probs.fill(0.0);
                 probs[a] = 1.0;
@@ -250,6 +298,15 @@ pub fn episode(
             }
         };
         let seen = trace.as_ref().map(|_| (env.sonar().to_vec(), q.to_vec(), probs.clone()));
+        let action = match behaviours {
+            None => choice,
+            Some(b) => {
+                let rng = match &mut mode {
+                    Mode::Train { rng, .. } | Mode::Greedy { rng } => &mut **rng,
+                };
+                b.action(choice, &env.percepts(), &env.config().actions, rng)
+            }
+        };
         // Step 2–3: execute it; the environment returns the reinforcement signal (eq. 6–8).
         let result = env.step(action);
         env.observe(&mut s_next);
@@ -258,7 +315,7 @@ pub fn episode(
         if let Mode::Train { rng, .. } = &mut mode {
             let t = Transition {
                 state: &s,
-                action,
+                action: choice,
                 reward: result.reward,
                 next_state: &s_next,
                 terminated: result.terminated,
@@ -270,6 +327,7 @@ pub fn episode(
                 sonar,
                 q,
                 probs,
+                choice,
                 action,
                 terms: result.terms,
                 pose: env.pose(),

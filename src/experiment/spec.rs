@@ -4,14 +4,17 @@
 
 use std::path::{Path, PathBuf};
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::agent::behaviour::{Behaviour, BehaviourSet};
 use crate::agent::explore::{Exploration, Schedule};
 use crate::agent::mlp::Activation;
 use crate::agent::nnq::{NnQConfig, Replay};
 use crate::agent::tabular::TabularConfig;
-use crate::sim::env::{EnvConfig, Input, RewardConfig, RobotConfig};
+use crate::sim::env::{action_name, EnvConfig, Input, RewardConfig, RobotConfig};
 use crate::sim::geometry::{Arena, Shape, V2};
+use crate::sim::layout::{generate, GeneratorConfig, Layout};
 use crate::sim::mover::{Motion, Mover};
 use crate::sim::robot::Pose;
 use crate::sim::sonar::Sonar;
@@ -58,6 +61,63 @@ pub struct ExperimentSpec {
     /// How the trajectory plot is drawn.
     #[serde(default)]
     pub plot: PlotSpec,
+    /// With this section the learner selects a basic behaviour each step, not an action.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub behaviours: Option<BehavioursSpec>,
+    /// With this section the run also evaluates on procedurally generated, held-out layouts, and
+    /// may train on generated layouts instead of the experiment's own.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub generalisation: Option<GeneralisationSpec>,
+}
+
+/// Procedural layouts (src/sim/layout.rs) in the experiment's arena, with its robot and target
+/// radius. Layout seeds are plain integers: training draws from `0 .. train_layouts`, held-out
+/// evaluation uses `heldout_first ..` and the two ranges may not overlap.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct GeneralisationSpec {
+    /// "fixed": train on the experiment's own layout (the paper); "generated": each training
+    /// episode on a layout drawn uniformly from the training seeds.
+    pub train: String,
+    pub train_layouts: u32,
+    pub heldout_first: u64,
+    pub heldout_layouts: u32,
+    /// Inclusive range of the number of static obstacles.
+    pub static_count: [u32; 2],
+    pub rect_fraction: f64,
+    pub circle_radius: [f64; 2],
+    pub rect_side: [f64; 2],
+    pub min_start_target: f64,
+    pub margin: f64,
+    pub movers: u32,
+    pub mover_radius: f64,
+    pub mover_speed: f64,
+    pub mover_phase_jitter: f64,
+    pub grid_cell: f64,
+    pub max_attempts: u32,
+}
+
+/// The generated layouts of a plan.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Generalisation {
+    pub generator: GeneratorConfig,
+    /// Training layouts by seed (`0 ..`); empty when training on the experiment's own layout.
+    pub train: Vec<Layout>,
+    /// Held-out layouts with their seeds.
+    pub heldout: Vec<(u64, Layout)>,
+}
+
+/// Behaviour-level selection (the paper's Sec. II-B): the learner's outputs are these behaviours,
+/// each of which picks one of `actions.turns_deg`.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct BehavioursSpec {
+    /// In output order: "obstacle_avoidance", "move_to_target", "wander".
+    pub choices: Vec<String>,
+    /// Obstacle Avoidance acts when a beam reads less than this (m).
+    pub avoid_range: f64,
+    /// Wander's chance per step of a random basic action.
+    pub wander_turn_probability: f64,
 }
 
 /// Presentation of the trajectory plot; changes no number.
@@ -286,11 +346,28 @@ pub struct Plan {
     pub learner: NnQConfig,
     /// `Some` when `learner.kind = "tabular"`: the tabular baseline replaces the network.
     pub tabular: Option<TabularConfig>,
+    /// `Some` when the learner selects behaviours instead of actions.
+    pub behaviours: Option<BehaviourSet>,
+    /// `Some` when the run is also evaluated on held-out generated layouts.
+    pub generalisation: Option<Generalisation>,
     pub exploration: Exploration,
     pub bootstrap: BootstrapConfig,
 }
 
 impl Plan {
+    /// The learner's number of outputs: one per behaviour, or one per action.
+    pub fn n_choices(&self) -> usize {
+        self.behaviours.as_ref().map_or(self.env.actions.len(), |b| b.choices.len())
+    }
+
+    /// A name for each of the learner's outputs, in order.
+    pub fn choice_names(&self) -> Vec<String> {
+        match &self.behaviours {
+            Some(b) => b.choices.iter().map(|c| c.as_str().to_owned()).collect(),
+            None => self.env.actions.iter().map(|&t| action_name(t)).collect(),
+        }
+    }
+
     /// The training epochs after which a greedy evaluation runs: 0 (untrained), every
     /// `eval_every`, and the last.
     pub fn eval_epochs(&self) -> Vec<u32> {
@@ -485,10 +562,7 @@ fn validate_movers(
         let speed = c.positive(&key("speed"), m.speed)?;
         let phase_jitter =
             c.within(&key("phase_jitter"), c.non_negative(&key("phase_jitter"), m.phase_jitter)?, 1e6)?;
-        let h = robot.control_step / f64::from(robot.substeps);
-        if (robot.speed + speed) * h > radius + robot.radius {
-            return Err(c.fail(&key("speed"), format!("robot and obstacle close {:.3} m between collision checks, more than their radii sum {}: raise robot.substeps", (robot.speed + speed) * h, radius + robot.radius)));
-        }
+        no_tunnelling(c, &key("speed"), robot, speed, radius)?;
         let inside = |k: &str, p: [f64; 2]| -> Result<V2, SpecError> {
             let v = c.point(k, p, arena)?;
             if arena.clearance(v) < radius {
@@ -573,6 +647,115 @@ fn validate_movers(
         movers.push(mover);
     }
     Ok(movers)
+}
+
+/// A mover and the robot must not pass through each other between two collision checks.
+fn no_tunnelling(
+    c: &Check,
+    key: &str,
+    robot: &RobotConfig,
+    speed: f64,
+    radius: f64,
+) -> Result<(), SpecError> {
+    let h = robot.control_step / f64::from(robot.substeps);
+    if (robot.speed + speed) * h > radius + robot.radius {
+        return Err(c.fail(key, format!("robot and obstacle close {:.3} m between collision checks, more than their radii sum {}: raise robot.substeps", (robot.speed + speed) * h, radius + robot.radius)));
+    }
+    Ok(())
+}
+
+fn validate_generalisation(
+    c: &Check,
+    g: &GeneralisationSpec,
+    arena: Arena,
+    robot: &RobotConfig,
+    goal_radius: f64,
+) -> Result<Generalisation, SpecError> {
+    let generated = match g.train.as_str() {
+        "fixed" => false,
+        "generated" => true,
+        other => {
+            return Err(c.fail(
+                "generalisation.train",
+                format!("unknown training layout {other:?} (known: \"fixed\", \"generated\")"),
+            ))
+        }
+    };
+    if generated {
+        c.range_u("generalisation.train_layouts", u64::from(g.train_layouts), 1, 100_000)?;
+    }
+    c.range_u("generalisation.heldout_layouts", u64::from(g.heldout_layouts), 1, 100_000)?;
+    if g.heldout_first < u64::from(g.train_layouts) {
+        return Err(c.fail(
+            "generalisation.heldout_first",
+            format!(
+                "held-out seeds must not overlap the training seeds 0 .. {} (got {})",
+                g.train_layouts, g.heldout_first
+            ),
+        ));
+    }
+    if g.heldout_first.checked_add(u64::from(g.heldout_layouts)).is_none() {
+        return Err(c.fail("generalisation.heldout_first", "too large".into()));
+    }
+    let pair = |key: &str, v: [f64; 2]| -> Result<(f64, f64), SpecError> {
+        let lo = c.positive(&format!("{key}[0]"), v[0])?;
+        let hi = c.positive(&format!("{key}[1]"), v[1])?;
+        if lo > hi {
+            return Err(c.fail(key, format!("needs [low, high] with low ≤ high (got [{lo}, {hi}])")));
+        }
+        Ok((lo, hi))
+    };
+    let [n_lo, n_hi] = g.static_count;
+    if n_lo > n_hi || n_hi > 64 {
+        return Err(c.fail(
+            "generalisation.static_count",
+            format!("needs [low, high] with low ≤ high ≤ 64 (got [{n_lo}, {n_hi}])"),
+        ));
+    }
+    let mover_speed = c.positive("generalisation.mover_speed", g.mover_speed)?;
+    let mover_radius = c.positive("generalisation.mover_radius", g.mover_radius)?;
+    no_tunnelling(c, "generalisation.mover_speed", robot, mover_speed, mover_radius)?;
+    let generator = GeneratorConfig {
+        arena,
+        robot_radius: robot.radius,
+        static_count: (n_lo, n_hi),
+        rect_fraction: c.within(
+            "generalisation.rect_fraction",
+            c.non_negative("generalisation.rect_fraction", g.rect_fraction)?,
+            1.0,
+        )?,
+        circle_radius: pair("generalisation.circle_radius", g.circle_radius)?,
+        rect_side: pair("generalisation.rect_side", g.rect_side)?,
+        min_start_target: c.positive("generalisation.min_start_target", g.min_start_target)?,
+        margin: c.non_negative("generalisation.margin", g.margin)?,
+        goal_radius,
+        movers: c.range_u("generalisation.movers", u64::from(g.movers), 0, 8)? as u32,
+        mover_radius,
+        mover_speed,
+        mover_phase_jitter: c.non_negative("generalisation.mover_phase_jitter", g.mover_phase_jitter)?,
+        robot_speed: robot.speed,
+        grid_cell: c.within(
+            "generalisation.grid_cell",
+            c.positive("generalisation.grid_cell", g.grid_cell)?,
+            1.0,
+        )?,
+        max_attempts: c.range_u("generalisation.max_attempts", u64::from(g.max_attempts), 1, 100_000)? as u32,
+    };
+    let make = |seeds: Vec<u64>| -> Result<Vec<(u64, Layout)>, SpecError> {
+        seeds
+            .into_par_iter()
+            .map(|k| generate(&generator, k).map(|l| (k, l)))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| c.fail("generalisation", e.to_string()))
+    };
+    let train = if generated {
+        make((0..u64::from(g.train_layouts)).collect())?.into_iter().map(|(_, l)| l).collect()
+    } else {
+        Vec::new()
+    };
+    let first = g.heldout_first;
+    let heldout = make((first..first + u64::from(g.heldout_layouts)).collect())?;
+    Ok(Generalisation { generator, train, heldout })
 }
 
 fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan, SpecError> {
@@ -885,6 +1068,38 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         level: c.open_unit("stats.ci_level", st.ci_level)?,
     };
 
+    let behaviours = match &spec.behaviours {
+        None => None,
+        Some(b) => {
+            if b.choices.is_empty() {
+                return Err(c.fail("behaviours.choices", "needs at least one behaviour".into()));
+            }
+            let mut choices = Vec::new();
+            for (i, name) in b.choices.iter().enumerate() {
+                let key = format!("behaviours.choices[{i}]");
+                let known = || Behaviour::ALL.map(|b| format!("{:?}", b.as_str())).join(", ");
+                let beh = Behaviour::from_name(name).ok_or_else(|| {
+                    c.fail(&key, format!("unknown behaviour {name:?} (known: {})", known()))
+                })?;
+                if choices.contains(&beh) {
+                    return Err(c.fail(&key, format!("{name:?} is listed twice")));
+                }
+                choices.push(beh);
+            }
+            let avoid_range = c.within(
+                "behaviours.avoid_range",
+                c.positive("behaviours.avoid_range", b.avoid_range)?,
+                max_range,
+            )?;
+            let p = c.within(
+                "behaviours.wander_turn_probability",
+                c.non_negative("behaviours.wander_turn_probability", b.wander_turn_probability)?,
+                1.0,
+            )?;
+            Some(BehaviourSet { choices, avoid_range, wander_turn_probability: p })
+        }
+    };
+
     let movers = validate_movers(&c, &spec.movers, &world, start, &robot, max_steps)?;
     if movers.is_empty() {
         if let Some(i) =
@@ -896,6 +1111,11 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
             ));
         }
     }
+
+    let generalisation = match &spec.generalisation {
+        None => None,
+        Some(g) => Some(validate_generalisation(&c, g, world.arena, &robot, goal_radius)?),
+    };
 
     let env = EnvConfig {
         world,
@@ -920,6 +1140,8 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         env,
         learner,
         tabular,
+        behaviours,
+        generalisation,
         exploration,
         bootstrap,
         spec,

@@ -3,6 +3,7 @@
 
 use serde::{Deserialize, Serialize};
 
+use super::generalisation::{self, HeldoutSummary};
 use super::run::{EpisodeStats, RunLog, SeedLog};
 use super::spec::Plan;
 use crate::seed::{stream, Purpose};
@@ -60,6 +61,9 @@ pub struct Summary {
     pub greedy_success_curve: Vec<CurvePoint>,
     /// Fraction of seeds whose greedy episode collided, at each evaluated epoch.
     pub greedy_collision_curve: Vec<CurvePoint>,
+    /// The final policy on held-out generated layouts, when the experiment has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heldout: Option<HeldoutSummary>,
 }
 
 /// Rounds to 6 decimals so that the JSON reads cleanly (the CSVs keep the raw values).
@@ -334,6 +338,7 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         claims: claims.list,
         greedy_success_curve,
         greedy_collision_curve,
+        heldout: generalisation::summarize(plan, log, 100),
     }
 }
 

@@ -123,6 +123,11 @@ impl Manifest {
     }
 }
 
+/// The held-out layout seeds of a plan with generalisation.
+fn heldout_seeds(plan: &Plan) -> Option<Vec<u64>> {
+    plan.generalisation.as_ref().map(|g| g.heldout.iter().map(|(k, _)| *k).collect())
+}
+
 /// Writes every output of a run into `dir` (created if missing) and returns the paths written.
 pub fn write_run(
     dir: &Path,
@@ -137,6 +142,9 @@ pub fn write_run(
     out.put("config.toml", config.as_bytes())?;
     out.put("episodes.csv", &tables::episodes_csv(log)?)?;
     out.put("eval.csv", &tables::eval_csv(log)?)?;
+    if let Some(seeds) = heldout_seeds(plan) {
+        out.put("heldout.csv", &tables::heldout_csv(&seeds, &[("", log)], false)?)?;
+    }
     out.put("summary.json", &json(summary)?)?;
     out.put("report.md", report::report(summary, command).as_bytes())?;
     let (png, svg) = (out.path("learning_curve.png"), out.path("learning_curve.svg"));
@@ -168,6 +176,9 @@ pub fn write_ablation(
     out.put("config.toml", config.as_bytes())?;
     let named: Vec<(&str, &RunLog)> = plan.conditions.iter().map(|(n, _)| n.as_str()).zip(logs).collect();
     out.put("long.csv", &tables::long_csv(&named)?)?;
+    if let Some(seeds) = heldout_seeds(&plan.conditions[plan.reference].1) {
+        out.put("heldout.csv", &tables::heldout_csv(&seeds, &named, true)?)?;
+    }
     out.put("summary.json", &json(summary)?)?;
     out.put("report.md", report::ablation_report(summary, command).as_bytes())?;
     let (png, svg) = (out.path("learning_curve.png"), out.path("learning_curve.svg"));

@@ -28,6 +28,7 @@ use re_sdk_types::components::Color;
 use crate::experiment::run::{EpisodeKind, RunLog, TracedEpisode};
 use crate::experiment::spec::Plan;
 use crate::experiment::summary::Summary;
+use crate::sim::env::action_name;
 use crate::sim::geometry::{Shape, V2};
 
 // The plots' colours.
@@ -59,16 +60,6 @@ fn circle(c: V2, r: f64) -> Vec<[f32; 2]> {
 
 fn pt(v: V2) -> [f32; 2] {
     [v.x as f32, v.y as f32]
-}
-
-/// A name for the action that turns by `turn` radians: `forward`, `left_30`, `right_10`, ….
-pub fn action_name(turn: f64) -> String {
-    let deg = turn.to_degrees().round() as i64;
-    match deg {
-        0 => "forward".into(),
-        d if d > 0 => format!("left_{d}"),
-        d => format!("right_{}", -d),
-    }
 }
 
 /// The episodes a recording holds, with their entity names.
@@ -133,7 +124,8 @@ fn log_world(rec: &RecordingStream, plan: &Plan) -> Result<()> {
 fn log_episode(rec: &RecordingStream, plan: &Plan, name: &str, ep: &TracedEpisode) -> Result<()> {
     let env = &plan.env;
     let base = format!("episodes/{name}");
-    let names: Vec<String> = env.actions.iter().map(|&t| action_name(t)).collect();
+    let names = plan.choice_names();
+    let action_names: Vec<String> = env.actions.iter().map(|&t| action_name(t)).collect();
     let trace = &ep.trace;
     let n = trace.steps.len();
     let mut path: Vec<[f32; 2]> = vec![pt(trace.start.pos)];
@@ -199,7 +191,10 @@ fn log_episode(rec: &RecordingStream, plan: &Plan, name: &str, ep: &TracedEpisod
             rec.log(format!("{base}/q/{action}"), &Scalars::new([step.q[i]]))?;
             rec.log(format!("{base}/p/{action}"), &Scalars::new([step.probs[i]]))?;
         }
-        rec.log(format!("{base}/action"), &TextLog::new(names[step.action].clone()))?;
+        if plan.behaviours.is_some() {
+            rec.log(format!("{base}/behaviour"), &TextLog::new(names[step.choice].clone()))?;
+        }
+        rec.log(format!("{base}/action"), &TextLog::new(action_names[step.action].clone()))?;
         let t = &step.terms;
         rec.log(format!("{base}/reward/r_rt"), &Scalars::new([t.rt]))?;
         rec.log(format!("{base}/reward/r_rd"), &Scalars::new([t.rd]))?;

@@ -3,6 +3,7 @@
 //! it equal to what the committed summaries give.
 
 use crate::experiment::ablation::{AblationSummary, Interval};
+use crate::experiment::generalisation::HeldoutSummary;
 use crate::experiment::summary::{Claim, Summary};
 
 /// Formats an optional number for a table: whole numbers above 1 (epochs) as integers, others
@@ -89,8 +90,11 @@ pub fn extract<'a>(doc: &'a str, id: &str) -> Option<&'a str> {
 
 /// `report.md` for one run: the claims, the plots, and where the assumptions are listed.
 pub fn report(s: &Summary, command: &str) -> String {
+    let heldout = s.heldout.as_ref().map_or(String::new(), |h| {
+        format!("## Held-out generated layouts\n\n{}\n", heldout_table(&[("", h)]))
+    });
     format!(
-        "# {title}\n\nProduced by `{command}`.\n\n## Claims\n\n{table}\n## Plots\n\n\
+        "# {title}\n\nProduced by `{command}`.\n\n## Claims\n\n{table}\n{heldout}## Plots\n\n\
          ![learning curve](learning_curve.png)\n\n![trajectory](trajectory.png)\n\n\
          Every value the paper does not state is listed, with the reason for its choice, in the \
          assumptions ledger of REPRODUCTION.md; the resolved values are in `config.toml`.\n",
@@ -132,7 +136,47 @@ pub fn ablation_table(s: &AblationSummary) -> String {
             c.never_succeeded
         ));
     }
+    if s.conditions.iter().any(|c| c.heldout.is_some()) {
+        out.push_str("\nOn the held-out layouts (mean over seeds of each seed's value, with its CI):\n\n");
+        let conds: Vec<(&str, &HeldoutSummary)> =
+            s.conditions.iter().filter_map(|c| c.heldout.as_ref().map(|h| (c.name.as_str(), h))).collect();
+        out.push_str(&heldout_table(&conds));
+    }
     out.push_str(&format!("\n**Answer.** {}\n", s.answer));
+    out
+}
+
+/// One row per run (named; an empty name shows how it trained), one column per held-out metric.
+/// A metric that some seeds lack (time to goal without a success) shows how many seeds it covers.
+pub fn heldout_table(rows: &[(&str, &HeldoutSummary)]) -> String {
+    let Some((_, first)) = rows.first() else { return String::new() };
+    let mut out = String::from("| trained on |");
+    for m in &first.metrics {
+        out.push_str(&format!(" {} |", m.name.replace('_', " ")));
+    }
+    out.push_str(&format!("\n|---|{}\n", "---|".repeat(first.metrics.len())));
+    for (name, h) in rows {
+        let label = if name.is_empty() { h.train.clone() } else { (*name).to_owned() };
+        let all = h.metrics.first().map_or(0, |m| m.seeds);
+        out.push_str(&format!("| {label} |"));
+        for m in &h.metrics {
+            let i = interval(&Interval { point: m.mean, lo: m.ci_lo, hi: m.ci_hi });
+            if m.seeds < all {
+                out.push_str(&format!(" {i} ({} seeds) |", m.seeds));
+            } else {
+                out.push_str(&format!(" {i} |"));
+            }
+        }
+        out.push('\n');
+    }
+    let pool = rows.iter().map(|(_, h)| h.train_layouts).max().unwrap_or(0);
+    out.push_str(&format!(
+        "\n{} held-out layouts (seeds {}–{}){}. Time to goal and path length average over the successful episodes only.\n",
+        first.layouts,
+        first.first_seed,
+        first.first_seed + first.layouts as u64 - 1,
+        if pool > 0 { format!(", disjoint from the training layouts (seeds 0–{})", pool - 1) } else { String::new() },
+    ));
     out
 }
 

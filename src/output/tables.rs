@@ -81,3 +81,25 @@ pub fn long_csv(conditions: &[(&str, &RunLog)]) -> Result<Vec<u8>> {
     });
     to_bytes(&head, rows)
 }
+
+/// `heldout.csv` (an ablation's has the condition first): one row per (seed, held-out layout)
+/// for the final greedy policy, then the episode columns.
+pub fn heldout_csv(
+    plan_layouts: &[u64],
+    conditions: &[(&str, &RunLog)],
+    with_condition: bool,
+) -> Result<Vec<u8>> {
+    let first: &[&str] =
+        if with_condition { &["condition", "seed", "layout_seed"] } else { &["seed", "layout_seed"] };
+    let rows = conditions.iter().flat_map(|&(name, log)| {
+        log.seeds.iter().flat_map(move |s| {
+            s.heldout.iter().zip(plan_layouts).map(move |(e, k)| {
+                let mut row = if with_condition { vec![name.to_owned()] } else { Vec::new() };
+                row.extend([s.index.to_string(), k.to_string()]);
+                row.extend(episode_fields(e));
+                row
+            })
+        })
+    });
+    to_bytes(&header(first), rows)
+}

@@ -4,7 +4,7 @@
 
 use rand::Rng;
 
-use super::geometry::{wrap_angle, V2};
+use super::geometry::{wrap_angle, Shape, V2};
 use super::mover::{relative_heading, Mover, MoverState};
 use super::robot::{integrate, wheel_speeds, Pose};
 use super::sonar::Sonar;
@@ -167,6 +167,54 @@ pub struct StepResult {
     pub collided_with: Option<Body>,
 }
 
+/// What the robot's sensors report at one instant, in the robot's frame: the sonar and the camera.
+/// Hand-made behaviours and planners decide on this, as the learner decides on its inputs.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Percepts<'a> {
+    /// Sonar ranges (m), one per beam.
+    pub sonar: &'a [f64],
+    /// Each beam's axis relative to the robot's heading (rad).
+    pub sonar_headings: &'a [f64],
+    /// Half the beam width (rad).
+    pub sonar_half_width: f64,
+    /// The sonar's maximum range (m).
+    pub sonar_max: f64,
+    /// Camera: distance to the target (m).
+    pub d_rt: f64,
+    /// Camera: signed angle from the heading to the target (rad).
+    pub theta_rt: f64,
+    /// Camera: the nearest moving obstacle, if any.
+    pub mover: Option<SeenMover>,
+    /// The robot's own forward speed (m/s) and radius (m).
+    pub speed: f64,
+    pub radius: f64,
+}
+
+/// The nearest moving obstacle as the camera sees it.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct SeenMover {
+    /// d_rd: centre-to-centre distance (m).
+    pub distance: f64,
+    /// Signed angle from the robot's heading to the mover's centre (rad).
+    pub bearing: f64,
+    /// θ_rd: its direction of motion relative to the robot's heading (rad).
+    pub heading: f64,
+    /// v_do (m/s).
+    pub speed: f64,
+    /// Its disc's radius (m).
+    pub radius: f64,
+}
+
+/// A name for the action that turns by `turn` radians: `forward`, `left_30`, `right_10`, ….
+pub fn action_name(turn: f64) -> String {
+    let deg = turn.to_degrees().round() as i64;
+    match deg {
+        0 => "forward".into(),
+        d if d > 0 => format!("left_{d}"),
+        d => format!("right_{}", -d),
+    }
+}
+
 /// The three-way comparison shared by eq. 6, 7 and 8: `closer` when the distance fell by more than
 /// the dead band, `farther` when it rose by more, 0 otherwise.
 fn closer_farther(prev: f64, now: f64, dead_band: f64, closer: f64, farther: f64) -> f64 {
@@ -204,7 +252,7 @@ pub fn static_reward(prev: f64, now: f64, collided: bool, cfg: &RewardConfig) ->
     }
 }
 
-/// A running episode. Owns its configuration; allocates only in `new`.
+/// A running episode. Owns its configuration; allocates only in `new` and `set_layout`.
 #[derive(Clone, Debug)]
 pub struct Env {
     cfg: EnvConfig,
@@ -255,6 +303,20 @@ impl Env {
             let u: f64 = rng.random();
             *phase = m.phase_jitter * (2.0 * u - 1.0);
         }
+        self.restart();
+    }
+
+    /// Replaces the layout (static obstacles, start, target, movers) for the episodes that
+    /// follow; call `reset` next. Reuses the buffers' capacity, so cycling through layouts of
+    /// similar size allocates rarely.
+    pub fn set_layout(&mut self, obstacles: &[Shape], start: Pose, target: V2, movers: &[Mover]) {
+        self.cfg.world.obstacles.clear();
+        self.cfg.world.obstacles.extend_from_slice(obstacles);
+        self.cfg.start = start;
+        self.cfg.target = target;
+        self.cfg.movers.clear();
+        self.cfg.movers.extend_from_slice(movers);
+        self.phases.resize(movers.len(), 0.0);
         self.restart();
     }
 
@@ -324,11 +386,11 @@ impl Env {
     pub fn mover_state(&self, i: usize) -> MoverState {
         self.cfg.movers[i].state(&self.cfg.world.arena, self.time + self.phases[i])
     }
-    /// The nearest mover by centre distance (what the camera reports).
-    fn nearest_mover(&self) -> Option<MoverState> {
+    /// The nearest mover by centre distance (what the camera reports), with its index.
+    fn nearest_mover(&self) -> Option<(usize, MoverState)> {
         (0..self.cfg.movers.len())
-            .map(|i| self.mover_state(i))
-            .min_by(|a, b| (a.pos - self.pose.pos).norm().total_cmp(&(b.pos - self.pose.pos).norm()))
+            .map(|i| (i, self.mover_state(i)))
+            .min_by(|a, b| (a.1.pos - self.pose.pos).norm().total_cmp(&(b.1.pos - self.pose.pos).norm()))
     }
     /// The smallest gap between the robot's disc and any mover's disc, with that mover's position
     /// (what collisions and clearances use: a large mover can be nearer by surface than the mover
@@ -365,8 +427,34 @@ impl Env {
     /// Camera percepts of the nearest moving obstacle: d_rd (centre distance, m), θ_rd (rad) and
     /// v_do (m/s). `None` without movers.
     pub fn moving_percepts(&self) -> Option<(f64, f64, f64)> {
-        self.nearest_mover()
-            .map(|st| ((st.pos - self.pose.pos).norm(), relative_heading(self.pose.heading, &st), st.speed))
+        self.nearest_mover().map(|(_, st)| {
+            ((st.pos - self.pose.pos).norm(), relative_heading(self.pose.heading, &st), st.speed)
+        })
+    }
+
+    /// Everything the sonar and the camera report now.
+    pub fn percepts(&self) -> Percepts<'_> {
+        let mover = self.nearest_mover().map(|(i, st)| {
+            let d = st.pos - self.pose.pos;
+            SeenMover {
+                distance: d.norm(),
+                bearing: wrap_angle(d.angle() - self.pose.heading),
+                heading: relative_heading(self.pose.heading, &st),
+                speed: st.speed,
+                radius: self.cfg.movers[i].radius,
+            }
+        });
+        Percepts {
+            sonar: &self.sonar,
+            sonar_headings: &self.cfg.sonar.headings,
+            sonar_half_width: self.cfg.sonar.half_width,
+            sonar_max: self.cfg.sonar.max_range,
+            d_rt: self.d_rt(),
+            theta_rt: self.theta_rt(),
+            mover,
+            speed: self.cfg.robot.speed,
+            radius: self.cfg.robot.radius,
+        }
     }
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {

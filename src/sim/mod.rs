@@ -2,6 +2,7 @@
 
 pub mod env;
 pub mod geometry;
+pub mod layout;
 pub mod mover;
 pub mod robot;
 pub mod sonar;

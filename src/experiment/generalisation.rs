@@ -1,0 +1,134 @@
+//! Generalisation metrics: how the final greedy policy does on held-out generated layouts, whose
+//! seeds never overlap the training layouts' (as in CrowdNav's test split). Each metric is first
+//! a per-seed value over the held-out episodes, then a mean over seeds with a bootstrap CI.
+
+use serde::{Deserialize, Serialize};
+
+use super::run::{EpisodeStats, RunLog};
+use super::spec::Plan;
+use crate::seed::{stream, Purpose};
+use crate::sim::env::Outcome;
+use crate::stats::{bootstrap_ci, mean};
+
+/// One metric over seeds.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeldoutMetric {
+    pub name: String,
+    /// What a seed's value is.
+    pub measure: String,
+    /// Seeds with a value (a seed without a successful episode has no time to goal).
+    pub seeds: usize,
+    /// Mean over those seeds, with a percentile-bootstrap CI; `None` without any seed.
+    pub mean: Option<f64>,
+    pub ci_lo: Option<f64>,
+    pub ci_hi: Option<f64>,
+}
+
+/// The held-out evaluation of a run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct HeldoutSummary {
+    /// "fixed" (trained on the experiment's own layout) or "generated".
+    pub train: String,
+    /// Training layout seeds `0 .. train_layouts` (0 when training on the own layout).
+    pub train_layouts: usize,
+    /// Held-out layout seeds `first_seed .. first_seed + layouts`.
+    pub first_seed: u64,
+    pub layouts: usize,
+    pub metrics: Vec<HeldoutMetric>,
+}
+
+impl HeldoutSummary {
+    /// The metric called `name`.
+    pub fn metric(&self, name: &str) -> Option<&HeldoutMetric> {
+        self.metrics.iter().find(|m| m.name == name)
+    }
+}
+
+/// Per-seed held-out success rate: the generalisation score of an ablation.
+pub fn success_rates(log: &RunLog) -> Vec<f64> {
+    log.seeds.iter().map(|s| fraction(&s.heldout, |e| e.outcome == Outcome::Goal)).collect()
+}
+
+fn fraction(eps: &[EpisodeStats], pred: impl Fn(&EpisodeStats) -> bool) -> f64 {
+    eps.iter().filter(|e| pred(e)).count() as f64 / eps.len() as f64
+}
+
+/// Mean of `f` over the episodes that reached the target; NaN when none did.
+fn over_successes(eps: &[EpisodeStats], f: impl Fn(&EpisodeStats) -> f64) -> f64 {
+    let xs: Vec<f64> = eps.iter().filter(|e| e.outcome == Outcome::Goal).map(f).collect();
+    if xs.is_empty() {
+        f64::NAN
+    } else {
+        mean(&xs)
+    }
+}
+
+/// The held-out metrics of a run; `None` without generalisation. Bootstrap streams are keyed
+/// `key_base + metric index`.
+pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSummary> {
+    let g = plan.generalisation.as_ref()?;
+    let dt = plan.env.robot.control_step;
+    type PerSeed = Box<dyn Fn(&[EpisodeStats]) -> f64>;
+    let defs: [(&str, &str, PerSeed); 6] = [
+        (
+            "success",
+            "fraction of held-out layouts reached without collision",
+            Box::new(|e| fraction(e, |x| x.outcome == Outcome::Goal)),
+        ),
+        (
+            "collision",
+            "fraction of held-out layouts ending in a collision",
+            Box::new(|e| fraction(e, |x| x.outcome == Outcome::Collision)),
+        ),
+        (
+            "timeout",
+            "fraction of held-out layouts ending at the step limit",
+            Box::new(|e| fraction(e, |x| x.outcome == Outcome::Timeout)),
+        ),
+        (
+            "time_to_goal_s",
+            "mean simulated time to the target over the successful episodes (s)",
+            Box::new(move |e| over_successes(e, |x| f64::from(x.steps) * dt)),
+        ),
+        (
+            "path_length_m",
+            "mean path length over the successful episodes (m)",
+            Box::new(|e| over_successes(e, |x| x.path_length)),
+        ),
+        (
+            "min_clearance_m",
+            "mean over episodes of the smallest gap to any wall, obstacle or mover (m; 0 on collision)",
+            Box::new(|e| mean(&e.iter().map(|x| x.min_clearance.min(x.min_moving_gap)).collect::<Vec<_>>())),
+        ),
+    ];
+    let metrics = defs
+        .iter()
+        .enumerate()
+        .map(|(k, (name, measure, f))| {
+            let xs: Vec<f64> = log.seeds.iter().map(|s| f(&s.heldout)).filter(|x| x.is_finite()).collect();
+            let r6 = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
+            let (m, lo, hi) = if xs.is_empty() {
+                (None, None, None)
+            } else {
+                let mut rng = stream(plan.master_seed, key_base + k as u64, Purpose::Bootstrap);
+                let c = bootstrap_ci(&xs, mean, &plan.bootstrap, &mut rng);
+                (r6(c.point), r6(c.lo), r6(c.hi))
+            };
+            HeldoutMetric {
+                name: (*name).into(),
+                measure: (*measure).into(),
+                seeds: xs.len(),
+                mean: m,
+                ci_lo: lo,
+                ci_hi: hi,
+            }
+        })
+        .collect();
+    Some(HeldoutSummary {
+        train: plan.spec.generalisation.as_ref().map_or(String::new(), |s| s.train.clone()),
+        train_layouts: g.train.len(),
+        first_seed: g.heldout.first().map_or(0, |(k, _)| *k),
+        layouts: g.heldout.len(),
+        metrics,
+    })
+}
