@@ -9,10 +9,10 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use qavoid::experiment::ablation;
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::{self, Overrides, Plan};
 use qavoid::experiment::summary::{summarize, Summary};
+use qavoid::experiment::{ablation, baselines};
 use qavoid::output::{self, atomic, report};
 
 #[derive(Parser)]
@@ -123,6 +123,8 @@ fn dispatch(cli: Cli) -> Result<()> {
                 let path = experiments.join(format!("{id}.toml"));
                 let title = if ablation::is_ablation(&path) {
                     ablation::load(&path, &Overrides::default())?.title
+                } else if baselines::is_baselines(&path) {
+                    baselines::load(&path, &Overrides::default())?.title
                 } else {
                     spec::load(&path, &Overrides::default())?.title
                 };
@@ -164,6 +166,9 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     if ablation::is_ablation(path) {
         return execute_ablation(path, opts, command);
     }
+    if baselines::is_baselines(path) {
+        return execute_baselines(path, opts, command);
+    }
     let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
     let plan = spec::load(path, &overrides)?;
     let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
@@ -176,6 +181,29 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     }
     for c in &summary.claims {
         println!("  {}", report::claim_line(c));
+    }
+    Ok(())
+}
+
+fn execute_baselines(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
+    let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
+    let plan = baselines::load(path, &overrides)?;
+    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
+    let learned = plan.controllers.iter().filter(|(_, c)| matches!(c, baselines::Contender::Learned)).count();
+    let total: u64 =
+        plan.scenarios.iter().map(|(_, p)| u64::from(p.seeds) * u64::from(p.epochs)).sum::<u64>()
+            * learned as u64;
+    let bar = progress_bar(total, &plan.id);
+    let (outcomes, summary) = with_threads(opts.threads, || {
+        let outcomes = baselines::run_all(&plan, &|| bar.inc(1));
+        let summary = baselines::summarize(&plan, &outcomes);
+        (outcomes, summary)
+    })?;
+    bar.finish_and_clear();
+    let written = output::write_baselines(&out, &plan, &outcomes, &summary, command, git_revision())?;
+    println!("wrote {} files to {}", written.len(), out.display());
+    for a in &summary.answers {
+        println!("  {a}");
     }
     Ok(())
 }
@@ -262,13 +290,8 @@ fn regenerate_report(results: &Path, doc: &Path) -> Result<()> {
             continue;
         }
         let json = std::fs::read_to_string(&summary_path)?;
-        let table = match serde_json::from_str::<Summary>(&json) {
-            Ok(summary) => report::claims_table(&summary),
-            Err(_) => report::ablation_table(
-                &serde_json::from_str::<ablation::AblationSummary>(&json)
-                    .with_context(|| format!("parsing {}", summary_path.display()))?,
-            ),
-        };
+        let (_, table) =
+            report::block_from_json(&json).with_context(|| format!("parsing {}", summary_path.display()))?;
         if let Some(t) = report::splice(&text, &id, &table) {
             text = t;
             updated.push(id);

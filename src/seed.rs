@@ -15,12 +15,14 @@ pub enum Purpose {
     Agent = 2,
     /// Evaluation episodes (tie-breaking, randomised evaluation layouts).
     Eval = 3,
-    /// Draws of hand-made behaviours (Wander) in greedy evaluations.
-    Behaviour = 6,
     /// Bootstrap resampling of the statistics over seeds.
     Bootstrap = 4,
     /// Procedural layouts: one stream per layout seed.
     Layout = 5,
+    /// Draws of hand-made behaviours (Wander) in greedy evaluations.
+    Behaviour = 6,
+    /// The evaluation episodes of `reproduce baselines` on a scenario's own layout.
+    Baseline = 7,
 }
 
 /// SplitMix64 finaliser: a bijective mix, so distinct (master, index) pairs give distinct keys.

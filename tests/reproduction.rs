@@ -4,7 +4,7 @@ mod common;
 
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::{self, Overrides};
-use qavoid::experiment::summary::{summarize, Summary};
+use qavoid::experiment::summary::summarize;
 use qavoid::output::{report, write_run};
 
 /// Re-runs the default `reproduce <id>` of every committed result and compares every file byte
@@ -16,7 +16,10 @@ fn committed_results_are_what_the_code_computes() {
         let committed = entry.unwrap().path();
         let id = committed.file_name().unwrap().to_string_lossy().into_owned();
         let file = common::root().join("experiments").join(format!("{id}.toml"));
-        if !file.is_file() || qavoid::experiment::ablation::is_ablation(&file) {
+        if !file.is_file()
+            || qavoid::experiment::ablation::is_ablation(&file)
+            || qavoid::experiment::baselines::is_baselines(&file)
+        {
             continue;
         }
         let plan = spec::load(&file, &Overrides::default()).unwrap();
@@ -42,14 +45,7 @@ fn reproduction_md_tables_match_the_committed_summaries() {
         let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
             continue;
         };
-        let (id, table) = match serde_json::from_str::<Summary>(&text) {
-            Ok(summary) => (summary.id.clone(), report::claims_table(&summary)),
-            Err(_) => {
-                let summary: qavoid::experiment::ablation::AblationSummary =
-                    serde_json::from_str(&text).unwrap();
-                (summary.id.clone(), report::ablation_table(&summary))
-            }
-        };
+        let (id, table) = report::block_from_json(&text).unwrap();
         let block = report::extract(&doc, &id)
             .unwrap_or_else(|| panic!("REPRODUCTION.md has no generated block for {id}"));
         assert_eq!(block, table, "REPRODUCTION.md is stale for {id}: run `cargo run --release -- report`");
@@ -85,6 +81,25 @@ fn committed_ablations_are_what_the_code_computes() {
         n += 1;
     }
     assert!(n >= 4, "{n} ablations checked");
+}
+
+/// The committed baselines are what the code computes. Slow (every scenario's learner is
+/// trained in full), so only with `QAVOID_SLOW=1`.
+#[test]
+fn committed_baselines_are_what_the_code_computes() {
+    use qavoid::experiment::baselines;
+    if std::env::var_os("QAVOID_SLOW").is_none() {
+        eprintln!("skipped: set QAVOID_SLOW=1 to rerun the baselines");
+        return;
+    }
+    let file = common::root().join("experiments/baselines.toml");
+    let plan = baselines::load(&file, &Overrides::default()).unwrap();
+    let outcomes = baselines::run_all(&plan, &|| ());
+    let summary = baselines::summarize(&plan, &outcomes);
+    let dir = common::scratch("reproduce-baselines");
+    qavoid::output::write_baselines(&dir, &plan, &outcomes, &summary, "qavoid reproduce baselines", None)
+        .unwrap();
+    assert_same_outputs(&common::root().join("results/baselines"), &dir, "baselines");
 }
 
 /// Every file of a fresh run in `dir` equals its committed copy (recordings by decoded content;

@@ -155,6 +155,7 @@ fn every_shipped_experiment_file_validates() {
             let path = entry.unwrap().path();
             if path.extension().is_some_and(|x| x == "toml")
                 && !qavoid::experiment::ablation::is_ablation(&path)
+                && !qavoid::experiment::baselines::is_baselines(&path)
             {
                 let plan = qavoid::experiment::spec::load(&path, &Overrides::default())
                     .unwrap_or_else(|e| panic!("{e}"));

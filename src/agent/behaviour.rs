@@ -170,6 +170,7 @@ mod tests {
             sonar_headings: headings,
             sonar_half_width: 15f64.to_radians(),
             sonar_max: 5.0,
+            sonar_mount: 0.15,
             d_rt: 4.0,
             theta_rt,
             mover: None,

@@ -1,9 +1,11 @@
 //! Agents: the Q-function approximators, action selection and learners.
 
 pub mod behaviour;
+pub mod controller;
 pub mod explore;
 pub mod mlp;
 pub mod nnq;
+pub mod planners;
 pub mod tabular;
 
 use rand::Rng;

@@ -16,9 +16,10 @@ pub struct HeldoutMetric {
     pub name: String,
     /// What a seed's value is.
     pub measure: String,
-    /// Seeds with a value (a seed without a successful episode has no time to goal).
+    /// Units (seeds, or a controller's episodes) with a value: one without a successful episode
+    /// has no time to goal.
     pub seeds: usize,
-    /// Mean over those seeds, with a percentile-bootstrap CI; `None` without any seed.
+    /// Mean over those units, with a percentile-bootstrap CI; `None` without any seed.
     pub mean: Option<f64>,
     pub ci_lo: Option<f64>,
     pub ci_hi: Option<f64>,
@@ -63,26 +64,27 @@ fn over_successes(eps: &[EpisodeStats], f: impl Fn(&EpisodeStats) -> f64) -> f64
     }
 }
 
-/// The held-out metrics of a run; `None` without generalisation. Bootstrap streams are keyed
-/// `key_base + metric index`.
-pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSummary> {
-    let g = plan.generalisation.as_ref()?;
+/// The episode metrics over units (a unit is a trained seed's list of evaluation episodes, or
+/// one episode of a controller that needs no training): each unit's value, then the mean over
+/// units with a percentile-bootstrap CI. Bootstrap streams are keyed `key_base + metric index`
+/// under `plan`'s master seed.
+pub fn episode_metrics(plan: &Plan, units: &[&[EpisodeStats]], key_base: u64) -> Vec<HeldoutMetric> {
     let dt = plan.env.robot.control_step;
-    type PerSeed = Box<dyn Fn(&[EpisodeStats]) -> f64>;
-    let defs: [(&str, &str, PerSeed); 6] = [
+    type PerUnit = Box<dyn Fn(&[EpisodeStats]) -> f64>;
+    let defs: [(&str, &str, PerUnit); 6] = [
         (
             "success",
-            "fraction of held-out layouts reached without collision",
+            "fraction of the episodes that reach the target without collision",
             Box::new(|e| fraction(e, |x| x.outcome == Outcome::Goal)),
         ),
         (
             "collision",
-            "fraction of held-out layouts ending in a collision",
+            "fraction of the episodes that end in a collision",
             Box::new(|e| fraction(e, |x| x.outcome == Outcome::Collision)),
         ),
         (
             "timeout",
-            "fraction of held-out layouts ending at the step limit",
+            "fraction of the episodes that end at the step limit",
             Box::new(|e| fraction(e, |x| x.outcome == Outcome::Timeout)),
         ),
         (
@@ -97,15 +99,14 @@ pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSumm
         ),
         (
             "min_clearance_m",
-            "mean over episodes of the smallest gap to any wall, obstacle or mover (m; 0 on collision)",
+            "mean over the episodes of the smallest gap to any wall, obstacle or mover (m; 0 on collision)",
             Box::new(|e| mean(&e.iter().map(|x| x.min_clearance.min(x.min_moving_gap)).collect::<Vec<_>>())),
         ),
     ];
-    let metrics = defs
-        .iter()
+    defs.iter()
         .enumerate()
         .map(|(k, (name, measure, f))| {
-            let xs: Vec<f64> = log.seeds.iter().map(|s| f(&s.heldout)).filter(|x| x.is_finite()).collect();
+            let xs: Vec<f64> = units.iter().map(|u| f(u)).filter(|x| x.is_finite()).collect();
             let r6 = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
             let (m, lo, hi) = if xs.is_empty() {
                 (None, None, None)
@@ -123,12 +124,18 @@ pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSumm
                 ci_hi: hi,
             }
         })
-        .collect();
+        .collect()
+}
+
+/// The held-out metrics of a run (units: the seeds); `None` without generalisation.
+pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSummary> {
+    let g = plan.generalisation.as_ref()?;
+    let units: Vec<&[EpisodeStats]> = log.seeds.iter().map(|s| &s.heldout[..]).collect();
     Some(HeldoutSummary {
         train: plan.spec.generalisation.as_ref().map_or(String::new(), |s| s.train.clone()),
         train_layouts: g.train.len(),
         first_seed: g.heldout.first().map_or(0, |(k, _)| *k),
         layouts: g.heldout.len(),
-        metrics,
+        metrics: episode_metrics(plan, &units, key_base),
     })
 }

@@ -1,6 +1,7 @@
 //! Experiments: spec → validated plan → the one run loop → summary statistics.
 
 pub mod ablation;
+pub mod baselines;
 pub mod generalisation;
 pub mod run;
 pub mod spec;

@@ -6,14 +6,17 @@ use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
 use super::spec::Plan;
-use crate::agent::behaviour::BehaviourSet;
+use crate::agent::behaviour::{nearest_turn, BehaviourSet};
+use crate::agent::controller::Controller;
 use crate::agent::explore::{greedy, sample, Exploration};
 use crate::agent::nnq::{NnQ, Transition};
+use crate::agent::planners::Command;
 use crate::agent::tabular::TabularQ;
 use crate::agent::Learner;
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Body, Env, Outcome, RewardTerms};
 use crate::sim::geometry::V2;
+use crate::sim::layout::Layout;
 use crate::sim::robot::Pose;
 
 /// What one episode came to.
@@ -41,13 +44,14 @@ pub struct EpisodeStats {
 pub struct StepRecord {
     /// Sonar ranges the action was chosen on (m).
     pub sonar: Vec<f64>,
-    /// Q(s, ·) the action was chosen on.
+    /// Q(s, ·) the action was chosen on (empty for a controller).
     pub q: Vec<f64>,
-    /// The selection probabilities (one-hot for greedy).
+    /// The selection probabilities (one-hot for greedy; empty for a controller).
     pub probs: Vec<f64>,
     /// What the learner selected: an action, or a behaviour when the plan has behaviours.
     pub choice: usize,
-    /// The basic action executed (equal to `choice` without behaviours).
+    /// The basic action executed (equal to `choice` without behaviours; for a controller's
+    /// continuous turn, the basic action nearest to it).
     pub action: usize,
     pub terms: RewardTerms,
     /// The pose after the step.
@@ -163,6 +167,11 @@ pub fn run(plan: &Plan, progress: &(dyn Fn() + Sync)) -> RunLog {
 
 /// One seed: initialise, then train epoch by epoch with greedy evaluations on the plan's cadence.
 pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLog {
+    train_seed(plan, index, progress).0
+}
+
+/// `run_seed`, also returning the trained learner (for evaluations beyond the plan's own).
+pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (SeedLog, Learner) {
     let key = u64::from(index);
     // Per-episode randomness of the environment (mover phases) in training episodes.
     let mut env_rng = stream(plan.master_seed, key, Purpose::Env);
@@ -203,8 +212,9 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
     let mut evaluate = |agent: &mut Learner, env: &mut Env, log: &mut SeedLog, epoch: u32| {
         use_own_layout(env);
         let mut trace = is_traced(plan, index, EpisodeKind::Eval, epoch).then(Trace::default);
-        let mode = Mode::Greedy { rng: &mut eval_behaviour_rng };
-        let stats = episode(env, agent, behaviours, mode, &mut eval_rng, trace.as_mut());
+        let policy =
+            Policy::Learner { agent, behaviours, mode: Mode::Greedy { rng: &mut eval_behaviour_rng } };
+        let stats = episode(env, policy, &mut eval_rng, trace.as_mut());
         log.eval.push(EvalRecord { epoch, stats });
         if let Some(trace) = trace {
             log.traces.push(TracedEpisode { kind: EpisodeKind::Eval, epoch, stats, trace });
@@ -220,7 +230,8 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
         let mut trace = is_traced(plan, index, EpisodeKind::Train, epoch).then(Trace::default);
         let mode =
             Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: &mut agent_rng };
-        let stats = episode(&mut env, &mut agent, behaviours, mode, &mut env_rng, trace.as_mut());
+        let policy = Policy::Learner { agent: &mut agent, behaviours, mode };
+        let stats = episode(&mut env, policy, &mut env_rng, trace.as_mut());
         log.train.push(stats);
         if let Some(trace) = trace {
             log.traces.push(TracedEpisode { kind: EpisodeKind::Train, epoch, stats, trace });
@@ -234,19 +245,30 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
     // phases come from its own stream, so every seed and condition meets the same episodes.
     if let Some(g) = &plan.generalisation {
         for (k, (layout_seed, l)) in g.heldout.iter().enumerate() {
-            env.set_layout(&l.obstacles, l.start, l.target, &l.movers);
-            let mut phases = stream(*layout_seed, 0, Purpose::Eval);
             let mut trace = (index == 0 && k < HELDOUT_TRACED).then(Trace::default);
             let mode = Mode::Greedy { rng: &mut eval_behaviour_rng };
-            let stats = episode(&mut env, &mut agent, behaviours, mode, &mut phases, trace.as_mut());
-            log.heldout.push(stats);
+            let policy = Policy::Learner { agent: &mut agent, behaviours, mode };
+            log.heldout.push(heldout_episode(&mut env, policy, *layout_seed, l, trace.as_mut()));
             log.heldout_traces.extend(trace);
         }
     }
-    log
+    (log, agent)
 }
 
-/// How an episode picks its actions.
+/// One episode on held-out layout `layout` (seed `layout_seed`). Its mover phases come from the
+/// layout's own stream, so every seed, condition and controller meets the same episode.
+pub fn heldout_episode(
+    env: &mut Env,
+    policy: Policy,
+    layout_seed: u64,
+    layout: &Layout,
+    trace: Option<&mut Trace>,
+) -> EpisodeStats {
+    env.set_layout(&layout.obstacles, layout.start, layout.target, &layout.movers);
+    episode(env, policy, &mut stream(layout_seed, 0, Purpose::Eval), trace)
+}
+
+/// How a learner picks its actions.
 #[derive(Debug)]
 pub enum Mode<'a> {
     /// Explore with `exploration` at the schedule's epoch, drawing from `rng`, and learn from
@@ -256,14 +278,31 @@ pub enum Mode<'a> {
     Greedy { rng: &'a mut ChaCha8Rng },
 }
 
-/// One episode from the start (Step 2–5 of the paper's algorithm when training). The learner
-/// selects an action, or with `behaviours` a behaviour that picks the action. `env_rng` draws the
-/// episode's environment randomness at reset. Fills `trace` step by step when given.
+impl Mode<'_> {
+    /// The stream this mode draws from (exploration when training, and Wander).
+    fn rng(&mut self) -> &mut ChaCha8Rng {
+        match self {
+            Mode::Train { rng, .. } | Mode::Greedy { rng } => rng,
+        }
+    }
+}
+
+/// Who picks the commands of an episode.
+#[derive(Debug)]
+pub enum Policy<'a> {
+    /// A learner: an action, or with `behaviours` a behaviour that picks the action, chosen on
+    /// its Q-values as `mode` says.
+    Learner { agent: &'a mut Learner, behaviours: Option<&'a BehaviourSet>, mode: Mode<'a> },
+    /// A hand-made controller; learns nothing.
+    Controller(&'a Controller),
+}
+
+/// One episode from the start (Step 2–5 of the paper's algorithm when a learner trains).
+/// `env_rng` draws the episode's environment randomness at reset. Fills `trace` step by step
+/// when given (a controller's trace has no Q-values or probabilities).
 pub fn episode(
     env: &mut Env,
-    agent: &mut Learner,
-    behaviours: Option<&BehaviourSet>,
-    mut mode: Mode,
+    mut policy: Policy,
     env_rng: &mut ChaCha8Rng,
     mut trace: Option<&mut Trace>,
 ) -> EpisodeStats {
@@ -276,43 +315,60 @@ pub fn episode(
         t.phases = env.phases().to_vec();
         t.steps.clear();
     }
-    let n_choices = behaviours.map_or(env.config().actions.len(), |b| b.choices.len());
+    let turns = env.config().actions.clone();
+    let control_step = env.config().robot.control_step;
+    let n_choices = match &policy {
+        Policy::Learner { behaviours, .. } => behaviours.map_or(turns.len(), |b| b.choices.len()),
+        Policy::Controller(_) => 0,
+    };
     let mut s = vec![0.0; env.obs_dim()];
     let mut s_next = s.clone();
     let mut probs = vec![0.0; n_choices];
     env.observe(&mut s);
     let mut ret = 0.0;
     loop {
+        let sonar = trace.as_ref().map(|_| env.sonar().to_vec());
         // Step 2: select an action (or a behaviour, which then picks the action).
-        let q = agent.q_values(&s);
-        let choice = match &mut mode {
-            Mode::Train { exploration, schedule_epoch, rng } => {
-                exploration.probabilities(q, *schedule_epoch, &mut probs);
-                sample(&probs, *rng)
-            }
-            Mode::Greedy { .. } => {
-                let a = greedy(q);
-                probs.fill(0.0);
-                probs[a] = 1.0;
-                a
-            }
-        };
-        let seen = trace.as_ref().map(|_| (env.sonar().to_vec(), q.to_vec(), probs.clone()));
-        let action = match behaviours {
-            None => choice,
-            Some(b) => {
-                let rng = match &mut mode {
-                    Mode::Train { rng, .. } | Mode::Greedy { rng } => &mut **rng,
+        let (choice, command, seen) = match &mut policy {
+            Policy::Learner { agent, behaviours, mode } => {
+                let q = agent.q_values(&s);
+                let choice = match mode {
+                    Mode::Train { exploration, schedule_epoch, rng } => {
+                        exploration.probabilities(q, *schedule_epoch, &mut probs);
+                        sample(&probs, *rng)
+                    }
+                    Mode::Greedy { .. } => {
+                        let a = greedy(q);
+                        probs.fill(0.0);
+                        probs[a] = 1.0;
+                        a
+                    }
                 };
-                b.action(choice, &env.percepts(), &env.config().actions, rng)
+                let seen = trace.as_ref().map(|_| (q.to_vec(), probs.clone()));
+                let action = match behaviours {
+                    None => choice,
+                    Some(b) => b.action(choice, &env.percepts(), &turns, mode.rng()),
+                };
+                (choice, Command::Action(action), seen)
+            }
+            Policy::Controller(c) => {
+                let command = c.command(&env.percepts(), &turns, control_step);
+                let index = match command {
+                    Command::Action(a) => a,
+                    Command::Turn(t) => nearest_turn(&turns, t),
+                };
+                (index, command, trace.as_ref().map(|_| (Vec::new(), Vec::new())))
             }
         };
         // Step 2–3: execute it; the environment returns the reinforcement signal (eq. 6–8).
-        let result = env.step(action);
+        let (result, action) = match command {
+            Command::Action(a) => (env.step(a), a),
+            Command::Turn(t) => (env.step_turn(t), nearest_turn(&turns, t)),
+        };
         env.observe(&mut s_next);
         ret += result.reward;
         // Step 4: update the network toward eq. 5.
-        if let Mode::Train { rng, .. } = &mut mode {
+        if let Policy::Learner { agent, mode: Mode::Train { rng, .. }, .. } = &mut policy {
             let t = Transition {
                 state: &s,
                 action: choice,
@@ -322,7 +378,7 @@ pub fn episode(
             };
             agent.update(&t, *rng);
         }
-        if let (Some(t), Some((sonar, q, probs))) = (trace.as_mut(), seen) {
+        if let (Some(t), Some(sonar), Some((q, probs))) = (trace.as_mut(), sonar, seen) {
             t.steps.push(StepRecord {
                 sonar,
                 q,

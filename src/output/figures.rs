@@ -10,11 +10,14 @@ use super::plot::{
     PathStyle, Snapshot, TrajectoryPlot,
 };
 use crate::experiment::ablation::{AblationPlan, AblationSummary};
-use crate::experiment::run::{EpisodeKind, RunLog, TracedEpisode};
+use crate::experiment::baselines::{BaselinesPlan, BaselinesSummary, Outcomes};
+use crate::experiment::run::{EpisodeKind, RunLog, Trace, TracedEpisode};
 use crate::experiment::spec::{Plan, Snapshots};
-use crate::experiment::summary::{training_curve, CurvePoint, Summary, TRAIN_WINDOW};
-use crate::sim::env::{Body, Outcome};
-use crate::sim::geometry::Shape;
+use crate::experiment::summary::{training_curve, CurvePoint, Summary, LATE_WINDOW, TRAIN_WINDOW};
+use crate::sim::env::{Body, EnvConfig, Outcome};
+use crate::sim::geometry::{Shape, V2};
+use crate::sim::layout::Layout;
+use crate::sim::robot::Pose;
 
 fn band(label: &str, points: &[CurvePoint]) -> Band {
     Band {
@@ -99,12 +102,28 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
         }
     }
     let spec = TrajectoryPlot {
-        title: format!("{}: paths before and after learning", plan.id),
+        paths,
+        movers: dynamics.movers,
+        snapshots: dynamics.snapshots,
+        closest: dynamics.closest,
+        ..map(
+            format!("{}: paths before and after learning", plan.id),
+            env,
+            &env.world.obstacles,
+            env.start,
+            env.target,
+        )
+    };
+    plot::draw_trajectory(&spec, png, svg)
+}
+
+/// An empty map of `env`'s arena with the given layout (obstacles, start pose, target).
+fn map(title: String, env: &EnvConfig, obstacles: &[Shape], start: Pose, target: V2) -> TrajectoryPlot {
+    TrajectoryPlot {
+        title,
         width: env.world.arena.width,
         height: env.world.arena.height,
-        obstacles: env
-            .world
-            .obstacles
+        obstacles: obstacles
             .iter()
             .map(|s| match *s {
                 Shape::Circle { center, radius } => {
@@ -113,17 +132,119 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
                 Shape::Rect { min, max } => plot::Shape::Rect { x0: min.x, y0: min.y, x1: max.x, y1: max.y },
             })
             .collect(),
-        start: (env.start.pos.x, env.start.pos.y),
-        start_heading: env.start.heading,
-        target: (env.target.x, env.target.y),
+        start: (start.pos.x, start.pos.y),
+        start_heading: start.heading,
+        target: (target.x, target.y),
         goal_radius: env.goal_radius,
-        paths,
+        paths: Vec::new(),
         robot_radius: env.robot.radius,
-        movers: dynamics.movers,
-        snapshots: dynamics.snapshots,
-        closest: dynamics.closest,
+        movers: Vec::new(),
+        snapshots: Vec::new(),
+        closest: None,
+    }
+}
+
+/// One map panel per traced episode: the episode's layout (the plan's own, or the held-out
+/// layout it ran on), its path, and its movers' tracks.
+fn episode_panel(
+    plan: &Plan,
+    title: String,
+    trace: &Trace,
+    outcome: Outcome,
+    layout: Option<&Layout>,
+) -> TrajectoryPlot {
+    let env = &plan.env;
+    let (obstacles, start, target, movers) = match layout {
+        Some(l) => (&l.obstacles[..], l.start, l.target, &l.movers[..]),
+        None => (&env.world.obstacles[..], env.start, env.target, &env.movers[..]),
     };
-    plot::draw_trajectory(&spec, png, svg)
+    TrajectoryPlot {
+        paths: vec![PathLine {
+            label: None,
+            points: trace.path(),
+            style: PathStyle::Learned,
+            end: end(outcome),
+        }],
+        movers: (0..movers.len().min(trace.start_movers.len()))
+            .map(|i| MoverTrack {
+                label: Some(String::new()),
+                points: trace.mover_path(i),
+                radius: movers[i].radius,
+            })
+            .collect(),
+        ..map(title, env, obstacles, start, target)
+    }
+}
+
+/// `heldout.png` / `.svg`: seed 0's final greedy policy on the first held-out layouts.
+pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
+    let Some(g) = &plan.generalisation else { return Ok(()) };
+    let Some(seed0) = log.seeds.first() else { return Ok(()) };
+    let panels: Vec<TrajectoryPlot> = seed0
+        .heldout_traces
+        .iter()
+        .zip(&seed0.heldout)
+        .zip(&g.heldout)
+        .map(|((t, e), (k, l))| {
+            episode_panel(plan, format!("layout {k}: {}", e.outcome.as_str()), t, e.outcome, Some(l))
+        })
+        .collect();
+    let title = format!("{}: seed 0's final greedy policy on held-out layouts", plan.id);
+    plot::draw_trajectory_grid(&title, &panels, 3, png, svg)
+}
+
+/// `paths_<scenario>.png` / `.svg`: every controller on the scenario's first evaluation episode.
+pub fn baselines_paths(
+    plan: &BaselinesPlan,
+    scenario: &Plan,
+    id: &str,
+    outcomes: &[Outcomes],
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
+    let layout = scenario.generalisation.as_ref().and_then(|g| g.heldout.first().map(|(_, l)| l));
+    let panels: Vec<TrajectoryPlot> = plan
+        .controllers
+        .iter()
+        .zip(outcomes)
+        .map(|((name, _), o)| {
+            let e = o.units.first().and_then(|u| u.first()).copied();
+            let outcome = e.map_or(Outcome::Timeout, |e| e.outcome);
+            episode_panel(scenario, format!("{name}: {}", outcome.as_str()), &o.first_trace, outcome, layout)
+        })
+        .collect();
+    let which = if layout.is_some() { "the first held-out layout" } else { "its first evaluation episode" };
+    plot::draw_trajectory_grid(&format!("{id}: every controller on {which}"), &panels, 3, png, svg)
+}
+
+/// `success.png` / `.svg`: every (scenario, controller)'s success with its CI.
+pub fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -> Result<()> {
+    let rows = summary
+        .rows
+        .iter()
+        .map(|r| {
+            let m = r.metrics.iter().find(|m| m.name == "success");
+            IntervalRow {
+                label: format!("{}: {}", r.scenario, r.controller),
+                point: m.and_then(|m| m.mean).unwrap_or(f64::NAN),
+                lo: m.and_then(|m| m.ci_lo).unwrap_or(f64::NAN),
+                hi: m.and_then(|m| m.ci_hi).unwrap_or(f64::NAN),
+                highlight: r.unit == "seed",
+            }
+        })
+        .collect();
+    let spec = IntervalPlot {
+        title: format!(
+            "{}: success, {:.0} % CI (learned policy highlighted)",
+            summary.id,
+            summary.ci_level * 100.0
+        ),
+        x_label: "fraction of evaluation episodes that reach the target without collision".into(),
+        rows,
+        reference: None,
+        x_range: Some((0.0, 1.0)),
+    };
+    plot::draw_intervals(&spec, png, svg)
 }
 
 /// The moving obstacles' part of a trajectory plot.
@@ -241,7 +362,11 @@ pub fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> 
     let reference = summary.conditions.iter().find(|c| c.reference).and_then(|c| c.iqm.point);
     let spec = IntervalPlot {
         title: format!("{}: IQM of the per-seed score, {:.0} % CI", summary.id, summary.ci_level * 100.0),
-        x_label: "late greedy success (fraction of evaluations in the last 50 epochs)".into(),
+        x_label: if summary.conditions.iter().any(|c| c.heldout.is_some()) {
+            "held-out success (fraction of the held-out layouts reached)".into()
+        } else {
+            format!("late greedy success (fraction of evaluations in the last {LATE_WINDOW} epochs)")
+        },
         rows,
         reference,
         x_range: Some((0.0, 1.0)),

@@ -15,6 +15,7 @@ use anyhow::{Context, Result};
 use serde::Serialize;
 
 use crate::experiment::ablation::{AblationPlan, AblationSummary};
+use crate::experiment::baselines::{BaselinesPlan, BaselinesSummary, Outcomes};
 use crate::experiment::run::RunLog;
 use crate::experiment::spec::Plan;
 use crate::experiment::summary::Summary;
@@ -151,6 +152,10 @@ pub fn write_run(
     figures::learning_curve(plan, log, summary, &png, &svg)?;
     let (png, svg) = (out.path("trajectory.png"), out.path("trajectory.svg"));
     figures::trajectory(plan, log, &png, &svg)?;
+    if plan.generalisation.is_some() {
+        let (png, svg) = (out.path("heldout.png"), out.path("heldout.svg"));
+        figures::heldout_paths(plan, log, &png, &svg)?;
+    }
     let manifest = Manifest::new(&plan.id, plan, &config, command, git_revision);
     #[cfg(feature = "rerun")]
     {
@@ -186,5 +191,44 @@ pub fn write_ablation(
     let (png, svg) = (out.path("intervals.png"), out.path("intervals.svg"));
     figures::ablation_intervals(summary, &png, &svg)?;
     let reference = &plan.conditions[plan.reference].1;
+    out.finish(Manifest::new(&plan.id, reference, &config, command, git_revision))
+}
+
+/// The resolved baselines file, as `config.toml` holds it: the file and every scenario's
+/// resolved experiment.
+#[derive(Serialize)]
+struct ResolvedBaselines<'a> {
+    baselines: &'a crate::experiment::baselines::BaselinesSpec,
+    scenarios: Vec<&'a crate::experiment::spec::ExperimentSpec>,
+}
+
+/// Writes every output of `reproduce baselines` into `dir` and returns the paths written:
+/// `config.toml`, `episodes.csv`, `summary.json`, `report.md`, the success interval plot, the
+/// paths of every controller on each scenario's first evaluation episode, and `manifest.json`.
+pub fn write_baselines(
+    dir: &Path,
+    plan: &BaselinesPlan,
+    outcomes: &[Vec<Outcomes>],
+    summary: &BaselinesSummary,
+    command: &str,
+    git_revision: Option<String>,
+) -> Result<Vec<PathBuf>> {
+    let mut out = Folder::create(dir)?;
+    let resolved = ResolvedBaselines {
+        baselines: &plan.spec,
+        scenarios: plan.scenarios.iter().map(|(_, p)| &p.spec).collect(),
+    };
+    let config = toml::to_string(&resolved).context("serialising the resolved baselines")?;
+    out.put("config.toml", config.as_bytes())?;
+    out.put("episodes.csv", &tables::baselines_csv(plan, outcomes)?)?;
+    out.put("summary.json", &json(summary)?)?;
+    out.put("report.md", report::baselines_report(summary, command).as_bytes())?;
+    let (png, svg) = (out.path("success.png"), out.path("success.svg"));
+    figures::baselines_intervals(summary, &png, &svg)?;
+    for ((id, p), per_controller) in plan.scenarios.iter().zip(outcomes) {
+        let (png, svg) = (out.path(&format!("paths_{id}.png")), out.path(&format!("paths_{id}.svg")));
+        figures::baselines_paths(plan, p, id, per_controller, &png, &svg)?;
+    }
+    let reference = &plan.scenarios[0].1;
     out.finish(Manifest::new(&plan.id, reference, &config, command, git_revision))
 }

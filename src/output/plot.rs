@@ -10,6 +10,9 @@
 //! arrowhead, time-stamped snapshots of the robot and every mover, and the closest approach
 //! between them marked with its distance. Without movers, snapshots or a closest approach the
 //! map is exactly the static one.
+//!
+//! Several maps can share one figure as a grid of panels ([`draw_trajectory_grid`]) with one
+//! scale and one legend.
 
 use std::f64::consts::PI;
 use std::path::Path;
@@ -502,20 +505,6 @@ pub fn draw_learning_curve(plot: &LearningCurvePlot, png: &Path, svg: &Path) -> 
 // Trajectory map
 // ---------------------------------------------------------------------------------------------
 
-/// Pixel layout of the trajectory figure, computed once and shared by both backends.
-struct MapLayout {
-    size: (u32, u32),
-    title_h: u32,
-    margin_left: u32,
-    margin_right: u32,
-    margin_top: u32,
-    y_label_area: u32,
-    x_label_area: u32,
-    plot_px: (u32, u32),
-    legend: Vec<LegendRow>,
-    legend_row_h: u32,
-}
-
 /// What a legend entry's sample looks like.
 #[derive(Clone, Copy, PartialEq)]
 enum Glyph {
@@ -547,6 +536,154 @@ const LEGEND_GAP: i32 = 26;
 
 /// Longest side of the plotting area in pixels.
 const MAP_PX: f64 = 760.0;
+
+/// Margins, axis-label areas and text sizes around one map's plotting area.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct MapStyle {
+    margin_left: u32,
+    margin_right: u32,
+    margin_top: u32,
+    y_label_area: u32,
+    x_label_area: u32,
+    tick_font: f64,
+    axis_font: f64,
+}
+
+/// The style of a single map ([`draw_trajectory`]).
+const FULL_MAP: MapStyle = MapStyle {
+    margin_left: 12,
+    margin_right: 30,
+    margin_top: 6,
+    y_label_area: 72,
+    x_label_area: 58,
+    tick_font: 16.0,
+    axis_font: 19.0,
+};
+
+/// The more compact style of a panel in a grid of maps ([`draw_trajectory_grid`]).
+const PANEL_MAP: MapStyle = MapStyle {
+    margin_left: 6,
+    margin_right: 18,
+    margin_top: 4,
+    y_label_area: 52,
+    x_label_area: 44,
+    tick_font: 13.0,
+    axis_font: 14.0,
+};
+
+/// Pixel geometry of one map's chart: the plotting area with its margins and axis labels.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct ChartLayout {
+    style: MapStyle,
+    /// Size of the plotting area (the arena itself).
+    plot_px: (u32, u32),
+}
+
+impl ChartLayout {
+    /// The chart of `plot` at `px_per_m` pixels per metre; errors on an invalid arena size.
+    fn new(plot: &TrajectoryPlot, px_per_m: f64, style: MapStyle) -> Result<Self> {
+        let (w, h) = arena_size(plot)?;
+        let side = |m: f64| ((m * px_per_m).round() as u32).max(40);
+        Ok(Self { style, plot_px: (side(w), side(h)) })
+    }
+
+    /// Width of the chart: margins, y-label area and plotting area.
+    fn width(&self) -> u32 {
+        self.style.margin_left + self.style.y_label_area + self.plot_px.0 + self.style.margin_right
+    }
+
+    /// Height of the chart: top margin, plotting area and x-label area.
+    fn height(&self) -> u32 {
+        self.style.margin_top + self.plot_px.1 + self.style.x_label_area
+    }
+
+    /// Horizontal centre of the plotting area, relative to the chart's left edge.
+    fn plot_centre_x(&self) -> u32 {
+        self.style.margin_left + self.style.y_label_area + self.plot_px.0 / 2
+    }
+}
+
+/// The arena's `(width, height)` if both are finite and positive.
+fn arena_size(plot: &TrajectoryPlot) -> Result<(f64, f64)> {
+    let (w, h) = (plot.width, plot.height);
+    if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
+        bail!("trajectory plot: invalid arena size {w} x {h}");
+    }
+    Ok((w, h))
+}
+
+/// Legend entries laid out in centred rows.
+struct LegendLayout {
+    rows: Vec<LegendRow>,
+    row_h: u32,
+}
+
+impl LegendLayout {
+    /// Wraps `entries` into rows at most `avail` pixels wide, each row centred.
+    fn new(entries: Vec<(Glyph, String)>, avail: i32) -> Result<Self> {
+        let f = font(LEGEND_FONT);
+        let mut rows: Vec<LegendRow> = Vec::new();
+        let mut row = LegendRow { items: Vec::new() };
+        let mut x = 0;
+        for (glyph, text) in entries {
+            let (tw, _) = f.box_size(&text).map_err(|e| anyhow!("measuring legend text {text:?}: {e}"))?;
+            let item_w = LEGEND_SAMPLE_W + 8 + tw as i32;
+            if !row.items.is_empty() && x + item_w > avail {
+                rows.push(std::mem::replace(&mut row, LegendRow { items: Vec::new() }));
+                x = 0;
+            }
+            row.items.push(LegendItem { glyph, text, x });
+            x += item_w + LEGEND_GAP;
+        }
+        if !row.items.is_empty() {
+            rows.push(row);
+        }
+        // Centre each row.
+        for r in &mut rows {
+            if let Some(last) = r.items.last() {
+                let (tw, _) = f.box_size(&last.text).unwrap_or((0, 0));
+                let used = last.x + LEGEND_SAMPLE_W + 8 + tw as i32;
+                let shift = ((avail - used) / 2).max(0);
+                for it in &mut r.items {
+                    it.x += shift;
+                }
+            }
+        }
+        Ok(Self { rows, row_h: 26 })
+    }
+
+    /// Height of the legend strip (a small gap if there are no entries).
+    fn height(&self) -> u32 {
+        if self.rows.is_empty() {
+            6
+        } else {
+            self.rows.len() as u32 * self.row_h + 14
+        }
+    }
+
+    /// Draws the rows into `area`, starting `x0` pixels from its left edge.
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, x0: i32) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let text_style = font(LEGEND_FONT).into_text_style(area).pos(Pos::new(HPos::Left, VPos::Center));
+        for (r, row) in self.rows.iter().enumerate() {
+            let y = 4 + (r as u32 * self.row_h + self.row_h / 2) as i32;
+            for item in &row.items {
+                let x = x0 + item.x;
+                draw_legend_glyph(area, item.glyph, x, y).map_err(e)?;
+                area.draw_text(&item.text, &text_style, (x + LEGEND_SAMPLE_W + 8, y)).map_err(e)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Pixel layout of the trajectory figure, computed once and shared by both backends.
+struct MapLayout {
+    size: (u32, u32),
+    title_h: u32,
+    chart: ChartLayout,
+    legend: LegendLayout,
+}
 
 fn legend_entries(plot: &TrajectoryPlot) -> Vec<(Glyph, String)> {
     let mut entries: Vec<(Glyph, String)> = Vec::new();
@@ -654,66 +791,19 @@ fn drawn_closest(plot: &TrajectoryPlot) -> Option<((f64, f64), (f64, f64))> {
 }
 
 fn map_layout(plot: &TrajectoryPlot) -> Result<MapLayout> {
-    let (w, h) = (plot.width, plot.height);
-    if !(w.is_finite() && h.is_finite() && w > 0.0 && h > 0.0) {
-        bail!("trajectory plot: invalid arena size {w} x {h}");
-    }
-    let scale = MAP_PX / w.max(h);
-    let plot_px = (((w * scale).round() as u32).max(40), ((h * scale).round() as u32).max(40));
-    let (margin_left, margin_right, margin_top) = (12, 30, 6);
-    let (y_label_area, x_label_area, title_h) = (72, 58, 52);
-    let width = margin_left + y_label_area + plot_px.0 + margin_right;
-
-    // Legend rows, wrapped to the figure width.
-    let f = font(LEGEND_FONT);
-    let avail = width as i32 - 2 * margin_left as i32;
-    let mut rows: Vec<LegendRow> = Vec::new();
-    let mut row = LegendRow { items: Vec::new() };
-    let mut x = 0;
-    for (glyph, text) in legend_entries(plot) {
-        let (tw, _) = f.box_size(&text).map_err(|e| anyhow!("measuring legend text {text:?}: {e}"))?;
-        let item_w = LEGEND_SAMPLE_W + 8 + tw as i32;
-        if !row.items.is_empty() && x + item_w > avail {
-            rows.push(std::mem::replace(&mut row, LegendRow { items: Vec::new() }));
-            x = 0;
-        }
-        row.items.push(LegendItem { glyph, text, x });
-        x += item_w + LEGEND_GAP;
-    }
-    if !row.items.is_empty() {
-        rows.push(row);
-    }
-    // Centre each row.
-    for r in &mut rows {
-        if let Some(last) = r.items.last() {
-            let (tw, _) = f.box_size(&last.text).unwrap_or((0, 0));
-            let used = last.x + LEGEND_SAMPLE_W + 8 + tw as i32;
-            let shift = ((avail - used) / 2).max(0);
-            for it in &mut r.items {
-                it.x += shift;
-            }
-        }
-    }
-    let legend_row_h = 26;
-    let legend_h = if rows.is_empty() { 6 } else { rows.len() as u32 * legend_row_h + 14 };
-    let height = title_h + margin_top + plot_px.1 + x_label_area + legend_h;
-    Ok(MapLayout {
-        size: (width, height),
-        title_h,
-        margin_left,
-        margin_right,
-        margin_top,
-        y_label_area,
-        x_label_area,
-        plot_px,
-        legend: rows,
-        legend_row_h,
-    })
+    let (w, h) = arena_size(plot)?;
+    let chart = ChartLayout::new(plot, MAP_PX / w.max(h), FULL_MAP)?;
+    let title_h = 52;
+    let width = chart.width();
+    let avail = width as i32 - 2 * FULL_MAP.margin_left as i32;
+    let legend = LegendLayout::new(legend_entries(plot), avail)?;
+    let height = title_h + chart.height() + legend.height();
+    Ok(MapLayout { size: (width, height), title_h, chart, legend })
 }
 
-/// Number of axis labels for a side of length `side` so both axes get a similar grid spacing.
-fn tick_count(side: f64, longest: f64) -> usize {
-    ((11.0 * side / longest).round() as usize).max(5)
+/// Number of axis labels for a side `side_px` pixels long: 11 along [`MAP_PX`], at least 5.
+fn tick_count(side_px: u32) -> usize {
+    ((11.0 * f64::from(side_px) / MAP_PX).round() as usize).max(5)
 }
 
 /// Polygon approximation of a circle in data coordinates.
@@ -773,6 +863,7 @@ fn white_with_title<DB: DrawingBackend>(
     Ok(rest)
 }
 
+/// Draws a single map figure: title, chart and legend.
 fn render_map<DB: DrawingBackend>(
     root: DrawingArea<DB, Shift>,
     plot: &TrajectoryPlot,
@@ -780,30 +871,43 @@ fn render_map<DB: DrawingBackend>(
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let rest = white_with_title(&root, &plot.title, layout.title_h)?;
-    let chart_h = layout.margin_top + layout.plot_px.1 + layout.x_label_area;
-    let (chart_area, legend_area) = rest.split_vertically(chart_h);
+    let (chart_area, legend_area) = rest.split_vertically(layout.chart.height());
+    draw_map_chart(&chart_area, plot, &layout.chart)?;
+    layout.legend.draw(&legend_area, layout.chart.style.margin_left as i32)?;
+    root.present().map_err(e)
+}
 
+/// Draws the map of `plot` (axes, grid, obstacles, walls, goal, start, paths, movers and the
+/// dynamic overlay) into `area`, which is `chart.width()` × `chart.height()` pixels; no title,
+/// legend or background fill.
+fn draw_map_chart<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    plot: &TrajectoryPlot,
+    layout: &ChartLayout,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let style = layout.style;
     let (w, h) = (plot.width, plot.height);
     let px_per_m = f64::from(layout.plot_px.0) / w;
-    let mut chart = ChartBuilder::on(&chart_area)
-        .margin_left(layout.margin_left)
-        .margin_right(layout.margin_right)
-        .margin_top(layout.margin_top)
+    let mut chart = ChartBuilder::on(area)
+        .margin_left(style.margin_left)
+        .margin_right(style.margin_right)
+        .margin_top(style.margin_top)
         .margin_bottom(0)
-        .x_label_area_size(layout.x_label_area)
-        .y_label_area_size(layout.y_label_area)
+        .x_label_area_size(style.x_label_area)
+        .y_label_area_size(style.y_label_area)
         .build_cartesian_2d(0.0..w, 0.0..h)
         .map_err(e)?;
     chart
         .configure_mesh()
         .x_desc("x [m]")
         .y_desc("y [m]")
-        .x_labels(tick_count(w, w.max(h)))
-        .y_labels(tick_count(h, w.max(h)))
+        .x_labels(tick_count(layout.plot_px.0))
+        .y_labels(tick_count(layout.plot_px.1))
         .x_label_formatter(&|v| format_tick(*v))
         .y_label_formatter(&|v| format_tick(*v))
-        .label_style(font(16.0))
-        .axis_desc_style(font(19.0))
+        .label_style(font(style.tick_font))
+        .axis_desc_style(font(style.axis_font))
         .max_light_lines(1)
         .light_line_style(GRID_LIGHT)
         .bold_line_style(GRID_BOLD)
@@ -933,20 +1037,7 @@ fn render_map<DB: DrawingBackend>(
     }
 
     // Snapshots, the closest approach and their labels, on top of the paths.
-    draw_dynamic_overlay(&mut chart, plot, px_per_m)?;
-
-    // Legend strip under the map.
-    let text_style = font(LEGEND_FONT).into_text_style(&legend_area).pos(Pos::new(HPos::Left, VPos::Center));
-    let x0 = layout.margin_left as i32;
-    for (r, row) in layout.legend.iter().enumerate() {
-        let y = 4 + (r as u32 * layout.legend_row_h + layout.legend_row_h / 2) as i32;
-        for item in &row.items {
-            let x = x0 + item.x;
-            draw_legend_glyph(&legend_area, item.glyph, x, y).map_err(e)?;
-            legend_area.draw_text(&item.text, &text_style, (x + LEGEND_SAMPLE_W + 8, y)).map_err(e)?;
-        }
-    }
-    root.present().map_err(e)
+    draw_dynamic_overlay(&mut chart, plot, px_per_m)
 }
 
 /// The chart of the trajectory map (metres on both axes).
@@ -1495,6 +1586,185 @@ pub fn draw_trajectory(plot: &TrajectoryPlot, png: &Path, svg: &Path) -> Result<
     let layout = map_layout(plot).map_err(|e| anyhow!("drawing {}: {e}", png.display()))?;
     let size = layout.size;
     render_both(&MapFigure { plot, layout }, png, svg, size)
+}
+
+/// Height of a grid's figure title strip.
+const GRID_TITLE_H: u32 = 52;
+/// Height of each panel's title strip.
+const PANEL_TITLE_H: u32 = 26;
+/// Size of a panel title (bold).
+const PANEL_TITLE_FONT: f64 = 16.0;
+/// Left and right margin of a grid, in pixels.
+const GRID_PAD: u32 = 8;
+/// Pixels along the longest arena side of all panels, if the grid stays narrow enough.
+const GRID_MAP_PX: f64 = 380.0;
+/// Grids with many columns shrink their scale to stay within this width...
+const GRID_MAX_WIDTH: u32 = 1800;
+/// ...but never below this many pixels along the longest arena side.
+const GRID_MIN_MAP_PX: f64 = 200.0;
+
+/// Pixel layout of one panel inside its grid cell.
+struct GridPanel {
+    chart: ChartLayout,
+    /// Left edge of the chart relative to the cell (the chart is centred horizontally).
+    chart_x: u32,
+    /// The panel title, shortened with `…` if it would not fit in the cell.
+    title: String,
+    /// Horizontal centre of the title relative to the cell (over the plotting area).
+    title_x: i32,
+}
+
+/// Pixel layout of a grid of maps, computed once and shared by both backends.
+struct GridLayout {
+    size: (u32, u32),
+    columns: usize,
+    rows: usize,
+    /// Size of every cell: panel title strip plus the largest panel's chart.
+    cell: (u32, u32),
+    panels: Vec<GridPanel>,
+    legend: LegendLayout,
+}
+
+/// Sort key giving the order of a single map's legend: paths (learned, early, faint), start,
+/// goal, obstacle, movers, snapshot, closest approach, collision, timeout.
+fn glyph_rank(glyph: Glyph) -> usize {
+    match glyph {
+        Glyph::Path(PathStyle::Learned, _) => 0,
+        Glyph::Path(PathStyle::Early, _) => 1,
+        Glyph::Path(PathStyle::Faint, _) => 2,
+        Glyph::Start => 3,
+        Glyph::Goal => 4,
+        Glyph::Obstacle => 5,
+        Glyph::Mover => 6,
+        Glyph::Snapshot => 7,
+        Glyph::Closest => 8,
+        Glyph::Collision => 9,
+        Glyph::Timeout => 10,
+    }
+}
+
+/// The union of all panels' legend entries: each (glyph, text) pair once, in the order of a
+/// single map's legend (entries of the same kind in order of first appearance).
+fn grid_legend_entries(panels: &[TrajectoryPlot]) -> Vec<(Glyph, String)> {
+    let mut entries: Vec<(Glyph, String)> = Vec::new();
+    for entry in panels.iter().flat_map(legend_entries) {
+        if !entries.contains(&entry) {
+            entries.push(entry);
+        }
+    }
+    entries.sort_by_key(|(glyph, _)| glyph_rank(*glyph));
+    entries
+}
+
+fn grid_layout(panels: &[TrajectoryPlot], columns: usize) -> Result<GridLayout> {
+    if panels.is_empty() {
+        bail!("trajectory grid: no panels to draw");
+    }
+    if columns == 0 {
+        bail!("trajectory grid: columns must be at least 1");
+    }
+    let columns = columns.min(panels.len());
+    let rows = panels.len().div_ceil(columns);
+    let mut longest = 0.0_f64;
+    for (i, p) in panels.iter().enumerate() {
+        let (w, h) = arena_size(p).map_err(|e| anyhow!("panel {i} ({:?}): {e}", p.title))?;
+        longest = longest.max(w).max(h);
+    }
+
+    // One scale for all panels, chosen so the largest arena fills a cell.
+    let extra = PANEL_MAP.margin_left + PANEL_MAP.y_label_area + PANEL_MAP.margin_right;
+    let fit = ((GRID_MAX_WIDTH - 2 * GRID_PAD) / columns as u32).saturating_sub(extra);
+    let map_px = GRID_MAP_PX.min(f64::from(fit)).max(GRID_MIN_MAP_PX);
+    let px_per_m = map_px / longest;
+    let charts: Vec<ChartLayout> =
+        panels.iter().map(|p| ChartLayout::new(p, px_per_m, PANEL_MAP)).collect::<Result<_>>()?;
+    let cell_w = charts.iter().map(ChartLayout::width).max().unwrap_or(0);
+    let cell_h = PANEL_TITLE_H + charts.iter().map(ChartLayout::height).max().unwrap_or(0);
+
+    let title_font = bold_font(PANEL_TITLE_FONT);
+    let mut laid_out = Vec::with_capacity(panels.len());
+    for (plot, chart) in panels.iter().zip(charts) {
+        let chart_x = (cell_w - chart.width()) / 2;
+        let centre = chart_x + chart.plot_centre_x();
+        let room = 2 * centre.min(cell_w - centre);
+        let (title, _) = fit_label(&plot.title, &title_font, room.saturating_sub(8))?;
+        laid_out.push(GridPanel { chart, chart_x, title, title_x: centre as i32 });
+    }
+
+    let width = 2 * GRID_PAD + columns as u32 * cell_w;
+    let legend = LegendLayout::new(grid_legend_entries(panels), (width - 2 * GRID_PAD) as i32)?;
+    let height = GRID_TITLE_H + rows as u32 * cell_h + legend.height();
+    Ok(GridLayout { size: (width, height), columns, rows, cell: (cell_w, cell_h), panels: laid_out, legend })
+}
+
+/// A grid of trajectory plots under one title, with its precomputed pixel layout.
+struct GridFigure<'a> {
+    title: &'a str,
+    plots: &'a [TrajectoryPlot],
+    layout: GridLayout,
+}
+
+impl Figure for GridFigure<'_> {
+    fn render<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        render_grid(root, self.title, self.plots, &self.layout)
+    }
+}
+
+/// Draws a grid figure: title, one titled chart per cell (row-major) and the shared legend.
+fn render_grid<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    title: &str,
+    plots: &[TrajectoryPlot],
+    layout: &GridLayout,
+) -> Result<(), String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let rest = white_with_title(&root, title, GRID_TITLE_H)?;
+    let (cell_w, cell_h) = layout.cell;
+    let (grid_area, legend_area) = rest.split_vertically(layout.rows as u32 * cell_h);
+    let title_style =
+        bold_font(PANEL_TITLE_FONT).into_text_style(&grid_area).pos(Pos::new(HPos::Center, VPos::Center));
+    for (i, (plot, panel)) in plots.iter().zip(&layout.panels).enumerate() {
+        let (row, col) = ((i / layout.columns) as u32, (i % layout.columns) as u32);
+        let cell = grid_area.clone().shrink((GRID_PAD + col * cell_w, row * cell_h), layout.cell);
+        cell.draw_text(&panel.title, &title_style, (panel.title_x, PANEL_TITLE_H as i32 / 2 + 3))
+            .map_err(e)?;
+        let chart_area =
+            cell.shrink((panel.chart_x, PANEL_TITLE_H), (panel.chart.width(), panel.chart.height()));
+        draw_map_chart(&chart_area, plot, &panel.chart)?;
+    }
+    layout.legend.draw(&legend_area, GRID_PAD as i32)?;
+    root.present().map_err(e)
+}
+
+/// Several arena maps in a grid (row-major, `columns` per row) under one title, e.g. one policy on
+/// several held-out layouts, or several controllers (rows) on the same layouts (columns).
+///
+/// Each panel is drawn like [`draw_trajectory`] draws a map, with its own `title` as a small
+/// bold panel title and slightly smaller axis text. All panels share one scale (metres to
+/// pixels), so arenas of equal size look equal: the largest arena side of all panels gets 380 px
+/// (less for more than three columns, keeping the figure at most about 1800 px wide, but never
+/// below 200 px), and every cell is sized for the largest panel, smaller maps centred in theirs.
+/// A 3 × 2 grid of 8 × 8 m arenas is 1384 px wide. With fewer panels than `columns`, the grid has
+/// one column per panel.
+///
+/// There is a single legend, below the grid: the union of all panels' legend entries, each
+/// (sample, text) pair once, in the order a single map's legend uses. Per-panel legends would
+/// mostly repeat each other (start, goal, obstacle, the same path labels), and dropping entries
+/// that all panels share would hide what the common symbols mean.
+///
+/// Errors (writing no file) if `panels` is empty, `columns` is 0 or a panel's arena size is
+/// invalid.
+pub fn draw_trajectory_grid(
+    title: &str,
+    panels: &[TrajectoryPlot],
+    columns: usize,
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
+    ensure_font()?;
+    let layout = grid_layout(panels, columns).map_err(|e| anyhow!("drawing {}: {e}", png.display()))?;
+    let size = layout.size;
+    render_both(&GridFigure { title, plots: panels, layout }, png, svg, size)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -2090,6 +2360,115 @@ mod tests {
         let odd_svg = fs::read_to_string(dir.join("odd.svg")).expect("read odd svg");
         assert!(odd_svg.contains("parked robot"));
         assert!(!odd_svg.contains("closest: "));
+        cleanup(&dir);
+    }
+
+    /// The width and height stored in a PNG's IHDR chunk.
+    fn png_size(png: &Path) -> (u32, u32) {
+        let bytes = fs::read(png).expect("read png");
+        let be = |at: usize| u32::from_be_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
+        (be(16), be(20))
+    }
+
+    /// A simple panel: a `w` × `h` arena with one obstacle and one learned path ending at `end`.
+    fn grid_panel(title: &str, w: f64, h: f64, end: PathEnd) -> TrajectoryPlot {
+        TrajectoryPlot {
+            title: title.to_string(),
+            width: w,
+            height: h,
+            obstacles: vec![Shape::Circle { x: 0.5 * w, y: 0.5 * h, r: 0.8 }],
+            start: (1.0, 1.0),
+            start_heading: 0.8,
+            target: (w - 1.0, h - 1.0),
+            goal_radius: 0.4,
+            paths: vec![PathLine {
+                label: Some("learned (greedy)".to_string()),
+                points: (0..=20)
+                    .map(|i| i as f64 / 20.0)
+                    .map(|t| (1.0 + t * (w - 2.0), 1.0 + t * t * (h - 2.0)))
+                    .collect(),
+                style: PathStyle::Learned,
+                end,
+            }],
+            robot_radius: 0.2,
+            movers: vec![],
+            snapshots: vec![],
+            closest: None,
+        }
+    }
+
+    #[test]
+    fn draws_trajectory_grid() {
+        let dir = scratch_dir("grid");
+        let (png, svg) = (dir.join("grid.png"), dir.join("grid.svg"));
+        let title = "Held-out layouts: greedy policy";
+        let titles: Vec<String> = (0..4).map(|i| format!("layout {} — goal", 1_000_003 + i)).collect();
+        let mut panels: Vec<TrajectoryPlot> =
+            titles.iter().map(|t| grid_panel(t, 8.0, 8.0, PathEnd::Goal)).collect();
+        panels[3].paths[0].end = PathEnd::Collision;
+        panels[2].paths.push(PathLine {
+            label: Some("early (epoch 5)".to_string()),
+            points: vec![(1.0, 1.0), (3.0, 2.0), (4.0, 2.5)],
+            style: PathStyle::Early,
+            end: PathEnd::Timeout,
+        });
+        draw_trajectory_grid(title, &panels, 2, &png, &svg).expect("draw grid");
+        check_outputs(&png, &svg, title);
+
+        // Two 8 m columns of PANEL_MAP charts at 380 px per 8 m, two rows, one legend row.
+        let chart_w = PANEL_MAP.margin_left + PANEL_MAP.y_label_area + 380 + PANEL_MAP.margin_right;
+        let chart_h = PANEL_MAP.margin_top + 380 + PANEL_MAP.x_label_area;
+        let legend_h = 26 + 14;
+        let expected = (2 * GRID_PAD + 2 * chart_w, GRID_TITLE_H + 2 * (PANEL_TITLE_H + chart_h) + legend_h);
+        assert_eq!(expected, (928, 1000));
+        assert_eq!(png_size(&png), expected);
+
+        let svg_text = fs::read_to_string(&svg).expect("read svg");
+        for t in &titles {
+            assert!(svg_text.contains(t.as_str()), "SVG contains panel title {t:?}");
+        }
+        // One legend for all panels: shared entries once, each panel's own entries included.
+        assert_eq!(svg_text.matches("learned (greedy)").count(), 1, "legend entries are deduplicated");
+        for text in ["early (epoch 5)", "start", "goal", "obstacle", "collision", "timeout"] {
+            assert!(svg_text.contains(text), "SVG legend contains {text:?}");
+        }
+
+        // A 3 × 2 grid of 8 × 8 m arenas stays within about 1500 px.
+        let six: Vec<TrajectoryPlot> =
+            (0..6).map(|i| grid_panel(&format!("p{i}"), 8.0, 8.0, PathEnd::Goal)).collect();
+        let (six_png, six_svg) = (dir.join("six.png"), dir.join("six.svg"));
+        draw_trajectory_grid("six", &six, 3, &six_png, &six_svg).expect("draw 3 x 2 grid");
+        assert_eq!(png_size(&six_png).0, 2 * GRID_PAD + 3 * chart_w);
+        assert!(png_size(&six_png).0 <= 1500);
+
+        // Mixed arena sizes share one scale (the 16 m side gets 380 px, so 8 m get 190 px) and
+        // the cells fit the largest; fewer panels than columns give one column per panel.
+        let mixed =
+            [grid_panel("wide", 16.0, 8.0, PathEnd::Goal), grid_panel("small", 8.0, 8.0, PathEnd::Goal)];
+        let (mixed_png, mixed_svg) = (dir.join("mixed.png"), dir.join("mixed.svg"));
+        draw_trajectory_grid("mixed", &mixed, 4, &mixed_png, &mixed_svg).expect("draw mixed grid");
+        let mixed_chart_h = PANEL_MAP.margin_top + 190 + PANEL_MAP.x_label_area;
+        assert_eq!(
+            png_size(&mixed_png),
+            (2 * GRID_PAD + 2 * chart_w, GRID_TITLE_H + PANEL_TITLE_H + mixed_chart_h + legend_h)
+        );
+        cleanup(&dir);
+    }
+
+    #[test]
+    fn trajectory_grid_rejects_bad_input() {
+        let dir = scratch_dir("grid-bad");
+        let (png, svg) = (dir.join("bad.png"), dir.join("bad.svg"));
+        let panels = vec![grid_panel("a", 8.0, 8.0, PathEnd::Goal)];
+        let err = draw_trajectory_grid("no columns", &panels, 0, &png, &svg).expect_err("zero columns");
+        assert!(err.to_string().contains("columns"), "{err}");
+        let err = draw_trajectory_grid("no panels", &[], 2, &png, &svg).expect_err("no panels");
+        assert!(err.to_string().contains("no panels"), "{err}");
+        let bad = vec![panels[0].clone(), TrajectoryPlot { width: f64::NAN, ..panels[0].clone() }];
+        let err = draw_trajectory_grid("bad arena", &bad, 2, &png, &svg).expect_err("invalid arena");
+        assert!(err.to_string().contains("bad.png") && err.to_string().contains("panel 1"), "{err}");
+        assert!(!png.exists() && !svg.exists(), "no file written");
+        assert!(!atomic::tmp_path(&png).exists() && !atomic::tmp_path(&svg).exists());
         cleanup(&dir);
     }
 

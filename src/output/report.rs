@@ -3,6 +3,7 @@
 //! it equal to what the committed summaries give.
 
 use crate::experiment::ablation::{AblationSummary, Interval};
+use crate::experiment::baselines::BaselinesSummary;
 use crate::experiment::generalisation::HeldoutSummary;
 use crate::experiment::summary::{Claim, Summary};
 
@@ -91,7 +92,10 @@ pub fn extract<'a>(doc: &'a str, id: &str) -> Option<&'a str> {
 /// `report.md` for one run: the claims, the plots, and where the assumptions are listed.
 pub fn report(s: &Summary, command: &str) -> String {
     let heldout = s.heldout.as_ref().map_or(String::new(), |h| {
-        format!("## Held-out generated layouts\n\n{}\n", heldout_table(&[("", h)]))
+        format!(
+            "## Held-out generated layouts\n\n{}\n![held-out layouts](heldout.png)\n\n",
+            heldout_table(&[("", h)])
+        )
     });
     format!(
         "# {title}\n\nProduced by `{command}`.\n\n## Claims\n\n{table}\n{heldout}## Plots\n\n\
@@ -188,4 +192,73 @@ pub fn ablation_report(s: &AblationSummary, command: &str) -> String {
         question = s.question,
         table = ablation_table(s),
     )
+}
+
+/// The baselines' tables: one per scenario, a row per controller, and the generated answers.
+pub fn baselines_table(s: &BaselinesSummary) -> String {
+    let mut out = format!(
+        "`{}`: {:.0} % bootstrap CIs ({} resamples). For the learned policy a unit is a trained seed \\
+         (its mean over the evaluation episodes; the CI is over seeds); a planner needs no training, \\
+         so its unit is an episode (the CI is over episodes, and is a point when every episode is the same).\n",
+        s.id,
+        s.ci_level * 100.0,
+        s.bootstrap_reps
+    );
+    for (id, what) in &s.scenarios {
+        out.push_str(&format!("\n**{id}** ({what}):\n\n"));
+        let rows: Vec<_> = s.rows.iter().filter(|r| &r.scenario == id).collect();
+        let Some(first) = rows.first() else { continue };
+        out.push_str("| controller | units |");
+        for m in &first.metrics {
+            out.push_str(&format!(" {} |", m.name.replace('_', " ")));
+        }
+        out.push_str(&format!("\n|---|---|{}\n", "---|".repeat(first.metrics.len())));
+        for r in rows {
+            out.push_str(&format!("| {} | {} {}s |", r.controller, r.units, r.unit));
+            for m in &r.metrics {
+                let i = interval(&Interval { point: m.mean, lo: m.ci_lo, hi: m.ci_hi });
+                if m.seeds < r.units {
+                    out.push_str(&format!(" {i} ({} of {}) |", m.seeds, r.units));
+                } else {
+                    out.push_str(&format!(" {i} |"));
+                }
+            }
+            out.push('\n');
+        }
+    }
+    out.push_str("\n**Answer.**\n\n");
+    for a in &s.answers {
+        out.push_str(&format!("- {a}\n"));
+    }
+    out
+}
+
+/// `report.md` for the baselines.
+pub fn baselines_report(s: &BaselinesSummary, command: &str) -> String {
+    let paths: String =
+        s.scenarios.iter().map(|(id, _)| format!("![{id}: every controller](paths_{id}.png)\n\n")).collect();
+    format!(
+        "# {title}\n\n{question}\n\nProduced by `{command}`.\n\n{table}\n![success](success.png)\n\n{paths}",
+        title = s.title,
+        question = s.question,
+        table = baselines_table(s),
+    )
+}
+
+/// The generated REPRODUCTION.md block of a committed `summary.json` (a run, an ablation or the
+/// baselines), with the id it belongs to.
+pub fn block_from_json(json: &str) -> anyhow::Result<(String, String)> {
+    if let Ok(s) = serde_json::from_str::<Summary>(json) {
+        let mut block = claims_table(&s);
+        if let Some(h) = &s.heldout {
+            block.push_str("\nOn the held-out generated layouts:\n\n");
+            block.push_str(&heldout_table(&[("", h)]));
+        }
+        return Ok((s.id.clone(), block));
+    }
+    if let Ok(s) = serde_json::from_str::<AblationSummary>(json) {
+        return Ok((s.id.clone(), ablation_table(&s)));
+    }
+    let s: BaselinesSummary = serde_json::from_str(json)?;
+    Ok((s.id.clone(), baselines_table(&s)))
 }

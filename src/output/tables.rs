@@ -103,3 +103,25 @@ pub fn heldout_csv(
     });
     to_bytes(&header(first), rows)
 }
+
+/// `reproduce baselines`' `episodes.csv`: one row per (scenario, controller, unit, evaluation
+/// episode); a unit is a trained seed for the learned policy and the episode itself otherwise.
+pub fn baselines_csv(
+    plan: &crate::experiment::baselines::BaselinesPlan,
+    outcomes: &[Vec<crate::experiment::baselines::Outcomes>],
+) -> Result<Vec<u8>> {
+    let rows = plan.scenarios.iter().zip(outcomes).flat_map(|((id, _), per)| {
+        plan.controllers.iter().zip(per).flat_map(move |((name, _), o)| {
+            let single = o.units.iter().all(|u| u.len() == 1);
+            o.units.iter().enumerate().flat_map(move |(u, eps)| {
+                eps.iter().enumerate().map(move |(k, e)| {
+                    let episode = if single { u } else { k };
+                    let mut row = vec![id.clone(), name.clone(), u.to_string(), episode.to_string()];
+                    row.extend(episode_fields(e));
+                    row
+                })
+            })
+        })
+    });
+    to_bytes(&header(&["scenario", "controller", "unit", "episode"]), rows)
+}

@@ -179,6 +179,9 @@ pub struct Percepts<'a> {
     pub sonar_half_width: f64,
     /// The sonar's maximum range (m).
     pub sonar_max: f64,
+    /// Distance from the robot's centre to each beam's apex (m): a reading `r` on beam `h` is a
+    /// surface point `sonar_mount·(cos h, sin h) + r·(cos(h+δ), sin(h+δ))` for some |δ| ≤ half width.
+    pub sonar_mount: f64,
     /// Camera: distance to the target (m).
     pub d_rt: f64,
     /// Camera: signed angle from the heading to the target (rad).
@@ -449,6 +452,7 @@ impl Env {
             sonar_headings: &self.cfg.sonar.headings,
             sonar_half_width: self.cfg.sonar.half_width,
             sonar_max: self.cfg.sonar.max_range,
+            sonar_mount: self.cfg.sonar.mount_radius,
             d_rt: self.d_rt(),
             theta_rt: self.theta_rt(),
             mover,
@@ -527,10 +531,16 @@ impl Env {
     /// Executes action `action` for one control step. Panics if the episode has already ended
     /// (call `reset`), or if `action` is out of range.
     pub fn step(&mut self, action: usize) -> StepResult {
+        self.step_turn(self.cfg.actions[action])
+    }
+
+    /// Executes a turn of `turn` rad over one control step at the robot's speed: a continuous
+    /// command, for controllers that are not limited to the basic actions. Panics if the episode
+    /// has already ended.
+    pub fn step_turn(&mut self, turn: f64) -> StepResult {
         assert!(!self.done, "step after the episode ended; call reset()");
         let robot = self.cfg.robot;
-        let (vl, vr) =
-            wheel_speeds(robot.speed, self.cfg.actions[action], robot.control_step, robot.wheel_base);
+        let (vl, vr) = wheel_speeds(robot.speed, turn, robot.control_step, robot.wheel_base);
         let h = robot.control_step / f64::from(robot.substeps);
         let d_prev = self.d_rt();
         let s_prev = self.static_distance();

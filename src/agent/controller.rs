@@ -1,0 +1,35 @@
+//! Hand-made controllers under one interface: the classic local planners (`planners`) and the
+//! paper's basic behaviours under a fixed arbitration. A controller maps the percepts to a
+//! command each control step and learns nothing; the run loop drives it through the same
+//! episode as a learner.
+
+use super::behaviour::{avoid, fixed_arbitration, nearest_turn, Behaviour};
+use super::planners::{Command, Planner};
+use crate::sim::env::Percepts;
+
+/// A controller that needs no training.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Controller {
+    Planner(Planner),
+    /// Obstacle Avoidance when something is near, Move To Target otherwise
+    /// ([`fixed_arbitration`]), with Obstacle Avoidance's range (m).
+    FixedBehaviours {
+        avoid_range: f64,
+    },
+}
+
+impl Controller {
+    /// The command for one control step; `turns` are the basic actions' turns (rad) and
+    /// `control_step` the step's duration (s).
+    pub fn command(&self, p: &Percepts, turns: &[f64], control_step: f64) -> Command {
+        match self {
+            Controller::Planner(planner) => planner.command(p, turns, control_step),
+            Controller::FixedBehaviours { avoid_range } => {
+                Command::Action(match fixed_arbitration(p, *avoid_range) {
+                    Behaviour::ObstacleAvoidance => avoid(p, turns, *avoid_range),
+                    _ => nearest_turn(turns, p.theta_rt),
+                })
+            }
+        }
+    }
+}
