@@ -197,8 +197,8 @@ pub fn ablation_report(s: &AblationSummary, command: &str) -> String {
 /// The baselines' tables: one per scenario, a row per controller, and the generated answers.
 pub fn baselines_table(s: &BaselinesSummary) -> String {
     let mut out = format!(
-        "`{}`: {:.0} % bootstrap CIs ({} resamples). For the learned policy a unit is a trained seed \\
-         (its mean over the evaluation episodes; the CI is over seeds); a planner needs no training, \\
+        "`{}`: {:.0} % bootstrap CIs ({} resamples). For the learned policy a unit is a trained seed \
+         (its mean over the evaluation episodes; the CI is over seeds); a planner needs no training, \
          so its unit is an episode (the CI is over episodes, and is a point when every episode is the same).\n",
         s.id,
         s.ci_level * 100.0,
