@@ -1,6 +1,7 @@
-//! Criterion benches of the per-sample hot paths: an env step on the fig7 layout, the 7-18-7
-//! forward pass, one online NN-Q update, and one whole fig7 seed. Batched inference benches
-//! (faer) belong to the performance work and will sit beside these.
+//! Criterion benches of the simulator and the online learner: an env step on the static (fig7),
+//! dynamic (fig8) and combined scenarios, the 7-18-7 per-sample forward pass, one online NN-Q
+//! update, and one whole fig7 seed in env steps per second. Batched inference is in
+//! `benches/inference.rs`. Quick mode: `cargo bench --bench sim -- --quick`.
 
 use std::path::Path;
 
@@ -13,26 +14,35 @@ use qavoid::experiment::run::run_seed;
 use qavoid::experiment::spec::{load, Overrides, Plan};
 use qavoid::sim::env::Env;
 
-fn fig7() -> Plan {
-    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("experiments/fig7.toml");
-    load(&path, &Overrides::default()).expect("fig7 validates")
+fn load_plan(id: &str) -> Plan {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("experiments/{id}.toml"));
+    load(&path, &Overrides::default()).expect("experiment validates")
 }
 
+fn fig7() -> Plan {
+    load_plan("fig7")
+}
+
+/// One env step (sonar, kinematics, collision checks, reward) on each scenario, cycling through
+/// the actions so the robot wanders; an ended episode restarts (the restart is amortised).
 fn env_step(c: &mut Criterion) {
-    let plan = fig7();
     let mut g = c.benchmark_group("env_step");
     g.throughput(Throughput::Elements(1));
-    g.bench_function("fig7_static_6_sonars", |b| {
-        let mut env = Env::new(plan.env.clone());
-        let mut k = 0usize;
-        b.iter(|| {
-            // Cycle through the actions so the robot wanders; restart when an episode ends.
-            k = (k + 1) % 7;
-            if env.step(std::hint::black_box(k)).outcome.is_some() {
-                env.reset_with_phases(&[]);
-            }
-        })
-    });
+    for (id, name) in [("fig7", "static_fig7"), ("fig8", "dynamic_fig8"), ("combined", "combined")] {
+        let plan = load_plan(id);
+        let n_actions = plan.env.actions.len();
+        let phases = vec![0.0; plan.env.movers.len()];
+        g.bench_function(name, |b| {
+            let mut env = Env::new(plan.env.clone());
+            let mut k = 0usize;
+            b.iter(|| {
+                k = (k + 1) % n_actions;
+                if env.step(std::hint::black_box(k)).outcome.is_some() {
+                    env.reset_with_phases(&phases);
+                }
+            })
+        });
+    }
     g.finish();
 }
 
@@ -54,13 +64,19 @@ fn network(c: &mut Criterion) {
     g.finish();
 }
 
+/// One whole fig7 seed (300 training epochs and the greedy evaluations), throughput in env
+/// steps: online NN-Q training with the environment included.
 fn whole_seed(c: &mut Criterion) {
     let plan = fig7();
+    // Seed 1: seed 0 also draws the Q maps.
+    let log = run_seed(&plan, 1, &|| ());
+    let steps: u64 =
+        log.train.iter().chain(log.eval.iter().map(|e| &e.stats)).map(|e| u64::from(e.steps)).sum();
     let mut g = c.benchmark_group("fig7_seed");
     g.sample_size(10);
-    g.throughput(Throughput::Elements(u64::from(plan.epochs)));
-    g.bench_function("300_epochs", |b| {
-        b.iter_batched(|| (), |()| run_seed(&plan, 0, &|| ()), BatchSize::SmallInput)
+    g.throughput(Throughput::Elements(steps));
+    g.bench_function("300_epochs_env_steps", |b| {
+        b.iter_batched(|| (), |()| run_seed(&plan, 1, &|| ()), BatchSize::SmallInput)
     });
     g.finish();
 }

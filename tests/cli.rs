@@ -12,7 +12,7 @@ fn qavoid() -> Command {
 }
 
 /// Every file a run writes, and nothing else (in particular no temporary file).
-const FILES: [&str; 10] = [
+const FILES: [&str; 12] = [
     "config.toml",
     "episodes.csv",
     "eval.csv",
@@ -22,6 +22,8 @@ const FILES: [&str; 10] = [
     "learning_curve.svg",
     "trajectory.png",
     "trajectory.svg",
+    "qmap.png",
+    "qmap.svg",
     "manifest.json",
 ];
 

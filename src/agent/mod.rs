@@ -1,5 +1,6 @@
 //! Agents: the Q-function approximators, action selection and learners.
 
+pub mod batch;
 pub mod behaviour;
 pub mod controller;
 pub mod explore;

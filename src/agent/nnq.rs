@@ -107,6 +107,13 @@ pub struct NnQ {
     cfg: NnQConfig,
     h: Vec<f64>,
     q: Vec<f64>,
+    /// The state `h` and `q` were last computed for by `q_values`, while the weights have not
+    /// changed since: learning on that state (the transition just acted on) reuses them.
+    cached: Vec<f64>,
+    cache_valid: bool,
+    /// Scratch for forward passes of next states, which must not disturb `h` and `q`.
+    h2: Vec<f64>,
+    q2: Vec<f64>,
     target: Option<Mlp>,
     replay: Option<ReplayBuffer>,
     updates: u64,
@@ -120,6 +127,10 @@ impl NnQ {
         NnQ {
             h: vec![0.0; cfg.hidden],
             q: vec![0.0; actions],
+            cached: vec![0.0; inputs],
+            cache_valid: false,
+            h2: vec![0.0; cfg.hidden],
+            q2: vec![0.0; actions],
             target: cfg.target_sync.map(|_| net.clone()),
             replay: cfg.replay.map(|r| ReplayBuffer::new(inputs, r.capacity)),
             updates: 0,
@@ -131,7 +142,16 @@ impl NnQ {
     /// Q(s, ·) for every action.
     pub fn q_values(&mut self, state: &[f64]) -> &[f64] {
         self.net.forward(state, &mut self.h, &mut self.q);
+        self.cached.copy_from_slice(state);
+        self.cache_valid = true;
         &self.q
+    }
+
+    /// max_a of `net`'s outputs at `state`, and their argmax, through the scratch buffers.
+    fn best_of(net: &Mlp, state: &[f64], h: &mut [f64], q: &mut [f64]) -> (usize, f64) {
+        net.forward(state, h, q);
+        let a = crate::agent::explore::greedy(q);
+        (a, q[a])
     }
 
     /// eq. 5's target for one transition. The paper bootstraps from the network itself; with a
@@ -142,18 +162,14 @@ impl NnQ {
             // No bootstrap from a terminal state (goal or collision).
             return reward;
         }
+        let (h, q) = (&mut self.h2, &mut self.q2);
         let bootstrap = match (&self.target, self.cfg.double) {
-            (None, _) => self.q_values(next_state).iter().copied().fold(f64::NEG_INFINITY, f64::max),
-            (Some(_), false) => {
-                let target = self.target.as_ref().expect("matched");
-                target.forward(next_state, &mut self.h, &mut self.q);
-                self.q.iter().copied().fold(f64::NEG_INFINITY, f64::max)
-            }
-            (Some(_), true) => {
-                let best = crate::agent::explore::greedy(self.q_values(next_state));
-                let target = self.target.as_ref().expect("matched");
-                target.forward(next_state, &mut self.h, &mut self.q);
-                self.q[best]
+            (None, _) => Self::best_of(&self.net, next_state, h, q).1,
+            (Some(target), false) => Self::best_of(target, next_state, h, q).1,
+            (Some(target), true) => {
+                let (best, _) = Self::best_of(&self.net, next_state, h, q);
+                target.forward(next_state, h, q);
+                q[best]
             }
         };
         // eq. 5: Q_target(s_t, a_t) = r_{t+1} + γ · max_{a'} Q(s_{t+1}, a').
@@ -163,8 +179,12 @@ impl NnQ {
     /// One gradient step of Q(s_t, a_t) toward its eq. 5 target; returns the TD error before it.
     fn learn(&mut self, t: &Transition) -> f64 {
         let target = self.td_target(t.reward, t.next_state, t.terminated);
-        // Forward s_t again (the weights have not changed since the action was chosen).
-        self.net.forward(t.state, &mut self.h, &mut self.q);
+        // Q(s_t, ·) and the hidden layer: from the forward pass the action was chosen on when
+        // that is still valid (same state, weights unchanged), else computed now.
+        if !(self.cache_valid && self.cached[..] == t.state[..]) {
+            self.net.forward(t.state, &mut self.h, &mut self.q);
+        }
+        self.cache_valid = false;
         // eq. 4 as a gradient step: Q(s_t, a_t) ← Q(s_t, a_t) + α·(target − Q(s_t, a_t)),
         // back-propagated through the network.
         let error = target - self.q[t.action];

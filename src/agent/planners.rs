@@ -913,13 +913,7 @@ mod tests {
     /// on a collision or after 120 steps (60 s; the straight path takes 20 s).
     fn drive(planner: &Planner, obstacle: Shape) -> Option<u32> {
         let world = World { arena: Arena { width: 10.0, height: 10.0 }, obstacles: vec![obstacle] };
-        let sonar = Sonar {
-            headings: headings(),
-            half_width: deg(15.0),
-            min_range: 0.1,
-            max_range: 5.0,
-            mount_radius: 0.15,
-        };
+        let sonar = Sonar::new(headings(), deg(15.0), 0.1, 5.0, 0.15);
         let (target, turns, radius) = (V2::new(8.0, 5.0), turns(), 0.15);
         let mut pose = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
         let mut ranges = [0.0; 6];

@@ -3,6 +3,7 @@
 pub mod ablation;
 pub mod baselines;
 pub mod generalisation;
+pub mod qmap;
 pub mod run;
 pub mod spec;
 pub mod summary;

@@ -5,10 +5,13 @@ use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 use rayon::prelude::*;
 
+use super::qmap::{self, QMap};
 use super::spec::Plan;
+use crate::agent::batch::BatchMlp;
 use crate::agent::behaviour::{nearest_turn, BehaviourSet};
 use crate::agent::controller::Controller;
 use crate::agent::explore::{greedy, sample, Exploration};
+use crate::agent::mlp::Mlp;
 use crate::agent::nnq::{NnQ, Transition};
 use crate::agent::planners::Command;
 use crate::agent::tabular::TabularQ;
@@ -128,6 +131,8 @@ pub struct SeedLog {
     pub heldout: Vec<EpisodeStats>,
     /// Seed 0's held-out episodes, step by step, for the first `HELDOUT_TRACED` layouts.
     pub heldout_traces: Vec<Trace>,
+    /// Seed 0's final policy over the arena (empty for the other seeds).
+    pub q_maps: Vec<QMap>,
 }
 
 impl SeedLog {
@@ -150,11 +155,13 @@ pub struct RunLog {
 pub const HELDOUT_TRACED: usize = 6;
 
 /// Which episodes are recorded step by step: every seed's evaluations before training and after
-/// the last epoch, and for seed 0 the first and last training episodes.
+/// the last epoch, and for seed 0 the first and last training episodes, unless those ran on
+/// generated layouts (the plots and the recording draw traces on the experiment's own layout).
 pub fn is_traced(plan: &Plan, seed: u32, kind: EpisodeKind, epoch: u32) -> bool {
+    let generated = plan.generalisation.as_ref().is_some_and(|g| !g.train.is_empty());
     match kind {
         EpisodeKind::Eval => epoch == 0 || epoch == plan.epochs,
-        EpisodeKind::Train => seed == 0 && (epoch == 1 || epoch == plan.epochs),
+        EpisodeKind::Train => !generated && seed == 0 && (epoch == 1 || epoch == plan.epochs),
     }
 }
 
@@ -198,6 +205,7 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
         traces: Vec::new(),
         heldout: Vec::new(),
         heldout_traces: Vec::new(),
+        q_maps: Vec::new(),
     };
     // Training on generated layouts: each episode draws one; evaluations go back to the
     // experiment's own layout.
@@ -243,16 +251,44 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     }
     // Generalisation: the final greedy policy on every held-out layout. Each layout's mover
     // phases come from its own stream, so every seed and condition meets the same episodes.
+    // A network without behaviours runs the untraced layouts in lockstep (one batched forward
+    // pass per step for all of them); traced layouts, and other learners, run one by one.
     if let Some(g) = &plan.generalisation {
-        for (k, (layout_seed, l)) in g.heldout.iter().enumerate() {
-            let mut trace = (index == 0 && k < HELDOUT_TRACED).then(Trace::default);
+        let traced = if index == 0 { HELDOUT_TRACED.min(g.heldout.len()) } else { 0 };
+        let lockstep = matches!((&agent, behaviours), (Learner::Nn(_), None));
+        let sequential = if lockstep { traced } else { g.heldout.len() };
+        for (k, (layout_seed, l)) in g.heldout[..sequential].iter().enumerate() {
+            let mut trace = (k < traced).then(Trace::default);
             let mode = Mode::Greedy { rng: &mut eval_behaviour_rng };
             let policy = Policy::Learner { agent: &mut agent, behaviours, mode };
             log.heldout.push(heldout_episode(&mut env, policy, *layout_seed, l, trace.as_mut()));
             log.heldout_traces.extend(trace);
         }
+        if let Learner::Nn(q) = &agent {
+            if lockstep {
+                let mut envs = heldout_envs(&env, &g.heldout[sequential..]);
+                log.heldout.extend(lockstep_greedy(&mut envs, &q.net));
+            }
+        }
+    }
+    if index == 0 {
+        let (phases, time) = qmap::frozen_moment(plan, &log);
+        log.q_maps = qmap::compute(plan, &mut agent, qmap::Frozen { phases: &phases, time });
     }
     (log, agent)
+}
+
+/// One environment per held-out layout, reset as `heldout_episode` resets it.
+pub fn heldout_envs(template: &Env, layouts: &[(u64, Layout)]) -> Vec<Env> {
+    layouts
+        .iter()
+        .map(|(seed, l)| {
+            let mut e = template.clone();
+            e.set_layout(&l.obstacles, l.start, l.target, &l.movers);
+            e.reset(&mut stream(*seed, 0, Purpose::Eval));
+            e
+        })
+        .collect()
 }
 
 /// One episode on held-out layout `layout` (seed `layout_seed`). Its mover phases come from the
@@ -392,17 +428,54 @@ pub fn episode(
             });
         }
         if let Some(outcome) = result.outcome {
-            return EpisodeStats {
-                steps: env.steps(),
-                ret,
-                outcome,
-                collided_with: result.collided_with,
-                path_length: env.path_length(),
-                min_clearance: env.min_clearance(),
-                min_moving_gap: env.min_moving_gap(),
-                closest_moving: env.closest_approach(),
-            };
+            return finished(env, ret, outcome, result.collided_with);
         }
         std::mem::swap(&mut s, &mut s_next);
     }
+}
+
+/// The statistics of an episode that has just ended.
+fn finished(env: &Env, ret: f64, outcome: Outcome, collided_with: Option<Body>) -> EpisodeStats {
+    EpisodeStats {
+        steps: env.steps(),
+        ret,
+        outcome,
+        collided_with,
+        path_length: env.path_length(),
+        min_clearance: env.min_clearance(),
+        min_moving_gap: env.min_moving_gap(),
+        closest_moving: env.closest_approach(),
+    }
+}
+
+/// Greedy evaluation of a network on many episodes in lockstep, as one vectorised environment:
+/// every step, the observations of all running episodes go through one batched forward pass
+/// (faer), then each episode takes its greedy action. `envs` must be reset already; the result is
+/// each episode's statistics, in order, the same as running `episode` in `Greedy` mode on each
+/// in turn (the batch forward agrees with the per-sample one to rounding; a test compares them).
+pub fn lockstep_greedy(envs: &mut [Env], net: &Mlp) -> Vec<EpisodeStats> {
+    let mut batch = BatchMlp::<f64>::from_mlp(net);
+    let dim = net.inputs;
+    let mut done: Vec<Option<EpisodeStats>> = vec![None; envs.len()];
+    let mut ret = vec![0.0; envs.len()];
+    let mut running: Vec<usize> = (0..envs.len()).collect();
+    let mut states = vec![0.0; envs.len() * dim];
+    let mut actions = vec![0usize; envs.len()];
+    let mut max_q = vec![0.0; envs.len()];
+    while !running.is_empty() {
+        let n = running.len();
+        for (k, &e) in running.iter().enumerate() {
+            envs[e].observe(&mut states[k * dim..(k + 1) * dim]);
+        }
+        batch.greedy_and_max(&states[..n * dim], n, &mut actions[..n], &mut max_q[..n]);
+        for (k, &e) in running.iter().enumerate() {
+            let result = envs[e].step(actions[k]);
+            ret[e] += result.reward;
+            if let Some(outcome) = result.outcome {
+                done[e] = Some(finished(&envs[e], ret[e], outcome, result.collided_with));
+            }
+        }
+        running.retain(|&e| done[e].is_none());
+    }
+    done.into_iter().map(|d| d.expect("every episode ends")).collect()
 }

@@ -878,13 +878,7 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     for (i, &h) in s.headings_deg.iter().enumerate() {
         headings.push(c.finite(&format!("sonar.headings_deg[{i}]"), h)?.to_radians());
     }
-    let sonar = Sonar {
-        headings,
-        half_width: (beam / 2.0).to_radians(),
-        min_range,
-        max_range,
-        mount_radius: robot.radius,
-    };
+    let sonar = Sonar::new(headings, (beam / 2.0).to_radians(), min_range, max_range, robot.radius);
 
     if spec.actions.turns_deg.len() < 2 {
         return Err(c.fail("actions.turns_deg", "needs at least two actions".into()));

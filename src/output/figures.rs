@@ -6,16 +6,17 @@ use std::path::Path;
 use anyhow::Result;
 
 use super::plot::{
-    self, Band, ClosestApproach, IntervalPlot, IntervalRow, LearningCurvePlot, MoverTrack, PathEnd, PathLine,
-    PathStyle, Snapshot, TrajectoryPlot,
+    self, Band, ClosestApproach, HeatPanel, HeatValues, IntervalPlot, IntervalRow, LearningCurvePlot,
+    MoverTrack, PathEnd, PathLine, PathStyle, Snapshot, TrajectoryPlot,
 };
 use crate::experiment::ablation::{AblationPlan, AblationSummary};
 use crate::experiment::baselines::{BaselinesPlan, BaselinesSummary, Outcomes};
+use crate::experiment::qmap::{frozen_moment, QMap};
 use crate::experiment::run::{EpisodeKind, RunLog, Trace, TracedEpisode};
 use crate::experiment::spec::{Plan, Snapshots};
 use crate::experiment::summary::{training_curve, CurvePoint, Summary, LATE_WINDOW, TRAIN_WINDOW};
 use crate::sim::env::{Body, EnvConfig, Outcome};
-use crate::sim::geometry::{Shape, V2};
+use crate::sim::geometry::{wrap_angle, Shape, V2};
 use crate::sim::layout::Layout;
 use crate::sim::robot::Pose;
 
@@ -174,6 +175,69 @@ fn episode_panel(
             .collect(),
         ..map(title, env, obstacles, start, target)
     }
+}
+
+/// `qmap.png` / `.svg`: seed 0's final network over the arena, at four headings (the start
+/// heading and quarter turns from it): the greedy choice (top row) and max_a Q (bottom row), with
+/// seed 0's final greedy path and, with movers, each mover frozen where it was when that path came
+/// closest to it.
+pub fn q_maps(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
+    let Some(seed0) = log.seeds.first() else { return Ok(()) };
+    if seed0.q_maps.is_empty() {
+        return Ok(());
+    }
+    let env = &plan.env;
+    let last = seed0.trace(EpisodeKind::Eval, plan.epochs);
+    let (phases, time) = frozen_moment(plan, seed0);
+    let frozen: Vec<(f64, f64)> = (0..env.movers.len())
+        .map(|i| {
+            let p = env.movers[i].state(&env.world.arena, time + phases[i]).pos;
+            (p.x, p.y)
+        })
+        .collect();
+    let overlay = |title: String| TrajectoryPlot {
+        paths: last.map(|t| line(t, None, PathStyle::Learned)).into_iter().collect(),
+        movers: env
+            .movers
+            .iter()
+            .enumerate()
+            .map(|(i, m)| MoverTrack {
+                label: Some(String::new()),
+                points: vec![frozen[i]],
+                radius: m.radius,
+            })
+            .collect(),
+        snapshots: if frozen.is_empty() {
+            Vec::new()
+        } else {
+            vec![Snapshot { time: f64::NAN, robot: (f64::NAN, f64::NAN), movers: frozen.clone() }]
+        },
+        ..map(title, env, &env.world.obstacles, env.start, env.target)
+    };
+    let deg = |h: f64| (h - env.start.heading).to_degrees().round();
+    let heading = |m: &QMap| format!("{:.0}°", wrap_angle(m.heading).to_degrees());
+    let mut panels: Vec<HeatPanel> = seed0
+        .q_maps
+        .iter()
+        .map(|m| HeatPanel {
+            title: format!("greedy choice, heading {} (start {:+.0}°)", heading(m), deg(m.heading)),
+            map: overlay(String::new()),
+            nx: m.nx,
+            ny: m.ny,
+            values: m.greedy.clone(),
+            kind: HeatValues::Categorical { labels: plan.choice_names() },
+        })
+        .collect();
+    panels.extend(seed0.q_maps.iter().map(|m| HeatPanel {
+        title: format!("max Q, heading {}", heading(m)),
+        map: overlay(String::new()),
+        nx: m.nx,
+        ny: m.ny,
+        values: m.max_q.clone(),
+        kind: HeatValues::Continuous { label: "max_a Q(s, a)".into() },
+    }));
+    let title = format!("{}: seed 0's network after {} epochs over the arena", plan.id, plan.epochs);
+    plot::draw_heat_grid(&title, &panels, seed0.q_maps.len(), png, svg)
 }
 
 /// `heldout.png` / `.svg`: seed 0's final greedy policy on the first held-out layouts.

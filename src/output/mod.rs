@@ -152,6 +152,10 @@ pub fn write_run(
     figures::learning_curve(plan, log, summary, &png, &svg)?;
     let (png, svg) = (out.path("trajectory.png"), out.path("trajectory.svg"));
     figures::trajectory(plan, log, &png, &svg)?;
+    if log.seeds.first().is_some_and(|s| !s.q_maps.is_empty()) {
+        let (png, svg) = (out.path("qmap.png"), out.path("qmap.svg"));
+        figures::q_maps(plan, log, &png, &svg)?;
+    }
     if plan.generalisation.is_some() {
         let (png, svg) = (out.path("heldout.png"), out.path("heldout.svg"));
         figures::heldout_paths(plan, log, &png, &svg)?;

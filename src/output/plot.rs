@@ -12,7 +12,9 @@
 //! map is exactly the static one.
 //!
 //! Several maps can share one figure as a grid of panels ([`draw_trajectory_grid`]) with one
-//! scale and one legend.
+//! scale and one legend; [`draw_heat_grid`] draws such a grid with a heatmap under each map
+//! (e.g. a Q-network's greedy action or max_a Q over the arena), with a category legend or
+//! viridis colour bars.
 
 use std::f64::consts::PI;
 use std::path::Path;
@@ -272,14 +274,26 @@ trait Figure {
 
 /// Renders `fig` to both files: a PNG via the bitmap backend and an SVG, each atomically.
 fn render_both(fig: &impl Figure, png: &Path, svg: &Path, size: (u32, u32)) -> Result<()> {
+    render_pair(fig, fig, png, svg, size)
+}
+
+/// Renders `png_fig` to a PNG and `svg_fig` to an SVG of the same size, each atomically; the two
+/// figures differ only where a vector file needs a lighter drawing (e.g. a coarser raster).
+fn render_pair(
+    png_fig: &impl Figure,
+    svg_fig: &impl Figure,
+    png: &Path,
+    svg: &Path,
+    size: (u32, u32),
+) -> Result<()> {
     ensure_font()?;
     atomic::write_with(png, |tmp| {
         let root = BitMapBackend::new(tmp, size).into_drawing_area();
-        fig.render(root).map_err(|e| anyhow!("drawing {}: {e}", png.display()))
+        png_fig.render(root).map_err(|e| anyhow!("drawing {}: {e}", png.display()))
     })?;
     atomic::write_with(svg, |tmp| {
         let root = SVGBackend::new(tmp, size).into_drawing_area();
-        fig.render(root).map_err(|e| anyhow!("drawing {}: {e}", svg.display()))
+        svg_fig.render(root).map_err(|e| anyhow!("drawing {}: {e}", svg.display()))
     })
 }
 
@@ -517,6 +531,8 @@ enum Glyph {
     Mover,
     Snapshot,
     Closest,
+    /// A filled colour square (a heatmap category).
+    Swatch(RGBColor),
 }
 
 struct LegendItem {
@@ -872,18 +888,20 @@ fn render_map<DB: DrawingBackend>(
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let rest = white_with_title(&root, &plot.title, layout.title_h)?;
     let (chart_area, legend_area) = rest.split_vertically(layout.chart.height());
-    draw_map_chart(&chart_area, plot, &layout.chart)?;
+    draw_map_chart(&chart_area, plot, &layout.chart, &[])?;
     layout.legend.draw(&legend_area, layout.chart.style.margin_left as i32)?;
     root.present().map_err(e)
 }
 
 /// Draws the map of `plot` (axes, grid, obstacles, walls, goal, start, paths, movers and the
 /// dynamic overlay) into `area`, which is `chart.width()` × `chart.height()` pixels; no title,
-/// legend or background fill.
+/// legend or background fill. `heat` (filled rectangles in arena coordinates) is drawn over the
+/// grid lines and under everything else (with a heat raster, learned paths get a white halo).
 fn draw_map_chart<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
     plot: &TrajectoryPlot,
     layout: &ChartLayout,
+    heat: &[HeatRect],
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
     let style = layout.style;
@@ -914,6 +932,9 @@ fn draw_map_chart<DB: DrawingBackend>(
         .axis_style(BLACK.stroke_width(1))
         .draw()
         .map_err(e)?;
+
+    // Heat raster, under the obstacles and paths.
+    chart.draw_series(heat.iter().map(|r| Rectangle::new([r.from, r.to], r.colour.filled()))).map_err(e)?;
 
     // Obstacles.
     for shape in &plot.obstacles {
@@ -1002,6 +1023,12 @@ fn draw_map_chart<DB: DrawingBackend>(
         for (variant, path, pts) in drawn_paths(plot, style) {
             let Some(&last) = pts.last() else { continue };
             let ss = path_shape_style(style, variant);
+            if style == PathStyle::Learned && !heat.is_empty() {
+                // A white halo keeps the learned path visible over any heat colour.
+                chart
+                    .draw_series(std::iter::once(PathElement::new(pts.clone(), WHITE.stroke_width(6))))
+                    .map_err(e)?;
+            }
             match style {
                 PathStyle::Early => chart.draw_series(DashedLineSeries::new(pts, 9, 5, ss)).map(|_| ()),
                 _ => chart.draw_series(std::iter::once(PathElement::new(pts, ss))).map(|_| ()),
@@ -1574,6 +1601,11 @@ fn draw_legend_glyph<DB: DrawingBackend>(
             area.draw(&Circle::new(a, 3, COLLISION_RED.filled()))?;
             area.draw(&Circle::new(b, 3, COLLISION_RED.filled()))
         }
+        Glyph::Swatch(colour) => {
+            let corners = [(mid - 9, y - 8), (mid + 9, y + 8)];
+            area.draw(&Rectangle::new(corners, colour.filled()))?;
+            area.draw(&Rectangle::new(corners, RGBColor(60, 60, 60)))
+        }
     }
 }
 
@@ -1640,14 +1672,15 @@ fn glyph_rank(glyph: Glyph) -> usize {
         Glyph::Closest => 8,
         Glyph::Collision => 9,
         Glyph::Timeout => 10,
+        Glyph::Swatch(_) => 11,
     }
 }
 
 /// The union of all panels' legend entries: each (glyph, text) pair once, in the order of a
 /// single map's legend (entries of the same kind in order of first appearance).
-fn grid_legend_entries(panels: &[TrajectoryPlot]) -> Vec<(Glyph, String)> {
+fn grid_legend_entries<'a>(panels: impl IntoIterator<Item = &'a TrajectoryPlot>) -> Vec<(Glyph, String)> {
     let mut entries: Vec<(Glyph, String)> = Vec::new();
-    for entry in panels.iter().flat_map(legend_entries) {
+    for entry in panels.into_iter().flat_map(legend_entries) {
         if !entries.contains(&entry) {
             entries.push(entry);
         }
@@ -1663,11 +1696,22 @@ fn grid_layout(panels: &[TrajectoryPlot], columns: usize) -> Result<GridLayout> 
     if columns == 0 {
         bail!("trajectory grid: columns must be at least 1");
     }
-    let columns = columns.min(panels.len());
+    let titled: Vec<(&str, &TrajectoryPlot)> = panels.iter().map(|p| (p.title.as_str(), p)).collect();
+    grid_layout_with(&titled, columns, grid_legend_entries(panels))
+}
+
+/// The layout of a grid of `(panel title, map)` panels with the legend `entries`; `panels` must
+/// not be empty and `columns` must be positive.
+fn grid_layout_with(
+    panels: &[(&str, &TrajectoryPlot)],
+    columns: usize,
+    entries: Vec<(Glyph, String)>,
+) -> Result<GridLayout> {
+    let columns = columns.max(1).min(panels.len().max(1));
     let rows = panels.len().div_ceil(columns);
     let mut longest = 0.0_f64;
-    for (i, p) in panels.iter().enumerate() {
-        let (w, h) = arena_size(p).map_err(|e| anyhow!("panel {i} ({:?}): {e}", p.title))?;
+    for (i, (title, p)) in panels.iter().enumerate() {
+        let (w, h) = arena_size(p).map_err(|e| anyhow!("panel {i} ({title:?}): {e}"))?;
         longest = longest.max(w).max(h);
     }
 
@@ -1677,22 +1721,22 @@ fn grid_layout(panels: &[TrajectoryPlot], columns: usize) -> Result<GridLayout> 
     let map_px = GRID_MAP_PX.min(f64::from(fit)).max(GRID_MIN_MAP_PX);
     let px_per_m = map_px / longest;
     let charts: Vec<ChartLayout> =
-        panels.iter().map(|p| ChartLayout::new(p, px_per_m, PANEL_MAP)).collect::<Result<_>>()?;
+        panels.iter().map(|(_, p)| ChartLayout::new(p, px_per_m, PANEL_MAP)).collect::<Result<_>>()?;
     let cell_w = charts.iter().map(ChartLayout::width).max().unwrap_or(0);
     let cell_h = PANEL_TITLE_H + charts.iter().map(ChartLayout::height).max().unwrap_or(0);
 
     let title_font = bold_font(PANEL_TITLE_FONT);
     let mut laid_out = Vec::with_capacity(panels.len());
-    for (plot, chart) in panels.iter().zip(charts) {
+    for ((title, _), chart) in panels.iter().zip(charts) {
         let chart_x = (cell_w - chart.width()) / 2;
         let centre = chart_x + chart.plot_centre_x();
         let room = 2 * centre.min(cell_w - centre);
-        let (title, _) = fit_label(&plot.title, &title_font, room.saturating_sub(8))?;
+        let (title, _) = fit_label(title, &title_font, room.saturating_sub(8))?;
         laid_out.push(GridPanel { chart, chart_x, title, title_x: centre as i32 });
     }
 
     let width = 2 * GRID_PAD + columns as u32 * cell_w;
-    let legend = LegendLayout::new(grid_legend_entries(panels), (width - 2 * GRID_PAD) as i32)?;
+    let legend = LegendLayout::new(entries, (width - 2 * GRID_PAD) as i32)?;
     let height = GRID_TITLE_H + rows as u32 * cell_h + legend.height();
     Ok(GridLayout { size: (width, height), columns, rows, cell: (cell_w, cell_h), panels: laid_out, legend })
 }
@@ -1718,22 +1762,37 @@ fn render_grid<DB: DrawingBackend>(
     layout: &GridLayout,
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
-    let rest = white_with_title(&root, title, GRID_TITLE_H)?;
+    draw_grid(&root, title, layout, |i, area, chart| draw_map_chart(area, &plots[i], chart, &[]))?;
+    root.present().map_err(e)
+}
+
+/// Fills the figure white and draws the title, one titled cell per panel (row-major; `chart`
+/// draws panel `i`'s chart into its area) and the shared legend; returns the area below the
+/// legend (empty unless the layout's figure is taller).
+fn draw_grid<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title: &str,
+    layout: &GridLayout,
+    mut chart: impl FnMut(usize, &DrawingArea<DB, Shift>, &ChartLayout) -> Result<(), String>,
+) -> Result<DrawingArea<DB, Shift>, String> {
+    let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let rest = white_with_title(root, title, GRID_TITLE_H)?;
     let (cell_w, cell_h) = layout.cell;
     let (grid_area, legend_area) = rest.split_vertically(layout.rows as u32 * cell_h);
     let title_style =
         bold_font(PANEL_TITLE_FONT).into_text_style(&grid_area).pos(Pos::new(HPos::Center, VPos::Center));
-    for (i, (plot, panel)) in plots.iter().zip(&layout.panels).enumerate() {
+    for (i, panel) in layout.panels.iter().enumerate() {
         let (row, col) = ((i / layout.columns) as u32, (i % layout.columns) as u32);
         let cell = grid_area.clone().shrink((GRID_PAD + col * cell_w, row * cell_h), layout.cell);
         cell.draw_text(&panel.title, &title_style, (panel.title_x, PANEL_TITLE_H as i32 / 2 + 3))
             .map_err(e)?;
         let chart_area =
             cell.shrink((panel.chart_x, PANEL_TITLE_H), (panel.chart.width(), panel.chart.height()));
-        draw_map_chart(&chart_area, plot, &panel.chart)?;
+        chart(i, &chart_area, &panel.chart)?;
     }
+    let (legend_area, below) = legend_area.split_vertically(layout.legend.height());
     layout.legend.draw(&legend_area, GRID_PAD as i32)?;
-    root.present().map_err(e)
+    Ok(below)
 }
 
 /// Several arena maps in a grid (row-major, `columns` per row) under one title, e.g. one policy on
@@ -1765,6 +1824,499 @@ pub fn draw_trajectory_grid(
     let layout = grid_layout(panels, columns).map_err(|e| anyhow!("drawing {}: {e}", png.display()))?;
     let size = layout.size;
     render_both(&GridFigure { title, plots: panels, layout }, png, svg, size)
+}
+
+// ---------------------------------------------------------------------------------------------
+// Heatmaps ("Q maps")
+// ---------------------------------------------------------------------------------------------
+
+/// What a heatmap's cells hold.
+#[derive(Debug, Clone, PartialEq)]
+pub enum HeatValues {
+    /// One category index per cell (e.g. the greedy action): `0..labels.len()` (a finite value
+    /// that is not one of these indices is an error), drawn in a fixed qualitative palette of
+    /// [`CATEGORY_COLOURS`]`.len()` colour-blind-friendly colours (more labels are an error),
+    /// explained by legend entries with these labels.
+    Categorical {
+        /// The name of each category, by index.
+        labels: Vec<String>,
+    },
+    /// A continuous value per cell (e.g. max_a Q), drawn on a perceptually uniform sequential
+    /// colormap (viridis) with a colour bar labelled `label`.
+    Continuous {
+        /// The colour bar's label; panels with the same label share one bar and one range.
+        label: String,
+    },
+}
+
+/// One heatmap panel over an arena.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HeatPanel {
+    /// Panel title (the map's own title is not used).
+    pub title: String,
+    /// The arena map drawn over the heatmap (axes, obstacles, walls, goal, start, paths, movers
+    /// and snapshots, exactly as in a [`draw_trajectory_grid`] panel).
+    pub map: TrajectoryPlot,
+    /// Number of cells along x.
+    pub nx: usize,
+    /// Number of cells along y.
+    pub ny: usize,
+    /// Cells row-major from the bottom left: value `j * nx + i` belongs to the cell covering
+    /// `x ∈ [i·w/nx, (i+1)·w/nx)`, `y ∈ [j·h/ny, (j+1)·h/ny)` of the `w × h` arena. A non-finite
+    /// value (NaN, e.g. inside an obstacle) means no value: nothing is drawn there.
+    pub values: Vec<f64>,
+    /// How the values are coloured.
+    pub kind: HeatValues,
+}
+
+/// Qualitative palette for heatmap categories: the Okabe–Ito colours without black (which the
+/// start marker, walls and text use), then Paul Tol's wine and olive.
+pub const CATEGORY_COLOURS: [RGBColor; 9] = [
+    RGBColor(230, 159, 0),   // orange
+    RGBColor(86, 180, 233),  // sky blue
+    RGBColor(0, 158, 115),   // bluish green
+    RGBColor(240, 228, 66),  // yellow
+    RGBColor(0, 114, 178),   // blue
+    RGBColor(213, 94, 0),    // vermillion
+    RGBColor(204, 121, 167), // reddish purple
+    RGBColor(136, 34, 85),   // wine
+    RGBColor(153, 153, 51),  // olive
+];
+
+/// Viridis, sampled at `t`; [`viridis`] interpolates linearly in between.
+const VIRIDIS: [(f64, RGBColor); 10] = [
+    (0.0, RGBColor(68, 1, 84)),
+    (0.125, RGBColor(72, 40, 120)),
+    (0.25, RGBColor(62, 73, 137)),
+    (0.375, RGBColor(49, 104, 142)),
+    (0.5, RGBColor(38, 130, 142)),
+    (0.625, RGBColor(31, 158, 137)),
+    (0.75, RGBColor(53, 183, 121)),
+    (0.875, RGBColor(110, 206, 88)),
+    (0.9375, RGBColor(184, 222, 41)),
+    (1.0, RGBColor(253, 231, 37)),
+];
+
+/// Colour levels of the continuous map: `t` is rounded to one of this many steps, so cells of
+/// nearly equal value get exactly equal colours (and merge into one rectangle).
+const HEAT_LEVELS: f64 = 256.0;
+
+/// In the SVG, each panel's raster is drawn with at most this many rectangles (see
+/// [`draw_heat_grid`]).
+const SVG_HEAT_MAX_RECTS: usize = 4096;
+
+/// Width of a colour bar's gradient, in pixels.
+const COLOUR_BAR_W: u32 = 320;
+/// Height of a colour bar's gradient, in pixels.
+const COLOUR_BAR_H: u32 = 14;
+/// Room left and right of a colour bar for its end tick labels.
+const COLOUR_BAR_SIDE: u32 = 30;
+/// Horizontal gap between colour bars in one row.
+const COLOUR_BAR_GAP: u32 = 40;
+/// Height of one colour bar block: label, gradient, ticks and tick labels.
+const COLOUR_BAR_BLOCK_H: u32 = 70;
+/// Font size of a colour bar's label.
+const COLOUR_BAR_LABEL_FONT: f64 = 15.0;
+/// Font size of a colour bar's tick labels.
+const COLOUR_BAR_TICK_FONT: f64 = 13.0;
+
+/// The viridis colour at `t ∈ [0, 1]` (clamped), rounded to one of [`HEAT_LEVELS`] levels.
+fn viridis(t: f64) -> RGBColor {
+    let t = if t.is_finite() { t.clamp(0.0, 1.0) } else { 0.0 };
+    let t = (t * (HEAT_LEVELS - 1.0)).round() / (HEAT_LEVELS - 1.0);
+    let k = VIRIDIS.iter().position(|&(at, _)| at >= t).unwrap_or(VIRIDIS.len() - 1).max(1);
+    let ((t0, c0), (t1, c1)) = (VIRIDIS[k - 1], VIRIDIS[k]);
+    let f = ((t - t0) / (t1 - t0)).clamp(0.0, 1.0);
+    let mix = |a: u8, b: u8| (f64::from(a) + f * (f64::from(b) - f64::from(a))).round() as u8;
+    RGBColor(mix(c0.0, c1.0), mix(c0.1, c1.1), mix(c0.2, c1.2))
+}
+
+/// One filled rectangle of a heat raster, in arena coordinates.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct HeatRect {
+    from: (f64, f64),
+    to: (f64, f64),
+    colour: RGBColor,
+}
+
+/// A rectangle of equal-colour blocks: block columns `i0..i1`, block rows `j0..j1`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BlockRect {
+    i0: usize,
+    i1: usize,
+    j0: usize,
+    j1: usize,
+    colour: RGBColor,
+}
+
+/// Merges a `bx × by` grid of block colours (row-major from the bottom; `None` = nothing drawn)
+/// into rectangles: each row into runs of equal colour, and each run into the rectangle of the
+/// row below that ends in the same run (same columns, same colour).
+fn merge_blocks(bx: usize, by: usize, colours: &[Option<RGBColor>]) -> Vec<BlockRect> {
+    let mut done: Vec<BlockRect> = Vec::new();
+    // Rectangles still growing upwards, keyed by their run; `open` is sorted by `i0`.
+    let mut open: Vec<BlockRect> = Vec::new();
+    for j in 0..by {
+        let row = &colours[j * bx..(j + 1) * bx];
+        let mut next: Vec<BlockRect> = Vec::new();
+        let mut i = 0;
+        let mut candidates = open.drain(..).peekable();
+        while i < bx {
+            let Some(colour) = row[i] else {
+                i += 1;
+                continue;
+            };
+            let start = i;
+            while i < bx && row[i] == Some(colour) {
+                i += 1;
+            }
+            // Close the open rectangles that end before this run starts.
+            while let Some(c) = candidates.next_if(|c| c.i0 < start) {
+                done.push(c);
+            }
+            match candidates.next_if(|c| c.i0 == start && c.i1 == i && c.colour == colour) {
+                Some(mut c) => {
+                    c.j1 = j + 1;
+                    next.push(c);
+                }
+                None => next.push(BlockRect { i0: start, i1: i, j0: j, j1: j + 1, colour }),
+            }
+        }
+        done.extend(candidates);
+        open = next;
+    }
+    done.extend(open);
+    done
+}
+
+/// The colour map of one panel: the category palette, or viridis over `range`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum HeatScale {
+    Categorical,
+    Continuous((f64, f64)),
+}
+
+/// The block colours of `panel` with `k × k` cells per block (blocks at the top and right edges
+/// may be smaller): categorical blocks take their most frequent category (ties: the lower
+/// index), continuous blocks the mean of their values; a block without values is `None`.
+fn block_colours(panel: &HeatPanel, scale: HeatScale, k: usize) -> (usize, usize, Vec<Option<RGBColor>>) {
+    let (nx, ny) = (panel.nx, panel.ny);
+    let (bx, by) = (nx.div_ceil(k), ny.div_ceil(k));
+    let mut out = Vec::with_capacity(bx * by);
+    let mut counts = [0usize; CATEGORY_COLOURS.len()];
+    for bj in 0..by {
+        for bi in 0..bx {
+            let cells = (bj * k..((bj + 1) * k).min(ny))
+                .flat_map(|j| (bi * k..((bi + 1) * k).min(nx)).map(move |i| j * nx + i))
+                .map(|idx| panel.values[idx])
+                .filter(|v| v.is_finite());
+            out.push(match scale {
+                HeatScale::Categorical => {
+                    counts.fill(0);
+                    for v in cells {
+                        counts[v as usize] += 1;
+                    }
+                    let (best, &n) =
+                        counts.iter().enumerate().rev().max_by_key(|(_, &n)| n).unwrap_or((0, &0));
+                    (n > 0).then_some(CATEGORY_COLOURS[best])
+                }
+                HeatScale::Continuous((lo, hi)) => {
+                    let (sum, n) = cells.fold((0.0, 0usize), |(s, n), v| (s + v, n + 1));
+                    (n > 0).then(|| viridis((sum / n as f64 - lo) / (hi - lo)))
+                }
+            });
+        }
+    }
+    (bx, by, out)
+}
+
+/// The raster of `panel` at `k × k` cells per block, as merged rectangles in arena coordinates.
+fn heat_rects(panel: &HeatPanel, scale: HeatScale, k: usize) -> Vec<HeatRect> {
+    let (bx, by, colours) = block_colours(panel, scale, k);
+    let (nx, ny) = (panel.nx, panel.ny);
+    let (cw, ch) = (panel.map.width / nx as f64, panel.map.height / ny as f64);
+    merge_blocks(bx, by, &colours)
+        .into_iter()
+        .map(|r| HeatRect {
+            from: ((r.i0 * k) as f64 * cw, (r.j0 * k) as f64 * ch),
+            to: ((r.i1 * k).min(nx) as f64 * cw, (r.j1 * k).min(ny) as f64 * ch),
+            colour: r.colour,
+        })
+        .collect()
+}
+
+/// The raster of `panel` for the SVG: full resolution if that merges into at most
+/// [`SVG_HEAT_MAX_RECTS`] rectangles, else the smallest block size that does; with the block size.
+fn svg_heat_rects(panel: &HeatPanel, scale: HeatScale) -> (Vec<HeatRect>, usize) {
+    let mut k = 1;
+    loop {
+        let rects = heat_rects(panel, scale, k);
+        if rects.len() <= SVG_HEAT_MAX_RECTS {
+            return (rects, k);
+        }
+        k += 1;
+    }
+}
+
+/// Checks one panel's cell grid and values.
+fn check_heat_panel(panel: &HeatPanel) -> Result<()> {
+    let (nx, ny) = (panel.nx, panel.ny);
+    if nx == 0 || ny == 0 {
+        bail!("empty cell grid {nx} x {ny}");
+    }
+    let cells = nx.checked_mul(ny).ok_or_else(|| anyhow!("cell grid {nx} x {ny} too large"))?;
+    if panel.values.len() != cells {
+        bail!("{} values for a {nx} x {ny} cell grid (expected {cells})", panel.values.len());
+    }
+    if let HeatValues::Categorical { labels } = &panel.kind {
+        if labels.len() > CATEGORY_COLOURS.len() {
+            bail!("{} categories but only {} category colours", labels.len(), CATEGORY_COLOURS.len());
+        }
+        let index = |v: f64| v.fract() == 0.0 && v >= 0.0 && v < labels.len() as f64;
+        if let Some(&v) = panel.values.iter().find(|&&v| v.is_finite() && !index(v)) {
+            bail!("value {v} is not a category index (0..{})", labels.len());
+        }
+    }
+    Ok(())
+}
+
+/// Nice tick values over `lo..=hi` (about three to six) and their spacing.
+fn nice_ticks(lo: f64, hi: f64) -> (Vec<f64>, f64) {
+    let raw = (hi - lo) / 5.0;
+    let mag = 10f64.powf(raw.log10().floor());
+    let step = [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|f| f * mag).find(|&s| s >= raw).unwrap_or(10.0 * mag);
+    let first = (lo / step).ceil();
+    let ticks = (0..)
+        .map(|n| (first + f64::from(n)) * step)
+        .take_while(|&v| v <= hi + 1e-9 * step)
+        .take(20)
+        .map(|v| if v.abs() < 1e-9 * step { 0.0 } else { v })
+        .collect();
+    (ticks, step)
+}
+
+/// Tick text with as many decimals as the spacing `step` needs.
+fn tick_text(v: f64, step: f64) -> String {
+    let decimals = (0..8).find(|&d| {
+        let scaled = step * 10f64.powi(d);
+        (scaled - scaled.round()).abs() < 1e-6 * scaled.max(1.0)
+    });
+    format!("{v:.*}", decimals.unwrap_or(8) as usize)
+}
+
+/// One colour bar: a label, a viridis gradient over `range` and its ticks.
+struct ColourBar {
+    /// The label, shortened with `…` to the block's width.
+    label: String,
+    range: (f64, f64),
+    /// Left edge of the bar's block inside the strip, and its row.
+    x: i32,
+    row: u32,
+}
+
+/// The colour bars under a heat grid, in centred rows.
+struct ColourBarStrip {
+    bars: Vec<ColourBar>,
+    rows: u32,
+}
+
+impl ColourBarStrip {
+    /// Lays out one bar per `(label, range)` in rows at most `avail` pixels wide.
+    fn new(groups: &[(String, (f64, f64))], avail: u32) -> Result<Self> {
+        let block_w = COLOUR_BAR_W + 2 * COLOUR_BAR_SIDE;
+        let per_row = (((avail + COLOUR_BAR_GAP) / (block_w + COLOUR_BAR_GAP)) as usize).max(1);
+        let f = font(COLOUR_BAR_LABEL_FONT);
+        let mut bars = Vec::with_capacity(groups.len());
+        for (row, chunk) in groups.chunks(per_row).enumerate() {
+            let used = chunk.len() as u32 * (block_w + COLOUR_BAR_GAP) - COLOUR_BAR_GAP;
+            let x0 = avail.saturating_sub(used) / 2;
+            for (n, (label, range)) in chunk.iter().enumerate() {
+                let (label, _) = fit_label(label, &f, block_w)?;
+                let x = (x0 + n as u32 * (block_w + COLOUR_BAR_GAP)) as i32;
+                bars.push(ColourBar { label, range: *range, x, row: row as u32 });
+            }
+        }
+        Ok(Self { rows: groups.len().div_ceil(per_row) as u32, bars })
+    }
+
+    /// Height of the strip (nothing without bars).
+    fn height(&self) -> u32 {
+        if self.rows == 0 {
+            0
+        } else {
+            self.rows * COLOUR_BAR_BLOCK_H + 8
+        }
+    }
+
+    /// Draws the bars into `area`, starting `x0` pixels from its left edge.
+    fn draw<DB: DrawingBackend>(&self, area: &DrawingArea<DB, Shift>, x0: i32) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let label_style =
+            font(COLOUR_BAR_LABEL_FONT).into_text_style(area).pos(Pos::new(HPos::Center, VPos::Center));
+        let tick_style =
+            font(COLOUR_BAR_TICK_FONT).into_text_style(area).pos(Pos::new(HPos::Center, VPos::Top));
+        let (bw, bh) = (COLOUR_BAR_W as i32, COLOUR_BAR_H as i32);
+        for bar in &self.bars {
+            let left = x0 + bar.x + COLOUR_BAR_SIDE as i32;
+            let top = (bar.row * COLOUR_BAR_BLOCK_H) as i32;
+            area.draw_text(&bar.label, &label_style, (left + bw / 2, top + 12)).map_err(e)?;
+            let y = top + 24;
+            for px in 0..bw {
+                let colour = viridis((f64::from(px) + 0.5) / f64::from(bw));
+                area.draw(&Rectangle::new([(left + px, y), (left + px + 1, y + bh)], colour.filled()))
+                    .map_err(e)?;
+            }
+            area.draw(&Rectangle::new([(left, y), (left + bw, y + bh)], BLACK.stroke_width(1))).map_err(e)?;
+            let (lo, hi) = bar.range;
+            let (ticks, step) = nice_ticks(lo, hi);
+            for v in ticks {
+                let tx = left + ((v - lo) / (hi - lo) * f64::from(bw)).round() as i32;
+                area.draw(&PathElement::new(vec![(tx, y + bh), (tx, y + bh + 5)], BLACK.stroke_width(1)))
+                    .map_err(e)?;
+                area.draw_text(&tick_text(v, step), &tick_style, (tx, y + bh + 7)).map_err(e)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// Pixel layout and colour scales of a heat grid, computed once and shared by both backends.
+struct HeatLayout {
+    size: (u32, u32),
+    grid: GridLayout,
+    bars: ColourBarStrip,
+    /// Each panel's colour scale.
+    scales: Vec<HeatScale>,
+}
+
+/// The colour range of continuous values: their finite extent (`0..1` without values; a single
+/// value `v` gets `v - 0.5..v + 0.5`).
+fn value_range<'a>(values: impl Iterator<Item = &'a f64>) -> (f64, f64) {
+    match finite_extent(values.copied()) {
+        None => (0.0, 1.0),
+        Some((lo, hi)) if hi - lo <= 1e-12 * lo.abs().max(hi.abs()).max(1e-300) => (lo - 0.5, hi + 0.5),
+        Some(r) => r,
+    }
+}
+
+fn heat_layout(panels: &[HeatPanel], columns: usize) -> Result<HeatLayout> {
+    if panels.is_empty() {
+        bail!("heat grid: no panels to draw");
+    }
+    if columns == 0 {
+        bail!("heat grid: columns must be at least 1");
+    }
+    let mut categories: Option<&[String]> = None;
+    for (i, p) in panels.iter().enumerate() {
+        check_heat_panel(p).map_err(|e| anyhow!("heat grid: panel {i} ({:?}): {e}", p.title))?;
+        if let HeatValues::Categorical { labels } = &p.kind {
+            match categories {
+                None => categories = Some(labels),
+                Some(first) if first != labels.as_slice() => bail!(
+                    "heat grid: panel {i} ({:?}): categories {labels:?} differ from {first:?} of an \
+                     earlier panel (one legend explains all categorical panels)",
+                    p.title
+                ),
+                Some(_) => {}
+            }
+        }
+    }
+
+    // One range per continuous label, over all panels with that label.
+    let mut groups: Vec<(String, (f64, f64))> = Vec::new();
+    for p in panels {
+        if let HeatValues::Continuous { label } = &p.kind {
+            if !groups.iter().any(|(l, _)| l == label) {
+                let values = panels
+                    .iter()
+                    .filter(|q| matches!(&q.kind, HeatValues::Continuous { label: l } if l == label))
+                    .flat_map(|q| &q.values);
+                groups.push((label.clone(), value_range(values)));
+            }
+        }
+    }
+    let scales = panels
+        .iter()
+        .map(|p| match &p.kind {
+            HeatValues::Categorical { .. } => HeatScale::Categorical,
+            HeatValues::Continuous { label } => HeatScale::Continuous(
+                groups.iter().find(|(l, _)| l == label).map(|(_, r)| *r).unwrap_or((0.0, 1.0)),
+            ),
+        })
+        .collect();
+
+    let mut entries: Vec<(Glyph, String)> = categories
+        .unwrap_or_default()
+        .iter()
+        .zip(CATEGORY_COLOURS)
+        .map(|(label, colour)| (Glyph::Swatch(colour), label.clone()))
+        .collect();
+    entries.extend(grid_legend_entries(panels.iter().map(|p| &p.map)));
+    let titled: Vec<(&str, &TrajectoryPlot)> = panels.iter().map(|p| (p.title.as_str(), &p.map)).collect();
+    let grid = grid_layout_with(&titled, columns, entries)?;
+    let bars = ColourBarStrip::new(&groups, grid.size.0 - 2 * GRID_PAD)?;
+    let size = (grid.size.0, grid.size.1 + bars.height());
+    Ok(HeatLayout { size, grid, bars, scales })
+}
+
+/// A heat grid with its layout and the rasters for one backend.
+struct HeatFigure<'a> {
+    title: &'a str,
+    panels: &'a [HeatPanel],
+    layout: &'a HeatLayout,
+    rasters: Vec<Vec<HeatRect>>,
+}
+
+impl Figure for HeatFigure<'_> {
+    fn render<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let below = draw_grid(&root, self.title, &self.layout.grid, |i, area, chart| {
+            draw_map_chart(area, &self.panels[i].map, chart, &self.rasters[i])
+        })?;
+        self.layout.bars.draw(&below, GRID_PAD as i32)?;
+        root.present().map_err(e)
+    }
+}
+
+/// Heatmap panels over arenas in a grid (row-major, `columns` per row) under one title, e.g. a
+/// Q-network's greedy action and max_a Q over the arena at a few headings.
+///
+/// The grid is laid out like [`draw_trajectory_grid`] (same cells, scale, panel titles and
+/// legend), with each panel's heat raster drawn over the grid lines and under the obstacles,
+/// goal, start, paths and movers of its [`HeatPanel::map`]. Cells without a value are left
+/// white. Categorical panels use [`CATEGORY_COLOURS`] by index; all categorical panels must have
+/// the same labels, listed (all of them, in index order) first in the one legend under the grid,
+/// followed by the map entries. Continuous panels use viridis; panels sharing a label share one
+/// value range (the finite extent of all their values) and one colour bar, drawn in a strip under
+/// the legend (one bar per distinct label, in order of first appearance).
+///
+/// The PNG draws every cell (runs of equal colour merged into rectangles, which changes no
+/// pixel). The SVG keeps its size bounded: each panel's raster, after merging equal-colour runs
+/// in a row and stacking equal runs of consecutive rows, is drawn with at most 4096 rectangles.
+/// A raster that needs more is drawn at the smallest coarser resolution that fits, averaging
+/// `k × k` cell blocks (continuous: mean of the values; categorical: most frequent category).
+/// In practice categorical maps with large uniform regions stay at full resolution and
+/// continuous maps over 64 cells a side are drawn at about 64 × 64 blocks, so an SVG costs at
+/// most about 0.4 MB per panel.
+///
+/// Errors (writing no file) if `panels` is empty, `columns` is 0, a panel has `nx` or `ny` 0 or
+/// `values.len() != nx * ny`, more than [`CATEGORY_COLOURS`]`.len()` categories, a finite value
+/// that is not a category index, categories that differ from another panel's, or an invalid
+/// arena size.
+pub fn draw_heat_grid(
+    title: &str,
+    panels: &[HeatPanel],
+    columns: usize,
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
+    ensure_font()?;
+    let layout = heat_layout(panels, columns).map_err(|e| anyhow!("drawing {}: {e}", png.display()))?;
+    let png_rasters = panels.iter().zip(&layout.scales).map(|(p, &s)| heat_rects(p, s, 1)).collect();
+    let svg_rasters = panels.iter().zip(&layout.scales).map(|(p, &s)| svg_heat_rects(p, s).0).collect();
+    let png_fig = HeatFigure { title, panels, layout: &layout, rasters: png_rasters };
+    let svg_fig = HeatFigure { title, panels, layout: &layout, rasters: svg_rasters };
+    render_pair(&png_fig, &svg_fig, png, svg, layout.size)
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -2469,6 +3021,272 @@ mod tests {
         assert!(err.to_string().contains("bad.png") && err.to_string().contains("panel 1"), "{err}");
         assert!(!png.exists() && !svg.exists(), "no file written");
         assert!(!atomic::tmp_path(&png).exists() && !atomic::tmp_path(&svg).exists());
+        cleanup(&dir);
+    }
+
+    /// A heat panel over an 8 × 8 m `grid_panel` map: `f(x, y)` at each cell centre, NaN inside
+    /// the central obstacle (radius 0.8 m around (4, 4)).
+    fn heat_panel(title: &str, n: usize, kind: HeatValues, f: impl Fn(f64, f64) -> f64) -> HeatPanel {
+        let map = grid_panel("", 8.0, 8.0, PathEnd::Goal);
+        let c = 8.0 / n as f64;
+        let values = (0..n * n)
+            .map(|idx| {
+                let (x, y) = (((idx % n) as f64 + 0.5) * c, ((idx / n) as f64 + 0.5) * c);
+                if (x - 4.0).hypot(y - 4.0) < 0.8 {
+                    f64::NAN
+                } else {
+                    f(x, y)
+                }
+            })
+            .collect();
+        HeatPanel { title: title.to_string(), map, nx: n, ny: n, values, kind }
+    }
+
+    fn actions() -> Vec<String> {
+        ["turn left", "straight on", "turn right"].iter().map(|s| s.to_string()).collect()
+    }
+
+    /// Greedy-action-like categories: left of the diagonal 0, right of it 2, near it 1.
+    fn sectors(x: f64, y: f64) -> f64 {
+        let d = y - x;
+        if d > 1.0 {
+            0.0
+        } else if d < -1.0 {
+            2.0
+        } else {
+            1.0
+        }
+    }
+
+    #[test]
+    fn draws_heat_grid() {
+        let dir = scratch_dir("heat");
+        let (png, svg) = (dir.join("heat.png"), dir.join("heat.svg"));
+        let title = "Q maps: seed 0 after 300 epochs";
+        let cat = || HeatValues::Categorical { labels: actions() };
+        let q = || HeatValues::Continuous { label: "max_a Q(s, a)".to_string() };
+        let panels = vec![
+            heat_panel("greedy, heading 0°", 16, cat(), sectors),
+            heat_panel("greedy, heading 90°", 16, cat(), |x, y| sectors(y, x)),
+            heat_panel("max Q, heading 0°", 16, q(), |x, y| -(x - 7.0).hypot(y - 7.0)),
+            heat_panel("max Q, heading 90°", 16, q(), |x, y| 2.0 - 0.5 * (x - 7.0).hypot(y - 7.0)),
+        ];
+        assert!(panels.iter().all(|p| p.values.iter().filter(|v| v.is_nan()).count() >= 4), "a few NaNs");
+        draw_heat_grid(title, &panels, 2, &png, &svg).expect("draw heat grid");
+        check_outputs(&png, &svg, title);
+
+        // The trajectory grid's cells (two 8 m columns at 380 px), one legend row (three
+        // categories, then the map entries) and one colour bar block for the shared label.
+        let chart_w = PANEL_MAP.margin_left + PANEL_MAP.y_label_area + 380 + PANEL_MAP.margin_right;
+        let chart_h = PANEL_MAP.margin_top + 380 + PANEL_MAP.x_label_area;
+        let legend_h = 26 + 14;
+        let bars_h = COLOUR_BAR_BLOCK_H + 8;
+        let expected =
+            (2 * GRID_PAD + 2 * chart_w, GRID_TITLE_H + 2 * (PANEL_TITLE_H + chart_h) + legend_h + bars_h);
+        assert_eq!(expected, (928, 1078));
+        assert_eq!(png_size(&png), expected);
+
+        let svg_text = fs::read_to_string(&svg).expect("read svg");
+        for p in &panels {
+            assert!(svg_text.contains(p.title.as_str()), "SVG contains panel title {:?}", p.title);
+        }
+        for text in
+            actions().iter().map(String::as_str).chain(["learned (greedy)", "start", "goal", "obstacle"])
+        {
+            let element = format!("\n{text}\n"); // SVG text elements hold their text on a line of its own
+            assert_eq!(svg_text.matches(&element).count(), 1, "SVG legend contains {text:?} once");
+        }
+        assert_eq!(svg_text.matches("max_a Q(s, a)").count(), 1, "panels sharing a label share one bar");
+        // The category colours are used, white is never painted for NaN cells.
+        for colour in &CATEGORY_COLOURS[..3] {
+            let hex = format!("#{:02X}{:02X}{:02X}", colour.0, colour.1, colour.2);
+            assert!(svg_text.contains(&hex), "SVG uses category colour {hex}");
+        }
+
+        // Panels sharing a label share one range covering both; another label gets its own bar.
+        let layout = heat_layout(&panels, 2).expect("layout");
+        let (HeatScale::Continuous(a), HeatScale::Continuous(b)) = (layout.scales[2], layout.scales[3])
+        else {
+            panic!("continuous scales expected");
+        };
+        assert_eq!(a, b);
+        let all = finite_extent(panels[2].values.iter().chain(&panels[3].values).copied()).expect("values");
+        assert_eq!(a, all);
+        assert_eq!(layout.scales[0], HeatScale::Categorical);
+        let mut own = panels.clone();
+        own[3].kind = HeatValues::Continuous { label: "V(s) [other net]".to_string() };
+        let layout = heat_layout(&own, 2).expect("layout");
+        assert_ne!(layout.scales[2], layout.scales[3]);
+        assert_eq!(layout.bars.bars.len(), 2);
+        let (own_png, own_svg) = (dir.join("own.png"), dir.join("own.svg"));
+        draw_heat_grid("own bars", &own, 2, &own_png, &own_svg).expect("draw heat grid with two bars");
+        let own_text = fs::read_to_string(&own_svg).expect("read svg");
+        assert!(own_text.contains("max_a Q(s, a)") && own_text.contains("V(s) [other net]"));
+        // Two bars fit side by side: same figure size.
+        assert_eq!(png_size(&own_png), expected);
+        cleanup(&dir);
+    }
+
+    #[test]
+    fn heat_grid_rejects_bad_input() {
+        let dir = scratch_dir("heat-bad");
+        let (png, svg) = (dir.join("bad.png"), dir.join("bad.svg"));
+        let good = heat_panel("ok", 4, HeatValues::Categorical { labels: actions() }, sectors);
+        let fails = |panels: &[HeatPanel], columns: usize, what: &str| {
+            let err = draw_heat_grid("bad", panels, columns, &png, &svg).expect_err(what);
+            let msg = format!("{err:#}");
+            assert!(msg.contains("bad.png"), "{what}: {msg}");
+            assert!(!png.exists() && !svg.exists(), "{what}: no file written");
+            assert!(!atomic::tmp_path(&png).exists() && !atomic::tmp_path(&svg).exists());
+            msg
+        };
+        assert!(fails(&[], 2, "no panels").contains("no panels"));
+        assert!(fails(std::slice::from_ref(&good), 0, "zero columns").contains("columns"));
+        let short = HeatPanel { values: vec![0.0; 15], ..good.clone() };
+        assert!(fails(&[good.clone(), short], 2, "short values").contains("panel 1"));
+        assert!(fails(&[HeatPanel { nx: 0, values: vec![], ..good.clone() }], 1, "nx 0").contains("0 x 4"));
+        assert!(fails(&[HeatPanel { ny: 0, values: vec![], ..good.clone() }], 1, "ny 0").contains("4 x 0"));
+        let many = HeatValues::Categorical { labels: (0..10).map(|i| format!("a{i}")).collect() };
+        assert!(fails(&[HeatPanel { kind: many, ..good.clone() }], 1, "10 categories").contains("categories"));
+        let mut outside = good.clone();
+        outside.values[0] = 3.0;
+        assert!(fails(&[outside], 1, "index 3 of 3").contains("category index"));
+        let mut fraction = good.clone();
+        fraction.values[5] = 0.5;
+        assert!(fails(&[fraction], 1, "index 0.5").contains("category index"));
+        let other =
+            HeatPanel { kind: HeatValues::Categorical { labels: vec!["a".into(); 3] }, ..good.clone() };
+        assert!(fails(&[good.clone(), other], 2, "different labels").contains("differ"));
+        let bad_arena = HeatPanel { map: TrajectoryPlot { width: 0.0, ..good.map.clone() }, ..good.clone() };
+        assert!(fails(&[bad_arena], 1, "bad arena").contains("arena size"));
+        cleanup(&dir);
+    }
+
+    /// Every cell is covered by exactly one merged rectangle, of that cell's colour.
+    fn assert_covers(bx: usize, by: usize, colours: &[Option<RGBColor>], rects: &[BlockRect]) {
+        let mut seen = vec![None; bx * by];
+        for r in rects {
+            for j in r.j0..r.j1 {
+                for i in r.i0..r.i1 {
+                    assert!(seen[j * bx + i].is_none(), "cell ({i}, {j}) covered twice");
+                    seen[j * bx + i] = Some(r.colour);
+                }
+            }
+        }
+        assert_eq!(seen, colours);
+    }
+
+    #[test]
+    fn merges_equal_colour_cells() {
+        let (a, b) = (Some(CATEGORY_COLOURS[0]), Some(CATEGORY_COLOURS[1]));
+        // Rows from the bottom: a a b | a a b | b _ b | a a a
+        let colours = vec![a, a, b, a, a, b, b, None, b, a, a, a];
+        let rects = merge_blocks(3, 4, &colours);
+        assert_covers(3, 4, &colours, &rects);
+        assert_eq!(rects.len(), 4, "{rects:?}");
+        assert!(rects.contains(&BlockRect { i0: 0, i1: 2, j0: 0, j1: 2, colour: CATEGORY_COLOURS[0] }));
+        assert!(rects.contains(&BlockRect { i0: 2, i1: 3, j0: 0, j1: 3, colour: CATEGORY_COLOURS[1] }));
+        // Pseudo-random colours and holes.
+        let mut state = 12345u64;
+        let noisy: Vec<Option<RGBColor>> = (0..37 * 23)
+            .map(|_| {
+                state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+                let k = (state >> 60) as usize % 4;
+                (k < 3).then(|| CATEGORY_COLOURS[k])
+            })
+            .collect();
+        assert_covers(37, 23, &noisy, &merge_blocks(37, 23, &noisy));
+        // Coarser blocks: majority category, mean value.
+        let p = heat_panel("p", 4, HeatValues::Categorical { labels: actions() }, |x, _| {
+            if x < 6.0 {
+                0.0
+            } else {
+                2.0
+            }
+        });
+        let (bx, by, c) = block_colours(&p, HeatScale::Categorical, 3);
+        assert_eq!((bx, by), (2, 2));
+        assert_eq!(c, vec![a, Some(CATEGORY_COLOURS[2]), a, Some(CATEGORY_COLOURS[2])]);
+        let rects = heat_rects(&p, HeatScale::Categorical, 3);
+        assert_eq!(rects.len(), 2);
+        assert!(rects.iter().all(|r| r.to.0 <= 8.0 && r.to.1 == 8.0 && r.from.1 == 0.0));
+    }
+
+    #[test]
+    fn colour_scales_and_ticks() {
+        assert_eq!(viridis(0.0), RGBColor(68, 1, 84));
+        assert_eq!(viridis(0.5), RGBColor(38, 130, 142));
+        assert_eq!(viridis(1.0), RGBColor(253, 231, 37));
+        assert_eq!(viridis(2.0), viridis(1.0));
+        assert_eq!(viridis(f64::NAN), viridis(0.0));
+        // Lightness rises monotonically (a sequential map).
+        let luma = |c: RGBColor| 0.2126 * f64::from(c.0) + 0.7152 * f64::from(c.1) + 0.0722 * f64::from(c.2);
+        let l: Vec<f64> = (0..=64).map(|i| luma(viridis(f64::from(i) / 64.0))).collect();
+        assert!(l.windows(2).all(|w| w[1] > w[0]), "{l:?}");
+        let (ticks, step) = nice_ticks(0.0, 1.0);
+        assert_eq!((ticks.len(), step), (6, 0.2));
+        assert!(ticks.iter().enumerate().all(|(i, &t)| (t - 0.2 * i as f64).abs() < 1e-12), "{ticks:?}");
+        assert_eq!(
+            ticks.iter().map(|&t| tick_text(t, step)).collect::<Vec<_>>(),
+            ["0.0", "0.2", "0.4", "0.6", "0.8", "1.0"]
+        );
+        assert_eq!(nice_ticks(0.0, 1.2), (vec![0.0, 0.25, 0.5, 0.75, 1.0], 0.25));
+        let (ticks, step) = nice_ticks(-13.7, 2.1);
+        assert_eq!((ticks, step), (vec![-10.0, -5.0, 0.0], 5.0));
+        assert_eq!(tick_text(0.25, 0.25), "0.25");
+        assert_eq!(tick_text(-10.0, 5.0), "-10");
+        assert_eq!(tick_text(0.003, 0.001), "0.003");
+        assert_eq!(value_range([f64::NAN].iter()), (0.0, 1.0));
+        assert_eq!(value_range([3.0, 3.0].iter()), (2.5, 3.5));
+        assert_eq!(value_range([f64::INFINITY, -1.0, 2.0].iter()), (-1.0, 2.0));
+    }
+
+    #[test]
+    fn heat_svg_stays_small() {
+        let dir = scratch_dir("heat-size");
+        // One 256 × 256 categorical panel with large uniform regions: full resolution, small.
+        let cat = heat_panel("sectors", 256, HeatValues::Categorical { labels: actions() }, sectors);
+        let (rects, k) = svg_heat_rects(&cat, HeatScale::Categorical);
+        assert_eq!(k, 1, "uniform regions merge at full resolution ({} rectangles)", rects.len());
+        let (png, svg) = (dir.join("one.png"), dir.join("one.svg"));
+        draw_heat_grid("one panel", std::slice::from_ref(&cat), 1, &png, &svg).expect("draw one panel");
+        let size = fs::metadata(&svg).expect("svg").len();
+        assert!(size < 1_000_000, "one categorical 256 x 256 SVG is {size} bytes");
+
+        // Worst case: four noisy 256 × 256 panels (no two neighbours alike) stay under 3 MB.
+        let mut state = 99u64;
+        let mut noise = move || {
+            state = state.wrapping_mul(6364136223846793005).wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let noisy: Vec<f64> = (0..256 * 256).map(|_| noise()).collect();
+        let mut panels = Vec::new();
+        for (i, label) in ["a", "b"].iter().enumerate() {
+            let mut p = heat_panel(
+                &format!("noisy actions {i}"),
+                256,
+                HeatValues::Categorical { labels: actions() },
+                sectors,
+            );
+            p.values = noisy.iter().map(|v| (v * 3.0).floor()).collect();
+            panels.push(p);
+            let mut q = heat_panel(
+                &format!("noisy Q {i}"),
+                256,
+                HeatValues::Continuous { label: label.to_string() },
+                |_, _| 0.0,
+            );
+            q.values = noisy.iter().rev().map(|v| 10.0 * v - 5.0).collect();
+            panels.push(q);
+        }
+        let (png4, svg4) = (dir.join("four.png"), dir.join("four.svg"));
+        draw_heat_grid("four noisy panels", &panels, 2, &png4, &svg4).expect("draw four panels");
+        let size = fs::metadata(&svg4).expect("svg").len();
+        assert!(size < 3_000_000, "four noisy 256 x 256 panels: SVG is {size} bytes");
+        // A smooth continuous field is drawn coarser in the SVG but never in the PNG.
+        let smooth = heat_panel("smooth", 256, HeatValues::Continuous { label: "q".into() }, |x, y| x * y);
+        let (rects, k) = svg_heat_rects(&smooth, HeatScale::Continuous((0.0, 64.0)));
+        assert!(k > 1 && rects.len() <= SVG_HEAT_MAX_RECTS, "k = {k}, {} rectangles", rects.len());
         cleanup(&dir);
     }
 

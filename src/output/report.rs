@@ -99,7 +99,7 @@ pub fn report(s: &Summary, command: &str) -> String {
     });
     format!(
         "# {title}\n\nProduced by `{command}`.\n\n## Claims\n\n{table}\n{heldout}## Plots\n\n\
-         ![learning curve](learning_curve.png)\n\n![trajectory](trajectory.png)\n\n\
+         ![learning curve](learning_curve.png)\n\n![trajectory](trajectory.png)\n\n![Q maps](qmap.png)\n\n\
          Every value the paper does not state is listed, with the reason for its choice, in the \
          assumptions ledger of REPRODUCTION.md; the resolved values are in `config.toml`.\n",
         title = s.title,

@@ -6,7 +6,7 @@ use rand::Rng;
 
 use super::geometry::{wrap_angle, Shape, V2};
 use super::mover::{relative_heading, Mover, MoverState};
-use super::robot::{integrate, wheel_speeds, Pose};
+use super::robot::{wheel_speeds, ArcStep, Pose};
 use super::sonar::Sonar;
 use super::world::World;
 
@@ -323,6 +323,15 @@ impl Env {
         self.restart();
     }
 
+    /// Puts the robot at `pose` at simulated time `time` (the movers where they are then, with
+    /// this episode's phases) and reads the sonar: for querying a policy over the arena (Q maps),
+    /// not for running an episode (call `reset` before stepping again).
+    pub fn place(&mut self, pose: Pose, time: f64) {
+        self.pose = pose;
+        self.time = time;
+        self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
+    }
+
     /// Starts a new episode with the given mover phases (s), one per mover.
     pub fn reset_with_phases(&mut self, phases: &[f64]) {
         self.phases.copy_from_slice(phases);
@@ -548,8 +557,11 @@ impl Env {
 
         let mut collided_with = None;
         let mut reached = false;
+        let arc = ArcStep::new(vl, vr, robot.wheel_base, h);
+        let mut facing = V2::from_angle(self.pose.heading);
         for _ in 0..robot.substeps {
-            let next = integrate(self.pose, vl, vr, robot.wheel_base, h);
+            let (next, next_facing) = arc.advance(self.pose, facing);
+            facing = next_facing;
             self.path_length += (next.pos - self.pose.pos).norm();
             self.pose = next;
             self.time += h;
@@ -631,13 +643,13 @@ mod tests {
             target,
             goal_radius: 0.3,
             robot: RobotConfig { radius: 0.15, wheel_base: 0.2, speed: 0.3, control_step: 0.5, substeps: 5 },
-            sonar: Sonar {
-                headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
-                half_width: 15f64.to_radians(),
-                min_range: 0.1,
-                max_range: 5.0,
-                mount_radius: 0.15,
-            },
+            sonar: Sonar::new(
+                [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
+                15f64.to_radians(),
+                0.1,
+                5.0,
+                0.15,
+            ),
             reward: reward(),
             actions: [0.0f64, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
             max_steps,

@@ -25,8 +25,10 @@ impl V2 {
     pub fn cross(self, o: V2) -> f64 {
         self.x * o.y - self.y * o.x
     }
+    /// Euclidean length. `sqrt(x² + y²)` rather than `hypot`: glibc's `hypot` guards against
+    /// overflow at ten times the cost, and arena coordinates are far from overflowing.
     pub fn norm(self) -> f64 {
-        self.x.hypot(self.y)
+        (self.x * self.x + self.y * self.y).sqrt()
     }
     pub fn norm2(self) -> f64 {
         self.dot(self)
@@ -120,21 +122,30 @@ impl Shape {
         }
     }
 
-    /// Nearest distance from `apex` to any point of the shape inside the cone of half-angle
-    /// `half` (< π/2) around the unit direction `axis`. Closed form: the shape and the cone are
-    /// convex, so the minimiser is the shape's closest point when that lies in the cone, and
-    /// otherwise lies on one of the cone's two edge rays.
-    pub fn cone(&self, apex: V2, axis: V2, half: f64) -> Option<f64> {
-        let q = self.closest_point(apex);
-        let v = q - apex;
+    /// Nearest distance from the cone's apex to any point of the shape inside the cone. Closed
+    /// form: the shape and the cone are convex, so the minimiser is the shape's closest point when
+    /// that lies in the cone, and otherwise lies on one of the cone's two edge rays.
+    pub fn cone(&self, c: &Cone) -> Option<f64> {
+        self.cone_below(c, f64::INFINITY)
+    }
+
+    /// [`Shape::cone`] when it is below `bound`, `None` otherwise. Cheap when the shape is
+    /// farther than `bound`: the distance to the shape's closest point is a lower bound of the
+    /// cone query, so the edge rays are skipped.
+    pub fn cone_below(&self, c: &Cone, bound: f64) -> Option<f64> {
+        let q = self.closest_point(c.apex);
+        let v = q - c.apex;
         let d = v.norm();
+        if d >= bound {
+            return None;
+        }
         if d == 0.0 {
             return Some(0.0);
         }
-        if v.dot(axis) >= d * half.cos() {
+        if v.dot(c.axis) >= d * c.cos_half {
             return Some(d);
         }
-        edge_rays(apex, axis, half, |o, dir| self.ray(o, dir))
+        c.edge_rays(|o, dir| self.ray(o, dir)).filter(|&x| x < bound)
     }
 
     /// Distance between the shape and the segment `a`–`b`; 0 when they touch.
@@ -159,15 +170,44 @@ impl Shape {
     }
 }
 
-/// Minimum of `cast` over the two edge rays of a cone.
-fn edge_rays(apex: V2, axis: V2, half: f64, cast: impl Fn(V2, V2) -> Option<f64>) -> Option<f64> {
-    let a = axis.angle();
-    let l = cast(apex, V2::from_angle(a + half));
-    let r = cast(apex, V2::from_angle(a - half));
-    match (l, r) {
-        (Some(x), Some(y)) => Some(x.min(y)),
-        (x, None) => x,
-        (None, y) => y,
+/// A cone of half-angle `half` (< π/2) around the unit direction `axis` from `apex`, with its
+/// edge directions precomputed: a sonar beam. Building one costs one sine and cosine; a query
+/// against it none.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Cone {
+    pub apex: V2,
+    pub axis: V2,
+    pub cos_half: f64,
+    /// The unit directions of the left (axis rotated by +half) and right edge rays.
+    pub left: V2,
+    pub right: V2,
+}
+
+impl Cone {
+    pub fn new(apex: V2, axis: V2, half: f64) -> Self {
+        let (sin, cos) = half.sin_cos();
+        Cone::with_trig(apex, axis, cos, sin)
+    }
+
+    /// With the half-angle's cosine and sine already known.
+    pub fn with_trig(apex: V2, axis: V2, cos_half: f64, sin_half: f64) -> Self {
+        let (c, s) = (cos_half, sin_half);
+        Cone {
+            apex,
+            axis,
+            cos_half,
+            left: V2::new(axis.x * c - axis.y * s, axis.x * s + axis.y * c),
+            right: V2::new(axis.x * c + axis.y * s, -axis.x * s + axis.y * c),
+        }
+    }
+
+    /// Minimum of `cast` over the two edge rays.
+    fn edge_rays(&self, cast: impl Fn(V2, V2) -> Option<f64>) -> Option<f64> {
+        match (cast(self.apex, self.left), cast(self.apex, self.right)) {
+            (Some(x), Some(y)) => Some(x.min(y)),
+            (x, None) => x,
+            (None, y) => y,
+        }
     }
 }
 
@@ -257,7 +297,8 @@ impl Arena {
     /// Nearest wall point inside a cone from an interior apex. Each wall is the half-plane
     /// beyond one side (convex), so per wall the perpendicular foot is the answer when it lies in
     /// the cone, and otherwise an edge ray gives it.
-    pub fn cone(&self, apex: V2, axis: V2, half: f64) -> Option<f64> {
+    pub fn cone(&self, c: &Cone) -> Option<f64> {
+        let apex = c.apex;
         if self.clearance(apex) == 0.0 {
             return Some(0.0);
         }
@@ -267,13 +308,12 @@ impl Arena {
             (V2::new(0.0, 1.0), self.height - apex.y),
             (V2::new(0.0, -1.0), apex.y),
         ];
-        let cos_half = half.cos();
         let mut best: Option<f64> = None;
         for (normal, dist) in walls {
-            let hit = if axis.dot(normal) >= cos_half {
+            let hit = if c.axis.dot(normal) >= c.cos_half {
                 Some(dist)
             } else {
-                edge_rays(apex, axis, half, |_, dir| {
+                c.edge_rays(|_, dir| {
                     let along = dir.dot(normal);
                     (along > 0.0).then(|| dist / along)
                 })
@@ -344,7 +384,7 @@ mod tests {
     fn cone_circle_centre_inside_cone() {
         // Circle r = 1 at (4, 0), cone along +x of half-angle 15°: the nearest point (3, 0).
         let c = Shape::Circle { center: V2::new(4.0, 0.0), radius: 1.0 };
-        close(c.cone(V2::new(0.0, 0.0), V2::new(1.0, 0.0), 15f64.to_radians()).unwrap(), 3.0);
+        close(c.cone(&Cone::new(V2::new(0.0, 0.0), V2::new(1.0, 0.0), 15f64.to_radians())).unwrap(), 3.0);
     }
 
     #[test]
@@ -358,11 +398,11 @@ mod tests {
         // Hand check of that edge hit: |m|² − r² = 18, b = −(4 cos15° + 1.5 sin15°) = −4.25193,
         // t = −b − sqrt(b² − 18) = 4.25193 − sqrt(0.07891) = 3.97102.
         assert!((expected - 3.97102).abs() < 1e-4, "{expected}");
-        close(c.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), expected);
+        close(c.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)).unwrap(), expected);
         assert_eq!(c.ray(V2::default(), V2::new(1.0, 0.0)), None);
         // Outside the cone entirely: miss.
         let far = Shape::Circle { center: V2::new(0.0, 4.0), radius: 0.5 };
-        assert_eq!(far.cone(V2::default(), V2::new(1.0, 0.0), half), None);
+        assert_eq!(far.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)), None);
     }
 
     #[test]
@@ -370,15 +410,15 @@ mod tests {
         let half = 15f64.to_radians();
         // Face straight ahead: box x in [2, 3], y in [-1, 1]; nearest point (2, 0).
         let face = Shape::Rect { min: V2::new(2.0, -1.0), max: V2::new(3.0, 1.0) };
-        close(face.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), 2.0);
+        close(face.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)).unwrap(), 2.0);
         // Box above the axis, x in [2, 3], y in [0.3, 2]: closest point (2, 0.3) at 8.53° lies in
         // the cone: distance sqrt(4 + 0.09).
         let corner = Shape::Rect { min: V2::new(2.0, 0.3), max: V2::new(3.0, 2.0) };
-        close(corner.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), 4.09f64.sqrt());
+        close(corner.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)).unwrap(), 4.09f64.sqrt());
         // Box x in [2, 3], y in [0.8, 2]: closest point (2, 0.8) at 21.8°, outside; the upper
         // edge at 15° enters the bottom face y = 0.8 at t = 0.8 / sin 15° = 3.0910, x = 2.986.
         let edge = Shape::Rect { min: V2::new(2.0, 0.8), max: V2::new(3.0, 2.0) };
-        close(edge.cone(V2::default(), V2::new(1.0, 0.0), half).unwrap(), 0.8 / half.sin());
+        close(edge.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)).unwrap(), 0.8 / half.sin());
     }
 
     #[test]
@@ -386,16 +426,16 @@ mod tests {
         let a = Arena { width: 8.0, height: 6.0 };
         let half = 15f64.to_radians();
         // Facing the right wall from (2, 3): 6.
-        close(a.cone(V2::new(2.0, 3.0), V2::new(1.0, 0.0), half).unwrap(), 6.0);
+        close(a.cone(&Cone::new(V2::new(2.0, 3.0), V2::new(1.0, 0.0), half)).unwrap(), 6.0);
         // Facing 60° from (2, 1): the bottom wall is behind; the right wall's perpendicular (0°)
         // is outside the cone [45°, 75°]; the top wall's (90°) too. Top wall along the 75° edge:
         // 5 / sin 75° = 5.1764; right wall along the 45° edge: 6 / cos 45° = 8.485. Nearest 5.1764.
         let axis = V2::from_angle(60f64.to_radians());
-        close(a.cone(V2::new(2.0, 1.0), axis, half).unwrap(), 5.0 / 75f64.to_radians().sin());
+        close(a.cone(&Cone::new(V2::new(2.0, 1.0), axis, half)).unwrap(), 5.0 / 75f64.to_radians().sin());
         // Facing 30° from (7.5, 3): right wall at 0°... axis·normal = cos 30° < cos 15°, so the
         // 15° edge: 0.5 / cos 15° = 0.51764.
         let axis = V2::from_angle(FRAC_PI_6);
-        close(a.cone(V2::new(7.5, 3.0), axis, half).unwrap(), 0.5 / half.cos());
+        close(a.cone(&Cone::new(V2::new(7.5, 3.0), axis, half)).unwrap(), 0.5 / half.cos());
     }
 
     #[test]

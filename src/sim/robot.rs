@@ -17,22 +17,52 @@ pub fn wheel_speeds(speed: f64, turn: f64, dt: f64, wheel_base: f64) -> (f64, f6
     (speed - omega * wheel_base / 2.0, speed + omega * wheel_base / 2.0)
 }
 
-/// The pose after holding wheel speeds (`v_left`, `v_right`) for `dt` seconds: v = (v_r + v_l)/2,
-/// ω = (v_r − v_l)/L, and the exact arc for constant (v, ω).
+/// Constant wheel speeds held for `dt` seconds, with the rotation over that time precomputed, so
+/// that stepping along the arc needs no trigonometry: v = (v_r + v_l)/2, ω = (v_r − v_l)/L.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ArcStep {
+    v: f64,
+    omega: f64,
+    dt: f64,
+    /// The heading change ω·dt, and its cosine and sine (of half of it for a straight step).
+    dth: f64,
+    cos: f64,
+    sin: f64,
+}
+
+impl ArcStep {
+    pub fn new(v_left: f64, v_right: f64, wheel_base: f64, dt: f64) -> Self {
+        let v = 0.5 * (v_right + v_left);
+        let omega = (v_right - v_left) / wheel_base;
+        let dth = omega * dt;
+        // A straight step moves along the mid heading (second-order term keeps the tiny-turn
+        // limit smooth); an arc step rotates the heading by the whole turn.
+        let (sin, cos) = if dth.abs() < 1e-9 { (0.5 * dth).sin_cos() } else { dth.sin_cos() };
+        ArcStep { v, omega, dt, dth, cos, sin }
+    }
+
+    /// The pose after the step, from `pose` and `facing` = (cos θ, sin θ) of its heading; also
+    /// returns the new facing. The exact arc: Δ = (v/ω)·(sin(θ+Δθ) − sin θ, cos θ − cos(θ+Δθ)).
+    pub fn advance(&self, pose: Pose, facing: V2) -> (Pose, V2) {
+        let rotate = |f: V2| V2::new(f.x * self.cos - f.y * self.sin, f.x * self.sin + f.y * self.cos);
+        let heading = wrap_angle(pose.heading + self.dth);
+        if self.dth.abs() < 1e-9 {
+            let mid = rotate(facing);
+            let delta = mid * (self.v * self.dt);
+            // The new facing is the mid direction rotated once more by the half turn.
+            (Pose { pos: pose.pos + delta, heading }, rotate(mid))
+        } else {
+            let next = rotate(facing);
+            let r = self.v / self.omega;
+            let delta = V2::new(r * (next.y - facing.y), -r * (next.x - facing.x));
+            (Pose { pos: pose.pos + delta, heading }, next)
+        }
+    }
+}
+
+/// The pose after holding wheel speeds (`v_left`, `v_right`) for `dt` seconds (one [`ArcStep`]).
 pub fn integrate(pose: Pose, v_left: f64, v_right: f64, wheel_base: f64, dt: f64) -> Pose {
-    let v = 0.5 * (v_right + v_left);
-    let omega = (v_right - v_left) / wheel_base;
-    let th = pose.heading;
-    let dth = omega * dt;
-    let delta = if dth.abs() < 1e-9 {
-        // Straight line (second-order term keeps the tiny-turn limit smooth).
-        let mid = th + 0.5 * dth;
-        V2::new(v * dt * mid.cos(), v * dt * mid.sin())
-    } else {
-        let r = v / omega;
-        V2::new(r * ((th + dth).sin() - th.sin()), -r * ((th + dth).cos() - th.cos()))
-    };
-    Pose { pos: pose.pos + delta, heading: wrap_angle(th + dth) }
+    ArcStep::new(v_left, v_right, wheel_base, dt).advance(pose, V2::from_angle(pose.heading)).0
 }
 
 #[cfg(test)]

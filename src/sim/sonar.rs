@@ -1,6 +1,6 @@
 //! The sonar ring: cones mounted on the robot's rim that report the nearest echo.
 
-use super::geometry::V2;
+use super::geometry::{Cone, V2};
 use super::robot::Pose;
 use super::world::World;
 
@@ -17,18 +17,48 @@ pub struct Sonar {
     pub max_range: f64,
     /// Distance of the transducers from the robot's centre (they sit on the rim).
     pub mount_radius: f64,
+    /// (cos, sin) of each heading and of the half width: a reading then needs one sine and
+    /// cosine (of the robot's heading), not one per beam.
+    trig: Vec<(f64, f64)>,
+    half_trig: (f64, f64),
 }
 
 impl Sonar {
+    pub fn new(
+        headings: Vec<f64>,
+        half_width: f64,
+        min_range: f64,
+        max_range: f64,
+        mount_radius: f64,
+    ) -> Self {
+        let cs = |a: f64| {
+            let (s, c) = a.sin_cos();
+            (c, s)
+        };
+        Sonar {
+            trig: headings.iter().map(|&h| cs(h)).collect(),
+            half_trig: cs(half_width),
+            headings,
+            half_width,
+            min_range,
+            max_range,
+            mount_radius,
+        }
+    }
+
     /// Writes one range per transducer into `out` (length = number of transducers): the distance
     /// from the transducer to the nearest surface inside its cone, clamped to
     /// [`min_range`, `max_range`]. Allocates nothing.
     pub fn read(&self, world: &World, pose: Pose, out: &mut [f64]) {
         debug_assert_eq!(out.len(), self.headings.len());
-        for (r, &h) in out.iter_mut().zip(&self.headings) {
-            let axis = V2::from_angle(pose.heading + h);
+        let facing = V2::from_angle(pose.heading);
+        let (cos_half, sin_half) = self.half_trig;
+        for (r, &(c, s)) in out.iter_mut().zip(&self.trig) {
+            // The beam's axis: the robot's heading rotated by the transducer's heading.
+            let axis = V2::new(facing.x * c - facing.y * s, facing.x * s + facing.y * c);
             let apex = pose.pos + axis * self.mount_radius;
-            let hit = world.cone(apex, axis, self.half_width).unwrap_or(self.max_range);
+            let cone = Cone::with_trig(apex, axis, cos_half, sin_half);
+            let hit = world.cone_below(&cone, self.max_range).unwrap_or(self.max_range);
             *r = hit.clamp(self.min_range, self.max_range);
         }
     }
@@ -40,13 +70,13 @@ mod tests {
     use crate::sim::geometry::{Arena, Shape};
 
     fn sonar() -> Sonar {
-        Sonar {
-            headings: [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
-            half_width: 15f64.to_radians(),
-            min_range: 0.1,
-            max_range: 5.0,
-            mount_radius: 0.15,
-        }
+        Sonar::new(
+            [50.0f64, 30.0, 10.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
+            15f64.to_radians(),
+            0.1,
+            5.0,
+            0.15,
+        )
     }
 
     #[test]

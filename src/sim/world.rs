@@ -1,6 +1,6 @@
 //! The static world: a walled arena and the static obstacles in it.
 
-use super::geometry::{Arena, Shape, V2};
+use super::geometry::{Arena, Cone, Shape, V2};
 
 /// A walled rectangular arena with static obstacles.
 #[derive(Clone, Debug, PartialEq)]
@@ -20,12 +20,18 @@ impl World {
         self.clearance(p) <= radius
     }
 
-    /// Nearest wall or obstacle point inside the cone from `apex` (see [`Shape::cone`]).
-    pub fn cone(&self, apex: V2, axis: V2, half: f64) -> Option<f64> {
-        let mut best = self.arena.cone(apex, axis, half);
+    /// Nearest wall or obstacle point inside the cone (see [`Shape::cone`]).
+    pub fn cone(&self, c: &Cone) -> Option<f64> {
+        self.cone_below(c, f64::INFINITY)
+    }
+
+    /// [`World::cone`] when it is below `bound` (a sonar's maximum range), `None` otherwise;
+    /// shapes farther than the nearest hit so far are skipped cheaply.
+    pub fn cone_below(&self, c: &Cone, bound: f64) -> Option<f64> {
+        let mut best = self.arena.cone(c).filter(|&d| d < bound);
         for s in &self.obstacles {
-            if let Some(d) = s.cone(apex, axis, half) {
-                best = Some(best.map_or(d, |b| b.min(d)));
+            if let Some(d) = s.cone_below(c, best.unwrap_or(bound)) {
+                best = Some(d);
             }
         }
         best

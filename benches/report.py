@@ -1,0 +1,199 @@
+#!/usr/bin/env python3
+"""Writes results/bench/README.md from a criterion run: the machine, the command, the versions,
+and every bench's median throughput, with the ratios the performance targets are stated in
+(batch vs per-sample inference, states/s against an estimated FMA peak).
+
+Usage: python3 benches/report.py [CRITERION_DIR] [OUT]   (defaults: target/criterion,
+results/bench/README.md). Run `cargo bench -- --quick` (or a full `cargo bench`) first. With
+QAVOID_BIN set to a release binary, it also times `reproduce fig7` and `reproduce all` (into a
+temporary folder) for the wall-clock targets.
+"""
+
+import json
+import os
+import platform
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+CRIT = Path(sys.argv[1] if len(sys.argv) > 1 else "target/criterion")
+OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results/bench/README.md")
+COMMAND = os.environ.get("QAVOID_BENCH_COMMAND", "cargo bench -- --quick")
+
+# Multiply-adds per state of a one-hidden-layer network: inputs·hidden + hidden·outputs.
+SHAPES = {"7-18-7": 7 * 18 + 18 * 7, "3-10-3": 3 * 10 + 10 * 3}
+
+
+def load():
+    """{full_id: (median ns per iteration, elements per iteration)}."""
+    out = {}
+    for bench in CRIT.rglob("new/benchmark.json"):
+        meta = json.loads(bench.read_text())
+        est = json.loads((bench.parent / "estimates.json").read_text())
+        elements = (meta.get("throughput") or {}).get("Elements", 1)
+        out[meta["full_id"]] = (est["median"]["point_estimate"], elements)
+    return out
+
+
+def rate(r):
+    ns, n = r
+    return n / ns * 1e9
+
+
+def fmt(x):
+    for unit, scale in (("G", 1e9), ("M", 1e6), ("K", 1e3)):
+        if x >= scale:
+            return f"{x / scale:.3g} {unit}"
+    return f"{x:.3g}"
+
+
+def sh(*cmd):
+    try:
+        return subprocess.run(cmd, capture_output=True, text=True, check=True).stdout.strip()
+    except (OSError, subprocess.CalledProcessError):
+        return "unknown"
+
+
+def cpu():
+    info = Path("/proc/cpuinfo").read_text() if Path("/proc/cpuinfo").exists() else ""
+    name = re.search(r"model name\s*:\s*(.*)", info)
+    mhz = re.search(r"cpu MHz\s*:\s*([\d.]+)", info)
+    flags = re.search(r"flags\s*:\s*(.*)", info)
+    flags = flags.group(1).split() if flags else []
+    return (
+        name.group(1) if name else platform.processor(),
+        float(mhz.group(1)) if mhz else None,
+        "avx512f" in flags,
+        "fma" in flags,
+        os.cpu_count(),
+    )
+
+
+def lock_version(crate):
+    lock = Path("Cargo.lock").read_text()
+    m = re.search(r'name = "%s"\nversion = "([^"]+)"' % re.escape(crate), lock)
+    return m.group(1) if m else "?"
+
+
+def main():
+    r = load()
+    if not r:
+        sys.exit(f"no criterion results under {CRIT}: run `cargo bench -- --quick` first")
+    name, mhz, avx512, fma, cores = cpu()
+    lanes = 16 if avx512 else 8
+    # Two FMA ports per core assumed (Skylake-SP and later Xeons with AVX-512); f32 lanes.
+    peak_flops = (mhz or 0) * 1e6 * lanes * 2 * 2
+    lines = [
+        "# Bench run",
+        "",
+        f"Command: `{COMMAND}`, then `python3 benches/report.py`. Single thread (criterion runs",
+        "each bench on one thread). The machine is shared: numbers vary by tens of percent between",
+        "runs; compare the ratios, measured side by side in the same run.",
+        "",
+        "| | |",
+        "|---|---|",
+        f"| CPU | {name}, {cores} cores, {mhz or '?'} MHz, AVX-512: {'yes' if avx512 else 'no'}, FMA: {'yes' if fma else 'no'} |",
+        f"| OS | {platform.system()} {platform.release()} |",
+        f"| rustc | {sh('rustc', '--version')} |",
+        f"| qavoid | {lock_version('qavoid')} ({sh('git', 'rev-parse', '--short=12', 'HEAD')}) |",
+        f"| faer / criterion | {lock_version('faer')} / {lock_version('criterion')} |",
+        "",
+        "## Batched Q inference (states/s)",
+        "",
+        "Per-sample is the f64 `Mlp::forward` loop (the path the learner uses); cols and rows are",
+        "the faer batch with states as columns or as rows. Ratios are against per-sample.",
+        f"Peak: {fmt(peak_flops)}FLOP/s f32 estimated as clock × {lanes} lanes × 2 FMA ports × 2 flops,",
+        "so a 7-18-7 state (252 multiply-adds, sigmoid not counted) peaks at "
+        f"{fmt(peak_flops / (2 * SHAPES['7-18-7']))}states/s.",
+        "",
+    ]
+    for shape, madds in SHAPES.items():
+        lines += [
+            f"**{shape}**",
+            "",
+            "| batch | per-sample f64 | cols f32 | rows f32 | cols f64 | rows f64 | rows f32 / per-sample | rows f32 / peak |",
+            "|---|---|---|---|---|---|---|---|",
+        ]
+        for n in (1, 64, 1024, 4096, 65536):
+            get = lambda kind: r.get(f"{kind}/{shape}/{n}")
+            cells = [get(k) for k in ("per_sample_f64", "cols_f32", "rows_f32", "cols_f64", "rows_f64")]
+            if not all(cells):
+                continue
+            base, best = rate(cells[0]), rate(cells[2])
+            peak = peak_flops / (2 * madds) if peak_flops else float("nan")
+            lines.append(
+                f"| {n} | " + " | ".join(fmt(rate(c)) for c in cells) + f" | {best / base:.1f}× | {best / peak:.0%} |"
+            )
+        lines.append("")
+    trap = {k.split("/")[-1]: v for k, v in r.items() if k.startswith("sigmoid_after_matmul")}
+    if trap:
+        lines += [
+            "## The exp trap (18 × 4096 f32 activations)",
+            "",
+            "| pass | time |",
+            "|---|---|",
+        ]
+        for k in sorted(trap):
+            lines.append(f"| {k} | {trap[k][0] / 1e3:.1f} µs |")
+        lines.append("")
+    lines += ["## Simulator and learner", "", "| bench | per second | per element |", "|---|---|---|"]
+    for k in sorted(r):
+        if k.split("/")[0] in ("env_step", "nnq_7_18_7", "fig7_seed"):
+            ns, n = r[k]
+            lines.append(f"| `{k}` | {fmt(rate(r[k]))} | {ns / n:.0f} ns |")
+    lines.append("")
+    lines += targets(r, peak_flops)
+    OUT.parent.mkdir(parents=True, exist_ok=True)
+    tmp = OUT.with_suffix(".tmp")
+    tmp.write_text("\n".join(lines))
+    tmp.replace(OUT)
+    print(f"wrote {OUT}")
+
+
+def wall(args):
+    """Seconds of wall time for `qavoid <args> --out <tmp>`, or None without QAVOID_BIN."""
+    binary = os.environ.get("QAVOID_BIN")
+    if not binary:
+        return None
+    with tempfile.TemporaryDirectory() as tmp:
+        start = time.monotonic()
+        subprocess.run([binary, *args, "--out", tmp], check=True, capture_output=True)
+        return time.monotonic() - start
+
+
+def targets(r, peak_flops):
+    """The issue's targets, each with what this run measured."""
+    rows = []
+
+    def add(what, target, value, ok):
+        rows.append(f"| {what} | {target} | {value} | {'yes' if ok else '**no**'} |")
+
+    b = r.get("rows_f32/7-18-7/4096")
+    p = r.get("per_sample_f64/7-18-7/4096")
+    if b and p:
+        add("batched 7-18-7 f32 forward, batch 4096", "≥ 40 M states/s", f"{fmt(rate(b))}states/s", rate(b) >= 40e6)
+        add("… against the per-sample loop", "≥ 4×", f"{rate(b) / rate(p):.1f}×", rate(b) / rate(p) >= 4)
+        if peak_flops:
+            frac = rate(b) / (peak_flops / (2 * SHAPES["7-18-7"]))
+            add("… as a fraction of the FMA peak", "about ¼", f"{frac:.0%}", frac >= 0.2)
+    e = r.get("env_step/static_fig7")
+    if e:
+        add("env step, static (fig7)", "≥ 3 M steps/s", f"{fmt(rate(e))}steps/s", rate(e) >= 3e6)
+    t = r.get("fig7_seed/300_epochs_env_steps")
+    if t:
+        add("online NN-Q training, env included (a fig7 seed)", "≥ 1 M env-steps/s", f"{fmt(rate(t))}steps/s", rate(t) >= 1e6)
+    fig7 = wall(["reproduce", "fig7"])
+    if fig7 is not None:
+        add("`reproduce fig7` (30 seeds), wall, all cores", "< 10 s", f"{fig7:.1f} s", fig7 < 10)
+        every = wall(["reproduce", "all"])
+        add("`reproduce all`, wall, all cores", "< 2 min", f"{every:.0f} s", every < 120)
+    if not rows:
+        return []
+    return ["## Targets", "", "| target | wanted | measured | met |", "|---|---|---|---|", *rows, ""]
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,769 @@
+//! Batched Q inference: the MLP's weights copied into faer matrices (f32 or f64), two matrix
+//! products per batch, and a vectorised pure-Rust exp for the hidden activations.
+//!
+//! Why a hand-written exp: the activation pass over `hidden × n` values costs more than both
+//! matrix products at these sizes, and glibc's `exp` after a faer matmul has been measured ~70×
+//! slower (AVX upper-state penalty, see DEPENDENCIES.md). The kernels below are plain loops that
+//! LLVM vectorises; they are compiled three times (AVX-512, AVX2+FMA, baseline SSE2) and picked at
+//! run time, so the crate needs no `target-cpu` flag.
+
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
+
+use crate::agent::mlp::{Activation, Mlp};
+
+/// A float type the batch path runs in: f32 or f64.
+pub trait Real: faer::traits::RealField + Copy + Default + PartialOrd + std::fmt::Debug + 'static {
+    fn from_f64(x: f64) -> Self;
+    fn to_f64(self) -> f64;
+    /// e^x for `x` clamped to the range where the result is a finite normal number
+    /// (f32: [−87, 88], f64: [−708, 709]); `FMA` selects fused multiply-adds (only inside a
+    /// kernel compiled with the `fma` target feature, where they are single instructions).
+    #[doc(hidden)]
+    fn exp_kernel<const FMA: bool>(x: Self) -> Self;
+    /// |z| beyond which the sigmoid is clamped: 1/(1+e^CLAMP) stays a normal number, so no
+    /// subnormal (slow) or infinite intermediate appears.
+    #[doc(hidden)]
+    const SIGMOID_CLAMP: Self;
+    #[doc(hidden)]
+    const ZERO: Self;
+    #[doc(hidden)]
+    const ONE: Self;
+    #[doc(hidden)]
+    const TWO: Self;
+}
+
+#[inline(always)]
+fn madd<T: Real, const FMA: bool>(a: T, b: T, c: T) -> T {
+    if FMA {
+        // RealField has no mul_add; go through the concrete types.
+        mul_add(a, b, c)
+    } else {
+        a * b + c
+    }
+}
+
+#[inline(always)]
+fn mul_add<T: Real>(a: T, b: T, c: T) -> T {
+    use std::any::TypeId;
+    // Monomorphised away: exactly one branch survives for each T.
+    if TypeId::of::<T>() == TypeId::of::<f32>() {
+        let (a, b, c) = unsafe { (cast::<T, f32>(a), cast::<T, f32>(b), cast::<T, f32>(c)) };
+        unsafe { cast::<f32, T>(a.mul_add(b, c)) }
+    } else if TypeId::of::<T>() == TypeId::of::<f64>() {
+        let (a, b, c) = unsafe { (cast::<T, f64>(a), cast::<T, f64>(b), cast::<T, f64>(c)) };
+        unsafe { cast::<f64, T>(a.mul_add(b, c)) }
+    } else {
+        a * b + c
+    }
+}
+
+/// # Safety
+/// `A` and `B` must be the same type.
+#[inline(always)]
+unsafe fn cast<A: Copy, B: Copy>(a: A) -> B {
+    unsafe { std::mem::transmute_copy(&a) }
+}
+
+#[inline(always)]
+fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
+    // Comparisons rather than f32::clamp: compiles to two vector min/max (NaN passes through).
+    let x = if x < lo { lo } else { x };
+    if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
+impl Real for f32 {
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x as f32
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self as f64
+    }
+    #[inline(always)]
+    fn exp_kernel<const FMA: bool>(x: f32) -> f32 {
+        // x = k·ln2 + r, |r| ≤ ln2/2; e^x = 2^k · e^r (Cephes expf polynomial for e^r).
+        const SHIFT: f32 = 12_582_912.0; // 1.5·2^23: adding it rounds to an integer in the low bits.
+        const LOG2E: f32 = std::f32::consts::LOG2_E;
+        const C1: f32 = 355.0 / 512.0; // ln2 = C1 + C2, C1 with few bits so k·C1 is exact.
+        const C2: f32 = -2.121_944_4e-4;
+        let x = clamp(x, -87.0, 88.0);
+        let t = madd::<f32, FMA>(x, LOG2E, SHIFT);
+        let k = t - SHIFT;
+        let r = madd::<f32, FMA>(k, -C1, x);
+        let r = madd::<f32, FMA>(k, -C2, r);
+        let mut p = 1.987_569_1e-4;
+        p = madd::<f32, FMA>(p, r, 1.398_199_9e-3);
+        p = madd::<f32, FMA>(p, r, 8.333_452e-3);
+        p = madd::<f32, FMA>(p, r, 4.166_579_6e-2);
+        p = madd::<f32, FMA>(p, r, 1.666_666_5e-1);
+        p = madd::<f32, FMA>(p, r, 0.5);
+        let e = madd::<f32, FMA>(p, r * r, r) + 1.0;
+        // t's mantissa holds 2^22 + k; shifting (k + 127) into the exponent field builds 2^k.
+        let scale = f32::from_bits(t.to_bits().wrapping_add(127) << 23);
+        e * scale
+    }
+    const SIGMOID_CLAMP: f32 = 80.0;
+    const ZERO: f32 = 0.0;
+    const ONE: f32 = 1.0;
+    const TWO: f32 = 2.0;
+}
+
+impl Real for f64 {
+    #[inline(always)]
+    fn from_f64(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn to_f64(self) -> f64 {
+        self
+    }
+    #[inline(always)]
+    fn exp_kernel<const FMA: bool>(x: f64) -> f64 {
+        // x = k·ln2 + r, |r| ≤ ln2/2; e^r by its Taylor series to r^12 (truncation < 3e-16).
+        const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
+        const LOG2E: f64 = std::f64::consts::LOG2_E;
+        const C1: f64 = 6.931_457_519_531_25e-1; // ln2 = C1 + C2 (Cody–Waite)
+        const C2: f64 = 1.428_606_820_309_417_3e-6;
+        const INV_FACT: [f64; 11] = [
+            1.0 / 479_001_600.0, // 1/12!
+            1.0 / 39_916_800.0,
+            1.0 / 3_628_800.0,
+            1.0 / 362_880.0,
+            1.0 / 40_320.0,
+            1.0 / 5_040.0,
+            1.0 / 720.0,
+            1.0 / 120.0,
+            1.0 / 24.0,
+            1.0 / 6.0,
+            1.0 / 2.0,
+        ];
+        let x = clamp(x, -708.0, 709.0);
+        let t = madd::<f64, FMA>(x, LOG2E, SHIFT);
+        let k = t - SHIFT;
+        let r = madd::<f64, FMA>(k, -C1, x);
+        let r = madd::<f64, FMA>(k, -C2, r);
+        let mut p = INV_FACT[0];
+        for &c in &INV_FACT[1..] {
+            p = madd::<f64, FMA>(p, r, c);
+        }
+        let e = madd::<f64, FMA>(p, r * r, r) + 1.0;
+        let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
+        e * scale
+    }
+    const SIGMOID_CLAMP: f64 = 700.0;
+    const ZERO: f64 = 0.0;
+    const ONE: f64 = 1.0;
+    const TWO: f64 = 2.0;
+}
+
+#[inline(always)]
+fn sigmoid<T: Real, const FMA: bool>(z: T) -> T {
+    let z = clamp(z, -T::SIGMOID_CLAMP, T::SIGMOID_CLAMP);
+    T::ONE / (T::ONE + T::exp_kernel::<FMA>(-z))
+}
+
+#[inline(always)]
+fn tanh<T: Real, const FMA: bool>(z: T) -> T {
+    // tanh z = 1 − 2/(e^{2z} + 1); |z| ≥ 20 already rounds to ±1 in f64.
+    let lim = T::from_f64(20.0);
+    let z = clamp(z, -lim, lim);
+    T::ONE - T::TWO / (T::exp_kernel::<FMA>(z + z) + T::ONE)
+}
+
+/// Which compiled copy of the vectorised loops runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Kernel {
+    /// The target's baseline (SSE2 on x86-64), always available.
+    Baseline,
+    /// AVX2 with fused multiply-add.
+    Avx2,
+    /// AVX-512F (512-bit vectors, with FMA).
+    Avx512,
+}
+
+impl Kernel {
+    /// The widest kernel this CPU runs.
+    pub fn detect() -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Kernel::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Baseline
+    }
+
+    /// Every kernel this CPU runs, narrowest first.
+    pub fn available() -> Vec<Kernel> {
+        let best = Kernel::detect();
+        [Kernel::Baseline, Kernel::Avx2, Kernel::Avx512].into_iter().filter(|&k| k <= best).collect()
+    }
+}
+
+impl PartialOrd for Kernel {
+    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
+        Some(self.cmp(other))
+    }
+}
+
+impl Ord for Kernel {
+    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
+        (*self as u8).cmp(&(*other as u8))
+    }
+}
+
+/// z ← act(z + bias) over a slice; `bias` is one value for the whole slice.
+#[inline(always)]
+fn map_body<T: Real, const FMA: bool>(act: Activation, z: &mut [T], bias: T) {
+    match act {
+        Activation::Sigmoid => z.iter_mut().for_each(|v| *v = sigmoid::<T, FMA>(*v + bias)),
+        Activation::Tanh => z.iter_mut().for_each(|v| *v = tanh::<T, FMA>(*v + bias)),
+        Activation::Relu => z.iter_mut().for_each(|v| {
+            let s = *v + bias;
+            *v = if s > T::ZERO { s } else { T::ZERO }
+        }),
+    }
+}
+
+/// z ← exp(z) over a slice.
+#[inline(always)]
+fn exp_body<T: Real, const FMA: bool>(z: &mut [T]) {
+    z.iter_mut().for_each(|v| *v = T::exp_kernel::<FMA>(*v));
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+fn map_avx512<T: Real>(act: Activation, z: &mut [T], bias: T) {
+    map_body::<T, true>(act, z, bias)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn map_avx2<T: Real>(act: Activation, z: &mut [T], bias: T) {
+    map_body::<T, true>(act, z, bias)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx512f,fma")]
+fn exp_avx512<T: Real>(z: &mut [T]) {
+    exp_body::<T, true>(z)
+}
+
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2,fma")]
+fn exp_avx2<T: Real>(z: &mut [T]) {
+    exp_body::<T, true>(z)
+}
+
+fn assert_available(kernel: Kernel) {
+    assert!(kernel <= Kernel::detect(), "{kernel:?} kernel is not supported by this CPU");
+}
+
+/// z ← act(z + bias) in place with the given kernel. Panics if the CPU lacks `kernel`.
+pub fn activate_with<T: Real>(kernel: Kernel, act: Activation, z: &mut [T], bias: T) {
+    assert_available(kernel);
+    match kernel {
+        // SAFETY: assert_available checked that the CPU has the kernel's target features.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => unsafe { map_avx512(act, z, bias) },
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => unsafe { map_avx2(act, z, bias) },
+        _ => map_body::<T, false>(act, z, bias),
+    }
+}
+
+/// z ← act(z) in place with the widest kernel the CPU runs.
+pub fn activate<T: Real>(act: Activation, z: &mut [T]) {
+    activate_with(Kernel::detect(), act, z, T::ZERO)
+}
+
+/// z ← e^z in place (arguments clamped as in [`Real::exp_kernel`]) with the given kernel.
+pub fn exp_in_place_with<T: Real>(kernel: Kernel, z: &mut [T]) {
+    assert_available(kernel);
+    match kernel {
+        // SAFETY: as in activate_with.
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx512 => unsafe { exp_avx512(z) },
+        #[cfg(target_arch = "x86_64")]
+        Kernel::Avx2 => unsafe { exp_avx2(z) },
+        _ => exp_body::<T, false>(z),
+    }
+}
+
+/// Clears the upper halves of the vector registers after a faer matmul. faer's x86 kernels
+/// (private-gemm-x86) leave them dirty, and then every non-VEX SSE instruction that follows, in
+/// this file's baseline loops and in the caller's code (glibc `exp`), pays the AVX–SSE
+/// transition penalty: measured ~70× on glibc's exp, ~5× on the bias loops here.
+#[inline]
+fn clear_upper_state() {
+    #[cfg(target_arch = "x86_64")]
+    {
+        #[target_feature(enable = "avx")]
+        fn vzeroupper() {
+            std::arch::x86_64::_mm256_zeroupper()
+        }
+        if std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX.
+            unsafe { vzeroupper() }
+        }
+    }
+}
+
+/// Grows `v` to at least `len` elements (never shrinks, so a smaller batch allocates nothing).
+fn ensure_len<T: Real>(v: &mut Vec<T>, len: usize) {
+    if v.len() < len {
+        v.resize(len, T::ZERO);
+    }
+}
+
+/// A column-major matrix in a tight buffer (column stride = rows). Not a faer `Mat`: `Mat` pads
+/// each column to the SIMD width and leaves the padding uninitialised, and faer's microkernels
+/// multiply the padding rows of the left operand into discarded lanes. Measured here: padding
+/// holding subnormal garbage (3e-41) made a 7×18 · 18×4096 f32 product take 2.9 ms instead of
+/// 31 µs (subnormal assists), varying from run to run with what the allocator handed back.
+#[derive(Clone, Debug)]
+struct Dense<T> {
+    data: Vec<T>,
+    nrows: usize,
+    ncols: usize,
+}
+
+impl<T: Real> Dense<T> {
+    fn from_fn(nrows: usize, ncols: usize, f: impl Fn(usize, usize) -> T) -> Self {
+        let data = (0..ncols).flat_map(|j| (0..nrows).map(move |i| (i, j))).map(|(i, j)| f(i, j)).collect();
+        Dense { data, nrows, ncols }
+    }
+    fn view(&self) -> MatRef<'_, T> {
+        MatRef::from_column_major_slice(&self.data, self.nrows, self.ncols)
+    }
+}
+
+/// States per block of a forward pass: the hidden buffer (hidden × BLOCK) stays in L2 cache
+/// (18 × 4096 f64 = 576 KiB), and the buffers never grow past it.
+const BLOCK: usize = 4096;
+
+/// The network's weights copied into faer matrices in precision T, for batched forward passes.
+#[derive(Clone, Debug)]
+pub struct BatchMlp<T: Real> {
+    activation: Activation,
+    kernel: Kernel,
+    /// hidden × inputs, and its transpose stored column-major (faer picks kernels by stride).
+    w1: Dense<T>,
+    w1t: Dense<T>,
+    b1: Vec<T>,
+    /// outputs × hidden, and its transpose.
+    w2: Dense<T>,
+    w2t: Dense<T>,
+    b2: Vec<T>,
+    /// Hidden activations of the last batch, contiguous column-major (no padding).
+    hid: Vec<T>,
+    /// States and Q values of the last `greedy_and_max` call (cols layout).
+    xbuf: Vec<T>,
+    qbuf: Vec<T>,
+}
+
+impl<T: Real> BatchMlp<T> {
+    pub fn from_mlp(m: &Mlp) -> Self {
+        let c = T::from_f64;
+        let (ni, nh, no) = (m.inputs, m.hidden, m.outputs);
+        BatchMlp {
+            activation: m.activation,
+            kernel: Kernel::detect(),
+            w1: Dense::from_fn(nh, ni, |j, i| c(m.w1[j * ni + i])),
+            w1t: Dense::from_fn(ni, nh, |i, j| c(m.w1[j * ni + i])),
+            b1: m.b1.iter().map(|&b| c(b)).collect(),
+            w2: Dense::from_fn(no, nh, |k, j| c(m.w2[k * nh + j])),
+            w2t: Dense::from_fn(nh, no, |j, k| c(m.w2[k * nh + j])),
+            b2: m.b2.iter().map(|&b| c(b)).collect(),
+            hid: Vec::new(),
+            xbuf: Vec::new(),
+            qbuf: Vec::new(),
+        }
+    }
+
+    pub fn inputs(&self) -> usize {
+        self.w1.ncols
+    }
+    pub fn hidden(&self) -> usize {
+        self.w1.nrows
+    }
+    pub fn outputs(&self) -> usize {
+        self.w2.nrows
+    }
+
+    /// Runs the activation loops with `kernel` instead of the detected one (tests, benches).
+    /// Panics if the CPU lacks it.
+    pub fn set_kernel(&mut self, kernel: Kernel) {
+        assert_available(kernel);
+        self.kernel = kernel;
+    }
+
+    /// States as columns: `states` is inputs × n (column j = state j; a row-major n × inputs
+    /// slice is exactly this); writes outputs × n Q into `out`. Reuses its buffers: no allocation
+    /// when n does not grow (nor ever past 4096 states: longer batches run in blocks).
+    pub fn forward_cols(&mut self, states: MatRef<'_, T>, mut out: MatMut<'_, T>) {
+        let (ni, no, n) = (self.inputs(), self.outputs(), states.ncols());
+        assert_eq!(states.nrows(), ni, "states must be inputs × n");
+        assert_eq!((out.nrows(), out.ncols()), (no, n), "out must be outputs × n");
+        for j0 in (0..n).step_by(BLOCK) {
+            let len = BLOCK.min(n - j0);
+            self.cols_block(states.subcols(j0, len), out.as_mut().subcols_mut(j0, len));
+        }
+    }
+
+    fn cols_block(&mut self, states: MatRef<'_, T>, mut out: MatMut<'_, T>) {
+        let (nh, n) = (self.hidden(), states.ncols());
+        ensure_len(&mut self.hid, nh * n);
+        let mut h = MatMut::from_column_major_slice_mut(&mut self.hid[..nh * n], nh, n);
+        // H = W1·X, then H ← act(H + b1) one hidden unit (row) at a time would be strided;
+        // instead the bias is added per column and the activation runs over the whole buffer.
+        matmul(h.as_mut(), Accum::Replace, self.w1.view(), states, T::ONE, Par::Seq);
+        clear_upper_state();
+        for col in self.hid[..nh * n].chunks_exact_mut(nh) {
+            col.iter_mut().zip(&self.b1).for_each(|(v, &b)| *v += b);
+        }
+        activate_with(self.kernel, self.activation, &mut self.hid[..nh * n], T::ZERO);
+        let h = MatRef::from_column_major_slice(&self.hid[..nh * n], nh, n);
+        matmul(out.as_mut(), Accum::Replace, self.w2.view(), h, T::ONE, Par::Seq);
+        clear_upper_state();
+        for mut col in out.col_iter_mut() {
+            match col.as_mut().try_as_col_major_mut() {
+                Some(c) => c.as_slice_mut().iter_mut().zip(&self.b2).for_each(|(v, &b)| *v += b),
+                None => col.iter_mut().zip(&self.b2).for_each(|(v, &b)| *v += b),
+            }
+        }
+    }
+
+    /// States as rows: `states` is n × inputs (row j = state j); writes n × outputs Q into `out`.
+    /// Reuses its buffers like [`forward_cols`](Self::forward_cols). The faster layout (f32 7-18-7
+    /// at 4096 states: ~63 M states/s against ~35 M for cols): faer's kernels run along the long
+    /// batch dimension, and each hidden unit's bias is one scalar fused into the activation loop.
+    pub fn forward_rows(&mut self, states: MatRef<'_, T>, mut out: MatMut<'_, T>) {
+        let (ni, no, n) = (self.inputs(), self.outputs(), states.nrows());
+        assert_eq!(states.ncols(), ni, "states must be n × inputs");
+        assert_eq!((out.nrows(), out.ncols()), (n, no), "out must be n × outputs");
+        for j0 in (0..n).step_by(BLOCK) {
+            let len = BLOCK.min(n - j0);
+            self.rows_block(states.subrows(j0, len), out.as_mut().subrows_mut(j0, len));
+        }
+    }
+
+    fn rows_block(&mut self, states: MatRef<'_, T>, mut out: MatMut<'_, T>) {
+        let (nh, n) = (self.hidden(), states.nrows());
+        ensure_len(&mut self.hid, nh * n);
+        let mut h = MatMut::from_column_major_slice_mut(&mut self.hid[..nh * n], n, nh);
+        // H = X·W1ᵀ: column j of H is hidden unit j over the batch, so its bias is one scalar.
+        matmul(h.as_mut(), Accum::Replace, states, self.w1t.view(), T::ONE, Par::Seq);
+        clear_upper_state();
+        if n > 0 {
+            for (col, &b) in self.hid[..nh * n].chunks_exact_mut(n).zip(&self.b1) {
+                activate_with(self.kernel, self.activation, col, b);
+            }
+        }
+        let h = MatRef::from_column_major_slice(&self.hid[..nh * n], n, nh);
+        matmul(out.as_mut(), Accum::Replace, h, self.w2t.view(), T::ONE, Par::Seq);
+        clear_upper_state();
+        for (mut col, &b) in out.col_iter_mut().zip(&self.b2) {
+            match col.as_mut().try_as_col_major_mut() {
+                Some(c) => c.as_slice_mut().iter_mut().for_each(|v| *v += b),
+                None => col.iter_mut().for_each(|v| *v += b),
+            }
+        }
+    }
+
+    /// Convenience for callers with a flat row-major slice of n states (n × inputs): writes the
+    /// greedy action (lowest index among ties, as `explore::greedy`) and the max Q per state.
+    pub fn greedy_and_max(&mut self, states: &[f64], n: usize, actions: &mut [usize], max_q: &mut [f64]) {
+        let (ni, no) = (self.inputs(), self.outputs());
+        assert_eq!(states.len(), n * ni, "states must hold n × inputs values");
+        assert!(actions.len() >= n && max_q.len() >= n, "actions and max_q need n slots");
+        assert!(ni > 0 && no > 0, "the network needs inputs and outputs");
+        ensure_len(&mut self.xbuf, n * ni);
+        ensure_len(&mut self.qbuf, n * no);
+        // The rows layout is the faster one (see benches/inference.rs): transpose while converting,
+        // so that column i of the n × inputs buffer is input i over the batch.
+        for (j, s) in states.chunks_exact(ni).enumerate() {
+            for (i, &v) in s.iter().enumerate() {
+                self.xbuf[i * n + j] = T::from_f64(v);
+            }
+        }
+        // Borrow the buffers out so that forward_rows may borrow self mutably.
+        let (xbuf, mut qbuf) = (std::mem::take(&mut self.xbuf), std::mem::take(&mut self.qbuf));
+        let x = MatRef::from_column_major_slice(&xbuf[..n * ni], n, ni);
+        self.forward_rows(x, MatMut::from_column_major_slice_mut(&mut qbuf[..n * no], n, no));
+        // Column-wise running argmax; `>` keeps the lowest index among ties, as explore::greedy.
+        // (f32 → f64 is exact, so comparing in f64 orders exactly as in T.)
+        let (actions, max_q) = (&mut actions[..n], &mut max_q[..n]);
+        actions.fill(0);
+        max_q.iter_mut().zip(&qbuf[..n]).for_each(|(m, &v)| *m = v.to_f64());
+        for (k, col) in qbuf[..n * no].chunks_exact(n.max(1)).enumerate().skip(1) {
+            for ((a, m), &v) in actions.iter_mut().zip(max_q.iter_mut()).zip(col) {
+                let v = v.to_f64();
+                if v > *m {
+                    *m = v;
+                    *a = k;
+                }
+            }
+        }
+        (self.xbuf, self.qbuf) = (xbuf, qbuf);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use faer::Mat;
+    use rand::{Rng, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    const ACTS: [Activation; 3] = [Activation::Sigmoid, Activation::Tanh, Activation::Relu];
+    const SHAPES: [(usize, usize, usize); 3] = [(7, 18, 7), (3, 10, 3), (9, 24, 7)];
+    const BATCHES: [usize; 4] = [1, 5, 64, 1000];
+
+    /// Per-sample reference Q, row-major n × outputs.
+    fn reference(m: &Mlp, states: &[f64], n: usize) -> Vec<f64> {
+        reference_with_magnitude(m, states, n).0
+    }
+
+    /// Reference Q and, per Q, the magnitude of its output sum |b2_k| + Σ_j |w2_kj·h_j|: the
+    /// scale of the rounding error of that sum (its condition), which a near-zero Q hides.
+    fn reference_with_magnitude(m: &Mlp, states: &[f64], n: usize) -> (Vec<f64>, Vec<f64>) {
+        let (mut h, mut q) = (vec![0.0; m.hidden], vec![0.0; m.outputs]);
+        let (mut all, mut mag) = (Vec::with_capacity(n * m.outputs), Vec::with_capacity(n * m.outputs));
+        for s in states.chunks_exact(m.inputs) {
+            m.forward(s, &mut h, &mut q);
+            all.extend_from_slice(&q);
+            for k in 0..m.outputs {
+                let row = &m.w2[k * m.hidden..(k + 1) * m.hidden];
+                mag.push(m.b2[k].abs() + row.iter().zip(&h).map(|(w, h)| (w * h).abs()).sum::<f64>());
+            }
+        }
+        (all, mag)
+    }
+
+    fn states(rng: &mut ChaCha8Rng, n: usize, inputs: usize) -> Vec<f64> {
+        (0..n * inputs).map(|_| rng.random_range(-1.0..=1.0)).collect()
+    }
+
+    fn rel(a: f64, b: f64) -> f64 {
+        (a - b).abs() / a.abs().max(b.abs()).max(1e-3)
+    }
+
+    /// Largest relative error of both layouts against the per-sample forward, over every
+    /// activation, shape, batch size, both weight scales and every kernel the CPU runs. The
+    /// scale is max(|a|, |b|, 1e-3), and with `conditioned` also the output sum's magnitude:
+    /// f32 cannot meet 1e-5 of a Q that is near zero only by cancellation (terms ~0.3 each,
+    /// rounding ~6e-8 each), so f32 is held to 1e-5 of what its sum's terms add up to.
+    fn max_batch_error<T: Real>(conditioned: bool) -> f64 {
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        let mut worst: f64 = 0.0;
+        for kernel in Kernel::available() {
+            for act in ACTS {
+                for (ni, nh, no) in SHAPES {
+                    for init in [0.5, 3.0] {
+                        let m = Mlp::new(ni, nh, no, act, init, &mut rng);
+                        let mut b = BatchMlp::<T>::from_mlp(&m);
+                        b.set_kernel(kernel);
+                        for n in BATCHES {
+                            let s = states(&mut rng, n, ni);
+                            let (want, mag) = reference_with_magnitude(&m, &s, n);
+                            let cols_in = Mat::from_fn(ni, n, |i, j| T::from_f64(s[j * ni + i]));
+                            let rows_in = Mat::from_fn(n, ni, |j, i| T::from_f64(s[j * ni + i]));
+                            let mut cols_out = Mat::<T>::zeros(no, n);
+                            let mut rows_out = Mat::<T>::zeros(n, no);
+                            b.forward_cols(cols_in.as_ref(), cols_out.as_mut());
+                            b.forward_rows(rows_in.as_ref(), rows_out.as_mut());
+                            for j in 0..n {
+                                for k in 0..no {
+                                    let w = want[j * no + k];
+                                    let (c, r) = (cols_out[(k, j)].to_f64(), rows_out[(j, k)].to_f64());
+                                    let floor = if conditioned { mag[j * no + k] } else { 1e-3 };
+                                    let scale = w.abs().max(c.abs()).max(r.abs()).max(1e-3).max(floor);
+                                    let e = (c - w).abs().max((r - w).abs()) / scale;
+                                    assert!(
+                                        e < 1e-5,
+                                        "{kernel:?} {act:?} {ni}-{nh}-{no} init {init} n {n} \
+                                         state {j} q{k}: cols {c} rows {r} want {w}"
+                                    );
+                                    worst = worst.max(e);
+                                }
+                            }
+                        }
+                    }
+                }
+            }
+        }
+        worst
+    }
+
+    #[test]
+    fn batch_forward_matches_per_sample_f64() {
+        let worst = max_batch_error::<f64>(false);
+        assert!(worst < 1e-10, "f64 should agree far inside 1e-5: {worst:e}");
+    }
+
+    #[test]
+    fn batch_forward_matches_per_sample_f32() {
+        let worst = max_batch_error::<f32>(true);
+        eprintln!("f32 worst conditioned relative error {worst:e}");
+    }
+
+    #[test]
+    fn row_major_slice_views_work_in_both_layouts() {
+        // A flat row-major n × inputs slice is the cols layout as is, and the rows layout as a
+        // row-major view (strided): both must give the per-sample Q.
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let m = Mlp::new(7, 18, 7, Activation::Sigmoid, 0.5, &mut rng);
+        let n = 37;
+        let s = states(&mut rng, n, 7);
+        let want = reference(&m, &s, n);
+        let mut b = BatchMlp::<f64>::from_mlp(&m);
+        let mut q = vec![0.0; n * 7];
+        b.forward_cols(
+            MatRef::from_column_major_slice(&s, 7, n),
+            MatMut::from_column_major_slice_mut(&mut q, 7, n),
+        );
+        let mut q2 = Mat::<f64>::zeros(n, 7);
+        b.forward_rows(MatRef::from_row_major_slice(&s, n, 7), q2.as_mut());
+        for j in 0..n {
+            for k in 0..7 {
+                assert!(rel(q[j * 7 + k], want[j * 7 + k]) < 1e-12);
+                assert!(rel(q2[(j, k)], want[j * 7 + k]) < 1e-12);
+            }
+        }
+    }
+
+    #[test]
+    fn batches_longer_than_a_block() {
+        // 2·BLOCK + 37 states: three blocks, the last one short.
+        let mut rng = ChaCha8Rng::seed_from_u64(13);
+        let m = Mlp::new(7, 18, 7, Activation::Tanh, 0.5, &mut rng);
+        let n = 2 * BLOCK + 37;
+        let s = states(&mut rng, n, 7);
+        let want = reference(&m, &s, n);
+        let mut b = BatchMlp::<f64>::from_mlp(&m);
+        let mut qc = Mat::<f64>::zeros(7, n);
+        b.forward_cols(MatRef::from_column_major_slice(&s, 7, n), qc.as_mut());
+        let mut qr = Mat::<f64>::zeros(n, 7);
+        b.forward_rows(MatRef::from_row_major_slice(&s, n, 7), qr.as_mut());
+        let (mut a, mut mq) = (vec![0; n], vec![0.0; n]);
+        b.greedy_and_max(&s, n, &mut a, &mut mq);
+        for j in 0..n {
+            let q = &want[j * 7..(j + 1) * 7];
+            for k in 0..7 {
+                assert!(rel(qc[(k, j)], q[k]) < 1e-10 && rel(qr[(j, k)], q[k]) < 1e-10, "state {j}");
+            }
+            assert_eq!(a[j], crate::agent::explore::greedy(q), "state {j}");
+        }
+    }
+
+    #[test]
+    fn exp_relative_error_f64() {
+        for kernel in Kernel::available() {
+            let xs: Vec<f64> = (0..=160_000).map(|i| -80.0 + i as f64 * 1e-3).collect();
+            let mut ys = xs.clone();
+            exp_in_place_with(kernel, &mut ys);
+            let worst = xs.iter().zip(&ys).map(|(x, y)| ((y - x.exp()) / x.exp()).abs()).fold(0.0, f64::max);
+            eprintln!("{kernel:?} f64 exp worst relative error {worst:e}");
+            assert!(worst < 1e-14, "{kernel:?}: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn exp_relative_error_f32() {
+        for kernel in Kernel::available() {
+            let xs: Vec<f32> = (0..=160_000).map(|i| -80.0 + i as f32 * 1e-3).collect();
+            let mut ys = xs.clone();
+            exp_in_place_with(kernel, &mut ys);
+            let worst = xs
+                .iter()
+                .zip(&ys)
+                .map(|(&x, &y)| {
+                    let e = (x as f64).exp();
+                    ((y as f64 - e) / e).abs()
+                })
+                .fold(0.0, f64::max);
+            eprintln!("{kernel:?} f32 exp worst relative error {worst:e}");
+            assert!(worst < 2e-7, "{kernel:?}: {worst:e}");
+        }
+    }
+
+    #[test]
+    fn exp_clamps_instead_of_overflowing() {
+        for kernel in Kernel::available() {
+            let mut a = [-1e6f32, 1e6, f32::MAX, f32::MIN, 88.0, -87.0];
+            exp_in_place_with(kernel, &mut a);
+            assert!(a.iter().all(|v| v.is_finite() && *v > 0.0), "{kernel:?} {a:?}");
+            let mut b = [-1e6f64, 1e6, f64::MAX, f64::MIN, 709.0, -708.0];
+            exp_in_place_with(kernel, &mut b);
+            assert!(b.iter().all(|v| v.is_finite() && *v > 0.0), "{kernel:?} {b:?}");
+        }
+    }
+
+    #[test]
+    fn sigmoid_exact_at_zero_and_saturates() {
+        for kernel in Kernel::available() {
+            let mut a = [0.0f32, 1e6, -1e6, f32::MAX, f32::MIN];
+            activate_with(kernel, Activation::Sigmoid, &mut a, 0.0);
+            assert_eq!(a[0], 0.5);
+            assert_eq!(a[1], 1.0);
+            assert!(a[2] >= 0.0 && a[2] < 1e-30, "{a:?}");
+            assert!(a.iter().all(|v| !v.is_nan()));
+            let mut b = [0.0f64, 1e6, -1e6, f64::MAX, f64::MIN];
+            activate_with(kernel, Activation::Sigmoid, &mut b, 0.0);
+            assert_eq!(b[0], 0.5);
+            assert_eq!(b[1], 1.0);
+            assert!(b[2] >= 0.0 && b[2] < 1e-300, "{b:?}");
+            assert!(b.iter().all(|v| !v.is_nan()));
+            let mut t = [0.0f64, 1e6, -1e6];
+            activate_with(kernel, Activation::Tanh, &mut t, 0.0);
+            assert_eq!(t, [0.0, 1.0, -1.0]);
+        }
+    }
+
+    #[test]
+    fn greedy_and_max_match_per_sample_argmax() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for (ni, nh, no) in SHAPES {
+            let m = Mlp::new(ni, nh, no, Activation::Sigmoid, 3.0, &mut rng);
+            let mut b = BatchMlp::<f64>::from_mlp(&m);
+            // A larger batch first, then smaller ones: the reused buffers must not leak.
+            for n in [1000, 64, 5, 1] {
+                let s = states(&mut rng, n, ni);
+                let want = reference(&m, &s, n);
+                let (mut a, mut mq) = (vec![usize::MAX; n], vec![f64::NAN; n]);
+                b.greedy_and_max(&s, n, &mut a, &mut mq);
+                for j in 0..n {
+                    let q = &want[j * no..(j + 1) * no];
+                    let best = crate::agent::explore::greedy(q);
+                    assert_eq!(a[j], best, "state {j}: {q:?}");
+                    assert!(rel(mq[j], q[best]) < 1e-12);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn greedy_ties_pick_the_lowest_index() {
+        // Zero output weights: every action's Q is its bias, with a tie between actions 1 and 3.
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let mut m = Mlp::new(3, 4, 5, Activation::Sigmoid, 0.5, &mut rng);
+        m.w2.iter_mut().for_each(|w| *w = 0.0);
+        m.b2 = vec![0.1, 0.7, -0.2, 0.7, 0.3];
+        let mut b = BatchMlp::<f64>::from_mlp(&m);
+        let s = states(&mut rng, 4, 3);
+        let (mut a, mut mq) = (vec![0; 4], vec![0.0; 4]);
+        b.greedy_and_max(&s, 4, &mut a, &mut mq);
+        assert_eq!(a, [1; 4]);
+        assert_eq!(mq, [0.7; 4]);
+    }
+}

@@ -1,0 +1,103 @@
+//! Q maps: a picture of what a trained network does. Over a grid of robot positions in the arena
+//! and a few headings, the greedy choice (action or behaviour) and max_a Q(s, a), with s the
+//! observation the robot would have there. One batched forward pass per heading (faer).
+
+use super::run::{EpisodeKind, SeedLog};
+use super::spec::Plan;
+use crate::agent::batch::BatchMlp;
+use crate::agent::explore::greedy;
+use crate::agent::Learner;
+use crate::sim::env::Env;
+use crate::sim::robot::Pose;
+
+/// Cells along the arena's longer side; the other side gets as many square cells as fit.
+pub const CELLS: usize = 256;
+/// Headings drawn, relative to the start heading (degrees).
+pub const HEADINGS_DEG: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
+
+/// The policy over the arena at one heading. Cell (i, j) is centred at ((i + ½)·w/nx,
+/// (j + ½)·h/ny), index j·nx + i; NaN where the robot's disc would touch a wall or obstacle.
+#[derive(Clone, Debug, PartialEq)]
+pub struct QMap {
+    /// Heading (rad).
+    pub heading: f64,
+    pub nx: usize,
+    pub ny: usize,
+    /// The greedy choice's index (as f64, NaN when masked).
+    pub greedy: Vec<f64>,
+    /// max_a Q(s, a) (NaN when masked).
+    pub max_q: Vec<f64>,
+}
+
+/// Where the movers are frozen in the maps: the episode phases and the time (s).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Frozen<'a> {
+    pub phases: &'a [f64],
+    pub time: f64,
+}
+
+/// The moment the maps freeze the movers at: the seed's final greedy evaluation, at its closest
+/// approach to a mover (time 0 without movers).
+pub fn frozen_moment(plan: &Plan, log: &SeedLog) -> (Vec<f64>, f64) {
+    match log.trace(EpisodeKind::Eval, plan.epochs) {
+        Some(t) => (t.trace.phases.clone(), t.stats.closest_moving.map_or(0.0, |c| c.0)),
+        None => (vec![0.0; plan.env.movers.len()], 0.0),
+    }
+}
+
+/// The Q maps of `agent` on the plan's own layout, one per heading of [`HEADINGS_DEG`].
+pub fn compute(plan: &Plan, agent: &mut Learner, frozen: Frozen) -> Vec<QMap> {
+    let arena = plan.env.world.arena;
+    let cell = arena.width.max(arena.height) / CELLS as f64;
+    let (nx, ny) = ((arena.width / cell).round() as usize, (arena.height / cell).round() as usize);
+    let mut env = Env::new(plan.env.clone());
+    env.reset_with_phases(frozen.phases);
+    let dim = env.obs_dim();
+    let radius = plan.env.robot.radius;
+    let mut batch = match agent {
+        Learner::Nn(q) => Some(BatchMlp::<f64>::from_mlp(&q.net)),
+        Learner::Tabular(_) => None,
+    };
+    HEADINGS_DEG
+        .iter()
+        .map(|&deg| {
+            let heading = plan.env.start.heading + deg.to_radians();
+            // Observations of every free cell, row-major, and where each goes.
+            let mut states = Vec::with_capacity(nx * ny * dim);
+            let mut cells = Vec::with_capacity(nx * ny);
+            let mut obs = vec![0.0; dim];
+            for j in 0..ny {
+                for i in 0..nx {
+                    let pos = crate::sim::geometry::V2::new((i as f64 + 0.5) * cell, (j as f64 + 0.5) * cell);
+                    if plan.env.world.collides(pos, radius) {
+                        continue;
+                    }
+                    env.place(Pose { pos, heading }, frozen.time);
+                    env.observe(&mut obs);
+                    states.extend_from_slice(&obs);
+                    cells.push(j * nx + i);
+                }
+            }
+            let n = cells.len();
+            let mut best = vec![0usize; n];
+            let mut max_q = vec![0.0; n];
+            match (&mut batch, &mut *agent) {
+                (Some(b), _) => b.greedy_and_max(&states, n, &mut best, &mut max_q),
+                (None, a) => {
+                    for (k, s) in states.chunks(dim).enumerate() {
+                        let q = a.q_values(s);
+                        best[k] = greedy(q);
+                        max_q[k] = q[best[k]];
+                    }
+                }
+            }
+            let mut map =
+                QMap { heading, nx, ny, greedy: vec![f64::NAN; nx * ny], max_q: vec![f64::NAN; nx * ny] };
+            for (k, &c) in cells.iter().enumerate() {
+                map.greedy[c] = best[k] as f64;
+                map.max_q[c] = max_q[k];
+            }
+            map
+        })
+        .collect()
+}
