@@ -390,6 +390,51 @@ impl<T: Real> BatchMlp<T> {
         }
     }
 
+    /// Copies the weights of `m` (of the same shape) in, reusing the buffers: no allocation.
+    pub fn load(&mut self, m: &Mlp) {
+        let (ni, nh, no) = (m.inputs, m.hidden, m.outputs);
+        assert_eq!((self.inputs(), self.hidden(), self.outputs()), (ni, nh, no), "same shape");
+        let c = T::from_f64;
+        for j in 0..nh {
+            for i in 0..ni {
+                self.w1.data[i * nh + j] = c(m.w1[j * ni + i]);
+                self.w1t.data[j * ni + i] = c(m.w1[j * ni + i]);
+            }
+        }
+        for k in 0..no {
+            for j in 0..nh {
+                self.w2.data[j * no + k] = c(m.w2[k * nh + j]);
+                self.w2t.data[k * nh + j] = c(m.w2[k * nh + j]);
+            }
+        }
+        self.b1.iter_mut().zip(&m.b1).for_each(|(d, &v)| *d = c(v));
+        self.b2.iter_mut().zip(&m.b2).for_each(|(d, &v)| *d = c(v));
+        self.activation = m.activation;
+    }
+
+    /// Q of `n` row-major states into `q` (n × outputs, row-major, in f64).
+    pub fn q_values(&mut self, states: &[f64], n: usize, q: &mut [f64]) {
+        let (ni, no) = (self.inputs(), self.outputs());
+        assert_eq!(states.len(), n * ni, "states must hold n × inputs values");
+        assert!(q.len() >= n * no, "q needs n × outputs slots");
+        ensure_len(&mut self.xbuf, n * ni);
+        ensure_len(&mut self.qbuf, n * no);
+        for (j, s) in states.chunks_exact(ni).enumerate() {
+            for (i, &v) in s.iter().enumerate() {
+                self.xbuf[i * n + j] = T::from_f64(v);
+            }
+        }
+        let (xbuf, mut qbuf) = (std::mem::take(&mut self.xbuf), std::mem::take(&mut self.qbuf));
+        let x = MatRef::from_column_major_slice(&xbuf[..n * ni], n, ni);
+        self.forward_rows(x, MatMut::from_column_major_slice_mut(&mut qbuf[..n * no], n, no));
+        for j in 0..n {
+            for k in 0..no {
+                q[j * no + k] = qbuf[k * n + j].to_f64();
+            }
+        }
+        (self.xbuf, self.qbuf) = (xbuf, qbuf);
+    }
+
     pub fn inputs(&self) -> usize {
         self.w1.ncols
     }
@@ -749,6 +794,22 @@ mod tests {
                     assert!(rel(mq[j], q[best]) < 1e-12);
                 }
             }
+        }
+    }
+
+    #[test]
+    fn load_and_q_values_match_a_fresh_network() {
+        let mut rng = ChaCha8Rng::seed_from_u64(21);
+        let a = Mlp::new(7, 18, 7, Activation::Sigmoid, 0.5, &mut rng);
+        let b = Mlp::new(7, 18, 7, Activation::Sigmoid, 0.5, &mut rng);
+        let states: Vec<f64> = (0..5 * 7).map(|_| rng.random_range(-1.0..1.0)).collect();
+        let mut batch = BatchMlp::<f64>::from_mlp(&a);
+        batch.load(&b);
+        let mut q = vec![0.0; 5 * 7];
+        batch.q_values(&states, 5, &mut q);
+        let want = reference(&b, &states, 5);
+        for (x, y) in q.iter().zip(&want) {
+            assert!((x - y).abs() <= 1e-12 * y.abs().max(1.0), "{x} vs {y}");
         }
     }
 

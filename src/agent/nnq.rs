@@ -3,6 +3,7 @@
 
 use rand::Rng;
 
+use super::batch::BatchMlp;
 use super::mlp::{Activation, Mlp};
 
 /// The learner's knobs (all named in the experiment file).
@@ -116,7 +117,23 @@ pub struct NnQ {
     q2: Vec<f64>,
     target: Option<Mlp>,
     replay: Option<ReplayBuffer>,
+    /// With replay: the batched network(s) the minibatch's targets come from, and its buffers.
+    minibatch: Option<Minibatch>,
     updates: u64,
+}
+
+/// The minibatch path: the online network (and the target network, if any) as batched faer
+/// networks, reloaded with the current weights at each update, and the minibatch's buffers.
+#[derive(Clone, Debug)]
+struct Minibatch {
+    net: BatchMlp<f64>,
+    target: Option<BatchMlp<f64>>,
+    index: Vec<usize>,
+    next_states: Vec<f64>,
+    best: Vec<usize>,
+    max_q: Vec<f64>,
+    q: Vec<f64>,
+    targets: Vec<f64>,
 }
 
 impl NnQ {
@@ -133,6 +150,16 @@ impl NnQ {
             q2: vec![0.0; actions],
             target: cfg.target_sync.map(|_| net.clone()),
             replay: cfg.replay.map(|r| ReplayBuffer::new(inputs, r.capacity)),
+            minibatch: cfg.replay.map(|r| Minibatch {
+                net: BatchMlp::from_mlp(&net),
+                target: cfg.target_sync.map(|_| BatchMlp::from_mlp(&net)),
+                index: vec![0; r.batch],
+                next_states: vec![0.0; r.batch * inputs],
+                best: vec![0; r.batch],
+                max_q: vec![0.0; r.batch],
+                q: vec![0.0; r.batch * actions],
+                targets: vec![0.0; r.batch],
+            }),
             updates: 0,
             net,
             cfg: cfg.clone(),
@@ -179,6 +206,11 @@ impl NnQ {
     /// One gradient step of Q(s_t, a_t) toward its eq. 5 target; returns the TD error before it.
     fn learn(&mut self, t: &Transition) -> f64 {
         let target = self.td_target(t.reward, t.next_state, t.terminated);
+        self.step_toward(t, target)
+    }
+
+    /// One gradient step of Q(s_t, a_t) toward `target`; returns the error before it.
+    fn step_toward(&mut self, t: &Transition, target: f64) -> f64 {
         // Q(s_t, ·) and the hidden layer: from the forward pass the action was chosen on when
         // that is still valid (same state, weights unchanged), else computed now.
         if !(self.cache_valid && self.cached[..] == t.state[..]) {
@@ -192,9 +224,50 @@ impl NnQ {
         error
     }
 
+    /// eq. 5's target for every transition of the minibatch, from one batched forward pass of
+    /// the next states through the bootstrap network(s), before any of the minibatch's steps.
+    fn minibatch_targets(&self, buffer: &ReplayBuffer, mb: &mut Minibatch) {
+        let (n, d) = (mb.index.len(), buffer.dim);
+        for (k, &i) in mb.index.iter().enumerate() {
+            mb.next_states[k * d..(k + 1) * d].copy_from_slice(buffer.get(i).next_state);
+        }
+        let next = &mb.next_states[..];
+        let boot: &[f64] = match (&self.target, self.cfg.double, &mut mb.target) {
+            (None, _, _) => {
+                mb.net.load(&self.net);
+                mb.net.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
+                &mb.max_q
+            }
+            (Some(target), false, Some(bt)) => {
+                bt.load(target);
+                bt.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
+                &mb.max_q
+            }
+            (Some(target), true, Some(bt)) => {
+                // Double Q: the online network picks, the target network values.
+                mb.net.load(&self.net);
+                mb.net.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
+                bt.load(target);
+                bt.q_values(next, n, &mut mb.q);
+                let na = self.q.len();
+                for (k, m) in mb.max_q.iter_mut().enumerate() {
+                    *m = mb.q[k * na + mb.best[k]];
+                }
+                &mb.max_q
+            }
+            _ => unreachable!("a target network has its batched copy"),
+        };
+        for (k, &i) in mb.index.iter().enumerate() {
+            let t = buffer.get(i);
+            // eq. 5; no bootstrap from a terminal state.
+            mb.targets[k] = if t.terminated { t.reward } else { t.reward + self.cfg.gamma * boot[k] };
+        }
+    }
+
     /// Step 4 of the paper's algorithm for one transition; returns the TD error of that
     /// transition before the update. Online (the paper): one step on it. With replay: store it,
-    /// then one step on each of a minibatch drawn from `rng`. The target network, if any, is
+    /// draw a minibatch from `rng`, compute all its eq. 5 targets with one batched forward pass,
+    /// then take one step on each. The target network, if any, is
     /// synchronised every `target_sync` updates. Draws from `rng` only with replay on.
     pub fn update(&mut self, t: &Transition, rng: &mut impl Rng) -> f64 {
         let error = match self.cfg.replay {
@@ -204,10 +277,15 @@ impl NnQ {
                 buffer.push(t);
                 let error =
                     self.td_target(t.reward, t.next_state, t.terminated) - self.q_values(t.state)[t.action];
-                for _ in 0..r.batch {
-                    let i = rng.random_range(0..buffer.len);
-                    self.learn(&buffer.get(i));
+                let mut mb = self.minibatch.take().expect("minibatch buffers exist when replay is on");
+                for k in 0..r.batch {
+                    mb.index[k] = rng.random_range(0..buffer.len);
                 }
+                self.minibatch_targets(&buffer, &mut mb);
+                for k in 0..r.batch {
+                    self.step_toward(&buffer.get(mb.index[k]), mb.targets[k]);
+                }
+                self.minibatch = Some(mb);
                 self.replay = Some(buffer);
                 error
             }
@@ -238,6 +316,46 @@ mod tests {
             replay: None,
             target_sync: None,
             double: false,
+        }
+    }
+
+    /// The batched minibatch targets are eq. 5 computed per sample with the same weights, for
+    /// the plain bootstrap, a target network, and double Q.
+    #[test]
+    fn minibatch_targets_are_eq5_per_sample() {
+        for (target_sync, double) in [(None, false), (Some(1000), false), (Some(1000), true)] {
+            let cfg =
+                NnQConfig { replay: Some(Replay { capacity: 16, batch: 4 }), target_sync, double, ..cfg() };
+            let mut rng = ChaCha8Rng::seed_from_u64(5);
+            let mut agent = NnQ::new(7, 7, &cfg, &mut rng);
+            let states: Vec<Vec<f64>> =
+                (0..11).map(|k| (0..7).map(|i| ((k * 7 + i) as f64 * 0.37).sin()).collect()).collect();
+            for k in 0..10 {
+                let t = Transition {
+                    state: &states[k],
+                    action: k % 7,
+                    reward: 0.3 - 0.1 * k as f64,
+                    next_state: &states[k + 1],
+                    terminated: k == 4,
+                };
+                agent.update(&t, &mut rng);
+            }
+            // Make the target network differ from the online one.
+            agent.target = agent.target.as_ref().map(|_| NnQ::new(7, 7, &cfg, &mut rng).net);
+            let buffer = agent.replay.take().unwrap();
+            let mut mb = agent.minibatch.take().unwrap();
+            mb.index.copy_from_slice(&[0, 3, 4, 9]);
+            agent.minibatch_targets(&buffer, &mut mb);
+            for (k, &i) in mb.index.iter().enumerate() {
+                let t = buffer.get(i);
+                let want = agent.td_target(t.reward, t.next_state, t.terminated);
+                assert!(
+                    (mb.targets[k] - want).abs() < 1e-12,
+                    "{target_sync:?} {double}: {} vs {want}",
+                    mb.targets[k]
+                );
+            }
+            assert_eq!(mb.targets[2], buffer.get(4).reward, "terminal: no bootstrap");
         }
     }
 
