@@ -854,7 +854,12 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     if (target - start.pos).norm() <= goal_radius {
         return Err(c.fail("target.position", "lies within the goal radius of the start".into()));
     }
-    // Some point within the goal radius must leave the robot's disc clear of everything.
+    // The target itself must be in free space (`clearance` is 0 anywhere inside an obstacle, so
+    // the next check alone would accept a target deep inside one), and some point within the goal
+    // radius must leave the robot's disc clear of everything.
+    if world.obstacles.iter().any(|s| s.distance(target) == 0.0) {
+        return Err(c.fail("target.position", "lies inside an obstacle: unreachable".into()));
+    }
     if world.clearance(target) + goal_radius <= robot.radius {
         return Err(c.fail("target.position", "lies inside or against an obstacle: unreachable".into()));
     }
