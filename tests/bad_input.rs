@@ -45,7 +45,12 @@ const CASES: &[(&str, &str, &str, &[&str])] = &[
     ("α below 0", "learning_rate = 0.1", "learning_rate = -0.1", &["fig7.toml", "learner.learning_rate"]),
     ("NaN", "gamma = 0.7", "gamma = nan", &["fig7.toml", "learner.gamma"]),
     ("infinity", "speed = 0.3", "speed = inf", &["fig7.toml", "robot.speed"]),
-    ("obstacle outside the arena", "center = [4.0, 4.0]", "center = [40.0, 4.0]", &["fig7.toml", "obstacles[0]"]),
+    (
+        "obstacle outside the arena",
+        "center = [4.0, 4.0]",
+        "center = [40.0, 4.0]",
+        &["fig7.toml", "obstacles[0]"],
+    ),
     ("start inside an obstacle", "position = [1.0, 1.0]", "position = [4.0, 4.0]", &["fig7.toml", "start"]),
     ("target inside an obstacle", "position = [7.0, 7.0]", "position = [5.8, 5.6]", &["fig7.toml", "target"]),
 ];
@@ -84,7 +89,10 @@ fn bad_arguments_get_one_line_and_touch_nothing() {
     assert!(e.contains("a-file"), "{e}");
     assert_eq!(std::fs::read(&file).unwrap(), b"keep me");
     // `--out` cannot be created (even root cannot create a folder in /proc).
-    let e = failure(&qavoid(&["reproduce", "fig7", "--quick"], &exps, Path::new("/proc/qavoid-out")), "unwritable");
+    let e = failure(
+        &qavoid(&["reproduce", "fig7", "--quick"], &exps, Path::new("/proc/qavoid-out")),
+        "unwritable",
+    );
     assert!(e.contains("/proc/qavoid-out"), "{e}");
     // An ablation whose base does not exist.
     let adir = dir.join("experiments");
