@@ -414,9 +414,22 @@ impl<T: Real> BatchMlp<T> {
 
     /// Q of `n` row-major states into `q` (n × outputs, row-major, in f64).
     pub fn q_values(&mut self, states: &[f64], n: usize, q: &mut [f64]) {
+        let no = self.outputs();
+        assert!(q.len() >= n * no, "q needs n × outputs slots");
+        self.forward_flat(states, n);
+        for j in 0..n {
+            for k in 0..no {
+                q[j * no + k] = self.qbuf[k * n + j].to_f64();
+            }
+        }
+    }
+
+    /// The rows-layout forward pass (the faster one, see benches/inference.rs) of `n` row-major
+    /// f64 states: transposes while converting, so that column i of the n × inputs buffer is
+    /// input i over the batch; leaves Q in `qbuf`, column k holding output k over the batch.
+    fn forward_flat(&mut self, states: &[f64], n: usize) {
         let (ni, no) = (self.inputs(), self.outputs());
         assert_eq!(states.len(), n * ni, "states must hold n × inputs values");
-        assert!(q.len() >= n * no, "q needs n × outputs slots");
         ensure_len(&mut self.xbuf, n * ni);
         ensure_len(&mut self.qbuf, n * no);
         for (j, s) in states.chunks_exact(ni).enumerate() {
@@ -424,14 +437,10 @@ impl<T: Real> BatchMlp<T> {
                 self.xbuf[i * n + j] = T::from_f64(v);
             }
         }
+        // Borrow the buffers out so that forward_rows may borrow self mutably.
         let (xbuf, mut qbuf) = (std::mem::take(&mut self.xbuf), std::mem::take(&mut self.qbuf));
         let x = MatRef::from_column_major_slice(&xbuf[..n * ni], n, ni);
         self.forward_rows(x, MatMut::from_column_major_slice_mut(&mut qbuf[..n * no], n, no));
-        for j in 0..n {
-            for k in 0..no {
-                q[j * no + k] = qbuf[k * n + j].to_f64();
-            }
-        }
         (self.xbuf, self.qbuf) = (xbuf, qbuf);
     }
 
@@ -529,22 +538,10 @@ impl<T: Real> BatchMlp<T> {
     /// greedy action (lowest index among ties, as `explore::greedy`) and the max Q per state.
     pub fn greedy_and_max(&mut self, states: &[f64], n: usize, actions: &mut [usize], max_q: &mut [f64]) {
         let (ni, no) = (self.inputs(), self.outputs());
-        assert_eq!(states.len(), n * ni, "states must hold n × inputs values");
         assert!(actions.len() >= n && max_q.len() >= n, "actions and max_q need n slots");
         assert!(ni > 0 && no > 0, "the network needs inputs and outputs");
-        ensure_len(&mut self.xbuf, n * ni);
-        ensure_len(&mut self.qbuf, n * no);
-        // The rows layout is the faster one (see benches/inference.rs): transpose while converting,
-        // so that column i of the n × inputs buffer is input i over the batch.
-        for (j, s) in states.chunks_exact(ni).enumerate() {
-            for (i, &v) in s.iter().enumerate() {
-                self.xbuf[i * n + j] = T::from_f64(v);
-            }
-        }
-        // Borrow the buffers out so that forward_rows may borrow self mutably.
-        let (xbuf, mut qbuf) = (std::mem::take(&mut self.xbuf), std::mem::take(&mut self.qbuf));
-        let x = MatRef::from_column_major_slice(&xbuf[..n * ni], n, ni);
-        self.forward_rows(x, MatMut::from_column_major_slice_mut(&mut qbuf[..n * no], n, no));
+        self.forward_flat(states, n);
+        let qbuf = &self.qbuf;
         // Column-wise running argmax; `>` keeps the lowest index among ties, as explore::greedy.
         // (f32 → f64 is exact, so comparing in f64 orders exactly as in T.)
         let (actions, max_q) = (&mut actions[..n], &mut max_q[..n]);
@@ -559,7 +556,6 @@ impl<T: Real> BatchMlp<T> {
                 }
             }
         }
-        (self.xbuf, self.qbuf) = (xbuf, qbuf);
     }
 }
 

@@ -65,12 +65,7 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecErro
     let table = spec::read_table(path)?;
     let key_error =
         |key: &str, message: String| SpecError::Key { file: path.to_owned(), key: key.into(), message };
-    let a: AblationSpec = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-        key_error(
-            &e.path().to_string(),
-            e.inner().to_string().split_whitespace().collect::<Vec<_>>().join(" "),
-        )
-    })?;
+    let a: AblationSpec = spec::deserialize(table, path)?;
     if a.conditions.len() < 2 {
         return Err(key_error(
             "conditions",

@@ -115,9 +115,7 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<BaselinesPlan, SpecErr
     let table = spec::read_table(path)?;
     let fail =
         |key: &str, message: String| SpecError::Key { file: path.to_owned(), key: key.into(), message };
-    let b: BaselinesSpec = serde_path_to_error::deserialize(toml::Value::Table(table)).map_err(|e| {
-        fail(&e.path().to_string(), e.inner().to_string().split_whitespace().collect::<Vec<_>>().join(" "))
-    })?;
+    let b: BaselinesSpec = spec::deserialize(table, path)?;
     if b.scenarios.is_empty() {
         return Err(fail("scenarios", "needs at least one scenario".into()));
     }

@@ -403,15 +403,19 @@ pub fn parse_table(text: &str, file: &Path) -> Result<toml::Table, SpecError> {
     resolve_base(value, file, 0)
 }
 
+/// A file's table as written, into its struct (an experiment, an ablation, a baselines file);
+/// an unknown, missing or mistyped key becomes one error line naming `file` and the key.
+pub fn deserialize<T: serde::de::DeserializeOwned>(value: toml::Table, file: &Path) -> Result<T, SpecError> {
+    serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| SpecError::Key {
+        file: file.to_owned(),
+        key: e.path().to_string(),
+        message: strip_key_suffix(&one_line(&e.inner().to_string())),
+    })
+}
+
 /// Validates a resolved table into a plan; `file` names the errors.
 pub fn plan_from_table(value: toml::Table, file: &Path, overrides: &Overrides) -> Result<Plan, SpecError> {
-    let spec: ExperimentSpec =
-        serde_path_to_error::deserialize(toml::Value::Table(value)).map_err(|e| SpecError::Key {
-            file: file.to_owned(),
-            key: e.path().to_string(),
-            message: strip_key_suffix(&one_line(&e.inner().to_string())),
-        })?;
-    validate(spec, file, overrides)
+    validate(deserialize(value, file)?, file, overrides)
 }
 
 /// An experiment may start from another: `base = "fig8.toml"` (relative to the file's folder)
