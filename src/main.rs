@@ -9,11 +9,13 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use qavoid::experiment::run::run;
+use qavoid::experiment::run::{RunLog, SeedLog};
 use qavoid::experiment::spec::{self, Overrides, Plan};
-use qavoid::experiment::summary::{summarize, Summary};
+use qavoid::experiment::summary::summarize;
+use qavoid::experiment::units::{Shard, Work};
 use qavoid::experiment::{ablation, baselines};
-use qavoid::output::{self, atomic, report};
+use qavoid::output::store::{self, merge_shards, run_shard, Store};
+use qavoid::output::{self, atomic, report, slurm};
 
 #[derive(Parser)]
 #[command(name = "qavoid", version, about = "Reproduce and extend the NN-Q obstacle-avoidance paper")]
@@ -40,6 +42,37 @@ enum Command {
         #[command(flatten)]
         opts: RunOpts,
     },
+    /// Merge the shard folders of `reproduce <ID> --shard K/N` into the outputs of an unsharded
+    /// run (the same bytes). Refuses a missing, duplicated or foreign shard and writes nothing.
+    Merge {
+        id: String,
+        /// The shard folders.
+        #[arg(required = true)]
+        shards: Vec<PathBuf>,
+        #[command(flatten)]
+        plan: PlanOpts,
+        /// Output folder [default: results/<id>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        /// Worker threads [default: all cores].
+        #[arg(long)]
+        threads: Option<usize>,
+    },
+    /// Write (and with --submit, submit) a Slurm job array that runs `reproduce <ID>` as N
+    /// shards, one array task each, and a merge job that runs when they all succeed.
+    Slurm {
+        id: String,
+        /// Number of shards (array tasks).
+        #[arg(long)]
+        shards: u32,
+        #[command(flatten)]
+        plan: PlanOpts,
+        /// Output folder of the merged run [default: results/<id>].
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[command(flatten)]
+        slurm: slurm::SlurmOpts,
+    },
     /// List the experiments.
     List {
         #[arg(long, default_value = "experiments")]
@@ -54,12 +87,26 @@ enum Command {
     },
 }
 
+/// What decides the plan: the experiment files and the overrides.
+#[derive(Args, Clone, Debug, Default)]
+struct PlanOpts {
+    /// Number of seeds (overrides the file).
+    #[arg(long)]
+    seeds: Option<u32>,
+    /// A reduced run for smoke tests (the file's [quick] section).
+    #[arg(long)]
+    quick: bool,
+    /// Folder holding the experiment files.
+    #[arg(long, default_value = "experiments")]
+    experiments: PathBuf,
+}
+
 #[derive(Args, Clone)]
 struct RunOpts {
     /// Number of seeds (overrides the file).
     #[arg(long)]
     seeds: Option<u32>,
-    /// Output folder [default: results/<id>].
+    /// Output folder [default: results/<id>; with --shard, results/.shards/<id>/K-of-N].
     #[arg(long)]
     out: Option<PathBuf>,
     /// A reduced run for smoke tests (the file's [quick] section).
@@ -68,6 +115,18 @@ struct RunOpts {
     /// Worker threads [default: all cores]. Results do not depend on it.
     #[arg(long)]
     threads: Option<usize>,
+    /// Recompute every seed instead of reusing the ones a previous run of the same
+    /// configuration finished.
+    #[arg(long)]
+    fresh: bool,
+    /// Folder of finished seeds that later runs reuse [default: .qavoid-cache beside the output
+    /// folder].
+    #[arg(long)]
+    cache: Option<PathBuf>,
+    /// Compute only shard K of N (0-based: 0/4 … 3/4) of the seeds, into the output folder, for
+    /// `qavoid merge`.
+    #[arg(long)]
+    shard: Option<String>,
 }
 
 fn main() -> ExitCode {
@@ -98,42 +157,271 @@ fn dispatch(cli: Cli) -> Result<()> {
                 if ids.is_empty() {
                     bail!("no experiments in {}", experiments.display());
                 }
+                if opts.shard.is_some() {
+                    bail!("--shard takes one experiment id, not the group {id:?}");
+                }
                 let parent = opts.out.clone().unwrap_or_else(|| PathBuf::from("results"));
                 for one_id in ids {
                     let one = RunOpts { out: Some(parent.join(&one_id)), ..opts.clone() };
-                    let command = invocation(Some((&id, &one_id)));
-                    execute(&experiments.join(format!("{one_id}.toml")), &one, &command)?;
+                    execute(
+                        &experiments.join(format!("{one_id}.toml")),
+                        &one,
+                        &reproduce_command(&one_id, &opts),
+                    )?;
                 }
                 return Ok(());
             }
-            let path = experiments.join(format!("{id}.toml"));
-            if !path.is_file() {
-                let known = list_ids(&experiments).unwrap_or_default();
-                bail!(
-                    "no experiment {id:?}: {} does not exist (known: {}, and the groups all, ablations)",
-                    path.display(),
-                    if known.is_empty() { "none".into() } else { known.join(", ") }
-                );
-            }
-            execute(&path, &opts, &invocation(None))
+            let path = experiment_path(&experiments, &id)?;
+            execute(&path, &opts, &reproduce_command(&id, &opts))
         }
-        Command::Run { file, opts } => execute(&file, &opts, &invocation(None)),
+        Command::Run { file, opts } => {
+            let command = format!("qavoid run {}{}", file.display(), overrides_args(opts.quick, opts.seeds));
+            execute(&file, &opts, &command)
+        }
+        Command::Merge { id, shards, plan, out, threads } => {
+            let path = experiment_path(&plan.experiments, &id)?;
+            let loaded = Loaded::load(&path, &Overrides { quick: plan.quick, seeds: plan.seeds })?;
+            let out = out.unwrap_or_else(|| PathBuf::from("results").join(loaded.id()));
+            atomic::check_output_dir(&out)?;
+            let build = store::build_fingerprint()?;
+            // The command recorded is the unsharded one these outputs equal.
+            let command = format!("qavoid reproduce {id}{}", overrides_args(plan.quick, plan.seeds));
+            with_threads(threads, || {
+                let finished = match &loaded {
+                    Loaded::Experiment(p) => {
+                        finish_experiment(p, merge_shards(p, &p.id, &shards, build)?, &out, &command)
+                    }
+                    Loaded::Ablation(p) => {
+                        finish_ablation(p, merge_shards(p, &p.id, &shards, build)?, &out, &command)
+                    }
+                    Loaded::Baselines(p) => {
+                        finish_baselines(p, merge_shards(p, &p.id, &shards, build)?, &out, &command)
+                    }
+                };
+                println!("merged {} shard folders", shards.len());
+                finished
+            })?
+        }
+        Command::Slurm { id, shards, plan, out, slurm } => {
+            let path = experiment_path(&plan.experiments, &id)?;
+            let loaded = Loaded::load(&path, &Overrides { quick: plan.quick, seeds: plan.seeds })?;
+            let out = out.unwrap_or_else(|| PathBuf::from("results").join(loaded.id()));
+            let job = slurm::Job {
+                id: id.clone(),
+                shards,
+                units: loaded.units(),
+                experiments: plan.experiments.clone(),
+                quick: plan.quick,
+                seeds: plan.seeds,
+                out,
+            };
+            slurm::write_and_submit(&job, &slurm)
+        }
         Command::List { experiments } => {
             for id in list_ids(&experiments)? {
                 let path = experiments.join(format!("{id}.toml"));
-                let title = if ablation::is_ablation(&path) {
-                    ablation::load(&path, &Overrides::default())?.title
-                } else if baselines::is_baselines(&path) {
-                    baselines::load(&path, &Overrides::default())?.title
-                } else {
-                    spec::load(&path, &Overrides::default())?.title
-                };
-                println!("{id}\t{title}");
+                println!("{id}\t{}", Loaded::load(&path, &Overrides::default())?.title());
             }
             Ok(())
         }
         Command::Report { results, doc } => regenerate_report(&results, &doc),
     }
+}
+
+fn experiment_path(experiments: &Path, id: &str) -> Result<PathBuf> {
+    let path = experiments.join(format!("{id}.toml"));
+    if !path.is_file() {
+        let known = list_ids(experiments).unwrap_or_default();
+        bail!(
+            "no experiment {id:?}: {} does not exist (known: {}, and the groups all, ablations)",
+            path.display(),
+            if known.is_empty() { "none".into() } else { known.join(", ") }
+        );
+    }
+    Ok(path)
+}
+
+/// ` --quick` and ` --seeds N`, as given.
+fn overrides_args(quick: bool, seeds: Option<u32>) -> String {
+    let mut s = String::new();
+    if quick {
+        s.push_str(" --quick");
+    }
+    if let Some(n) = seeds {
+        s.push_str(&format!(" --seeds {n}"));
+    }
+    s
+}
+
+/// The command recorded in an experiment's outputs: the `reproduce` call that computes them,
+/// with only the options that change the numbers (not where files go, the thread count, the
+/// cache or the sharding), so that the outputs are the same bytes however they were made.
+fn reproduce_command(id: &str, opts: &RunOpts) -> String {
+    format!("qavoid reproduce {id}{}", overrides_args(opts.quick, opts.seeds))
+}
+
+/// A validated experiment file of any kind.
+enum Loaded {
+    Experiment(Plan),
+    Ablation(ablation::AblationPlan),
+    Baselines(baselines::BaselinesPlan),
+}
+
+impl Loaded {
+    fn load(path: &Path, overrides: &Overrides) -> Result<Loaded> {
+        if overrides.seeds == Some(0) {
+            bail!("--seeds must be ≥ 1");
+        }
+        Ok(if ablation::is_ablation(path) {
+            Loaded::Ablation(ablation::load(path, overrides)?)
+        } else if baselines::is_baselines(path) {
+            Loaded::Baselines(baselines::load(path, overrides)?)
+        } else {
+            Loaded::Experiment(spec::load(path, overrides)?)
+        })
+    }
+    fn id(&self) -> &str {
+        match self {
+            Loaded::Experiment(p) => &p.id,
+            Loaded::Ablation(p) => &p.id,
+            Loaded::Baselines(p) => &p.id,
+        }
+    }
+    fn title(&self) -> &str {
+        match self {
+            Loaded::Experiment(p) => &p.title,
+            Loaded::Ablation(p) => &p.title,
+            Loaded::Baselines(p) => &p.title,
+        }
+    }
+    fn units(&self) -> usize {
+        match self {
+            Loaded::Experiment(p) => p.units().len(),
+            Loaded::Ablation(p) => p.units().len(),
+            Loaded::Baselines(p) => p.units().len(),
+        }
+    }
+}
+
+fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
+    let loaded = Loaded::load(path, &Overrides { quick: opts.quick, seeds: opts.seeds })?;
+    let id = loaded.id().to_owned();
+    let build = store::build_fingerprint()?;
+    if let Some(shard) = &opts.shard {
+        let shard = Shard::parse(shard).map_err(anyhow::Error::msg)?;
+        let out = opts.out.clone().unwrap_or_else(|| {
+            PathBuf::from("results")
+                .join(".shards")
+                .join(&id)
+                .join(format!("{}-of-{}", shard.index, shard.count))
+        });
+        let bar = progress_bar(&id);
+        let start = |reused: usize, episodes: u64| {
+            if reused > 0 {
+                println!("reused {reused} finished units from {}", out.display());
+            }
+            bar.set_length(episodes);
+        };
+        let progress = || bar.inc(1);
+        let m = with_threads(opts.threads, || match &loaded {
+            Loaded::Experiment(p) => run_shard(p, &id, shard, &out, build, opts.fresh, &start, &progress),
+            Loaded::Ablation(p) => run_shard(p, &id, shard, &out, build, opts.fresh, &start, &progress),
+            Loaded::Baselines(p) => run_shard(p, &id, shard, &out, build, opts.fresh, &start, &progress),
+        })??;
+        bar.finish_and_clear();
+        println!(
+            "wrote shard {}/{} of {id} ({} of its units) to {}",
+            m.shard,
+            m.shards,
+            m.units.len(),
+            out.display()
+        );
+        return Ok(());
+    }
+    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&id));
+    // Refuse an unusable output folder before any work.
+    atomic::check_output_dir(&out)?;
+    let cache = opts.cache.clone().unwrap_or_else(|| default_cache(&out));
+    let store = Store::open(&cache, build)?;
+    with_threads(opts.threads, || match &loaded {
+        Loaded::Experiment(p) => finish_experiment(p, gather_all(p, &store, opts.fresh)?, &out, command),
+        Loaded::Ablation(p) => finish_ablation(p, gather_all(p, &store, opts.fresh)?, &out, command),
+        Loaded::Baselines(p) => finish_baselines(p, gather_all(p, &store, opts.fresh)?, &out, command),
+    })?
+}
+
+/// `.qavoid-cache` in the output folder's parent: shared by the experiments written there.
+fn default_cache(out: &Path) -> PathBuf {
+    out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).join(".qavoid-cache")
+}
+
+/// Every unit of `work`: reused from the cache, or computed (and cached) with a progress bar.
+fn gather_all<W: Work>(work: &W, store: &Store, fresh: bool) -> Result<Vec<W::Unit>> {
+    let all: Vec<usize> = (0..work.units().len()).collect();
+    let bar = progress_bar("");
+    let start = |reused: usize, episodes: u64| {
+        if reused > 0 {
+            println!("reused {reused} of {} finished seeds from {}", all.len(), store.dir.display());
+        }
+        bar.set_length(episodes);
+    };
+    let (units, _) = store::gather(work, &all, store, fresh, &start, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    Ok(units)
+}
+
+fn finish_experiment(plan: &Plan, seeds: Vec<SeedLog>, out: &Path, command: &str) -> Result<()> {
+    let log = RunLog { seeds };
+    let summary = summarize(plan, &log);
+    let written = output::write_run(out, plan, &log, &summary, command, git_revision())?;
+    println!("wrote {} files to {}", written.len(), out.display());
+    if !output::RECORDINGS {
+        println!("  no Rerun recording written: this build has the `rerun` feature off");
+    }
+    if !summary.diverged.is_empty() {
+        println!(
+            "  {} seed(s) diverged and are left out of the statistics: {:?}",
+            summary.diverged.len(),
+            summary.diverged
+        );
+    }
+    for c in &summary.claims {
+        println!("  {}", report::claim_line(c));
+    }
+    Ok(())
+}
+
+fn finish_ablation(
+    plan: &ablation::AblationPlan,
+    units: Vec<SeedLog>,
+    out: &Path,
+    command: &str,
+) -> Result<()> {
+    let logs = plan.logs(units);
+    let summary = ablation::summarize(plan, &logs);
+    let written = output::write_ablation(out, plan, &logs, &summary, command, git_revision())?;
+    println!("wrote {} files to {}", written.len(), out.display());
+    for c in &summary.conditions {
+        println!("  {}: IQM {}", c.name, report::num(c.iqm.point));
+    }
+    println!("  {}", summary.answer);
+    Ok(())
+}
+
+fn finish_baselines(
+    plan: &baselines::BaselinesPlan,
+    learned: Vec<baselines::LearnedSeed>,
+    out: &Path,
+    command: &str,
+) -> Result<()> {
+    let outcomes = plan.assemble(&learned);
+    let summary = baselines::summarize(plan, &outcomes);
+    let written = output::write_baselines(out, plan, &outcomes, &summary, command, git_revision())?;
+    println!("wrote {} files to {}", written.len(), out.display());
+    for a in &summary.answers {
+        println!("  {a}");
+    }
+    Ok(())
 }
 
 fn list_ids(dir: &Path) -> Result<Vec<String>> {
@@ -148,89 +436,8 @@ fn list_ids(dir: &Path) -> Result<Vec<String>> {
     Ok(ids)
 }
 
-/// The command line as recorded in outputs: the program name (not the path it was started by)
-/// and the arguments, with a group id (`all`, `ablations`) replaced by the experiment it ran, so
-/// that an experiment's files are the same however it was started.
-fn invocation(group: Option<(&str, &str)>) -> String {
-    let args = std::env::args().skip(1).map(|a| match group {
-        Some((g, id)) if a == g => id.to_owned(),
-        _ => a,
-    });
-    std::iter::once("qavoid".to_owned()).chain(args).collect::<Vec<_>>().join(" ")
-}
-
-fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
-    if opts.seeds == Some(0) {
-        bail!("--seeds must be ≥ 1");
-    }
-    if ablation::is_ablation(path) {
-        return execute_ablation(path, opts, command);
-    }
-    if baselines::is_baselines(path) {
-        return execute_baselines(path, opts, command);
-    }
-    let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
-    let plan = spec::load(path, &overrides)?;
-    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
-
-    let (log, summary) = with_threads(opts.threads, || compute(&plan))?;
-    let written = output::write_run(&out, &plan, &log, &summary, command, git_revision())?;
-    println!("wrote {} files to {}", written.len(), out.display());
-    if !output::RECORDINGS {
-        println!("  no Rerun recording written: this build has the `rerun` feature off");
-    }
-    for c in &summary.claims {
-        println!("  {}", report::claim_line(c));
-    }
-    Ok(())
-}
-
-fn execute_baselines(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
-    let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
-    let plan = baselines::load(path, &overrides)?;
-    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
-    let learned = plan.controllers.iter().filter(|(_, c)| matches!(c, baselines::Contender::Learned)).count();
-    let total: u64 =
-        plan.scenarios.iter().map(|(_, p)| u64::from(p.seeds) * u64::from(p.epochs)).sum::<u64>()
-            * learned as u64;
-    let bar = progress_bar(total, &plan.id);
-    let (outcomes, summary) = with_threads(opts.threads, || {
-        let outcomes = baselines::run_all(&plan, &|| bar.inc(1));
-        let summary = baselines::summarize(&plan, &outcomes);
-        (outcomes, summary)
-    })?;
-    bar.finish_and_clear();
-    let written = output::write_baselines(&out, &plan, &outcomes, &summary, command, git_revision())?;
-    println!("wrote {} files to {}", written.len(), out.display());
-    for a in &summary.answers {
-        println!("  {a}");
-    }
-    Ok(())
-}
-
-fn execute_ablation(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
-    let overrides = Overrides { quick: opts.quick, seeds: opts.seeds };
-    let plan = ablation::load(path, &overrides)?;
-    let out = opts.out.clone().unwrap_or_else(|| PathBuf::from("results").join(&plan.id));
-    let total: u64 = plan.conditions.iter().map(|(_, p)| u64::from(p.seeds) * u64::from(p.epochs)).sum();
-    let bar = progress_bar(total, &plan.id);
-    let (logs, summary) = with_threads(opts.threads, || {
-        let logs = ablation::run_all(&plan, &|| bar.inc(1));
-        let summary = ablation::summarize(&plan, &logs);
-        (logs, summary)
-    })?;
-    bar.finish_and_clear();
-    let written = output::write_ablation(&out, &plan, &logs, &summary, command, git_revision())?;
-    println!("wrote {} files to {}", written.len(), out.display());
-    for c in &summary.conditions {
-        println!("  {}: IQM {}", c.name, report::num(c.iqm.point));
-    }
-    println!("  {}", summary.answer);
-    Ok(())
-}
-
-fn progress_bar(total: u64, prefix: &str) -> ProgressBar {
-    let bar = ProgressBar::new(total);
+fn progress_bar(prefix: &str) -> ProgressBar {
+    let bar = ProgressBar::new(0);
     bar.set_style(
         ProgressStyle::with_template("{prefix} [{bar:40}] {pos}/{len} episodes, eta {eta}")
             .expect("valid template")
@@ -238,14 +445,6 @@ fn progress_bar(total: u64, prefix: &str) -> ProgressBar {
     );
     bar.set_prefix(prefix.to_owned());
     bar
-}
-
-fn compute(plan: &Plan) -> (qavoid::experiment::run::RunLog, Summary) {
-    let bar = progress_bar(u64::from(plan.seeds) * u64::from(plan.epochs), &plan.id);
-    let log = run(plan, &|| bar.inc(1));
-    bar.finish_and_clear();
-    let summary = summarize(plan, &log);
-    (log, summary)
 }
 
 fn with_threads<T: Send>(threads: Option<usize>, f: impl FnOnce() -> T + Send) -> Result<T> {

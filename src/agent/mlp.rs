@@ -75,6 +75,11 @@ impl Mlp {
         }
     }
 
+    /// Whether every weight and bias is finite (a diverged learner's are not).
+    pub fn is_finite(&self) -> bool {
+        [&self.w1, &self.b1, &self.w2, &self.b2].iter().all(|v| v.iter().all(|x| x.is_finite()))
+    }
+
     /// Forward pass for one input: writes hidden activations to `h` and outputs to `q`.
     pub fn forward(&self, x: &[f64], h: &mut [f64], q: &mut [f64]) {
         debug_assert_eq!(x.len(), self.inputs);

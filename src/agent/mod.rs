@@ -31,6 +31,15 @@ impl Learner {
         }
     }
 
+    /// Whether the learner's parameters are all finite. A learner that is not has diverged: its
+    /// Q-values mean nothing, and the run loop stops training it.
+    pub fn is_finite(&self) -> bool {
+        match self {
+            Learner::Nn(q) => q.net.is_finite() && q.target_is_finite(),
+            Learner::Tabular(q) => q.is_finite(),
+        }
+    }
+
     /// One learning step on a transition; returns its TD error before the step.
     pub fn update(&mut self, t: &Transition, rng: &mut impl Rng) -> f64 {
         match self {

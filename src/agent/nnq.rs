@@ -166,6 +166,11 @@ impl NnQ {
         }
     }
 
+    /// Whether the target network, if any, is finite.
+    pub fn target_is_finite(&self) -> bool {
+        self.target.as_ref().is_none_or(Mlp::is_finite)
+    }
+
     /// Q(s, ·) for every action.
     pub fn q_values(&mut self, state: &[f64]) -> &[f64] {
         self.net.forward(state, &mut self.h, &mut self.q);

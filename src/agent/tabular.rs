@@ -30,6 +30,11 @@ impl TabularQ {
         TabularQ { table: vec![0.0; cells * actions], ranges, actions, cfg: cfg.clone() }
     }
 
+    /// Whether every entry of the table is finite.
+    pub fn is_finite(&self) -> bool {
+        self.table.iter().all(|x| x.is_finite())
+    }
+
     /// The number of discrete states.
     pub fn states(&self) -> usize {
         self.table.len() / self.actions

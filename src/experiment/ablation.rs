@@ -8,9 +8,10 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{self, success_rates, HeldoutSummary};
-use super::run::{run, RunLog};
+use super::run::{run_seed, RunLog, SeedLog};
 use super::spec::{self, ExperimentSpec, Overrides, Plan, SpecError};
 use super::summary::{first_success_epoch, greedy_curve, CurvePoint, LATE_WINDOW};
+use super::units::{self, compute_all, UnitKey, Work};
 use crate::seed::{stream, Purpose};
 use crate::sim::env::Outcome;
 use crate::stats::{
@@ -145,9 +146,41 @@ impl AblationPlan {
     }
 }
 
-/// Runs every condition through the one loop, in order.
+/// Runs every condition through the one loop (all their seeds in parallel; the result does not
+/// depend on the thread count).
 pub fn run_all(plan: &AblationPlan, progress: &(dyn Fn() + Sync)) -> Vec<RunLog> {
-    plan.conditions.iter().map(|(_, p)| run(p, progress)).collect()
+    plan.logs(compute_all(plan, progress))
+}
+
+/// An ablation's work units: every seed of every condition, condition by condition.
+impl Work for AblationPlan {
+    type Unit = SeedLog;
+    fn units(&self) -> Vec<UnitKey> {
+        self.conditions.iter().flat_map(|(_, p)| p.units()).collect()
+    }
+    fn episodes(&self, u: usize) -> u64 {
+        u64::from(self.conditions[self.locate(u).0].1.epochs)
+    }
+    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> SeedLog {
+        let (c, seed) = self.locate(u);
+        run_seed(&self.conditions[c].1, seed, progress)
+    }
+}
+
+impl AblationPlan {
+    /// The condition and seed of unit `u`.
+    fn locate(&self, u: usize) -> (usize, u32) {
+        units::locate(self.conditions.iter().map(|(_, p)| p.seeds), u)
+    }
+
+    /// Each condition's run log, from every unit in unit order.
+    pub fn logs(&self, units: Vec<SeedLog>) -> Vec<RunLog> {
+        let mut units = units.into_iter();
+        self.conditions
+            .iter()
+            .map(|(_, p)| RunLog { seeds: units.by_ref().take(p.seeds as usize).collect() })
+            .collect()
+    }
 }
 
 /// One condition's numbers.
@@ -155,6 +188,9 @@ pub fn run_all(plan: &AblationPlan, progress: &(dyn Fn() + Sync)) -> Vec<RunLog>
 pub struct ConditionSummary {
     pub name: String,
     pub reference: bool,
+    /// Seeds whose learner diverged: left out of every number of the condition.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub diverged: Vec<u32>,
     /// Interquartile mean of the per-seed score, with a stratified-bootstrap CI.
     pub iqm: Interval,
     pub mean: f64,
@@ -217,8 +253,11 @@ fn r6(c: Ci) -> Interval {
     Interval { point: r(c.point), lo: r(c.lo), hi: r(c.hi) }
 }
 
-/// Compares the conditions.
-pub fn summarize(plan: &AblationPlan, logs: &[RunLog]) -> AblationSummary {
+/// Compares the conditions, each over its seeds that did not diverge (the others are listed in
+/// the condition's `diverged`).
+pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
+    let healthy: Vec<RunLog> = runs.iter().map(RunLog::healthy).collect();
+    let logs = &healthy[..];
     let reference = &plan.conditions[plan.reference].1;
     let cfg = reference.bootstrap;
     let master = reference.master_seed;
@@ -268,6 +307,7 @@ pub fn summarize(plan: &AblationPlan, logs: &[RunLog]) -> AblationSummary {
             epochs_to_first_success: r6(epochs_ci),
             never_succeeded: first.iter().filter(|x| x.is_infinite()).count(),
             heldout: generalisation::summarize(p, log, key + 10),
+            diverged: runs[k].diverged(),
         });
     }
     let curves = plan
@@ -319,13 +359,23 @@ pub fn answer(conditions: &[ConditionSummary]) -> String {
     let list = |v: &[&str]| v.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
     let others = conditions.len() - 1 - better.len() - worse.len();
     let rest = if others > 0 { "; the others are indistinguishable from it" } else { "" };
-    match (better.is_empty(), worse.is_empty()) {
+    let diverged: Vec<String> = conditions
+        .iter()
+        .filter(|c| !c.diverged.is_empty())
+        .map(|c| format!("`{}` ({})", c.name, c.diverged.len()))
+        .collect();
+    let comparison = match (better.is_empty(), worse.is_empty()) {
         (true, true) => format!(
             "No condition differs from `{reference}` at this number of seeds: every probability-of-improvement CI contains ½."
         ),
         (false, true) => format!("Better than `{reference}`: {}{rest}.", list(&better)),
         (true, false) => format!("Worse than `{reference}`: {}{rest}.", list(&worse)),
         (false, false) => format!("Better than `{reference}`: {}; worse: {}{rest}.", list(&better), list(&worse)),
+    };
+    if diverged.is_empty() {
+        comparison
+    } else {
+        format!("{comparison} Seeds that diverged and are left out: {}.", diverged.join(", "))
     }
 }
 
@@ -350,6 +400,7 @@ mod tests {
             epochs_to_first_success: ci(10.0),
             never_succeeded: 0,
             heldout: None,
+            diverged: Vec::new(),
         }
     }
 

@@ -7,12 +7,12 @@
 
 use std::path::Path;
 
-use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{episode_metrics, HeldoutMetric};
-use super::run::{episode, heldout_episode, train_seed, EpisodeStats, Mode, Policy, Trace};
+use super::run::{episode, heldout_episode, train_seed, Diverged, EpisodeStats, Mode, Policy, Trace};
 use super::spec::{self, Overrides, Plan, SpecError};
+use super::units::{self, compute_all, plan_fingerprint, UnitKey, Work};
 use crate::agent::controller::Controller;
 use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
 use crate::seed::{stream, Purpose};
@@ -241,7 +241,7 @@ fn play(
     ep: EvalEpisode,
     policy: Policy,
     trace: Option<&mut Trace>,
-) -> EpisodeStats {
+) -> Result<EpisodeStats, Diverged> {
     match ep {
         EvalEpisode::Own(k) => {
             episode(env, policy, &mut stream(plan.master_seed, k, Purpose::Baseline), trace)
@@ -251,67 +251,132 @@ fn play(
 }
 
 /// What one controller did on one scenario: its units (a trained seed's episodes, or a single
-/// episode of a controller that needs no training) and the trace of seed 0's (or the
-/// controller's) first episode.
+/// episode of a controller that needs no training) and the trace of the first unit's first
+/// episode. The learned contender's diverged seeds have no episodes: they are listed apart.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcomes {
     pub units: Vec<Vec<EpisodeStats>>,
     pub first_trace: Trace,
+    pub diverged: Vec<u32>,
 }
 
-/// Runs one controller on one scenario. The learned contender trains every seed of the
-/// scenario's plan (in parallel; the result does not depend on the thread count).
-pub fn evaluate(plan: &Plan, episodes: u32, contender: &Contender, progress: &(dyn Fn() + Sync)) -> Outcomes {
-    let eps = evaluation_episodes(plan, episodes);
-    match contender {
-        Contender::Learned => {
-            let per_seed: Vec<(Vec<EpisodeStats>, Trace)> = (0..plan.seeds)
-                .into_par_iter()
-                .map(|i| {
-                    let (_, mut agent) = train_seed(plan, i, progress);
-                    let mut rng = stream(plan.master_seed, u64::from(i), Purpose::Behaviour);
-                    let mut env = Env::new(plan.env.clone());
-                    let mut first = Trace::default();
-                    let stats = eps
-                        .iter()
-                        .enumerate()
-                        .map(|(k, &ep)| {
-                            let mode = Mode::Greedy { rng: &mut rng };
-                            let policy = Policy::Learner {
-                                agent: &mut agent,
-                                behaviours: plan.behaviours.as_ref(),
-                                mode,
-                            };
-                            play(&mut env, plan, ep, policy, (k == 0).then_some(&mut first))
-                        })
-                        .collect();
-                    (stats, first)
-                })
-                .collect();
-            let first_trace = per_seed.first().map(|(_, t)| t.clone()).unwrap_or_default();
-            Outcomes { units: per_seed.into_iter().map(|(u, _)| u).collect(), first_trace }
+/// One trained seed of the learned contender on one scenario: the greedy policy's evaluation
+/// episodes and the trace of its first. A seed whose learner diverged has none.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LearnedSeed {
+    pub diverged: Option<u32>,
+    pub stats: Vec<EpisodeStats>,
+    pub first: Trace,
+}
+
+/// Trains seed `seed` of `plan` through the one loop, then runs its greedy policy on the
+/// scenario's evaluation episodes.
+pub fn learned_seed(plan: &Plan, episodes: u32, seed: u32, progress: &(dyn Fn() + Sync)) -> LearnedSeed {
+    let (log, mut agent) = train_seed(plan, seed, progress);
+    let diverged = |at| LearnedSeed { diverged: Some(at), stats: Vec::new(), first: Trace::default() };
+    if let Some(at) = log.diverged {
+        return diverged(at);
+    }
+    let mut rng = stream(plan.master_seed, u64::from(seed), Purpose::Behaviour);
+    let mut env = Env::new(plan.env.clone());
+    let mut first = Trace::default();
+    let mut stats = Vec::new();
+    for (k, ep) in evaluation_episodes(plan, episodes).into_iter().enumerate() {
+        let mode = Mode::Greedy { rng: &mut rng };
+        let policy = Policy::Learner { agent: &mut agent, behaviours: plan.behaviours.as_ref(), mode };
+        match play(&mut env, plan, ep, policy, (k == 0).then_some(&mut first)) {
+            Ok(s) => stats.push(s),
+            Err(_) => return diverged(plan.epochs),
         }
-        Contender::Fixed(c) => {
-            let mut env = Env::new(plan.env.clone());
-            let mut first = Trace::default();
-            let units = eps
-                .iter()
-                .enumerate()
-                .map(|(k, &ep)| {
-                    vec![play(&mut env, plan, ep, Policy::Controller(c), (k == 0).then_some(&mut first))]
-                })
-                .collect();
-            Outcomes { units, first_trace: first }
-        }
+    }
+    LearnedSeed { diverged: None, stats, first }
+}
+
+/// Runs a controller that needs no training on one scenario's evaluation episodes.
+pub fn evaluate_fixed(plan: &Plan, episodes: u32, controller: &Controller) -> Outcomes {
+    let mut env = Env::new(plan.env.clone());
+    let mut first = Trace::default();
+    let units = evaluation_episodes(plan, episodes)
+        .into_iter()
+        .enumerate()
+        .map(|(k, ep)| {
+            let policy = Policy::Controller(controller);
+            vec![play(&mut env, plan, ep, policy, (k == 0).then_some(&mut first))
+                .expect("a controller never diverges")]
+        })
+        .collect();
+    Outcomes { units, first_trace: first, diverged: Vec::new() }
+}
+
+/// The learned contender's outcomes from its trained seeds, in seed order.
+pub fn learned_outcomes(seeds: &[LearnedSeed]) -> Outcomes {
+    let healthy = || seeds.iter().filter(|s| s.diverged.is_none());
+    Outcomes {
+        units: healthy().map(|s| s.stats.clone()).collect(),
+        first_trace: healthy().next().map(|s| s.first.clone()).unwrap_or_default(),
+        diverged: (0..).zip(seeds).filter(|(_, s)| s.diverged.is_some()).map(|(i, _)| i).collect(),
     }
 }
 
-/// Runs every controller on every scenario, scenario by scenario.
+/// The baselines' work units: every seed of every scenario, when a learned contender runs.
+impl Work for BaselinesPlan {
+    type Unit = LearnedSeed;
+    fn units(&self) -> Vec<UnitKey> {
+        if !self.controllers.iter().any(|(_, c)| matches!(c, Contender::Learned)) {
+            return Vec::new();
+        }
+        let kind = format!("learned greedy evaluation, {} episodes", self.episodes);
+        self.scenarios
+            .iter()
+            .flat_map(|(_, p)| {
+                let fingerprint = plan_fingerprint(p, &kind);
+                (0..p.seeds).map(move |seed| UnitKey { fingerprint, seed })
+            })
+            .collect()
+    }
+    fn episodes(&self, u: usize) -> u64 {
+        u64::from(self.scenarios[self.locate(u).0].1.epochs)
+    }
+    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> LearnedSeed {
+        let (s, seed) = self.locate(u);
+        learned_seed(&self.scenarios[s].1, self.episodes, seed, progress)
+    }
+}
+
+impl BaselinesPlan {
+    /// The scenario and seed of learned unit `u`.
+    fn locate(&self, u: usize) -> (usize, u32) {
+        units::locate(self.scenarios.iter().map(|(_, p)| p.seeds), u)
+    }
+
+    /// Every controller's outcomes on every scenario, from the learned units (in unit order);
+    /// the controllers that need no training run here.
+    pub fn assemble(&self, learned: &[LearnedSeed]) -> Vec<Vec<Outcomes>> {
+        let mut next = 0;
+        self.scenarios
+            .iter()
+            .map(|(_, p)| {
+                let has_learned = !learned.is_empty();
+                let seeds = if has_learned { &learned[next..next + p.seeds as usize] } else { &[][..] };
+                if has_learned {
+                    next += p.seeds as usize;
+                }
+                self.controllers
+                    .iter()
+                    .map(|(_, c)| match c {
+                        Contender::Learned => learned_outcomes(seeds),
+                        Contender::Fixed(c) => evaluate_fixed(p, self.episodes, c),
+                    })
+                    .collect()
+            })
+            .collect()
+    }
+}
+
+/// Runs every controller on every scenario (the learned seeds in parallel; the result does not
+/// depend on the thread count).
 pub fn run_all(plan: &BaselinesPlan, progress: &(dyn Fn() + Sync)) -> Vec<Vec<Outcomes>> {
-    plan.scenarios
-        .iter()
-        .map(|(_, p)| plan.controllers.iter().map(|(_, c)| evaluate(p, plan.episodes, c, progress)).collect())
-        .collect()
+    plan.assemble(&compute_all(plan, progress))
 }
 
 /// One controller's numbers on one scenario.
@@ -321,7 +386,11 @@ pub struct Row {
     pub controller: String,
     /// What a unit is: "seed" (a trained seed's mean over the episodes) or "episode".
     pub unit: String,
+    /// The units measured (a diverged seed is not one).
     pub units: usize,
+    /// The learned contender's seeds whose learner diverged (none for a planner).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub diverged: Vec<u32>,
     pub metrics: Vec<HeldoutMetric>,
 }
 
@@ -364,6 +433,7 @@ pub fn summarize(plan: &BaselinesPlan, outcomes: &[Vec<Outcomes>]) -> BaselinesS
                     Contender::Fixed(_) => "episode".into(),
                 },
                 units: units.len(),
+                diverged: o.diverged.clone(),
                 metrics: episode_metrics(p, &units, key),
             });
         }
@@ -395,6 +465,10 @@ pub fn answer(scenario: &str, rows: &[Row]) -> String {
         return format!("On {scenario} no learned policy was run.");
     };
     let (lm, llo, lhi) = success(learned);
+    let diverged = match learned.diverged.len() {
+        0 => String::new(),
+        k => format!(" ({k} of {} trained seeds diverged and are left out)", k + learned.units),
+    };
     let mut better = Vec::new();
     let mut worse = Vec::new();
     let mut same = Vec::new();
@@ -419,5 +493,5 @@ pub fn answer(scenario: &str, rows: &[Row]) -> String {
     if !same.is_empty() {
         parts.push(format!("cannot be told apart from {}", same.join(", ")));
     }
-    format!("On {scenario}, the learned policy (success {lm:.3}) {}.", parts.join("; "))
+    format!("On {scenario}, the learned policy (success {lm:.3}){diverged} {}.", parts.join("; "))
 }

@@ -7,3 +7,4 @@ pub mod qmap;
 pub mod run;
 pub mod spec;
 pub mod summary;
+pub mod units;

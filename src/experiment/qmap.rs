@@ -17,7 +17,7 @@ pub const HEADINGS_DEG: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
 
 /// The policy over the arena at one heading. Cell (i, j) is centred at ((i + ½)·w/nx,
 /// (j + ½)·h/ny), index j·nx + i; NaN where the robot's disc would touch a wall or obstacle.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct QMap {
     /// Heading (rad).
     pub heading: f64,

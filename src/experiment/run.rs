@@ -1,12 +1,9 @@
 //! The one training and evaluation loop. Every experiment runs through `run`; it returns the run's
 //! data (`RunLog`) and touches no file, clock or global state.
 
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
-use rayon::prelude::*;
-
 use super::qmap::{self, QMap};
 use super::spec::Plan;
+use super::units::{compute_all, plan_fingerprint, UnitKey, Work};
 use crate::agent::batch::BatchMlp;
 use crate::agent::behaviour::{nearest_turn, BehaviourSet};
 use crate::agent::controller::Controller;
@@ -21,9 +18,11 @@ use crate::sim::env::{Body, Env, Outcome, RewardTerms};
 use crate::sim::geometry::V2;
 use crate::sim::layout::Layout;
 use crate::sim::robot::Pose;
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 
 /// What one episode came to.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeStats {
     pub steps: u32,
     /// Undiscounted sum of rewards.
@@ -43,7 +42,7 @@ pub struct EpisodeStats {
 }
 
 /// One control step as the agent saw and did it.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct StepRecord {
     /// Sonar ranges the action was chosen on (m).
     pub sonar: Vec<f64>,
@@ -66,7 +65,7 @@ pub struct StepRecord {
 }
 
 /// A fully recorded episode.
-#[derive(Clone, Debug, PartialEq, Default)]
+#[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Trace {
     pub start: Pose,
     /// Each mover's position at the start.
@@ -95,7 +94,7 @@ impl Trace {
 }
 
 /// Whether an episode learned (Boltzmann) or was a greedy evaluation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum EpisodeKind {
     Train,
     Eval,
@@ -103,7 +102,7 @@ pub enum EpisodeKind {
 
 /// A recorded episode with its place in the run. `epoch` is the training epoch (1-based) for a
 /// training episode, and the number of training epochs completed for an evaluation.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TracedEpisode {
     pub kind: EpisodeKind,
     pub epoch: u32,
@@ -112,14 +111,14 @@ pub struct TracedEpisode {
 }
 
 /// A greedy evaluation after `epoch` training epochs.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EvalRecord {
     pub epoch: u32,
     pub stats: EpisodeStats,
 }
 
 /// Everything one seed produced.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SeedLog {
     pub index: u32,
     /// One per training epoch, in order (epoch = position + 1).
@@ -133,6 +132,10 @@ pub struct SeedLog {
     pub heldout_traces: Vec<Trace>,
     /// Seed 0's final policy over the arena (empty for the other seeds).
     pub q_maps: Vec<QMap>,
+    /// The training epoch in which the learner's parameters or Q-values stopped being finite
+    /// (0: before training, at the first evaluation). Training stopped there: `train` and
+    /// `eval` end at it, and there are no held-out episodes or Q maps.
+    pub diverged: Option<u32>,
 }
 
 impl SeedLog {
@@ -149,6 +152,24 @@ impl SeedLog {
 #[derive(Clone, Debug, PartialEq)]
 pub struct RunLog {
     pub seeds: Vec<SeedLog>,
+}
+
+impl RunLog {
+    /// The seeds whose learner did not diverge: the statistics are over these.
+    pub fn healthy(&self) -> RunLog {
+        RunLog { seeds: self.seeds.iter().filter(|s| s.diverged.is_none()).cloned().collect() }
+    }
+
+    /// The indices of the seeds that diverged.
+    pub fn diverged(&self) -> Vec<u32> {
+        self.seeds.iter().filter(|s| s.diverged.is_some()).map(|s| s.index).collect()
+    }
+}
+
+/// A learner's Q-values stopped being finite during an episode (at control step `step`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Diverged {
+    pub step: u32,
 }
 
 /// How many held-out layouts seed 0 records step by step (for the trajectory panels).
@@ -168,8 +189,22 @@ pub fn is_traced(plan: &Plan, seed: u32, kind: EpisodeKind, epoch: u32) -> bool 
 /// Runs every seed of the plan, in parallel on the current rayon pool. The result does not depend
 /// on the number of threads. `progress` is called once per finished training episode.
 pub fn run(plan: &Plan, progress: &(dyn Fn() + Sync)) -> RunLog {
-    let seeds = (0..plan.seeds).into_par_iter().map(|i| run_seed(plan, i, progress)).collect();
-    RunLog { seeds }
+    RunLog { seeds: compute_all(plan, progress) }
+}
+
+/// An experiment's work units: its seeds.
+impl Work for Plan {
+    type Unit = SeedLog;
+    fn units(&self) -> Vec<UnitKey> {
+        let fingerprint = plan_fingerprint(self, "seed log");
+        (0..self.seeds).map(|seed| UnitKey { fingerprint, seed }).collect()
+    }
+    fn episodes(&self, _: usize) -> u64 {
+        u64::from(self.epochs)
+    }
+    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> SeedLog {
+        run_seed(self, u as u32, progress)
+    }
 }
 
 /// One seed: initialise, then train epoch by epoch with greedy evaluations on the plan's cadence.
@@ -206,6 +241,7 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
         heldout: Vec::new(),
         heldout_traces: Vec::new(),
         q_maps: Vec::new(),
+        diverged: None,
     };
     // Training on generated layouts: each episode draws one; evaluations go back to the
     // experiment's own layout.
@@ -222,14 +258,19 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
         let mut trace = is_traced(plan, index, EpisodeKind::Eval, epoch).then(Trace::default);
         let policy =
             Policy::Learner { agent, behaviours, mode: Mode::Greedy { rng: &mut eval_behaviour_rng } };
-        let stats = episode(env, policy, &mut eval_rng, trace.as_mut());
+        let stats = episode(env, policy, &mut eval_rng, trace.as_mut())?;
         log.eval.push(EvalRecord { epoch, stats });
         if let Some(trace) = trace {
             log.traces.push(TracedEpisode { kind: EpisodeKind::Eval, epoch, stats, trace });
         }
+        Ok::<(), Diverged>(())
     };
 
-    evaluate(&mut agent, &mut env, &mut log, 0);
+    if evaluate(&mut agent, &mut env, &mut log, 0).is_err() {
+        log.diverged = Some(0);
+        (1..=plan.epochs).for_each(|_| progress());
+        return (log, agent);
+    }
     for epoch in 1..=plan.epochs {
         if !train_layouts.is_empty() {
             let l = &train_layouts[env_rng.random_range(0..train_layouts.len())];
@@ -239,15 +280,28 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
         let mode =
             Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: &mut agent_rng };
         let policy = Policy::Learner { agent: &mut agent, behaviours, mode };
-        let stats = episode(&mut env, policy, &mut env_rng, trace.as_mut());
+        // A diverged learner (non-finite Q-values or weights) stops training; the run goes on
+        // with the other seeds. The rest of its epochs still count as done for `progress`.
+        let Ok(stats) = episode(&mut env, policy, &mut env_rng, trace.as_mut()) else {
+            log.diverged = Some(epoch);
+            (epoch..=plan.epochs).for_each(|_| progress());
+            break;
+        };
         log.train.push(stats);
         if let Some(trace) = trace {
             log.traces.push(TracedEpisode { kind: EpisodeKind::Train, epoch, stats, trace });
         }
-        if eval_epochs.binary_search(&epoch).is_ok() {
-            evaluate(&mut agent, &mut env, &mut log, epoch);
+        let evaluated = eval_epochs.binary_search(&epoch).is_err()
+            || evaluate(&mut agent, &mut env, &mut log, epoch).is_ok();
+        if !evaluated || !agent.is_finite() {
+            log.diverged = Some(epoch);
+            (epoch..=plan.epochs).for_each(|_| progress());
+            break;
         }
         progress();
+    }
+    if log.diverged.is_some() {
+        return (log, agent);
     }
     // Generalisation: the final greedy policy on every held-out layout. Each layout's mover
     // phases come from its own stream, so every seed and condition meets the same episodes.
@@ -261,7 +315,13 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
             let mut trace = (k < traced).then(Trace::default);
             let mode = Mode::Greedy { rng: &mut eval_behaviour_rng };
             let policy = Policy::Learner { agent: &mut agent, behaviours, mode };
-            log.heldout.push(heldout_episode(&mut env, policy, *layout_seed, l, trace.as_mut()));
+            let Ok(stats) = heldout_episode(&mut env, policy, *layout_seed, l, trace.as_mut()) else {
+                log.diverged = Some(plan.epochs);
+                log.heldout.clear();
+                log.heldout_traces.clear();
+                return (log, agent);
+            };
+            log.heldout.push(stats);
             log.heldout_traces.extend(trace);
         }
         if let Learner::Nn(q) = &agent {
@@ -299,7 +359,7 @@ pub fn heldout_episode(
     layout_seed: u64,
     layout: &Layout,
     trace: Option<&mut Trace>,
-) -> EpisodeStats {
+) -> Result<EpisodeStats, Diverged> {
     env.set_layout(&layout.obstacles, layout.start, layout.target, &layout.movers);
     episode(env, policy, &mut stream(layout_seed, 0, Purpose::Eval), trace)
 }
@@ -335,13 +395,14 @@ pub enum Policy<'a> {
 
 /// One episode from the start (Step 2–5 of the paper's algorithm when a learner trains).
 /// `env_rng` draws the episode's environment randomness at reset. Fills `trace` step by step
-/// when given (a controller's trace has no Q-values or probabilities).
+/// when given (a controller's trace has no Q-values or probabilities). A learner whose Q-values
+/// are not all finite ends the episode with `Diverged`; a controller never does.
 pub fn episode(
     env: &mut Env,
     mut policy: Policy,
     env_rng: &mut ChaCha8Rng,
     mut trace: Option<&mut Trace>,
-) -> EpisodeStats {
+) -> Result<EpisodeStats, Diverged> {
     env.reset(env_rng);
     let n_movers = env.config().movers.len();
     let movers_now = |env: &Env| -> Vec<V2> { (0..n_movers).map(|i| env.mover_state(i).pos).collect() };
@@ -368,6 +429,9 @@ pub fn episode(
         let (choice, command, seen) = match &mut policy {
             Policy::Learner { agent, behaviours, mode } => {
                 let q = agent.q_values(&s);
+                if !q.iter().all(|v| v.is_finite()) {
+                    return Err(Diverged { step: env.steps() });
+                }
                 let choice = match mode {
                     Mode::Train { exploration, schedule_epoch, rng } => {
                         exploration.probabilities(q, *schedule_epoch, &mut probs);
@@ -428,7 +492,7 @@ pub fn episode(
             });
         }
         if let Some(outcome) = result.outcome {
-            return finished(env, ret, outcome, result.collided_with);
+            return Ok(finished(env, ret, outcome, result.collided_with));
         }
         std::mem::swap(&mut s, &mut s_next);
     }

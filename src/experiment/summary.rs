@@ -50,7 +50,12 @@ pub struct Summary {
     pub id: String,
     pub title: String,
     pub master_seed: u64,
+    /// The seeds the statistics are over: every seed run but those that diverged.
     pub seeds: u32,
+    /// Seeds whose learner diverged (non-finite weights or Q-values): training stopped there,
+    /// and they are left out of every statistic.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub diverged: Vec<u32>,
     pub epochs: u32,
     pub eval_every: u32,
     pub ci_method: String,
@@ -179,12 +184,13 @@ pub fn plateau(curve: &[CurvePoint]) -> (f64, Option<u32>) {
 }
 
 /// Builds claims with their shared fields.
-struct Claims<'a> {
-    plan: &'a Plan,
+struct Claims {
+    /// The seeds measured: those that did not diverge.
+    n: u32,
     list: Vec<Claim>,
 }
 
-impl Claims<'_> {
+impl Claims {
     #[allow(clippy::too_many_arguments)]
     fn push(
         &mut self,
@@ -203,7 +209,7 @@ impl Claims<'_> {
             value: finite(c.point),
             ci_lo: finite(c.lo),
             ci_hi: finite(c.hi),
-            n: self.plan.seeds,
+            n: self.n,
             criterion,
             met,
             detail,
@@ -211,13 +217,16 @@ impl Claims<'_> {
     }
 }
 
-/// Measures the paper's claims for a run.
-pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
-    let n = plan.seeds;
+/// Measures the paper's claims for a run. The statistics are over the seeds whose learner did
+/// not diverge; the others are listed in `diverged`.
+pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
+    let healthy = run.healthy();
+    let log = &healthy;
+    let n = log.seeds.len() as u32;
     let last = plan.epochs;
     let quote = plan.spec.claim.quote.as_str();
     let target = plan.spec.claim.success_target;
-    let mut claims = Claims { plan, list: Vec::new() };
+    let mut claims = Claims { n, list: Vec::new() };
     let final_eval = |s: &SeedLog| final_stats(s, last);
 
     // The headline: greedy success after the last training epoch.
@@ -330,6 +339,7 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
         title: plan.title.clone(),
         master_seed: plan.master_seed,
         seeds: n,
+        diverged: run.diverged(),
         epochs: last,
         eval_every: plan.eval_every,
         ci_method: "percentile bootstrap over seeds".into(),
@@ -345,7 +355,7 @@ pub fn summarize(plan: &Plan, log: &RunLog) -> Summary {
 /// The claims of the dynamic experiment (Fig. 8 and 9).
 fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
     let last = plan.epochs;
-    let n = plan.seeds;
+    let n = claims.n;
     // Collisions with the moving obstacle in the first and the last tenth of training. Early on the
     // exploring robot mostly hits a wall before it gets near the obstacle, so the early rate is
     // low; the claim is that the last rate is lower still.

@@ -5,7 +5,7 @@ use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
+use anyhow::{bail, Context, Result};
 
 /// The temporary sibling used while `path` is being written (`name.ext` -> `.name.tmp.ext`). The
 /// extension is kept last because some writers (plotters' bitmap backend) pick the format from it.
@@ -47,4 +47,116 @@ pub fn write_with(path: &Path, render: impl FnOnce(&Path) -> Result<()>) -> Resu
         return Err(e);
     }
     commit(&tmp, path)
+}
+
+/// A hidden sibling of `dir` used while it is being replaced (`.name.what`).
+fn sibling(dir: &Path, what: &str) -> PathBuf {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    dir.with_file_name(format!(".{name}.{what}"))
+}
+
+/// The folder a run's outputs are assembled in before `replace_dir` puts it in place of `dir`.
+pub fn staging_dir(dir: &Path) -> PathBuf {
+    sibling(dir, "staging")
+}
+
+/// Checks, before any work, that a run's outputs can go to `dir`: it does not exist, or it is a
+/// folder that is empty or holds a previous run's outputs (a `manifest.json`), which it will
+/// replace; and its staging sibling can be created. Leaves nothing behind.
+pub fn check_output_dir(dir: &Path) -> Result<()> {
+    if dir.exists() {
+        if !dir.is_dir() {
+            bail!("--out {} is a file, not a folder", dir.display());
+        }
+        let empty = fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?.next().is_none();
+        if !empty && !dir.join("manifest.json").is_file() {
+            bail!(
+                "--out {} is a folder that holds no qavoid manifest.json: refusing to replace it (name an empty or new folder)",
+                dir.display()
+            );
+        }
+    }
+    let staging = staging_dir(dir);
+    let _ = fs::remove_dir_all(&staging);
+    fs::create_dir_all(&staging).with_context(|| {
+        format!("cannot write the outputs to {}: creating {}", dir.display(), staging.display())
+    })?;
+    fs::remove_dir_all(&staging).with_context(|| format!("removing {}", staging.display()))
+}
+
+/// Puts the finished folder `staging` in place of `dir`. On Linux the two are exchanged in one
+/// step (renameat2 with RENAME_EXCHANGE), so that `dir` holds the previous complete outputs or
+/// the new ones, never a mix; elsewhere (or on a filesystem without the exchange) the old folder
+/// is renamed aside first. The old outputs are then removed.
+pub fn replace_dir(staging: &Path, dir: &Path) -> Result<()> {
+    if !dir.exists() {
+        return fs::rename(staging, dir)
+            .with_context(|| format!("renaming {} to {}", staging.display(), dir.display()));
+    }
+    if exchange(staging, dir).is_ok() {
+        // `staging` now holds the previous outputs.
+        return fs::remove_dir_all(staging).with_context(|| format!("removing {}", staging.display()));
+    }
+    let old = sibling(dir, "old");
+    let _ = fs::remove_dir_all(&old);
+    fs::rename(dir, &old).with_context(|| format!("renaming {} to {}", dir.display(), old.display()))?;
+    fs::rename(staging, dir)
+        .with_context(|| format!("renaming {} to {}", staging.display(), dir.display()))?;
+    fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))
+}
+
+#[cfg(target_os = "linux")]
+fn exchange(a: &Path, b: &Path) -> std::io::Result<()> {
+    use std::ffi::CString;
+    use std::os::unix::ffi::OsStrExt;
+    let c = |p: &Path| {
+        CString::new(p.as_os_str().as_bytes())
+            .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))
+    };
+    let (a, b) = (c(a)?, c(b)?);
+    // SAFETY: both paths are valid NUL-terminated strings that outlive the call.
+    let r = unsafe {
+        libc::renameat2(libc::AT_FDCWD, a.as_ptr(), libc::AT_FDCWD, b.as_ptr(), libc::RENAME_EXCHANGE)
+    };
+    if r == 0 {
+        Ok(())
+    } else {
+        Err(std::io::Error::last_os_error())
+    }
+}
+
+#[cfg(not(target_os = "linux"))]
+fn exchange(_: &Path, _: &Path) -> std::io::Result<()> {
+    Err(std::io::Error::from(std::io::ErrorKind::Unsupported))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn replacing_a_folder_swaps_it_whole() {
+        let root = std::env::temp_dir().join(format!("qavoid-atomic-{}", std::process::id()));
+        let _ = fs::remove_dir_all(&root);
+        let dir = root.join("out");
+        fs::create_dir_all(&dir).unwrap();
+        fs::write(dir.join("manifest.json"), "old").unwrap();
+        fs::write(dir.join("stale.csv"), "old").unwrap();
+        check_output_dir(&dir).unwrap();
+        let staging = staging_dir(&dir);
+        fs::create_dir_all(&staging).unwrap();
+        fs::write(staging.join("manifest.json"), "new").unwrap();
+        replace_dir(&staging, &dir).unwrap();
+        assert_eq!(fs::read_to_string(dir.join("manifest.json")).unwrap(), "new");
+        assert!(!dir.join("stale.csv").exists(), "the previous outputs are gone whole");
+        assert!(!staging.exists());
+        let names: Vec<_> = fs::read_dir(&root).unwrap().map(|e| e.unwrap().file_name()).collect();
+        assert_eq!(names, vec![std::ffi::OsString::from("out")], "nothing left beside it");
+        // A folder of someone else's files is refused before any work.
+        fs::write(root.join("out/notes.txt"), "mine").unwrap();
+        fs::remove_file(root.join("out/manifest.json")).unwrap();
+        let e = check_output_dir(&dir).unwrap_err().to_string();
+        assert!(e.contains("refusing to replace"), "{e}");
+        fs::remove_dir_all(&root).unwrap();
+    }
 }

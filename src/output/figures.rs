@@ -32,6 +32,9 @@ fn band(label: &str, points: &[CurvePoint]) -> Band {
 
 /// `learning_curve.png` / `.svg`.
 pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
+    // Over the seeds the statistics are over: those that did not diverge.
+    let healthy = log.healthy();
+    let log = &healthy;
     let level = (plan.bootstrap.level * 100.0).round();
     let train_collisions = training_curve(plan, log, |e| e.outcome == Outcome::Collision, 3 << 32);
     let train_goals = training_curve(plan, log, |e| e.outcome == Outcome::Goal, 4 << 32);
@@ -45,7 +48,15 @@ pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, 
         bottom.push(band("collision with the moving obstacle", &moving));
     }
     let spec = LearningCurvePlot {
-        title: format!("{}: learning over {} seeds (mean, {level:.0} % bootstrap CI)", plan.id, plan.seeds),
+        title: format!(
+            "{}: learning over {} seeds{} (mean, {level:.0} % bootstrap CI)",
+            plan.id,
+            summary.seeds,
+            match summary.diverged.len() {
+                0 => String::new(),
+                k => format!(", {k} more diverged"),
+            }
+        ),
         x_label: "training epoch".into(),
         top_y_label: "fraction of seeds".into(),
         top: vec![
@@ -385,6 +396,8 @@ pub fn ablation_curves(
     png: &Path,
     svg: &Path,
 ) -> Result<()> {
+    let healthy: Vec<RunLog> = logs.iter().map(RunLog::healthy).collect();
+    let logs = &healthy[..];
     let level = (summary.ci_level * 100.0).round();
     let top = plan.conditions.iter().zip(&summary.curves).map(|((name, _), c)| band(name, c)).collect();
     let bottom = plan

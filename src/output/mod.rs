@@ -7,6 +7,8 @@ pub mod plot;
 #[cfg(feature = "rerun")]
 pub mod recording;
 pub mod report;
+pub mod slurm;
+pub mod store;
 pub mod tables;
 
 use std::path::{Path, PathBuf};
@@ -42,12 +44,7 @@ pub struct Manifest {
 /// Whether this build writes Rerun recordings (the `rerun` cargo feature).
 pub const RECORDINGS: bool = cfg!(feature = "rerun");
 
-/// FNV-1a 64-bit: a stable, dependency-free fingerprint of the resolved configuration.
-pub fn fnv1a64(bytes: &[u8]) -> u64 {
-    bytes
-        .iter()
-        .fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
-}
+pub use crate::experiment::units::fnv1a64;
 
 /// The resolved configuration, as `config.toml` holds it.
 pub fn config_toml(plan: &Plan) -> Result<String> {
@@ -60,44 +57,41 @@ fn json<T: Serialize>(v: &T) -> Result<Vec<u8>> {
     Ok(b)
 }
 
-/// One output folder: files are written into it atomically and recorded in order, and
-/// `finish` writes the manifest that lists them.
+/// One output folder, assembled whole in a staging sibling: files are written into it
+/// atomically and recorded in order, and `finish` writes the manifest that lists them, then puts
+/// the folder in place of the previous outputs in one step (`atomic::replace_dir`). A run that
+/// stops before then leaves the previous outputs as they were.
 struct Folder {
     dir: PathBuf,
-    written: Vec<PathBuf>,
+    staging: PathBuf,
+    written: Vec<String>,
 }
 
 impl Folder {
     fn create(dir: &Path) -> Result<Self> {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        Ok(Folder { dir: dir.to_owned(), written: Vec::new() })
+        atomic::check_output_dir(dir)?;
+        let staging = atomic::staging_dir(dir);
+        std::fs::create_dir_all(&staging).with_context(|| format!("creating {}", staging.display()))?;
+        Ok(Folder { dir: dir.to_owned(), staging, written: Vec::new() })
     }
 
     fn put(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
-        let p = self.dir.join(name);
-        atomic::write(&p, bytes)?;
-        self.written.push(p);
-        Ok(())
+        atomic::write(&self.path(name), bytes)
     }
 
     /// The path for a file that another writer (a plot, a recording) puts there itself.
     fn path(&mut self, name: &str) -> PathBuf {
-        let p = self.dir.join(name);
-        self.written.push(p.clone());
-        p
+        self.written.push(name.to_owned());
+        self.staging.join(name)
     }
 
-    /// Writes `manifest.json` and returns every path written.
+    /// Writes `manifest.json`, puts the folder in place and returns every path written.
     fn finish(mut self, mut manifest: Manifest) -> Result<Vec<PathBuf>> {
-        manifest.files = self
-            .written
-            .iter()
-            .filter_map(|p| p.file_name())
-            .map(|n| n.to_string_lossy().into_owned())
-            .chain(std::iter::once("manifest.json".to_owned()))
-            .collect();
+        manifest.files =
+            self.written.iter().cloned().chain(std::iter::once("manifest.json".to_owned())).collect();
         self.put("manifest.json", &json(&manifest)?)?;
-        Ok(self.written)
+        atomic::replace_dir(&self.staging, &self.dir)?;
+        Ok(self.written.iter().map(|n| self.dir.join(n)).collect())
     }
 }
 

@@ -46,6 +46,13 @@ pub fn claims_table(s: &Summary) -> String {
         s.ci_method,
         s.bootstrap_reps
     );
+    if !s.diverged.is_empty() {
+        out.push_str(&format!(
+            "**{} more seed(s) diverged** (non-finite weights or Q-values) and are left out of every number below: {}.\n\n",
+            s.diverged.len(),
+            s.diverged.iter().map(|i| i.to_string()).collect::<Vec<_>>().join(", ")
+        ));
+    }
     out.push_str(
         "| claim | measured | value | CI | criterion | met | detail |\n|---|---|---|---|---|---|---|\n",
     );

@@ -36,14 +36,17 @@ fn header(first: &[&'static str]) -> Vec<&'static str> {
     first.iter().copied().chain(EPISODE_COLUMNS).collect()
 }
 
-/// `episodes.csv`: seed, epoch (1-based), then the episode columns.
+/// `episodes.csv`: seed, epoch (1-based), then the episode columns. A seed whose learner
+/// diverged ends with one row at the epoch it diverged in, whose outcome is `diverged` and whose
+/// other columns are empty.
 pub fn episodes_csv(log: &RunLog) -> Result<Vec<u8>> {
     let rows = log.seeds.iter().flat_map(|s| {
-        s.train.iter().enumerate().map(move |(i, e)| {
+        let trained = s.train.iter().enumerate().map(move |(i, e)| {
             let mut row = vec![s.index.to_string(), (i + 1).to_string()];
             row.extend(episode_fields(e));
             row
-        })
+        });
+        trained.chain(s.diverged.map(|epoch| diverged_row(s.index, epoch, 0)))
     });
     to_bytes(&header(&["seed", "epoch"]), rows)
 }
@@ -53,18 +56,29 @@ pub fn eval_header() -> Vec<&'static str> {
     header(&["seed", "epoch", "success", "collision"])
 }
 
-/// One `eval.csv` row per (seed, evaluated epoch).
+/// One `eval.csv` row per (seed, evaluated epoch); a seed whose learner diverged ends with a
+/// row at the epoch it diverged in, whose outcome is `diverged` and whose other columns are empty.
 pub fn eval_rows(log: &RunLog) -> impl Iterator<Item = Vec<String>> + '_ {
     log.seeds.iter().flat_map(|s| {
-        s.eval.iter().map(move |r| {
+        let evaluated = s.eval.iter().map(move |r| {
             let e = &r.stats;
             let flag = |o| if e.outcome == o { "1" } else { "0" }.to_owned();
             let mut row =
                 vec![s.index.to_string(), r.epoch.to_string(), flag(Outcome::Goal), flag(Outcome::Collision)];
             row.extend(episode_fields(e));
             row
-        })
+        });
+        evaluated.chain(s.diverged.map(|epoch| diverged_row(s.index, epoch, 2)))
     })
+}
+
+/// The row that marks a diverged seed: seed, epoch, `blanks` empty columns, then the episode
+/// columns with `diverged` as the outcome and the rest empty.
+fn diverged_row(seed: u32, epoch: u32, blanks: usize) -> Vec<String> {
+    let mut row = vec![seed.to_string(), epoch.to_string()];
+    row.extend(std::iter::repeat_n(String::new(), blanks));
+    row.extend(EPISODE_COLUMNS.map(|c| if c == "outcome" { "diverged" } else { "" }.to_owned()));
+    row
 }
 
 /// `eval.csv`: seed, epoch (training epochs completed), success and collision as 0/1, then the

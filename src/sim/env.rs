@@ -99,7 +99,7 @@ pub struct EnvConfig {
 }
 
 /// How an episode ended.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Outcome {
     Goal,
     Collision,
@@ -117,7 +117,7 @@ impl Outcome {
 }
 
 /// What a collision was with.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Body {
     /// A wall or a static obstacle.
     Static,
@@ -135,7 +135,7 @@ impl Body {
 }
 
 /// The reward's parts; `total()` is what the learner receives.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct RewardTerms {
     /// eq. 6.
     pub rt: f64,

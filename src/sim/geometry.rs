@@ -4,7 +4,7 @@
 use std::ops::{Add, Mul, Neg, Sub};
 
 /// A point or vector in the plane, metres.
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct V2 {
     pub x: f64,
     pub y: f64,

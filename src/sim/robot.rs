@@ -4,7 +4,7 @@
 use super::geometry::{wrap_angle, V2};
 
 /// Position (m) and heading (rad, counter-clockwise from +x, wrapped to (−π, π]).
-#[derive(Clone, Copy, Debug, PartialEq, Default)]
+#[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Pose {
     pub pos: V2,
     pub heading: f64,

@@ -1,0 +1,149 @@
+//! Work units: the pieces an experiment's computation splits into, so that a run can resume from
+//! the units it already finished and a sweep can be sharded across machines. A unit is one seed of
+//! one plan (an experiment's seed, an ablation condition's seed, or a baselines scenario's trained
+//! seed and its evaluation episodes); it is a pure function of its plan and seed index, so a unit
+//! computed anywhere is the same bytes. Pure: no I/O (the store is `output::store`).
+
+use rayon::prelude::*;
+use serde::de::DeserializeOwned;
+use serde::Serialize;
+
+use super::spec::Plan;
+
+/// FNV-1a 64-bit: a stable, dependency-free fingerprint of bytes.
+pub fn fnv1a64(bytes: &[u8]) -> u64 {
+    bytes
+        .iter()
+        .fold(0xcbf2_9ce4_8422_2325_u64, |h, &b| (h ^ u64::from(b)).wrapping_mul(0x0000_0100_0000_01b3))
+}
+
+/// A unit's identity: what it computes (`fingerprint`, which covers the resolved configuration
+/// and the kind of unit) and which seed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
+pub struct UnitKey {
+    pub fingerprint: u64,
+    pub seed: u32,
+}
+
+impl UnitKey {
+    /// The unit's file name in a store.
+    pub fn file_name(&self) -> String {
+        format!("{:016x}-{:05}.unit", self.fingerprint, self.seed)
+    }
+}
+
+/// The fingerprint of a plan's seeds of kind `kind`: FNV-1a of the resolved configuration (with
+/// the seed count left out, since one seed's result does not depend on how many others run) and
+/// of the kind. Two plans with the same fingerprint compute the same units.
+pub fn plan_fingerprint(plan: &Plan, kind: &str) -> u64 {
+    let mut spec = plan.spec.clone();
+    spec.run.seeds = 0;
+    let text = toml::to_string(&spec).expect("a validated spec serialises");
+    fnv1a64(format!("{text}\n# unit: {kind}\n").as_bytes())
+}
+
+/// The fingerprint of a whole unit list: two runs with the same one split into the same units.
+pub fn units_fingerprint(keys: &[UnitKey]) -> u64 {
+    let text: String = keys.iter().map(|k| format!("{}\n", k.file_name())).collect();
+    fnv1a64(text.as_bytes())
+}
+
+/// An experiment's computation, cut into units in a fixed order.
+pub trait Work: Sync {
+    /// What one unit produces.
+    type Unit: Serialize + DeserializeOwned + Send;
+    /// Every unit, in the order shards are dealt and results assembled.
+    fn units(&self) -> Vec<UnitKey>;
+    /// The training episodes unit `u` runs (what progress counts).
+    fn episodes(&self, u: usize) -> u64;
+    /// Computes unit `u`, calling `progress` once per training episode.
+    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> Self::Unit;
+}
+
+/// Where unit `u` lies when units are plans' seeds laid end to end: (the plan's position, the
+/// seed), for plans with `seeds` seeds each, in order.
+pub fn locate(seeds: impl IntoIterator<Item = u32>, mut u: usize) -> (usize, u32) {
+    for (k, n) in seeds.into_iter().enumerate() {
+        if u < n as usize {
+            return (k, u as u32);
+        }
+        u -= n as usize;
+    }
+    panic!("unit beyond the plan");
+}
+
+/// Computes every unit of `work`, in parallel on the current rayon pool, in unit order. The
+/// result does not depend on the number of threads.
+pub fn compute_all<W: Work>(work: &W, progress: &(dyn Fn() + Sync)) -> Vec<W::Unit> {
+    (0..work.units().len()).into_par_iter().map(|u| work.compute(u, progress)).collect()
+}
+
+/// Which share of the units a process computes: shard `index` of `count` (0-based, as Slurm
+/// numbers array tasks) takes the units at positions `index`, `index + count`, … Dealing round
+/// robin spreads every condition over the shards; the split depends only on the plan.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Shard {
+    pub index: u32,
+    pub count: u32,
+}
+
+impl Shard {
+    /// Parses `K/N` (0 ≤ K < N).
+    pub fn parse(text: &str) -> Result<Shard, String> {
+        let bad = || format!("--shard {text:?}: expected K/N with 0 ≤ K < N, e.g. 0/4");
+        let (k, n) = text.split_once('/').ok_or_else(bad)?;
+        let index: u32 = k.trim().parse().map_err(|_| bad())?;
+        let count: u32 = n.trim().parse().map_err(|_| bad())?;
+        if count == 0 || index >= count {
+            return Err(bad());
+        }
+        Ok(Shard { index, count })
+    }
+
+    /// The unit positions (of `total`) this shard computes.
+    pub fn positions(&self, total: usize) -> Vec<usize> {
+        (self.index as usize..total).step_by(self.count as usize).collect()
+    }
+
+    /// The shard that computes the unit at `position`.
+    pub fn owner(position: usize, count: u32) -> u32 {
+        (position % count as usize) as u32
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn fnv_matches_the_reference_vectors() {
+        assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+        assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+        assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    #[test]
+    fn shards_partition_the_units() {
+        for count in 1..=7 {
+            let mut all: Vec<usize> =
+                (0..count).flat_map(|k| Shard { index: k, count }.positions(23)).collect();
+            all.sort_unstable();
+            assert_eq!(all, (0..23).collect::<Vec<_>>(), "{count} shards");
+            for p in 0..23 {
+                assert!(Shard { index: Shard::owner(p, count), count }.positions(23).contains(&p));
+            }
+        }
+        assert_eq!(Shard { index: 1, count: 3 }.positions(8), vec![1, 4, 7]);
+        // More shards than units: the extra shards have nothing to do, and that is fine.
+        assert!(Shard { index: 5, count: 7 }.positions(3).is_empty());
+    }
+
+    #[test]
+    fn shard_syntax() {
+        assert_eq!(Shard::parse("0/4"), Ok(Shard { index: 0, count: 4 }));
+        assert_eq!(Shard::parse("3/4"), Ok(Shard { index: 3, count: 4 }));
+        for bad in ["4/4", "1/0", "x/2", "2", "-1/3", "1/2/3"] {
+            assert!(Shard::parse(bad).is_err(), "{bad}");
+        }
+    }
+}

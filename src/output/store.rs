@@ -1,0 +1,297 @@
+//! Unit stores: a folder of finished work units (`experiment::units`), one file each, written
+//! atomically. The resume cache is one; a shard's output folder is another, read back by `merge`.
+//!
+//! A unit file is `QAVOIDU1`, then little-endian: the build fingerprint (u64), the unit's
+//! fingerprint (u64) and seed (u32), the payload's length (u64), the payload (postcard), and
+//! FNV-1a 64 of everything before it. A unit is reused only when all of these match: the same
+//! configuration, the same seed and the same build of qavoid.
+
+use std::collections::BTreeSet;
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context, Result};
+use rayon::prelude::*;
+use serde::de::DeserializeOwned;
+use serde::{Deserialize, Serialize};
+
+use super::atomic;
+use crate::experiment::units::{fnv1a64, units_fingerprint, Shard, UnitKey, Work};
+
+const MAGIC: &[u8; 8] = b"QAVOIDU1";
+
+/// The fingerprint of the running build: FNV-1a of the executable's bytes, so that a unit
+/// computed by other code (another revision, a modified tree) is never taken for this one's.
+pub fn build_fingerprint() -> Result<u64> {
+    let exe = std::env::current_exe().context("locating the qavoid executable")?;
+    let bytes = std::fs::read(&exe).with_context(|| format!("reading {}", exe.display()))?;
+    Ok(fnv1a64(&bytes))
+}
+
+/// Encodes one unit file.
+pub fn encode<T: Serialize>(build: u64, key: &UnitKey, unit: &T) -> Result<Vec<u8>> {
+    let payload = postcard::to_allocvec(unit).context("encoding a work unit")?;
+    let mut b = Vec::with_capacity(payload.len() + 44);
+    b.extend_from_slice(MAGIC);
+    b.extend_from_slice(&build.to_le_bytes());
+    b.extend_from_slice(&key.fingerprint.to_le_bytes());
+    b.extend_from_slice(&key.seed.to_le_bytes());
+    b.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    b.extend_from_slice(&payload);
+    let sum = fnv1a64(&b);
+    b.extend_from_slice(&sum.to_le_bytes());
+    Ok(b)
+}
+
+/// Why a unit file cannot be used.
+#[derive(Debug, PartialEq)]
+pub enum Unusable {
+    /// Not a unit file, truncated, or its checksum does not match.
+    Corrupt(String),
+    /// Computed by another build of qavoid.
+    OtherBuild,
+    /// Another unit's file (another configuration or seed).
+    OtherUnit,
+}
+
+/// Decodes one unit file, checking that it is intact and is `key`'s, computed by `build`.
+pub fn decode<T: DeserializeOwned>(bytes: &[u8], build: u64, key: &UnitKey) -> Result<T, Unusable> {
+    let corrupt = |m: &str| Unusable::Corrupt(m.to_owned());
+    if bytes.len() < 44 || &bytes[..8] != MAGIC {
+        return Err(corrupt("not a qavoid unit file"));
+    }
+    let (body, sum) = bytes.split_at(bytes.len() - 8);
+    if fnv1a64(body) != u64::from_le_bytes(sum.try_into().expect("8 bytes")) {
+        return Err(corrupt("checksum mismatch"));
+    }
+    let u64_at = |i: usize| u64::from_le_bytes(body[i..i + 8].try_into().expect("8 bytes"));
+    let seed = u32::from_le_bytes(body[24..28].try_into().expect("4 bytes"));
+    if u64_at(16) != key.fingerprint || seed != key.seed {
+        return Err(Unusable::OtherUnit);
+    }
+    if u64_at(8) != build {
+        return Err(Unusable::OtherBuild);
+    }
+    let len = u64_at(28) as usize;
+    if body.len() != 36 + len {
+        return Err(corrupt("length mismatch"));
+    }
+    postcard::from_bytes(&body[36..]).map_err(|e| Unusable::Corrupt(format!("payload: {e}")))
+}
+
+/// A folder of unit files.
+#[derive(Clone, Debug)]
+pub struct Store {
+    pub dir: PathBuf,
+    pub build: u64,
+}
+
+impl Store {
+    /// A store in `dir`, created if missing.
+    pub fn open(dir: &Path, build: u64) -> Result<Store> {
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        Ok(Store { dir: dir.to_owned(), build })
+    }
+
+    pub fn path(&self, key: &UnitKey) -> PathBuf {
+        self.dir.join(key.file_name())
+    }
+
+    /// The unit `key` if the store holds a usable copy; `Ok(None)` if it holds none; an
+    /// `Unusable` reason if it holds a file that cannot be used.
+    pub fn load<T: DeserializeOwned>(&self, key: &UnitKey) -> Result<Option<T>, Unusable> {
+        match std::fs::read(self.path(key)) {
+            Ok(bytes) => decode(&bytes, self.build, key).map(Some),
+            Err(_) => Ok(None),
+        }
+    }
+
+    /// Saves a finished unit (atomically).
+    pub fn save<T: Serialize>(&self, key: &UnitKey, unit: &T) -> Result<()> {
+        atomic::write(&self.path(key), &encode(self.build, key, unit)?)
+    }
+}
+
+/// The units at `positions` of `work`: those `store` already holds are read back (unless
+/// `fresh`), the others computed in parallel, each saved to the store as soon as it is done, so
+/// that an interrupted run keeps every unit it finished. `start(n_reused, episodes_to_run)` is
+/// called once before computing; `progress` once per training episode. Returns the units in
+/// `positions` order, and how many were reused.
+pub fn gather<W: Work>(
+    work: &W,
+    positions: &[usize],
+    store: &Store,
+    fresh: bool,
+    start: &dyn Fn(usize, u64),
+    progress: &(dyn Fn() + Sync),
+) -> Result<(Vec<W::Unit>, usize)> {
+    let keys = work.units();
+    let mut units: Vec<Option<W::Unit>> =
+        positions.iter().map(|&p| if fresh { None } else { store.load(&keys[p]).ok().flatten() }).collect();
+    let reused = units.iter().filter(|u| u.is_some()).count();
+    let missing: Vec<usize> = (0..positions.len()).filter(|&i| units[i].is_none()).collect();
+    start(reused, missing.iter().map(|&i| work.episodes(positions[i])).sum());
+    let computed: Vec<(usize, Result<W::Unit>)> = missing
+        .into_par_iter()
+        .map(|i| {
+            let p = positions[i];
+            let unit = work.compute(p, progress);
+            let saved = store.save(&keys[p], &unit).map(|()| unit);
+            (i, saved)
+        })
+        .collect();
+    for (i, unit) in computed {
+        units[i] = Some(unit?);
+    }
+    Ok((units.into_iter().map(|u| u.expect("every unit is loaded or computed")).collect(), reused))
+}
+
+/// What a shard's folder says about itself (`shard.json`).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShardManifest {
+    pub experiment: String,
+    pub shard: u32,
+    pub shards: u32,
+    /// `units_fingerprint` of the experiment's whole unit list.
+    pub plan: String,
+    /// The build fingerprint of the qavoid that computed the units.
+    pub build: String,
+    /// The unit files this shard holds.
+    pub units: Vec<String>,
+}
+
+pub const SHARD_MANIFEST: &str = "shard.json";
+
+/// Computes shard `shard` of `work` into `dir` (its units and `shard.json`), reusing units the
+/// folder already holds unless `fresh`.
+pub fn run_shard<W: Work>(
+    work: &W,
+    experiment: &str,
+    shard: Shard,
+    dir: &Path,
+    build: u64,
+    fresh: bool,
+    start: &dyn Fn(usize, u64),
+    progress: &(dyn Fn() + Sync),
+) -> Result<ShardManifest> {
+    let keys = work.units();
+    let positions = shard.positions(keys.len());
+    let store = Store::open(dir, build)?;
+    gather(work, &positions, &store, fresh, start, progress)?;
+    let manifest = ShardManifest {
+        experiment: experiment.to_owned(),
+        shard: shard.index,
+        shards: shard.count,
+        plan: format!("{:016x}", units_fingerprint(&keys)),
+        build: format!("{build:016x}"),
+        units: positions.iter().map(|&p| keys[p].file_name()).collect(),
+    };
+    let mut json = serde_json::to_vec_pretty(&manifest)?;
+    json.push(b'\n');
+    atomic::write(&dir.join(SHARD_MANIFEST), &json)?;
+    Ok(manifest)
+}
+
+/// Reads back every unit of `work` from the shard folders `dirs`, after checking that they are
+/// shards of this very plan and build, that each shard appears once and that none is missing.
+/// Errors name the folder and what is wrong; nothing is written.
+pub fn merge_shards<W: Work>(
+    work: &W,
+    experiment: &str,
+    dirs: &[PathBuf],
+    build: u64,
+) -> Result<Vec<W::Unit>> {
+    let keys = work.units();
+    let plan = format!("{:016x}", units_fingerprint(&keys));
+    let mut shards: Vec<(ShardManifest, &PathBuf)> = Vec::new();
+    for dir in dirs {
+        let path = dir.join(SHARD_MANIFEST);
+        let text = std::fs::read_to_string(&path).with_context(|| {
+            format!("{} is not a shard folder: cannot read {}", dir.display(), path.display())
+        })?;
+        let m: ShardManifest =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        if m.experiment != experiment {
+            bail!("{} is a shard of experiment {:?}, not {experiment:?}", dir.display(), m.experiment);
+        }
+        if m.plan != plan {
+            bail!(
+                "{} is a shard of another configuration of {experiment} (plan {}, this one is {plan}): \
+                 merge with the same experiment file and the same --quick/--seeds",
+                dir.display(),
+                m.plan
+            );
+        }
+        if m.build != format!("{build:016x}") {
+            bail!(
+                "{} was computed by another build of qavoid (build {}, this one is {build:016x})",
+                dir.display(),
+                m.build
+            );
+        }
+        if let Some((_, other)) = shards.iter().find(|(o, _)| o.shard == m.shard) {
+            bail!("shard {}/{} appears twice: {} and {}", m.shard, m.shards, other.display(), dir.display());
+        }
+        if let Some((o, other)) = shards.first() {
+            if o.shards != m.shards {
+                bail!(
+                    "{} is shard {}/{} but {} is shard {}/{}",
+                    dir.display(),
+                    m.shard,
+                    m.shards,
+                    other.display(),
+                    o.shard,
+                    o.shards
+                );
+            }
+        }
+        shards.push((m, dir));
+    }
+    let Some(count) = shards.first().map(|(m, _)| m.shards) else {
+        bail!("merge needs at least one shard folder")
+    };
+    let present: BTreeSet<u32> = shards.iter().map(|(m, _)| m.shard).collect();
+    let missing: Vec<String> =
+        (0..count).filter(|k| !present.contains(k)).map(|k| format!("{k}/{count}")).collect();
+    if !missing.is_empty() {
+        bail!(
+            "missing shard{} {} of {experiment}",
+            if missing.len() > 1 { "s" } else { "" },
+            missing.join(", ")
+        );
+    }
+    let dir_of =
+        |k: u32| shards.iter().find(|(m, _)| m.shard == k).map(|(_, d)| (*d).clone()).expect("present");
+    keys.par_iter()
+        .enumerate()
+        .map(|(p, key)| {
+            let dir = dir_of(Shard::owner(p, count));
+            let store = Store { dir: dir.clone(), build };
+            match store.load(key) {
+                Ok(Some(u)) => Ok(u),
+                Ok(None) => bail!("{} lacks unit {} (an unfinished shard?)", dir.display(), key.file_name()),
+                Err(e) => bail!("{}: unit {} is unusable: {e:?}", dir.display(), key.file_name()),
+            }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn units_round_trip_exactly_and_refuse_others() {
+        let key = UnitKey { fingerprint: 0x1234, seed: 7 };
+        let value: Vec<f64> = vec![0.1, f64::INFINITY, f64::NAN, -0.0, 1e-310];
+        let bytes = encode(9, &key, &value).unwrap();
+        let back: Vec<f64> = decode(&bytes, 9, &key).unwrap();
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back), bits(&value));
+        assert_eq!(decode::<Vec<f64>>(&bytes, 8, &key), Err(Unusable::OtherBuild));
+        assert_eq!(decode::<Vec<f64>>(&bytes, 9, &UnitKey { seed: 6, ..key }), Err(Unusable::OtherUnit));
+        let mut flipped = bytes.clone();
+        flipped[40] ^= 1;
+        assert!(matches!(decode::<Vec<f64>>(&flipped, 9, &key), Err(Unusable::Corrupt(_))));
+        assert!(matches!(decode::<Vec<f64>>(&bytes[..bytes.len() - 3], 9, &key), Err(Unusable::Corrupt(_))));
+    }
+}
