@@ -17,19 +17,50 @@
 //! Timelines: `step` (control step within an episode), `sim_time` (simulated seconds) and `epoch`
 //! (the episode's training epoch; the learning curve lives on it alone). A blueprint stored with
 //! the recording lays the viewer out: arena views beside time series.
+//!
+//! The file's bytes are a function of the run alone, so that a rerun, or shards merged on a
+//! cluster, can be compared with `diff` (they also depend on the SDK version and on the rustc and
+//! LLVM versions the SDK was built with, which its store info records). That rules out the SDK's
+//! `RecordingStream`: it stamps wall-clock row ids (the `SetStoreInfo` messages' too), gives the
+//! blueprint a random store id, random view ids and a wall-clock `log_time` column, and cuts chunks
+//! on a timer. The messages are built here instead and written with the SDK's own encoder:
+//! - every row id and chunk id is a TUID from one counter ([`Ids`]), in logging order;
+//! - the store ids are `qavoid`/`<recording_id>` and `qavoid`/`<recording_id>-blueprint`, with the
+//!   store info the SDK's builder makes for them (there is no time in it);
+//! - view and container ids are UUIDs from the recording id and the node's place in the layout;
+//! - each entity's rows go into chunks of at most [`MAX_CHUNK_ROWS`], entities in logging order;
+//! - the footer, which the encoder fills in `HashMap` order, is put in a canonical order.
 
+use std::collections::HashMap;
 use std::path::Path;
 
-use anyhow::{Context, Result};
-use re_sdk::RecordingStream;
+use anyhow::{bail, Context, Result};
+use re_sdk::external::re_log_types::{BlueprintActivationCommand, SetStoreInfo, StoreInfo};
+use re_sdk::log::{Chunk, ChunkId, LogMsg, RowId};
+use re_sdk::{
+    AsComponents, EntityPath, RecordingStreamBuilder, SerializedComponentBatch, TimeCell, TimePoint,
+};
 use re_sdk_types::archetypes::{Arrows2D, Ellipses2D, LineStrips2D, Points2D, Scalars, TextLog};
-use re_sdk_types::components::Color;
+use re_sdk_types::blueprint::archetypes::{
+    ContainerBlueprint, TimePanelBlueprint, ViewBlueprint, ViewContents, ViewportBlueprint,
+};
+use re_sdk_types::blueprint::components::{
+    ContainerKind, IncludedContent, QueryExpression, RootContainer, TimelineName as PanelTimeline, ViewClass,
+};
+use re_sdk_types::components::{Color, Name};
+use re_sdk_types::datatypes::Uuid;
 
 use crate::experiment::run::{EpisodeKind, RunLog, TracedEpisode};
 use crate::experiment::spec::Plan;
 use crate::experiment::summary::Summary;
 use crate::sim::env::action_name;
 use crate::sim::geometry::{Shape, V2};
+
+/// The application id both stores carry.
+const APP: &str = "qavoid";
+
+/// The most rows one chunk holds (a chunk is one entity's rows on one set of timelines).
+const MAX_CHUNK_ROWS: usize = 1024;
 
 // The plots' colours.
 fn robot_colour() -> Color {
@@ -82,7 +113,118 @@ pub fn recorded_episodes<'a>(plan: &Plan, log: &'a RunLog) -> Vec<(String, &'a T
     out
 }
 
-fn log_world(rec: &RecordingStream, plan: &Plan) -> Result<()> {
+/// Row and chunk ids: TUIDs from a counter instead of the clock. A TUID's upper half reads as
+/// nanoseconds since the Unix epoch; here it is the sequence number (the n-th id is "n ns after
+/// 1970"), the lower half zero. The ids thus follow logging order, as the SDK's do, and sort before
+/// any id made from the clock later (a layout edit in the viewer, say).
+#[derive(Default)]
+struct Ids(u64);
+
+impl Ids {
+    fn next(&mut self) -> u128 {
+        self.0 += 1;
+        u128::from(self.0) << 64
+    }
+
+    fn row(&mut self) -> RowId {
+        RowId::from_u128(self.next())
+    }
+
+    fn chunk(&mut self) -> ChunkId {
+        ChunkId::from_u128(self.next())
+    }
+}
+
+/// One logged row: its id, its time (empty for static data) and its components.
+struct Row {
+    id: RowId,
+    time: TimePoint,
+    components: Vec<SerializedComponentBatch>,
+}
+
+/// The rows of one store (the recording or its blueprint), logged the way a `RecordingStream` is
+/// (a current time per timeline, `log`, `log_static`) but with ids from [`Ids`] and no clock.
+struct Writer {
+    ids: Ids,
+    time: TimePoint,
+    /// Rows per entity, entities in the order they were first logged.
+    entities: Vec<(EntityPath, Vec<Row>)>,
+    /// Entity → its place in `entities` (for look-up only, never iterated).
+    index: HashMap<EntityPath, usize>,
+}
+
+impl Writer {
+    fn new(ids: Ids) -> Self {
+        Writer { ids, time: TimePoint::default(), entities: Vec::new(), index: HashMap::new() }
+    }
+
+    fn set_time_sequence(&mut self, timeline: &'static str, sequence: i64) {
+        self.time.insert_cell(timeline, TimeCell::from_sequence(sequence));
+    }
+
+    /// Seconds on a duration timeline, converted as the SDK's `set_duration_secs` converts them.
+    fn set_duration_secs(&mut self, timeline: &'static str, secs: f64) -> Result<()> {
+        let duration = std::time::Duration::try_from_secs_f64(secs)
+            .with_context(|| format!("{timeline} = {secs} s is not a duration"))?;
+        self.time.insert_cell(timeline, TimeCell::from(duration));
+        Ok(())
+    }
+
+    fn reset_time(&mut self) {
+        self.time = TimePoint::default();
+    }
+
+    /// Logs `archetype` at the current time.
+    fn log(&mut self, entity: impl Into<EntityPath>, archetype: &dyn AsComponents) {
+        let time = self.time.clone();
+        self.push(entity.into(), time, archetype);
+    }
+
+    /// Logs `archetype` as static data (on no timeline, shadowing every time).
+    fn log_static(&mut self, entity: impl Into<EntityPath>, archetype: &dyn AsComponents) {
+        self.push(entity.into(), TimePoint::default(), archetype);
+    }
+
+    fn push(&mut self, entity: EntityPath, time: TimePoint, archetype: &dyn AsComponents) {
+        let components = archetype.as_serialized_batches();
+        // As in the SDK, a row with no component is not logged.
+        if components.is_empty() {
+            return;
+        }
+        let id = self.ids.row();
+        let entities = &mut self.entities;
+        let i = *self.index.entry(entity.clone()).or_insert_with(|| {
+            entities.push((entity, Vec::new()));
+            entities.len() - 1
+        });
+        self.entities[i].1.push(Row { id, time, components });
+    }
+
+    /// The chunks: entity by entity in logging order, each entity's rows cut into runs on the same
+    /// timelines of at most [`MAX_CHUNK_ROWS`]. Chunk ids follow every row id. Returns the counter,
+    /// for the next store to go on from.
+    fn into_chunks(mut self) -> Result<(Vec<Chunk>, Ids)> {
+        let mut chunks = Vec::new();
+        for (entity, rows) in &self.entities {
+            let same_timelines = |a: &Row, b: &Row| a.time.timeline_names().eq(b.time.timeline_names());
+            for run in rows.chunk_by(same_timelines) {
+                for part in run.chunks(MAX_CHUNK_ROWS) {
+                    let chunk = part
+                        .iter()
+                        .fold(Chunk::builder_with_id(self.ids.chunk(), entity.clone()), |b, r| {
+                            b.with_serialized_batches(r.id, r.time.clone(), r.components.iter().cloned())
+                        })
+                        .build()
+                        .with_context(|| format!("building a chunk of {entity}"))?;
+                    chunks.push(chunk);
+                }
+            }
+        }
+        Ok((chunks, self.ids))
+    }
+}
+
+fn log_world(rec: &mut Writer, plan: &Plan) {
     let env = &plan.env;
     let a = env.world.arena;
     let (w, h) = (a.width as f32, a.height as f32);
@@ -90,7 +232,7 @@ fn log_world(rec: &RecordingStream, plan: &Plan) -> Result<()> {
         "world/arena",
         &LineStrips2D::new([[[0.0, 0.0], [w, 0.0], [w, h], [0.0, h], [0.0, 0.0]]])
             .with_colors([Color::BLACK]),
-    )?;
+    );
     let outlines: Vec<Vec<[f32; 2]>> = env
         .world
         .obstacles
@@ -103,25 +245,24 @@ fn log_world(rec: &RecordingStream, plan: &Plan) -> Result<()> {
         })
         .collect();
     if !outlines.is_empty() {
-        rec.log_static("world/obstacles", &LineStrips2D::new(outlines).with_colors([obstacle_colour()]))?;
+        rec.log_static("world/obstacles", &LineStrips2D::new(outlines).with_colors([obstacle_colour()]));
     }
     rec.log_static(
         "world/target",
         &Ellipses2D::from_centers_and_half_sizes([pt(env.target)], [[env.goal_radius as f32; 2]])
             .with_colors([goal_colour()])
             .with_labels(["target"]),
-    )?;
+    );
     let d = V2::from_angle(env.start.heading) * (3.0 * env.robot.radius);
     rec.log_static(
         "world/start",
         &Arrows2D::from_vectors([pt(d)]).with_origins([pt(env.start.pos)]).with_labels(["start"]),
-    )?;
-    Ok(())
+    );
 }
 
 /// One episode, step by step: the state each action was chosen in (step k holds the pose before
 /// action k, its sonar, Q and probabilities, and the reward it earned), then the final pose.
-fn log_episode(rec: &RecordingStream, plan: &Plan, name: &str, ep: &TracedEpisode) -> Result<()> {
+fn log_episode(rec: &mut Writer, plan: &Plan, name: &str, ep: &TracedEpisode) -> Result<()> {
     let env = &plan.env;
     let base = format!("episodes/{name}");
     let names = plan.choice_names();
@@ -139,7 +280,7 @@ fn log_episode(rec: &RecordingStream, plan: &Plan, name: &str, ep: &TracedEpisod
         };
         rec.set_time_sequence("epoch", i64::from(ep.epoch));
         rec.set_time_sequence("step", k as i64);
-        rec.set_duration_secs("sim_time", time);
+        rec.set_duration_secs("sim_time", time)?;
         if k > 0 {
             path.push(pt(pose.pos));
         }
@@ -148,19 +289,19 @@ fn log_episode(rec: &RecordingStream, plan: &Plan, name: &str, ep: &TracedEpisod
             &Points2D::new([pt(pose.pos)])
                 .with_radii([env.robot.radius as f32])
                 .with_colors([robot_colour()]),
-        )?;
+        );
         let heading = V2::from_angle(pose.heading) * (2.0 * env.robot.radius);
         rec.log(
             format!("{base}/heading"),
             &Arrows2D::from_vectors([pt(heading)]).with_origins([pt(pose.pos)]).with_colors([robot_colour()]),
-        )?;
-        rec.log(format!("{base}/path"), &LineStrips2D::new([path.clone()]).with_colors([robot_colour()]))?;
+        );
+        rec.log(format!("{base}/path"), &LineStrips2D::new([path.clone()]).with_colors([robot_colour()]));
         if !movers.is_empty() {
             let radii: Vec<f32> = env.movers.iter().map(|m| m.radius as f32).collect();
             rec.log(
                 format!("{base}/movers"),
                 &Points2D::new(movers.iter().map(|&m| pt(m))).with_radii(radii).with_colors([mover_colour()]),
-            )?;
+            );
         }
         let Some(step) = trace.steps.get(k) else { break };
         // The six cones, each cut at its reading.
@@ -186,96 +327,258 @@ fn log_episode(rec: &RecordingStream, plan: &Plan, name: &str, ep: &TracedEpisod
         rec.log(
             format!("{base}/sonar"),
             &LineStrips2D::new(cones).with_colors([sonar_colour()]).with_labels(labels),
-        )?;
+        );
         for (i, action) in names.iter().enumerate() {
-            rec.log(format!("{base}/q/{action}"), &Scalars::new([step.q[i]]))?;
-            rec.log(format!("{base}/p/{action}"), &Scalars::new([step.probs[i]]))?;
+            rec.log(format!("{base}/q/{action}"), &Scalars::new([step.q[i]]));
+            rec.log(format!("{base}/p/{action}"), &Scalars::new([step.probs[i]]));
         }
         if plan.behaviours.is_some() {
-            rec.log(format!("{base}/behaviour"), &TextLog::new(names[step.choice].clone()))?;
+            rec.log(format!("{base}/behaviour"), &TextLog::new(names[step.choice].clone()));
         }
-        rec.log(format!("{base}/action"), &TextLog::new(action_names[step.action].clone()))?;
+        rec.log(format!("{base}/action"), &TextLog::new(action_names[step.action].clone()));
         let t = &step.terms;
-        rec.log(format!("{base}/reward/r_rt"), &Scalars::new([t.rt]))?;
-        rec.log(format!("{base}/reward/r_rd"), &Scalars::new([t.rd]))?;
-        rec.log(format!("{base}/reward/r_rs"), &Scalars::new([t.rs]))?;
-        rec.log(format!("{base}/reward/total"), &Scalars::new([t.total()]))?;
+        rec.log(format!("{base}/reward/r_rt"), &Scalars::new([t.rt]));
+        rec.log(format!("{base}/reward/r_rd"), &Scalars::new([t.rd]));
+        rec.log(format!("{base}/reward/r_rs"), &Scalars::new([t.rs]));
+        rec.log(format!("{base}/reward/total"), &Scalars::new([t.total()]));
     }
     rec.reset_time();
     Ok(())
 }
 
-fn log_learning(rec: &RecordingStream, summary: &Summary) -> Result<()> {
+fn log_learning(rec: &mut Writer, summary: &Summary) {
     for (entity, curve) in [
         ("learning/greedy_success", &summary.greedy_success_curve),
         ("learning/greedy_collision", &summary.greedy_collision_curve),
     ] {
         for p in curve {
             rec.set_time_sequence("epoch", i64::from(p.epoch));
-            rec.log(entity, &Scalars::new([p.mean]))?;
+            rec.log(entity, &Scalars::new([p.mean]));
         }
     }
     rec.reset_time();
-    Ok(())
+}
+
+/// A node of the viewer layout: a container of nodes, or a view (whose origin is always `/`).
+enum Layout {
+    Container(ContainerKind, Vec<Layout>),
+    View { class: &'static str, name: &'static str, contents: Vec<String> },
 }
 
 /// The viewer layout stored with the recording: the arena views (seed 0 learned, seed 0 early,
 /// every seed's final path) beside the learned episode's Q-values, probabilities and rewards and
 /// the learning curve.
-fn blueprint() -> re_sdk::blueprint::Blueprint {
-    use re_sdk::blueprint::{
-        Blueprint, Horizontal, Spatial2DView, Tabs, TimePanel, TimeSeriesView, Vertical,
+fn layout() -> Layout {
+    let arena = |name, episodes: &str| Layout::View {
+        class: "2D",
+        name,
+        contents: vec!["+ /world/**".to_owned(), format!("+ /episodes/{episodes}/**")],
     };
-    let arena = |name: &str, episodes: &str| {
-        Spatial2DView::new(name)
-            .with_origin("/")
-            .with_contents(["+ /world/**".to_owned(), format!("+ /episodes/{episodes}/**")])
-    };
-    let series = |name: &str, query: &str| TimeSeriesView::new(name).with_contents([format!("+ {query}")]);
-    Blueprint::new(Horizontal::new([
-        Tabs::new([
-            arena("seed 0 after learning", "seed_0/learned").into(),
-            arena("seed 0 at epoch 1", "seed_0/early").into(),
-            arena("every seed after learning", "final").into(),
-        ])
-        .into(),
-        Vertical::new([
-            series("Q-values (seed 0, learned)", "/episodes/seed_0/learned/q/**").into(),
-            series("probabilities (seed 0, learned)", "/episodes/seed_0/learned/p/**").into(),
-            series("rewards (seed 0, learned)", "/episodes/seed_0/learned/reward/**").into(),
-            series("learning curve (timeline: epoch)", "/learning/**").into(),
-        ])
-        .into(),
-    ]))
-    // Open on the per-step timeline, where the episodes play.
-    .with_time_panel(TimePanel::new().with_timeline("step"))
+    let series =
+        |name, query: &str| Layout::View { class: "TimeSeries", name, contents: vec![format!("+ {query}")] };
+    Layout::Container(
+        ContainerKind::Horizontal,
+        vec![
+            Layout::Container(
+                ContainerKind::Tabs,
+                vec![
+                    arena("seed 0 after learning", "seed_0/learned"),
+                    arena("seed 0 at epoch 1", "seed_0/early"),
+                    arena("every seed after learning", "final"),
+                ],
+            ),
+            Layout::Container(
+                ContainerKind::Vertical,
+                vec![
+                    series("Q-values (seed 0, learned)", "/episodes/seed_0/learned/q/**"),
+                    series("probabilities (seed 0, learned)", "/episodes/seed_0/learned/p/**"),
+                    series("rewards (seed 0, learned)", "/episodes/seed_0/learned/reward/**"),
+                    series("learning curve (timeline: epoch)", "/learning/**"),
+                ],
+            ),
+        ],
+    )
 }
 
-/// Writes the recording of a run to `path` (atomically: a temporary sibling, then a rename).
-pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recording_id: &str) -> Result<()> {
-    super::atomic::write_with(path, |tmp| {
-        let rec = re_sdk::RecordingStreamBuilder::new("qavoid")
-            .recording_id(recording_id)
-            .enabled(true)
-            .with_blueprint(blueprint())
-            .save(tmp)
-            .with_context(|| format!("creating {}", tmp.display()))?;
-        // No wall-clock timeline: the recording's times are the run's own.
-        rec.set_log_time_enabled(false);
-        rec.set_log_tick_enabled(false);
-        log_world(&rec, plan)?;
-        for (name, ep) in recorded_episodes(plan, log) {
-            log_episode(&rec, plan, &name, ep)?;
+/// View and container ids: version-8 ("custom") UUIDs from a hash of the recording id and the
+/// node's place in the layout (depth first), where the SDK would draw random ones.
+struct LayoutIds {
+    seed: u64,
+    next: u64,
+}
+
+impl LayoutIds {
+    fn next(&mut self) -> Uuid {
+        self.next += 1;
+        let mut bytes = [0; 16];
+        bytes[..8].copy_from_slice(&self.seed.to_be_bytes());
+        bytes[8..].copy_from_slice(&self.next.to_be_bytes());
+        bytes[6] = (bytes[6] & 0x0f) | 0x80; // version 8
+        bytes[8] = (bytes[8] & 0x3f) | 0x80; // the RFC 9562 variant
+        Uuid { bytes }
+    }
+}
+
+/// Logs a layout node the way the SDK's blueprint API does (a container after its children, a
+/// view's contents before the view) and returns its blueprint path and id.
+fn log_layout(bp: &mut Writer, node: &Layout, ids: &mut LayoutIds) -> (EntityPath, Uuid) {
+    let id = ids.next();
+    match node {
+        Layout::View { class, name, contents } => {
+            let path = EntityPath::from(format!("view/{id}"));
+            bp.log(
+                format!("{path}/ViewContents"),
+                &ViewContents::new(contents.iter().map(|q| QueryExpression(q.as_str().into()))),
+            );
+            bp.log(
+                path.clone(),
+                &ViewBlueprint::new(ViewClass((*class).into()))
+                    .with_display_name(Name((*name).into()))
+                    .with_space_origin("/".to_owned()),
+            );
+            (path, id)
         }
-        log_learning(&rec, summary)?;
-        rec.flush_blocking().map_err(|e| anyhow::anyhow!("writing {}: {e}", tmp.display()))?;
-        drop(rec);
-        Ok(())
-    })
+        Layout::Container(kind, children) => {
+            let mut contents = Vec::new();
+            for child in children {
+                let (child_path, _) = log_layout(bp, child, ids);
+                contents.push(IncludedContent(child_path.to_string().into()));
+            }
+            let path = EntityPath::from(format!("container/{id}"));
+            bp.log(path.clone(), &ContainerBlueprint::new(*kind).with_contents(contents));
+            (path, id)
+        }
+    }
+}
+
+/// The blueprint store's rows: the layout, the viewport on its root, and the time panel opening on
+/// the per-step timeline, where the episodes play; all at `blueprint` = 0, as the SDK logs them.
+fn log_blueprint(bp: &mut Writer, recording_id: &str) {
+    bp.set_time_sequence("blueprint", 0);
+    let mut ids = LayoutIds { seed: super::fnv1a64(recording_id.as_bytes()), next: 0 };
+    let (_, root) = log_layout(bp, &layout(), &mut ids);
+    bp.log("viewport", &ViewportBlueprint::new().with_root_container(RootContainer(root)));
+    bp.log("time_panel", &TimePanelBlueprint::new().with_timeline(PanelTimeline("step".into())));
+    bp.reset_time();
+}
+
+/// The store info the SDK's builder makes for a store id (its source is the Rust SDK with the
+/// compiler versions it was built by; no time, nothing random once the id is given).
+fn store_info(builder: RecordingStreamBuilder) -> StoreInfo {
+    let (_, info, ..) = builder.enabled(true).into_args();
+    info
+}
+
+/// Writes the recording of a run to `path` (atomically: a temporary sibling, then a rename). The
+/// messages are in the order the SDK sends them: both stores' infos, the blueprint and its
+/// activation, then the recording's chunks.
+pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recording_id: &str) -> Result<()> {
+    let recording = store_info(RecordingStreamBuilder::new(APP).recording_id(recording_id));
+    let blueprint = store_info(
+        RecordingStreamBuilder::new(APP).recording_id(format!("{recording_id}-blueprint")).blueprint(),
+    );
+
+    let mut ids = Ids::default();
+    let mut messages = Vec::new();
+    for info in [&recording, &blueprint] {
+        messages.push(LogMsg::SetStoreInfo(SetStoreInfo { row_id: ids.row().as_tuid(), info: info.clone() }));
+    }
+
+    let mut bp = Writer::new(ids);
+    log_blueprint(&mut bp, recording_id);
+    let (chunks, ids) = bp.into_chunks()?;
+    for chunk in chunks {
+        messages.push(LogMsg::ArrowMsg(blueprint.store_id.clone(), chunk.to_arrow_msg()?));
+    }
+    messages.push(LogMsg::BlueprintActivationCommand(BlueprintActivationCommand {
+        blueprint_id: blueprint.store_id.clone(),
+        make_active: true,
+        make_default: true,
+    }));
+
+    let mut rec = Writer::new(ids);
+    log_world(&mut rec, plan);
+    for (name, ep) in recorded_episodes(plan, log) {
+        log_episode(&mut rec, plan, &name, ep)?;
+    }
+    log_learning(&mut rec, summary);
+    let (chunks, _) = rec.into_chunks()?;
+    for chunk in chunks {
+        messages.push(LogMsg::ArrowMsg(recording.store_id.clone(), chunk.to_arrow_msg()?));
+    }
+
+    let bytes = encode(&messages).with_context(|| format!("encoding {}", path.display()))?;
+    super::atomic::write(path, &bytes)
+}
+
+/// An `.rrd` stream of `messages`, with the header, framing, compression and footer of the SDK's
+/// file sink (its encoder: the `encoder` feature of `re_log_encoding`, which `re_sdk` turns on).
+fn encode(messages: &[LogMsg]) -> Result<Vec<u8>> {
+    use re_log_encoding::{CrateVersion, Encoder, EncodingOptions};
+    let mut encoder =
+        Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, Vec::new())?;
+    for msg in messages {
+        encoder.append(msg)?;
+    }
+    encoder.finish()?;
+    sort_footer(encoder.into_inner()?)
+}
+
+/// Rewrites the end of an encoded stream so that its footer depends on the content alone. The
+/// footer holds one manifest per store, each with the Sorbet schema of its store; the encoder lists
+/// the manifests in the order of a `HashMap`, and the schemas' fields in the order of another, both
+/// of which change from run to run. Here the fields are sorted as the SDK sorts them to hash the
+/// schema, and the manifests by their bytes. The stream ends with a message header (`End`), the
+/// footer, and a fixed-size stream footer that points back at the footer and holds its checksum.
+fn sort_footer(mut bytes: Vec<u8>) -> Result<Vec<u8>> {
+    use re_log_encoding::{
+        Decodable as _, Encodable as _, MessageHeader, MessageKind, RrdFooter, StreamFooter,
+        ToApplication as _, ToTransport,
+    };
+    type Footer = <RrdFooter as ToTransport>::Output;
+
+    let tail = bytes.len().checked_sub(StreamFooter::ENCODED_SIZE_BYTES).context("no stream footer")?;
+    let stream_footer = StreamFooter::from_rrd_bytes(&bytes[tail..])?;
+    let [entry] = stream_footer.entries[..] else {
+        bail!("{} footers, expected one", stream_footer.entries.len());
+    };
+    let span = entry.rrd_footer_byte_span_from_start_excluding_header;
+    let start = usize::try_from(span.start)?;
+    let header = start.checked_sub(MessageHeader::ENCODED_SIZE_BYTES).context("footer without a header")?;
+    if start.checked_add(usize::try_from(span.len)?) != Some(tail) {
+        bail!("the footer does not end where the stream footer starts");
+    }
+
+    let mut footer = Footer::from_rrd_bytes(&bytes[start..tail])?;
+    let mut keyed = Vec::new();
+    for manifest in &footer.manifests {
+        let mut manifest = manifest.to_application(())?;
+        let mut fields = manifest.sorbet_schema.fields().to_vec();
+        fields.sort();
+        manifest.sorbet_schema = re_sdk::external::arrow::datatypes::Schema::new_with_metadata(
+            fields,
+            manifest.sorbet_schema.metadata,
+        );
+        let manifest = manifest.to_transport(())?;
+        let mut key = Vec::new();
+        manifest.to_rrd_bytes(&mut key)?;
+        keyed.push((key, manifest));
+    }
+    keyed.sort_by(|a, b| a.0.cmp(&b.0));
+    footer.manifests = keyed.into_iter().map(|(_, manifest)| manifest).collect();
+
+    let mut payload = Vec::new();
+    footer.to_rrd_bytes(&mut payload)?;
+    bytes.truncate(header);
+    MessageHeader { kind: MessageKind::End, len: payload.len() as u64 }.to_rrd_bytes(&mut bytes)?;
+    let offset = bytes.len() as u64;
+    bytes.extend_from_slice(&payload);
+    StreamFooter::from_rrd_footer_bytes(offset, &payload).to_rrd_bytes(&mut bytes)?;
+    Ok(bytes)
 }
 
 /// The recording-store chunks of an `.rrd` file, decoded with the SDK's own decoder. The
-/// blueprint (the viewer layout, with random view ids) is left out: it is not the run's data.
+/// blueprint (the viewer layout) is left out: it is not the run's data.
 fn recording_chunks(path: &Path) -> Result<Vec<re_sdk::log::Chunk>> {
     let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
     let mut chunks = Vec::new();
@@ -289,8 +592,9 @@ fn recording_chunks(path: &Path) -> Result<Vec<re_sdk::log::Chunk>> {
     Ok(chunks)
 }
 
-/// The rows of a recording as sorted text lines `entity | timepoint | component = value` (row
-/// ids, which hold wall-clock time, left out), so that two recordings can be compared by content.
+/// The rows of a recording as sorted text lines `entity | timepoint | component = value`, so that
+/// two recordings can be compared by content: row ids and chunking are left out, which also lets a
+/// recording written by the SDK's `RecordingStream` (wall-clock ids, timer-cut chunks) compare.
 pub fn decode_rows(path: &Path) -> Result<Vec<String>> {
     use re_sdk::external::arrow::array::Array as _;
     let mut rows = Vec::new();
