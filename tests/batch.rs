@@ -26,7 +26,7 @@ fn lockstep_evaluation_equals_one_by_one() {
         .map(|(seed, l)| {
             let policy =
                 Policy::Learner { agent: &mut agent, behaviours: None, mode: Mode::Greedy { rng: &mut rng } };
-            heldout_episode(&mut env, policy, *seed, l, None)
+            heldout_episode(&mut env, policy, *seed, l, None).expect("a trained fig7 network is finite")
         })
         .collect();
     let Learner::Nn(q) = &agent else { panic!("fig7's learner is a network") };

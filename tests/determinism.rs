@@ -57,3 +57,59 @@ fn a_different_master_seed_changes_the_run() {
     other.master_seed += 1;
     assert_ne!(run(&plan, &|| ()), run(&other, &|| ()));
 }
+
+/// Every file under `dir`, recursively, by its path relative to `dir`.
+fn tree(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
+    let mut out = Vec::new();
+    let mut stack = vec![dir.to_path_buf()];
+    while let Some(d) = stack.pop() {
+        for e in std::fs::read_dir(&d).unwrap() {
+            let p = e.unwrap().path();
+            if p.is_dir() {
+                stack.push(p);
+            } else {
+                let rel = p.strip_prefix(dir).unwrap().to_string_lossy().into_owned();
+                out.push((rel, std::fs::read(&p).unwrap()));
+            }
+        }
+    }
+    out.sort();
+    out
+}
+
+/// Every experiment, ablation and the baselines at their reduced size (`reproduce all --quick`)
+/// through the command line: two runs on one thread and one on two (`RAYON_NUM_THREADS`) write
+/// the same bytes in every file (recordings included), and so do their caches of finished seeds.
+#[test]
+fn every_experiment_gives_the_same_bytes_twice_and_on_one_or_two_threads() {
+    let root = common::scratch("det-all");
+    let runs: Vec<_> = [("a", "1"), ("b", "1"), ("c", "2")]
+        .iter()
+        .map(|(name, threads)| {
+            let out = root.join(name);
+            let o = std::process::Command::new(env!("CARGO_BIN_EXE_qavoid"))
+                .args(["reproduce", "all", "--quick", "--out"])
+                .arg(&out)
+                .current_dir(common::root())
+                .env("RAYON_NUM_THREADS", threads)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+            (format!("{name} ({threads} thread(s))"), tree(&out))
+        })
+        .collect();
+    let (first, reference) = &runs[0];
+    let experiments = std::fs::read_dir(common::root().join("experiments"))
+        .unwrap()
+        .filter(|e| e.as_ref().unwrap().path().extension().is_some_and(|x| x == "toml"))
+        .count();
+    let summaries = reference.iter().filter(|(n, _)| n.ends_with("summary.json")).count();
+    assert_eq!(summaries, experiments, "every experiment ran");
+    for (name, files) in &runs[1..] {
+        let names = |f: &[(String, Vec<u8>)]| f.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+        assert_eq!(names(reference), names(files), "{first} vs {name}: different files");
+        for ((n, a), (_, b)) in reference.iter().zip(files) {
+            assert!(a == b, "{n} differs between {first} and {name}");
+        }
+    }
+}

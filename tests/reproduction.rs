@@ -102,8 +102,8 @@ fn committed_baselines_are_what_the_code_computes() {
     assert_same_outputs(&common::root().join("results/baselines"), &dir, "baselines");
 }
 
-/// Every file of a fresh run in `dir` equals its committed copy (recordings by decoded content;
-/// `manifest.json` but for its git revision, and for the recording a build without the `rerun`
+/// Every file of a fresh run in `dir` equals its committed copy, byte for byte (but
+/// `manifest.json` for its git revision, and for the recording a build without the `rerun`
 /// feature does not write).
 fn assert_same_outputs(committed: &std::path::Path, dir: &std::path::Path, id: &str) {
     for (name, bytes) in common::files(dir) {

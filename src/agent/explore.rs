@@ -138,6 +138,22 @@ mod tests {
         }
     }
 
+    /// Exact (to 1e-9) where a naive e^{Q/T} overflows or underflows: Q/T around ±1e6 with the
+    /// same differences as the hand-computed case give the same probabilities, at any T.
+    #[test]
+    fn boltzmann_is_exact_for_q_over_t_up_to_1e6() {
+        let mut p = [0.0; 3];
+        for t in [1e-3, 1.0, 1e3] {
+            for offset in [-1e6, -1e3, 0.0, 1e3, 1e6] {
+                let q = [offset * t, (offset + 2f64.ln()) * t, (offset + 3f64.ln()) * t];
+                boltzmann(&q, t, &mut p);
+                for (v, e) in p.iter().zip([1.0 / 6.0, 2.0 / 6.0, 0.5]) {
+                    assert!((v - e).abs() < 1e-9, "Q/T ≈ {offset}, T = {t}: {p:?}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn boltzmann_hand_computed() {
         // Q = [ln 1, ln 2, ln 3] at T = 1: probabilities 1/6, 2/6, 3/6.

@@ -31,8 +31,8 @@ pub fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-/// The content of every file in `dir`, sorted by name, for comparing runs. A Rerun recording
-/// embeds wall-clock row ids, so it stands as its decoded rows; every other file as its bytes.
+/// The bytes of every file in `dir`, sorted by name, for comparing runs (Rerun recordings
+/// included: their ids are derived, not drawn from the clock, so they are byte-reproducible).
 pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
     let mut v: Vec<(String, Vec<u8>)> = std::fs::read_dir(dir)
         .expect("read dir")
@@ -44,9 +44,5 @@ pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 }
 
 pub fn content(p: &Path) -> Vec<u8> {
-    #[cfg(feature = "rerun")]
-    if p.extension().is_some_and(|x| x == "rrd") {
-        return qavoid::output::recording::decode_rows(p).expect("decodes").join("\n").into_bytes();
-    }
     std::fs::read(p).expect("read")
 }
