@@ -198,8 +198,7 @@ fn dispatch(cli: Cli) -> Result<()> {
                         finish_baselines(p, merge_shards(p, &p.id, &shards, build)?, &out, &command)
                     }
                 };
-                println!("merged {} shard folders", shards.len());
-                finished
+                finished.map(|()| println!("  merged from {} shard folders", shards.len()))
             })?
         }
         Command::Slurm { id, shards, plan, out, slurm } => {
