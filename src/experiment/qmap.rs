@@ -23,10 +23,36 @@ pub struct QMap {
     pub heading: f64,
     pub nx: usize,
     pub ny: usize,
-    /// The greedy choice's index (as f64, NaN when masked).
+    /// The greedy choice's index (as f64, NaN when masked). Stored in a unit file as one byte a
+    /// cell, which halves seed 0's unit.
+    #[serde(with = "greedy_bytes")]
     pub greedy: Vec<f64>,
     /// max_a Q(s, a) (NaN when masked).
     pub max_q: Vec<f64>,
+}
+
+/// A greedy map as bytes: a choice index is a small integer (< 255), a masked cell is 255.
+mod greedy_bytes {
+    use serde::{Deserialize, Deserializer, Serialize, Serializer};
+
+    const MASKED: u8 = u8::MAX;
+
+    pub fn serialize<S: Serializer>(cells: &[f64], s: S) -> Result<S::Ok, S::Error> {
+        let bytes = cells
+            .iter()
+            .map(|&c| match c {
+                c if c.is_nan() => Ok(MASKED),
+                c if (0.0..f64::from(MASKED)).contains(&c) && c.fract() == 0.0 => Ok(c as u8),
+                c => Err(serde::ser::Error::custom(format!("greedy choice {c} does not fit a byte"))),
+            })
+            .collect::<Result<Vec<u8>, S::Error>>()?;
+        bytes.serialize(s)
+    }
+
+    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
+        let bytes: Vec<u8> = <Vec<u8>>::deserialize(d)?;
+        Ok(bytes.into_iter().map(|b| if b == MASKED { f64::NAN } else { f64::from(b) }).collect())
+    }
 }
 
 /// Where the movers are frozen in the maps: the episode phases and the time (s).

@@ -294,4 +294,26 @@ mod tests {
         assert!(matches!(decode::<Vec<f64>>(&flipped, 9, &key), Err(Unusable::Corrupt(_))));
         assert!(matches!(decode::<Vec<f64>>(&bytes[..bytes.len() - 3], 9, &key), Err(Unusable::Corrupt(_))));
     }
+
+    /// A Q map's greedy cells travel as one byte each and come back exactly, the masked ones
+    /// as NaN.
+    #[test]
+    fn q_maps_round_trip() {
+        use crate::experiment::qmap::QMap;
+        let map = QMap {
+            heading: 0.5,
+            nx: 2,
+            ny: 2,
+            greedy: vec![0.0, f64::NAN, 6.0, 3.0],
+            max_q: vec![0.25, f64::NAN, -1.0, 2.0],
+        };
+        let key = UnitKey { fingerprint: 1, seed: 0 };
+        let back: QMap = decode(&encode(1, &key, &map).unwrap(), 1, &key).unwrap();
+        assert_eq!((back.nx, back.ny, back.heading), (2, 2, 0.5));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back.greedy), bits(&[0.0, f64::NAN, 6.0, 3.0]));
+        assert_eq!(bits(&back.max_q), bits(&map.max_q));
+        let bad = QMap { greedy: vec![300.0, 0.0, 0.0, 0.0], ..map };
+        assert!(encode(1, &key, &bad).is_err(), "a choice that does not fit a byte is refused");
+    }
 }
