@@ -189,7 +189,7 @@ fn dispatch(cli: Cli) -> Result<()> {
             with_threads(threads, || {
                 let finished = match &loaded {
                     Loaded::Experiment(p) => {
-                        finish_experiment(p, merge_shards(p, &p.id, &shards, build)?, &out, &command)
+                        finish_experiment(p, merge_shards(p.as_ref(), &p.id, &shards, build)?, &out, &command)
                     }
                     Loaded::Ablation(p) => {
                         finish_ablation(p, merge_shards(p, &p.id, &shards, build)?, &out, &command)
@@ -261,7 +261,8 @@ fn reproduce_command(id: &str, opts: &RunOpts) -> String {
 
 /// A validated experiment file of any kind.
 enum Loaded {
-    Experiment(Plan),
+    /// Boxed: a plan is much larger than the other variants' headers.
+    Experiment(Box<Plan>),
     Ablation(ablation::AblationPlan),
     Baselines(baselines::BaselinesPlan),
 }
@@ -276,7 +277,7 @@ impl Loaded {
         } else if baselines::is_baselines(path) {
             Loaded::Baselines(baselines::load(path, overrides)?)
         } else {
-            Loaded::Experiment(spec::load(path, overrides)?)
+            Loaded::Experiment(Box::new(spec::load(path, overrides)?))
         })
     }
     fn id(&self) -> &str {
@@ -322,10 +323,11 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
             bar.set_length(episodes);
         };
         let progress = || bar.inc(1);
+        let store = Store::open(&out, build)?;
         let m = with_threads(opts.threads, || match &loaded {
-            Loaded::Experiment(p) => run_shard(p, &id, shard, &out, build, opts.fresh, &start, &progress),
-            Loaded::Ablation(p) => run_shard(p, &id, shard, &out, build, opts.fresh, &start, &progress),
-            Loaded::Baselines(p) => run_shard(p, &id, shard, &out, build, opts.fresh, &start, &progress),
+            Loaded::Experiment(p) => run_shard(p.as_ref(), &id, shard, &store, opts.fresh, &start, &progress),
+            Loaded::Ablation(p) => run_shard(p, &id, shard, &store, opts.fresh, &start, &progress),
+            Loaded::Baselines(p) => run_shard(p, &id, shard, &store, opts.fresh, &start, &progress),
         })??;
         bar.finish_and_clear();
         println!(
@@ -343,7 +345,9 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     let cache = opts.cache.clone().unwrap_or_else(|| default_cache(&out));
     let store = Store::open(&cache, build)?;
     with_threads(opts.threads, || match &loaded {
-        Loaded::Experiment(p) => finish_experiment(p, gather_all(p, &store, opts.fresh)?, &out, command),
+        Loaded::Experiment(p) => {
+            finish_experiment(p, gather_all(p.as_ref(), &store, opts.fresh)?, &out, command)
+        }
         Loaded::Ablation(p) => finish_ablation(p, gather_all(p, &store, opts.fresh)?, &out, command),
         Loaded::Baselines(p) => finish_baselines(p, gather_all(p, &store, opts.fresh)?, &out, command),
     })?

@@ -161,22 +161,21 @@ pub struct ShardManifest {
 
 pub const SHARD_MANIFEST: &str = "shard.json";
 
-/// Computes shard `shard` of `work` into `dir` (its units and `shard.json`), reusing units the
-/// folder already holds unless `fresh`.
+/// Computes shard `shard` of `work` into the store's folder (its units and `shard.json`),
+/// reusing units the folder already holds unless `fresh`.
 pub fn run_shard<W: Work>(
     work: &W,
     experiment: &str,
     shard: Shard,
-    dir: &Path,
-    build: u64,
+    store: &Store,
     fresh: bool,
     start: &dyn Fn(usize, u64),
     progress: &(dyn Fn() + Sync),
 ) -> Result<ShardManifest> {
     let keys = work.units();
     let positions = shard.positions(keys.len());
-    let store = Store::open(dir, build)?;
-    gather(work, &positions, &store, fresh, start, progress)?;
+    let (dir, build) = (&store.dir, store.build);
+    gather(work, &positions, store, fresh, start, progress)?;
     let manifest = ShardManifest {
         experiment: experiment.to_owned(),
         shard: shard.index,
