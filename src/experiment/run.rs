@@ -1,6 +1,9 @@
 //! The one training and evaluation loop. Every experiment runs through `run`; it returns the run's
 //! data (`RunLog`) and touches no file, clock or global state.
 
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
+
 use super::qmap::{self, QMap};
 use super::spec::Plan;
 use super::units::{compute_all, plan_fingerprint, UnitKey, Work};
@@ -18,8 +21,6 @@ use crate::sim::env::{Body, Env, Outcome, RewardTerms};
 use crate::sim::geometry::V2;
 use crate::sim::layout::Layout;
 use crate::sim::robot::Pose;
-use rand::Rng;
-use rand_chacha::ChaCha8Rng;
 
 /// What one episode came to.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
