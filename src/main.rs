@@ -14,7 +14,7 @@ use qavoid::experiment::spec::{self, Overrides, Plan};
 use qavoid::experiment::summary::summarize;
 use qavoid::experiment::units::{Shard, Work};
 use qavoid::experiment::{ablation, baselines};
-use qavoid::output::store::{self, merge_shards, run_shard, Store};
+use qavoid::output::store::{self, merge_shards, run_shard, Reuse, Store};
 use qavoid::output::{self, atomic, report, slurm};
 
 #[derive(Parser)]
@@ -316,12 +316,7 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
                 .join(format!("{}-of-{}", shard.index, shard.count))
         });
         let bar = progress_bar(&id);
-        let start = |reused: usize, episodes: u64| {
-            if reused > 0 {
-                println!("reused {reused} finished units from {}", out.display());
-            }
-            bar.set_length(episodes);
-        };
+        let start = |r: &Reuse| announce(r, "unit", &out, &bar);
         let progress = || bar.inc(1);
         let store = Store::open(&out, build)?;
         let m = with_threads(opts.threads, || match &loaded {
@@ -362,15 +357,27 @@ fn default_cache(out: &Path) -> PathBuf {
 fn gather_all<W: Work>(work: &W, store: &Store, fresh: bool) -> Result<Vec<W::Unit>> {
     let all: Vec<usize> = (0..work.units().len()).collect();
     let bar = progress_bar("");
-    let start = |reused: usize, episodes: u64| {
-        if reused > 0 {
-            println!("reused {reused} of {} finished seeds from {}", all.len(), store.dir.display());
-        }
-        bar.set_length(episodes);
-    };
-    let (units, _) = store::gather(work, &all, store, fresh, &start, &|| bar.inc(1))?;
+    let start = |r: &Reuse| announce(r, "seed", &store.dir, &bar);
+    let units = store::gather(work, &all, store, fresh, &start, &|| bar.inc(1))?;
     bar.finish_and_clear();
     Ok(units)
+}
+
+/// Says what a store held (and why a unit file was left aside), and sizes the progress bar.
+/// `what` is the unit's name, singular ("seed").
+fn announce(r: &Reuse, what: &str, dir: &Path, bar: &ProgressBar) {
+    let plural =
+        |n: usize| if n == 1 { format!("{n} cached {what} was") } else { format!("{n} cached {what}s were") };
+    if r.reused > 0 {
+        println!("reused {} of {} finished {what}s from {}", r.reused, r.wanted, dir.display());
+    }
+    if r.other_build > 0 {
+        println!("  {} computed by another build of qavoid: computing again", plural(r.other_build));
+    }
+    if r.damaged > 0 {
+        println!("  {} damaged: computing again", plural(r.damaged));
+    }
+    bar.set_length(r.episodes);
 }
 
 fn finish_experiment(plan: &Plan, seeds: Vec<SeedLog>, out: &Path, command: &str) -> Result<()> {

@@ -166,8 +166,25 @@ fn the_cache_is_reused_only_for_the_same_configuration_and_fresh_ignores_it() {
     let mid = bytes.len() / 2;
     bytes[mid] ^= 0xff;
     std::fs::write(&unit, bytes).unwrap();
-    assert!(run(&["--seeds", "3"]).contains("reused 2 of 3 finished seeds"));
+    let stdout = run(&["--seeds", "3"]);
+    assert!(stdout.contains("reused 2 of 3 finished seeds"), "{stdout}");
+    assert!(stdout.contains("1 cached seed was damaged: computing again"), "{stdout}");
     assert_eq!(common::files(&out), before);
+    // Another build of qavoid (here the same program with one byte appended) trusts none of them.
+    let other_build = dir.join("qavoid-other-build");
+    let mut exe = std::fs::read(env!("CARGO_BIN_EXE_qavoid")).unwrap();
+    exe.push(0);
+    std::fs::write(&other_build, exe).unwrap();
+    std::fs::set_permissions(&other_build, std::os::unix::fs::PermissionsExt::from_mode(0o755)).unwrap();
+    let o = Command::new(&other_build)
+        .args(["reproduce", "fig7", "--quick", "--seeds", "3", "--out", out_s])
+        .current_dir(common::root())
+        .output()
+        .unwrap();
+    let stdout = ok(o);
+    assert!(stdout.contains("3 cached seeds were computed by another build of qavoid"), "{stdout}");
+    assert!(!stdout.contains("reused"), "{stdout}");
+    assert_eq!(common::files(&out), before, "and computes the same bytes again");
     // Another configuration (another γ) shares nothing.
     let text = common::fig7_text().replace("gamma = 0.7", "gamma = 0.8");
     let other = dir.join("other.toml");

@@ -111,25 +111,50 @@ impl Store {
     }
 }
 
+/// What a store held of the units asked for, before the missing ones are computed.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Reuse {
+    /// Units asked for.
+    pub wanted: usize,
+    /// Units read back.
+    pub reused: usize,
+    /// Unit files left aside because another build of qavoid computed them.
+    pub other_build: usize,
+    /// Unit files left aside because they are damaged.
+    pub damaged: usize,
+    /// Training episodes still to run.
+    pub episodes: u64,
+}
+
 /// The units at `positions` of `work`: those `store` already holds are read back (unless
 /// `fresh`), the others computed in parallel, each saved to the store as soon as it is done, so
-/// that an interrupted run keeps every unit it finished. `start(n_reused, episodes_to_run)` is
-/// called once before computing; `progress` once per training episode. Returns the units in
-/// `positions` order, and how many were reused.
+/// that an interrupted run keeps every unit it finished. `start` is told what was reused once,
+/// before computing; `progress` is called once per training episode. Returns the units in
+/// `positions` order.
 pub fn gather<W: Work>(
     work: &W,
     positions: &[usize],
     store: &Store,
     fresh: bool,
-    start: &dyn Fn(usize, u64),
+    start: &dyn Fn(&Reuse),
     progress: &(dyn Fn() + Sync),
-) -> Result<(Vec<W::Unit>, usize)> {
+) -> Result<Vec<W::Unit>> {
     let keys = work.units();
-    let mut units: Vec<Option<W::Unit>> =
-        positions.iter().map(|&p| if fresh { None } else { store.load(&keys[p]).ok().flatten() }).collect();
-    let reused = units.iter().filter(|u| u.is_some()).count();
+    let mut reuse = Reuse { wanted: positions.len(), ..Reuse::default() };
+    let mut units: Vec<Option<W::Unit>> = Vec::with_capacity(positions.len());
+    for &p in positions {
+        let loaded = if fresh { Ok(None) } else { store.load(&keys[p]) };
+        match &loaded {
+            Ok(Some(_)) => reuse.reused += 1,
+            Ok(None) | Err(Unusable::OtherUnit) => {}
+            Err(Unusable::OtherBuild) => reuse.other_build += 1,
+            Err(Unusable::Corrupt(_)) => reuse.damaged += 1,
+        }
+        units.push(loaded.ok().flatten());
+    }
     let missing: Vec<usize> = (0..positions.len()).filter(|&i| units[i].is_none()).collect();
-    start(reused, missing.iter().map(|&i| work.episodes(positions[i])).sum());
+    reuse.episodes = missing.iter().map(|&i| work.episodes(positions[i])).sum();
+    start(&reuse);
     let computed: Vec<(usize, Result<W::Unit>)> = missing
         .into_par_iter()
         .map(|i| {
@@ -142,7 +167,7 @@ pub fn gather<W: Work>(
     for (i, unit) in computed {
         units[i] = Some(unit?);
     }
-    Ok((units.into_iter().map(|u| u.expect("every unit is loaded or computed")).collect(), reused))
+    Ok(units.into_iter().map(|u| u.expect("every unit is loaded or computed")).collect())
 }
 
 /// What a shard's folder says about itself (`shard.json`).
@@ -169,7 +194,7 @@ pub fn run_shard<W: Work>(
     shard: Shard,
     store: &Store,
     fresh: bool,
-    start: &dyn Fn(usize, u64),
+    start: &dyn Fn(&Reuse),
     progress: &(dyn Fn() + Sync),
 ) -> Result<ShardManifest> {
     let keys = work.units();
