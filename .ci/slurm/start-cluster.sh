@@ -269,17 +269,23 @@ if ((conf_changed)); then
     fi
 fi
 
-if pid_of slurmctld "$CTLD_PID" >/dev/null; then
-    log "slurmctld already running (pid $(pid_of slurmctld "$CTLD_PID"))"
-else
-    log "starting slurmctld"
-    # Without -D slurmctld daemonizes itself; it needs no particular user to
-    # be started (root), it drops to SlurmUser after reading the config.
-    rm -f "$CTLD_PID"
-    setsid /usr/sbin/slurmctld </dev/null >>"$LOG_DIR/slurmctld.stdout" 2>&1 ||
-        die "slurmctld failed to start"
-    wait_pid slurmctld "$CTLD_PID" 15 || die "slurmctld did not stay up"
-fi
+# start_daemon NAME PIDFILE: starts /usr/sbin/NAME detached unless it runs.
+# Without -D each daemon detaches itself; both are started as root (slurmctld
+# drops to SlurmUser after reading the config; slurmd must stay root, it
+# starts job steps as the submitting user).
+start_daemon() {
+    local name="$1" pidfile="$2"
+    if pid_of "$name" "$pidfile" >/dev/null; then
+        log "$name already running (pid $(pid_of "$name" "$pidfile"))"
+        return
+    fi
+    log "starting $name"
+    rm -f "$pidfile"
+    setsid "/usr/sbin/$name" </dev/null >>"$LOG_DIR/$name.stdout" 2>&1 || die "$name failed to start"
+    wait_pid "$name" "$pidfile" 15 || die "$name did not stay up"
+}
+
+start_daemon slurmctld "$CTLD_PID"
 for ((i = 0; i < 2 * TIMEOUT; i++)); do
     scontrol ping 2>/dev/null | grep -q 'is UP' && break
     sleep 0.5
@@ -287,16 +293,7 @@ done
 scontrol ping 2>/dev/null | grep -q 'is UP' || die "slurmctld does not answer 'scontrol ping' after ${TIMEOUT} s"
 log "slurmctld UP"
 
-if pid_of slurmd "$SLURMD_PID" >/dev/null; then
-    log "slurmd already running (pid $(pid_of slurmd "$SLURMD_PID"))"
-else
-    log "starting slurmd"
-    # slurmd must run as root (it starts job steps as the submitting user).
-    rm -f "$SLURMD_PID"
-    setsid /usr/sbin/slurmd </dev/null >>"$LOG_DIR/slurmd.stdout" 2>&1 ||
-        die "slurmd failed to start"
-    wait_pid slurmd "$SLURMD_PID" 15 || die "slurmd did not stay up"
-fi
+start_daemon slurmd "$SLURMD_PID"
 
 # ---------------------------------------------------------------- node idle
 deadline=$((SECONDS + TIMEOUT))
