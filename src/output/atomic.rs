@@ -7,13 +7,16 @@ use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context, Result};
 
-/// The temporary sibling used while `path` is being written (`name.ext` -> `.name.tmp.ext`). The
-/// extension is kept last because some writers (plotters' bitmap backend) pick the format from it.
+/// The temporary sibling used while `path` is being written (`name.ext` -> `.name.tmp-PID.ext`):
+/// the process id keeps two processes that write the same file (two runs sharing a seed cache)
+/// off each other's temporary. The extension is kept last because some writers (plotters'
+/// bitmap backend) pick the format from it.
 pub fn tmp_path(path: &Path) -> PathBuf {
     let stem = path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
+    let pid = std::process::id();
     match path.extension() {
-        Some(ext) => path.with_file_name(format!(".{stem}.tmp.{}", ext.to_string_lossy())),
-        None => path.with_file_name(format!(".{stem}.tmp")),
+        Some(ext) => path.with_file_name(format!(".{stem}.tmp-{pid}.{}", ext.to_string_lossy())),
+        None => path.with_file_name(format!(".{stem}.tmp-{pid}")),
     }
 }
 
