@@ -256,7 +256,7 @@ fn r6(c: Ci) -> Interval {
 /// Compares the conditions, each over its seeds that did not diverge (the others are listed in
 /// the condition's `diverged`).
 pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
-    let healthy: Vec<RunLog> = runs.iter().map(RunLog::healthy).collect();
+    let healthy: Vec<_> = runs.iter().map(RunLog::healthy).collect();
     let logs = &healthy[..];
     let reference = &plan.conditions[plan.reference].1;
     let cfg = reference.bootstrap;

@@ -1,6 +1,8 @@
 //! The one training and evaluation loop. Every experiment runs through `run`; it returns the run's
 //! data (`RunLog`) and touches no file, clock or global state.
 
+use std::borrow::Cow;
+
 use rand::Rng;
 use rand_chacha::ChaCha8Rng;
 
@@ -156,9 +158,13 @@ pub struct RunLog {
 }
 
 impl RunLog {
-    /// The seeds whose learner did not diverge: the statistics are over these.
-    pub fn healthy(&self) -> RunLog {
-        RunLog { seeds: self.seeds.iter().filter(|s| s.diverged.is_none()).cloned().collect() }
+    /// The seeds whose learner did not diverge: the statistics are over these. Borrowed (no
+    /// copy) when none diverged.
+    pub fn healthy(&self) -> Cow<'_, RunLog> {
+        if self.seeds.iter().all(|s| s.diverged.is_none()) {
+            return Cow::Borrowed(self);
+        }
+        Cow::Owned(RunLog { seeds: self.seeds.iter().filter(|s| s.diverged.is_none()).cloned().collect() })
     }
 
     /// The indices of the seeds that diverged.

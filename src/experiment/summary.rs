@@ -221,7 +221,7 @@ impl Claims {
 /// not diverge; the others are listed in `diverged`.
 pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
     let healthy = run.healthy();
-    let log = &healthy;
+    let log: &RunLog = &healthy;
     let n = log.seeds.len() as u32;
     let last = plan.epochs;
     let quote = plan.spec.claim.quote.as_str();

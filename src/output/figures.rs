@@ -34,7 +34,7 @@ fn band(label: &str, points: &[CurvePoint]) -> Band {
 pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
     // Over the seeds the statistics are over: those that did not diverge.
     let healthy = log.healthy();
-    let log = &healthy;
+    let log: &RunLog = &healthy;
     let level = (plan.bootstrap.level * 100.0).round();
     let train_collisions = training_curve(plan, log, |e| e.outcome == Outcome::Collision, 3 << 32);
     let train_goals = training_curve(plan, log, |e| e.outcome == Outcome::Goal, 4 << 32);
@@ -396,7 +396,7 @@ pub fn ablation_curves(
     png: &Path,
     svg: &Path,
 ) -> Result<()> {
-    let healthy: Vec<RunLog> = logs.iter().map(RunLog::healthy).collect();
+    let healthy: Vec<_> = logs.iter().map(RunLog::healthy).collect();
     let logs = &healthy[..];
     let level = (summary.ci_level * 100.0).round();
     let top = plan.conditions.iter().zip(&summary.curves).map(|((name, _), c)| band(name, c)).collect();
