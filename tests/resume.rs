@@ -57,15 +57,6 @@ fn interrupt(mut run: Command, cache: &Path, before: usize, signal: &str) {
     assert!(!ended.success(), "killed with {signal}, the run must not report success");
 }
 
-fn assert_same_tree(a: &Path, b: &Path) {
-    let (fa, fb) = (common::files(a), common::files(b));
-    let names = |f: &[(String, Vec<u8>)]| f.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&fa), names(&fb));
-    for ((n, x), (_, y)) in fa.iter().zip(&fb) {
-        assert!(x == y, "{n} differs between {} and {}", a.display(), b.display());
-    }
-}
-
 /// No temporary or staging leftovers, and nothing but the run's own files.
 fn assert_clean_parent(parent: &Path) {
     for e in std::fs::read_dir(parent).unwrap() {
@@ -121,7 +112,7 @@ fn interrupted_run_resumes(signal: &str, name: &str) {
     .output()
     .unwrap());
     assert!(!stdout.contains("reused"), "{stdout}");
-    assert_same_tree(&out, &fresh_out);
+    common::assert_same_files(&out, &fresh_out);
     assert_clean_parent(&dir);
 }
 

@@ -56,15 +56,6 @@ fn merge(id: &str, plan: &[&str], dirs: &[PathBuf], out: &Path) -> Output {
     qavoid(&args)
 }
 
-fn assert_same_files(a: &Path, b: &Path) {
-    let (fa, fb) = (common::files(a), common::files(b));
-    let names = |f: &[(String, Vec<u8>)]| f.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
-    assert_eq!(names(&fa), names(&fb));
-    for ((n, x), (_, y)) in fa.iter().zip(&fb) {
-        assert!(x == y, "{n} differs between {} and {}", a.display(), b.display());
-    }
-}
-
 fn merged_equals_unsharded(id: &str, plan: &[&str], counts: &[u32]) {
     let dir = common::scratch(&format!("shards-{id}"));
     let reference = dir.join("reference");
@@ -77,7 +68,7 @@ fn merged_equals_unsharded(id: &str, plan: &[&str], counts: &[u32]) {
         let out = work.join("merged");
         let o = merge(id, plan, &dirs, &out);
         assert!(o.status.success(), "merge of {n} shards: {}", String::from_utf8_lossy(&o.stderr));
-        assert_same_files(&reference, &out);
+        common::assert_same_files(&reference, &out);
     }
 }
 

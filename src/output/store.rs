@@ -21,10 +21,15 @@ const MAGIC: &[u8; 8] = b"QAVOIDU1";
 
 /// The fingerprint of the running build: FNV-1a of the executable's bytes, so that a unit
 /// computed by other code (another revision, a modified tree) is never taken for this one's.
+/// Read once per process (`reproduce all` asks for it once per experiment).
 pub fn build_fingerprint() -> Result<u64> {
+    static BUILD: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
+    if let Some(&b) = BUILD.get() {
+        return Ok(b);
+    }
     let exe = std::env::current_exe().context("locating the qavoid executable")?;
     let bytes = std::fs::read(&exe).with_context(|| format!("reading {}", exe.display()))?;
-    Ok(fnv1a64(&bytes))
+    Ok(*BUILD.get_or_init(|| fnv1a64(&bytes)))
 }
 
 /// Encodes one unit file.

@@ -46,3 +46,13 @@ pub fn files(dir: &Path) -> Vec<(String, Vec<u8>)> {
 pub fn content(p: &Path) -> Vec<u8> {
     std::fs::read(p).expect("read")
 }
+
+/// The two folders hold the same files with the same bytes.
+pub fn assert_same_files(a: &Path, b: &Path) {
+    let (fa, fb) = (files(a), files(b));
+    let names = |f: &[(String, Vec<u8>)]| f.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&fa), names(&fb));
+    for ((n, x), (_, y)) in fa.iter().zip(&fb) {
+        assert!(x == y, "{n} differs between {} and {}", a.display(), b.display());
+    }
+}
