@@ -9,7 +9,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
-use qavoid::experiment::run::{RunLog, SeedLog};
+use qavoid::experiment::run::SeedLog;
 use qavoid::experiment::spec::{self, Overrides, Plan};
 use qavoid::experiment::summary::summarize;
 use qavoid::experiment::units::{Shard, Work};
@@ -381,7 +381,7 @@ fn announce(r: &Reuse, what: &str, dir: &Path, bar: &ProgressBar) {
 }
 
 fn finish_experiment(plan: &Plan, seeds: Vec<SeedLog>, out: &Path, command: &str) -> Result<()> {
-    let log = RunLog { seeds };
+    let log = plan.log(seeds);
     let summary = summarize(plan, &log);
     let written = output::write_run(out, plan, &log, &summary, command, git_revision())?;
     println!("wrote {} files to {}", written.len(), out.display());
@@ -397,6 +397,9 @@ fn finish_experiment(plan: &Plan, seeds: Vec<SeedLog>, out: &Path, command: &str
     }
     for c in &summary.claims {
         println!("  {}", report::claim_line(c));
+    }
+    for v in &summary.variants {
+        println!("  {}", report::variant_line(&summary.claims, v));
     }
     Ok(())
 }
@@ -487,25 +490,20 @@ fn git_revision() -> Option<String> {
 }
 
 fn regenerate_report(results: &Path, doc: &Path) -> Result<()> {
-    let mut text = std::fs::read_to_string(doc).with_context(|| format!("reading {}", doc.display()))?;
-    let mut updated = Vec::new();
+    let text = std::fs::read_to_string(doc).with_context(|| format!("reading {}", doc.display()))?;
+    let mut jsons = Vec::new();
     for entry in std::fs::read_dir(results).with_context(|| format!("reading {}", results.display()))? {
         let dir = entry?.path();
         let summary_path = dir.join("summary.json");
         let Some(id) = dir.file_name().map(|n| n.to_string_lossy().into_owned()) else {
             continue;
         };
-        if !summary_path.is_file() {
-            continue;
-        }
-        let json = std::fs::read_to_string(&summary_path)?;
-        let (_, table) =
-            report::block_from_json(&json).with_context(|| format!("parsing {}", summary_path.display()))?;
-        if let Some(t) = report::splice(&text, &id, &table) {
-            text = t;
-            updated.push(id);
+        if summary_path.is_file() {
+            jsons.push((id, std::fs::read_to_string(&summary_path)?));
         }
     }
+    jsons.sort();
+    let (text, updated) = report::regenerate(&text, &jsons)?;
     atomic::write(doc, text.as_bytes())?;
     println!(
         "updated {} in {}",

@@ -23,6 +23,8 @@ pub enum Purpose {
     Behaviour = 6,
     /// The evaluation episodes of `reproduce baselines` on a scenario's own layout.
     Baseline = 7,
+    /// Held-out crossing encounters: one stream per draw seed.
+    Crossing = 8,
 }
 
 /// SplitMix64 finaliser: a bijective mix, so distinct (master, index) pairs give distinct keys.

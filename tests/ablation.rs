@@ -98,3 +98,27 @@ fn a_small_ablation_writes_every_file_identically_on_one_and_two_threads() {
     // 6 conditions × 4 seeds × (40 / 10 + 1) evaluations, plus the header.
     assert_eq!(long.lines().count(), 6 * 4 * 5 + 1);
 }
+
+/// Why `ablation_generalisation_fig7`'s behaviour condition gives every seed the same held-out
+/// outcomes: its trained greedy policy selects Move To Target in every state it meets, so each
+/// held-out episode is the go-to-target robot's, step for step (here on 3 seeds).
+#[test]
+fn the_behaviour_learner_on_generated_layouts_learns_to_only_move_to_the_target() {
+    use qavoid::agent::controller::Controller;
+    use qavoid::experiment::run::{heldout_episode, run_seed, Policy};
+    let file = common::root().join("experiments/ablation_generalisation_fig7.toml");
+    let plan = ablation::load(&file, &Overrides { quick: false, seeds: Some(3) }).unwrap();
+    let (name, p) = plan.conditions.iter().find(|(n, _)| n.contains("behaviour")).unwrap();
+    let g = p.generalisation.as_ref().unwrap();
+    let mut env = qavoid::sim::env::Env::new(p.env.clone());
+    let straight = Controller::Pursuit { offset: 0.0 };
+    let go_to_target: Vec<_> = g
+        .heldout
+        .iter()
+        .map(|(k, l)| heldout_episode(&mut env, Policy::Controller(&straight), *k, l, None).unwrap())
+        .collect();
+    for seed in 0..p.seeds {
+        let log = run_seed(p, seed, &|| ());
+        assert_eq!(log.heldout, go_to_target, "{name}, seed {seed}");
+    }
+}

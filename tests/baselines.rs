@@ -14,12 +14,13 @@ fn path() -> std::path::PathBuf {
 fn the_shipped_file_names_every_planner_and_scenario() {
     let plan = baselines::load(&path(), &Overrides::default()).expect("validates");
     let ids: Vec<&str> = plan.scenarios.iter().map(|(id, _)| id.as_str()).collect();
-    assert_eq!(ids, ["fig7", "fig8", "combined", "generalise_fig7", "generalise_combined"]);
+    assert_eq!(ids, ["fig7", "fig8", "combined", "crossing", "generalise_fig7", "generalise_combined"]);
     let names: Vec<&str> = plan.controllers.iter().map(|(n, _)| n.as_str()).collect();
     for want in ["potential field", "VFH", "DWA", "DWA (continuous)"] {
         assert!(names.contains(&want), "{want} missing from {names:?}");
     }
-    assert_eq!(plan.controllers.iter().filter(|(_, c)| matches!(c, Contender::Learned)).count(), 1);
+    // The scenario's learner and its blind control.
+    assert_eq!(plan.controllers.iter().filter(|(_, c)| matches!(c, Contender::Learned { .. })).count(), 2);
 }
 
 #[test]
@@ -30,7 +31,7 @@ fn a_bad_controller_names_its_key() {
         let file = dir.join("bad.toml");
         std::fs::write(&file, text.replacen(from, edit, 1)).unwrap();
         // Scenarios are found relative to the file.
-        for s in ["fig7", "fig8", "combined", "generalise_fig7", "generalise_combined"] {
+        for s in ["fig7", "fig8", "combined", "crossing", "generalise_fig7", "generalise_combined"] {
             std::fs::copy(
                 common::root().join(format!("experiments/{s}.toml")),
                 dir.join(format!("{s}.toml")),
@@ -40,12 +41,18 @@ fn a_bad_controller_names_its_key() {
         let e = baselines::load(&file, &Overrides::default()).expect_err("must fail").to_string();
         assert!(!e.contains('\n') && e.contains("bad.toml") && e.contains(key), "{key}: {e}");
     };
-    check("samples = 1", "samples = 21", "controllers[4].samples");
-    check("window = -1.5", "window = 1.5", "controllers[3].window");
-    check("threshold = 1.5", "threshold = 0.5", "controllers[3].threshold");
-    check("name = \"VFH\"\nspeed = 2.0", "name = \"VFH\"", "controllers[3]");
-    check("name = \"potential field\"", "name = \"potential field (continuous)\"", "controllers[2].name");
-    check("kind = \"rrt\"", "kind = \"vfh\"", "controllers[3]");
+    check("samples = 1", "samples = 21", "controllers[6].samples");
+    check("window = -1.5", "window = 1.5", "controllers[5].window");
+    check("threshold = 1.5", "threshold = 0.5", "controllers[5].threshold");
+    check("name = \"VFH\"\nspeed = 2.0", "name = \"VFH\"", "controllers[5]");
+    check("name = \"potential field\"", "name = \"potential field (continuous)\"", "controllers[4].name");
+    check("kind = \"rrt\"", "kind = \"vfh\"", "controllers[5]");
+    check("control = \"blind\"", "control = \"blind to the obstacles\"", "controllers[1].control");
+    check(
+        "\"DWA (cont)\"]",
+        "\"NN-Q (trained, greedy)\", \"NN-Q blind to the obstacles (control)\", \"DWA\"]",
+        "draws_figure[0]",
+    );
 }
 
 /// Reduced (each scenario's `[quick]` section): same bytes twice and on 1 vs 2 threads, and the
@@ -79,11 +86,13 @@ fn a_reduced_run_is_deterministic_and_planners_are_measured_on_the_same_episodes
         assert_eq!(na, nb);
         assert!(ba == bb, "{na} differs between 1 and 2 threads");
     }
-    // Every controller has a row on every scenario; the learned policy's units are its 2 seeds,
-    // a planner's are the 30 episodes (or the 100 held-out layouts).
-    assert_eq!(summary.rows.len(), plan.scenarios.len() * plan.controllers.len());
+    // Every controller has a row on every scenario, but the blind control where the scenario has
+    // none (the generalise_* ones); a learned policy's units are its 2 seeds, a planner's are the
+    // 30 episodes (or the 100 held-out layouts or encounters).
+    assert_eq!(summary.rows.len(), plan.scenarios.len() * plan.controllers.len() - 2);
     for r in &summary.rows {
-        let want = match (r.unit.as_str(), r.scenario.starts_with("generalise")) {
+        let heldout = r.scenario.starts_with("generalise") || r.scenario == "crossing";
+        let want = match (r.unit.as_str(), heldout) {
             ("seed", _) => 2,
             (_, true) => 100,
             (_, false) => 30,

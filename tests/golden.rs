@@ -14,7 +14,7 @@ use qavoid::experiment::summary::summarize;
 use qavoid::output::{fnv1a64, tables};
 use qavoid::seed::{stream, Purpose};
 
-const PURPOSES: [(Purpose, &str); 7] = [
+const PURPOSES: [(Purpose, &str); 8] = [
     (Purpose::Env, "env"),
     (Purpose::Agent, "agent"),
     (Purpose::Eval, "eval"),
@@ -22,10 +22,11 @@ const PURPOSES: [(Purpose, &str); 7] = [
     (Purpose::Layout, "layout"),
     (Purpose::Behaviour, "behaviour"),
     (Purpose::Baseline, "baseline"),
+    (Purpose::Crossing, "crossing"),
 ];
 
 /// The first three u64 of stream (master 7, index 0) and of (master 7, index 1), per purpose.
-const FIRST_DRAWS: [[u64; 6]; 7] = [
+const FIRST_DRAWS: [[u64; 6]; 8] = [
     [
         0x3dcfadcc606a38ef,
         0xffbe33fefbe255f1,
@@ -82,6 +83,14 @@ const FIRST_DRAWS: [[u64; 6]; 7] = [
         0xb4c3f73f6b10eac5,
         0xfcd746a83936544b,
     ],
+    [
+        0xf1049fa88a727989,
+        0xd50aaa122b0a6545,
+        0x57d3b0d1094cc5cf,
+        0x09ff0a79011e7746,
+        0xce1280bafc3ab9f2,
+        0xd55b2b7ca3e40da0,
+    ],
 ];
 
 #[test]
@@ -107,7 +116,7 @@ fn the_first_draws_of_every_stream_are_pinned() {
 
 /// FNV-1a 64 of the reduced fig7 run's summary.json, episodes.csv and eval.csv.
 const FIG7_QUICK: [(&str, u64); 3] = [
-    ("summary.json", 0xfa428000734a9e86),
+    ("summary.json", 0xf6fcfe7fd8e56f96),
     ("episodes.csv", 0x65b56237036917b8),
     ("eval.csv", 0xbfe287a7edf2e8e5),
 ];

@@ -20,9 +20,10 @@ fn ok(out: Output) -> String {
     text
 }
 
-/// fig7 with many more epochs, so that one seed takes a while and a run can be caught midway.
+/// fig7 (without its confirmation run and control, so that a unit is a seed) with many more
+/// epochs, so that one seed takes a while and a run can be caught midway.
 fn long_experiment(dir: &Path) -> PathBuf {
-    let text = common::fig7_text().replace("epochs = 300", "epochs = 1500");
+    let text = common::fig7_text_without_variants().replace("epochs = 300 ", "epochs = 1500 ");
     assert!(text.contains("epochs = 1500"));
     let p = dir.join("long.toml");
     std::fs::write(&p, text).unwrap();
@@ -138,15 +139,16 @@ fn the_cache_is_reused_only_for_the_same_configuration_and_fresh_ignores_it() {
     };
     let first = run(&["--seeds", "3"]);
     assert!(!first.contains("reused"), "{first}");
-    // The default cache sits beside the output folder.
+    // The default cache sits beside the output folder; it holds 3 seeds each of the run, its
+    // confirmation run and its control.
     let cache = dir.join(".qavoid-cache");
-    assert_eq!(units_in(&cache), 3);
+    assert_eq!(units_in(&cache), 9);
     let before = common::files(&out);
     // The same configuration: every seed reused, the same bytes.
-    assert!(run(&["--seeds", "3"]).contains("reused 3 of 3 finished seeds"));
+    assert!(run(&["--seeds", "3"]).contains("reused 9 of 9 finished seeds"));
     assert_eq!(common::files(&out), before);
     // Fewer seeds: a seed's result does not depend on how many others run, so they are reused.
-    assert!(run(&["--seeds", "2"]).contains("reused 2 of 2 finished seeds"));
+    assert!(run(&["--seeds", "2"]).contains("reused 6 of 6 finished seeds"));
     // --fresh recomputes, to the same bytes.
     let fresh = run(&["--seeds", "3", "--fresh"]);
     assert!(!fresh.contains("reused"), "{fresh}");
@@ -158,7 +160,7 @@ fn the_cache_is_reused_only_for_the_same_configuration_and_fresh_ignores_it() {
     bytes[mid] ^= 0xff;
     std::fs::write(&unit, bytes).unwrap();
     let stdout = run(&["--seeds", "3"]);
-    assert!(stdout.contains("reused 2 of 3 finished seeds"), "{stdout}");
+    assert!(stdout.contains("reused 8 of 9 finished seeds"), "{stdout}");
     assert!(stdout.contains("1 cached seed was damaged: computing again"), "{stdout}");
     assert_eq!(common::files(&out), before);
     // Another build of qavoid (here the same program with one byte appended) trusts none of them.
@@ -173,7 +175,7 @@ fn the_cache_is_reused_only_for_the_same_configuration_and_fresh_ignores_it() {
         .output()
         .unwrap();
     let stdout = ok(o);
-    assert!(stdout.contains("3 cached seeds were computed by another build of qavoid"), "{stdout}");
+    assert!(stdout.contains("9 cached seeds were computed by another build of qavoid"), "{stdout}");
     assert!(!stdout.contains("reused"), "{stdout}");
     assert_eq!(common::files(&out), before, "and computes the same bytes again");
     // Another configuration (another γ) shares nothing.
@@ -192,7 +194,7 @@ fn the_cache_is_reused_only_for_the_same_configuration_and_fresh_ignores_it() {
     .output()
     .unwrap());
     assert!(!stdout.contains("reused"), "{stdout}");
-    assert_eq!(units_in(&cache), 6);
+    assert_eq!(units_in(&cache), 18);
 }
 
 #[test]

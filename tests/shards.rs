@@ -137,9 +137,10 @@ fn merge_refuses_missing_duplicated_and_foreign_shards_and_writes_nothing() {
         .unwrap();
     std::fs::remove_file(&unit).unwrap();
     check(merge("fig7", &plan, &dirs, &out), "unfinished", "lacks unit");
-    // And the whole thing still merges once the shard is rerun (it recomputes only that unit).
+    // And the whole thing still merges once the shard is rerun (it recomputes only that unit: the
+    // shard holds 4 of the 12 units, 4 seeds each of the run, its confirmation run and control).
     let again = ok(&["reproduce", "fig7", "--shard", "1/3", "--out", s(&dirs[1]), "--quick", "--seeds", "4"]);
-    assert!(!again.contains("reused"), "its only unit was gone: {again}");
+    assert!(again.contains("reused 3 of 4"), "one of its units was gone: {again}");
     assert!(merge("fig7", &plan, &dirs, &out).status.success());
 }
 

@@ -54,7 +54,7 @@ fn a_bad_value_names_its_key() {
 
 #[test]
 fn a_wrong_type_names_its_key() {
-    let msg = error_for(|t| t.replace("epochs = 300 ", "epochs = \"300\" "));
+    let msg = error_for(|t| t.replacen("epochs = 300 ", "epochs = \"300\" ", 1));
     assert!(msg.contains("`run.epochs`"), "{msg}");
 }
 
@@ -220,4 +220,64 @@ fn held_out_layouts_never_overlap_the_training_layouts() {
     let bad = text.replace("min_start_target = 4.0", "min_start_target = 40.0");
     let e = parse(&bad, &file, &Overrides::default()).expect_err("unsatisfiable").to_string();
     assert!(e.contains("generalisation") && e.contains("no solvable layout"), "{e}");
+}
+
+/// The crossing family's file, edited, gives one line naming the file and the key.
+fn crossing_error(edit: impl Fn(String) -> String) -> String {
+    let path = common::root().join("experiments/crossing.toml");
+    let text = edit(std::fs::read_to_string(&path).unwrap());
+    let err = parse(&text, &path, &Overrides::default()).expect_err("must fail");
+    let msg = err.to_string();
+    assert!(!msg.contains('\n') && msg.contains("crossing.toml"), "{msg}");
+    msg
+}
+
+#[test]
+fn a_bad_crossing_family_names_its_key() {
+    let msg = crossing_error(|t| t.replace("timing = 0.8", "timing = 1.2"));
+    assert!(msg.contains("`crossing.timing`"), "{msg}");
+    let msg = crossing_error(|t| t.replace("angle_deg = [45.0, 135.0]", "angle_deg = [135.0, 45.0]"));
+    assert!(msg.contains("`crossing.angle_deg`"), "{msg}");
+    let msg = crossing_error(|t| t.replace("appear_s = [3.0, 12.0]", "appear_s = [3.0, 40.0]"));
+    assert!(msg.contains("`crossing.lead_s`") && msg.contains("arrive before"), "{msg}");
+    let msg = crossing_error(|t| t.replace("appear_s = [3.0, 12.0]\n", ""));
+    assert!(msg.contains("`crossing.appear_s`") && msg.contains("required by aim"), "{msg}");
+    let msg = crossing_error(|t| t.replace("aim = \"course\"", "aim = \"zigzag\""));
+    assert!(msg.contains("crossing.aim"), "{msg}");
+    let mover = "[[movers]]\nradius = 0.15\nspeed = 0.1\nmotion = \"straight\"\nstart = [5.0, 2.0]\nheading_deg = 90.0\nphase_jitter = 0.0\n";
+    let msg = crossing_error(|t| t.replace("movers = []\n", mover));
+    assert!(msg.contains("`crossing`") && msg.contains("replaces [[movers]]"), "{msg}");
+    // A straight aim is timed against a robot that faces the target.
+    let msg = crossing_error(|t| {
+        t.replace("aim = \"course\"", "aim = \"straight\"")
+            + "\n[start]\nposition = [1.0, 4.0]\nheading_deg = 10.0\n"
+    });
+    assert!(msg.contains("`start.heading_deg`") && msg.contains("face"), "{msg}");
+}
+
+#[test]
+fn a_bad_variant_names_its_key() {
+    let msg = error_for(|t| t.replace("confirmation_seed = 2007", "confirmation_seed = 7"));
+    assert!(msg.contains("`run.confirmation_seed`") && msg.contains("differ"), "{msg}");
+    let msg = error_for(|t| t.replace("obstacle_percepts = \"constant\"", "obstacle_percepts = \"dim\""));
+    assert!(msg.contains("controls[0] (blind to the obstacles): learner.obstacle_percepts"), "{msg}");
+    let msg = error_for(|t| t.replace("[controls.set.learner]", "[controls.set.lerner]"));
+    assert!(msg.contains("controls[0] (blind to the obstacles)") && msg.contains("lerner"), "{msg}");
+}
+
+#[test]
+fn variants_are_declared_by_each_file_and_not_inherited() {
+    let plan = common::fig7(&Overrides { quick: true, seeds: Some(2) });
+    let names: Vec<&str> = plan.variants.iter().map(|v| v.name.as_str()).collect();
+    assert_eq!(names, ["confirmation", "blind to the obstacles"]);
+    assert_eq!(plan.variants[0].plan.master_seed, 2007);
+    assert!(plan.variants.iter().all(|v| v.plan.variants.is_empty() && v.plan.seeds == 2));
+    assert_eq!(plan.variants[1].plan.env.perception, qavoid::sim::env::Perception::Constant);
+    // generalise_fig7 starts from fig7 and declares none.
+    let g = qavoid::experiment::spec::load(
+        &common::root().join("experiments/generalise_fig7.toml"),
+        &Overrides::default(),
+    )
+    .unwrap();
+    assert!(g.variants.is_empty());
 }

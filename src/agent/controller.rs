@@ -11,6 +11,13 @@ use crate::sim::env::Percepts;
 #[derive(Clone, Debug, PartialEq)]
 pub enum Controller {
     Planner(Planner),
+    /// Keeps the target at a fixed bearing: each step the basic action whose turn is nearest
+    /// θ_rt − `offset` (rad). With `offset` 0 it drives straight at the target (the paper's Move
+    /// To Target alone); with an offset it follows a fixed detour that curves in toward the
+    /// target. Blind to every obstacle: a route that does not look.
+    Pursuit {
+        offset: f64,
+    },
     /// Obstacle Avoidance when something is near, Move To Target otherwise
     /// ([`fixed_arbitration`]), with Obstacle Avoidance's range (m).
     FixedBehaviours {
@@ -24,6 +31,7 @@ impl Controller {
     pub fn command(&self, p: &Percepts, turns: &[f64], control_step: f64) -> Command {
         match self {
             Controller::Planner(planner) => planner.command(p, turns, control_step),
+            Controller::Pursuit { offset } => Command::Action(nearest_turn(turns, p.theta_rt - offset)),
             Controller::FixedBehaviours { avoid_range } => {
                 Command::Action(match fixed_arbitration(p, *avoid_range) {
                     Behaviour::ObstacleAvoidance => avoid(p, turns, *avoid_range),

@@ -74,7 +74,8 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecErro
         ));
     }
     let base_path = path.parent().unwrap_or(Path::new(".")).join(&a.ablation_of);
-    let base = spec::read_table(&base_path)?;
+    // A condition is the base experiment itself, without its confirmation run and controls.
+    let base = spec::without_variants(spec::read_table(&base_path)?);
     let mut conditions = Vec::new();
     for (i, c) in a.conditions.iter().enumerate() {
         if a.conditions[..i].iter().any(|o| o.name == c.name) {
@@ -178,7 +179,10 @@ impl AblationPlan {
         let mut units = units.into_iter();
         self.conditions
             .iter()
-            .map(|(_, p)| RunLog { seeds: units.by_ref().take(p.seeds as usize).collect() })
+            .map(|(_, p)| RunLog {
+                seeds: units.by_ref().take(p.seeds as usize).collect(),
+                variants: Vec::new(),
+            })
             .collect()
     }
 }

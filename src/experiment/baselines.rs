@@ -9,14 +9,14 @@ use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
-use super::generalisation::{episode_metrics, HeldoutMetric};
+use super::generalisation::{episode_metrics, mean_metric, HeldoutMetric};
 use super::run::{episode, heldout_episode, train_seed, Diverged, EpisodeStats, Mode, Policy, Trace};
-use super::spec::{self, Overrides, Plan, SpecError};
+use super::spec::{self, Overrides, Plan, SpecError, VariantKind};
 use super::units::{self, compute_all, plan_fingerprint, UnitKey, Work};
 use crate::agent::controller::Controller;
 use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
 use crate::seed::{stream, Purpose};
-use crate::sim::env::Env;
+use crate::sim::env::{Env, Outcome};
 use crate::sim::layout::Layout;
 
 /// A baselines file as written.
@@ -32,14 +32,26 @@ pub struct BaselinesSpec {
     /// Evaluation episodes on a scenario's own layout (each with its own mover phases).
     pub episodes: u32,
     pub controllers: Vec<ControllerSpec>,
+    /// Controllers (by name) whose success on each held-out crossing encounter is drawn against
+    /// the encounter's draw (`draws_<scenario>.png`), on every scenario with a crossing family.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub draws_figure: Vec<String>,
 }
 
 /// One controller as written; `kind` selects it.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(tag = "kind", rename_all = "snake_case", deny_unknown_fields)]
 pub enum ControllerSpec {
-    /// The scenario's own learner, trained, then greedy.
+    /// The scenario's own learner, trained, then greedy; with `control`, the learner of the
+    /// scenario's control of that name instead (on the scenarios that have one).
     Learned {
+        name: String,
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        control: Option<String>,
+    },
+    /// Drives straight at the target and looks at nothing ([`Controller::Pursuit`] without
+    /// offset): what a route that does not look achieves.
+    GoToTarget {
         name: String,
     },
     PotentialField {
@@ -76,7 +88,8 @@ pub enum ControllerSpec {
 impl ControllerSpec {
     pub fn name(&self) -> &str {
         match self {
-            ControllerSpec::Learned { name }
+            ControllerSpec::Learned { name, .. }
+            | ControllerSpec::GoToTarget { name }
             | ControllerSpec::PotentialField { name, .. }
             | ControllerSpec::Vfh { name, .. }
             | ControllerSpec::Dwa { name, .. }
@@ -85,11 +98,33 @@ impl ControllerSpec {
     }
 }
 
-/// A validated controller: the learned policy, or a hand-made one.
+/// A validated controller: a learned policy (the scenario's learner, or its control's), or a
+/// hand-made one.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Contender {
-    Learned,
+    Learned { control: Option<String> },
     Fixed(Controller),
+}
+
+impl Contender {
+    /// The plan this contender trains on `scenario`: the scenario's own, or its control's;
+    /// `None` for a hand-made controller or a control the scenario lacks.
+    pub fn plan<'a>(&self, scenario: &'a Plan) -> Option<&'a Plan> {
+        match self {
+            Contender::Learned { control: None } => Some(scenario),
+            Contender::Learned { control: Some(name) } => scenario
+                .variants
+                .iter()
+                .find(|v| v.kind == VariantKind::Control && &v.name == name)
+                .map(|v| &v.plan),
+            Contender::Fixed(_) => None,
+        }
+    }
+
+    /// Whether the contender runs on `scenario`: a control's learner only where it exists.
+    pub fn runs_on(&self, scenario: &Plan) -> bool {
+        matches!(self, Contender::Fixed(_)) || self.plan(scenario).is_some()
+    }
 }
 
 /// A validated baselines file.
@@ -147,7 +182,8 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<BaselinesPlan, SpecErr
             return Err(fail(&key("name"), format!("{:?} is used twice", c.name())));
         }
         let contender = match c {
-            ControllerSpec::Learned { .. } => Contender::Learned,
+            ControllerSpec::Learned { control, .. } => Contender::Learned { control: control.clone() },
+            ControllerSpec::GoToTarget { .. } => Contender::Fixed(Controller::Pursuit { offset: 0.0 }),
             ControllerSpec::PotentialField { attract, repulse, influence, continuous, .. } => {
                 Contender::Fixed(Controller::Planner(Planner::PotentialField(PotentialField {
                     attract: positive(key("attract"), *attract)?,
@@ -202,7 +238,15 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<BaselinesPlan, SpecErr
                 avoid_range: positive(key("avoid_range"), *avoid_range)?,
             }),
         };
+        if !scenarios.iter().any(|(_, p)| contender.runs_on(p)) {
+            return Err(fail(&key("control"), "names a control that no scenario has".into()));
+        }
         controllers.push((c.name().to_owned(), contender));
+    }
+    for (i, name) in b.draws_figure.iter().enumerate() {
+        if !controllers.iter().any(|(n, _)| n == name) {
+            return Err(fail(&format!("draws_figure[{i}]"), format!("names no controller ({name:?})")));
+        }
     }
     Ok(BaselinesPlan {
         id: b.id.clone(),
@@ -255,6 +299,8 @@ fn play(
 /// episode. The learned contender's diverged seeds have no episodes: they are listed apart.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Outcomes {
+    /// The controller's index in the plan.
+    pub controller: usize,
     pub units: Vec<Vec<EpisodeStats>>,
     pub first_trace: Trace,
     pub diverged: Vec<u32>,
@@ -294,6 +340,10 @@ pub fn learned_seed(plan: &Plan, episodes: u32, seed: u32, progress: &(dyn Fn() 
 
 /// Runs a controller that needs no training on one scenario's evaluation episodes.
 pub fn evaluate_fixed(plan: &Plan, episodes: u32, controller: &Controller) -> Outcomes {
+    evaluate_fixed_as(plan, episodes, controller, 0)
+}
+
+fn evaluate_fixed_as(plan: &Plan, episodes: u32, controller: &Controller, index: usize) -> Outcomes {
     let mut env = Env::new(plan.env.clone());
     let mut first = Trace::default();
     let units = evaluation_episodes(plan, episodes)
@@ -305,67 +355,73 @@ pub fn evaluate_fixed(plan: &Plan, episodes: u32, controller: &Controller) -> Ou
                 .expect("a controller never diverges")]
         })
         .collect();
-    Outcomes { units, first_trace: first, diverged: Vec::new() }
+    Outcomes { controller: index, units, first_trace: first, diverged: Vec::new() }
 }
 
-/// The learned contender's outcomes from its trained seeds, in seed order.
-pub fn learned_outcomes(seeds: &[LearnedSeed]) -> Outcomes {
+/// A learned contender's outcomes from its trained seeds, in seed order.
+pub fn learned_outcomes(controller: usize, seeds: &[LearnedSeed]) -> Outcomes {
     let healthy = || seeds.iter().filter(|s| s.diverged.is_none());
     Outcomes {
+        controller,
         units: healthy().map(|s| s.stats.clone()).collect(),
         first_trace: healthy().next().map(|s| s.first.clone()).unwrap_or_default(),
         diverged: (0..).zip(seeds).filter(|(_, s)| s.diverged.is_some()).map(|(i, _)| i).collect(),
     }
 }
 
-/// The baselines' work units: every seed of every scenario, when a learned contender runs.
+/// The baselines' work units: for every scenario, every seed of each learned contender that runs
+/// on it, scenario by scenario, contender by contender.
 impl Work for BaselinesPlan {
     type Unit = LearnedSeed;
     fn units(&self) -> Vec<UnitKey> {
-        if !self.controllers.iter().any(|(_, c)| matches!(c, Contender::Learned)) {
-            return Vec::new();
-        }
         let kind = format!("learned greedy evaluation, {} episodes", self.episodes);
-        self.scenarios
-            .iter()
-            .flat_map(|(_, p)| {
+        self.learned()
+            .flat_map(|p| {
                 let fingerprint = plan_fingerprint(p, &kind);
                 (0..p.seeds).map(move |seed| UnitKey { fingerprint, seed })
             })
             .collect()
     }
     fn episodes(&self, u: usize) -> u64 {
-        u64::from(self.scenarios[self.locate(u).0].1.epochs)
+        u64::from(self.locate(u).0.epochs)
     }
     fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> LearnedSeed {
-        let (s, seed) = self.locate(u);
-        learned_seed(&self.scenarios[s].1, self.episodes, seed, progress)
+        let (p, seed) = self.locate(u);
+        learned_seed(p, self.episodes, seed, progress)
     }
 }
 
 impl BaselinesPlan {
-    /// The scenario and seed of learned unit `u`.
-    fn locate(&self, u: usize) -> (usize, u32) {
-        units::locate(self.scenarios.iter().map(|(_, p)| p.seeds), u)
+    /// The plans the learned contenders train, in unit order: per scenario, per contender that
+    /// runs on it.
+    fn learned(&self) -> impl Iterator<Item = &Plan> {
+        self.scenarios.iter().flat_map(|(_, s)| self.controllers.iter().filter_map(move |(_, c)| c.plan(s)))
     }
 
-    /// Every controller's outcomes on every scenario, from the learned units (in unit order);
-    /// the controllers that need no training run here.
+    /// The plan and seed of learned unit `u`.
+    fn locate(&self, u: usize) -> (&Plan, u32) {
+        let (k, seed) = units::locate(self.learned().map(|p| p.seeds), u);
+        (self.learned().nth(k).expect("located"), seed)
+    }
+
+    /// Every controller's outcomes on every scenario it runs on (in controller order), from the
+    /// learned units (in unit order); the controllers that need no training run here.
     pub fn assemble(&self, learned: &[LearnedSeed]) -> Vec<Vec<Outcomes>> {
         let mut next = 0;
         self.scenarios
             .iter()
             .map(|(_, p)| {
-                let has_learned = !learned.is_empty();
-                let seeds = if has_learned { &learned[next..next + p.seeds as usize] } else { &[][..] };
-                if has_learned {
-                    next += p.seeds as usize;
-                }
                 self.controllers
                     .iter()
-                    .map(|(_, c)| match c {
-                        Contender::Learned => learned_outcomes(seeds),
-                        Contender::Fixed(c) => evaluate_fixed(p, self.episodes, c),
+                    .enumerate()
+                    .filter(|(_, (_, c))| c.runs_on(p))
+                    .map(|(i, (_, c))| match c {
+                        Contender::Learned { .. } => {
+                            let n = c.plan(p).expect("runs on it").seeds as usize;
+                            next += n;
+                            learned_outcomes(i, &learned[next - n..next])
+                        }
+                        Contender::Fixed(c) => evaluate_fixed_as(p, self.episodes, c, i),
                     })
                     .collect()
             })
@@ -407,6 +463,22 @@ pub struct BaselinesSummary {
     pub rows: Vec<Row>,
     /// One sentence per scenario, generated from the numbers.
     pub answers: Vec<String>,
+    /// Success on each held-out crossing encounter against its draw, for the controllers of
+    /// `draws_figure`, on the scenarios with a crossing family.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub draws: Vec<DrawScores>,
+}
+
+/// One controller's success on each held-out crossing encounter of a scenario.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct DrawScores {
+    pub scenario: String,
+    pub controller: String,
+    /// Per encounter, in the plan's order: when the obstacle comes into view (s, or for a
+    /// straight aim the fraction of the way), its arrival offset as a fraction of the collision
+    /// window, and the fraction of units (trained seeds, or the one episode) that reach the
+    /// target without collision.
+    pub points: Vec<(f64, f64, f64)>,
 }
 
 /// Summarises the outcomes: every metric over units with a bootstrap CI (keyed per scenario
@@ -415,29 +487,65 @@ pub fn summarize(plan: &BaselinesPlan, outcomes: &[Vec<Outcomes>]) -> BaselinesS
     let mut rows = Vec::new();
     let mut scenarios = Vec::new();
     let mut answers = Vec::new();
+    let mut draws = Vec::new();
     for (si, ((id, p), per_controller)) in plan.scenarios.iter().zip(outcomes).enumerate() {
         let what = match &p.generalisation {
+            Some(g) if p.crossing.is_some() => format!("{} held-out crossing encounters", g.heldout.len()),
             Some(g) => format!("{} held-out generated layouts", g.heldout.len()),
             None => format!("{} episodes on its own layout", plan.episodes),
         };
         scenarios.push((id.clone(), what));
         let first = rows.len();
-        for (ci, ((name, contender), o)) in plan.controllers.iter().zip(per_controller).enumerate() {
+        // The episodes on which a robot that drives straight at the target collides: those that
+        // demand a reaction.
+        let reference = evaluate_fixed(p, plan.episodes, &Controller::Pursuit { offset: 0.0 });
+        let must: Vec<bool> = reference.units.iter().map(|u| u[0].outcome == Outcome::Collision).collect();
+        for o in per_controller {
+            let ci = o.controller;
+            let (name, contender) = &plan.controllers[ci];
             let units: Vec<&[EpisodeStats]> = o.units.iter().map(|u| &u[..]).collect();
             let key = (1000 + 100 * si as u64 + ci as u64) * 16;
+            let mut metrics = episode_metrics(p, &units, key);
+            metrics.insert(1, must_react_success(p, contender, &o.units, &must, key + 8));
             rows.push(Row {
                 scenario: id.clone(),
                 controller: name.clone(),
                 unit: match contender {
-                    Contender::Learned => "seed".into(),
+                    Contender::Learned { .. } => "seed".into(),
                     Contender::Fixed(_) => "episode".into(),
                 },
                 units: units.len(),
                 diverged: o.diverged.clone(),
-                metrics: episode_metrics(p, &units, key),
+                metrics,
             });
         }
         answers.push(answer(id, &rows[first..]));
+        if let Some(g) = &p.generalisation {
+            let shown = per_controller
+                .iter()
+                .filter(|o| plan.spec.draws_figure.contains(&plan.controllers[o.controller].0));
+            for o in shown.filter(|_| !g.draws.is_empty()) {
+                // A trained seed's unit holds every encounter in order; a hand-made controller's
+                // unit is the one episode of encounter k.
+                let success_on = |k: usize| -> f64 {
+                    let goal = |e: &EpisodeStats| e.outcome == Outcome::Goal;
+                    match plan.controllers[o.controller].1 {
+                        Contender::Learned { .. } => {
+                            o.units.iter().filter(|u| goal(&u[k])).count() as f64
+                                / o.units.len().max(1) as f64
+                        }
+                        Contender::Fixed(_) => f64::from(u8::from(goal(&o.units[k][0]))),
+                    }
+                };
+                let points =
+                    g.draws.iter().enumerate().map(|(k, c)| (c.at, c.timing, success_on(k))).collect();
+                draws.push(DrawScores {
+                    scenario: id.clone(),
+                    controller: plan.controllers[o.controller].0.clone(),
+                    points,
+                });
+            }
+        }
     }
     let reference = &plan.scenarios[0].1;
     BaselinesSummary {
@@ -449,7 +557,42 @@ pub fn summarize(plan: &BaselinesPlan, outcomes: &[Vec<Outcomes>]) -> BaselinesS
         scenarios,
         rows,
         answers,
+        draws,
     }
+}
+
+/// Success on the evaluation episodes on which the go-to-target robot collides (`must`): for a
+/// trained seed, the fraction of those of its episodes; for a single episode, whether it reached
+/// the target, if it is one of them (the others are not units of this metric).
+fn must_react_success(
+    plan: &Plan,
+    contender: &Contender,
+    units: &[Vec<EpisodeStats>],
+    must: &[bool],
+    key: u64,
+) -> HeldoutMetric {
+    let n_must = must.iter().filter(|&&m| m).count();
+    let values: Vec<f64> = match contender {
+        Contender::Learned { .. } => units
+            .iter()
+            .map(|u| {
+                u.iter().zip(must).filter(|(e, &m)| m && e.outcome == Outcome::Goal).count() as f64
+                    / n_must as f64
+            })
+            .collect(),
+        Contender::Fixed(_) => units
+            .iter()
+            .zip(must)
+            .filter(|(_, &m)| m)
+            .map(|(u, _)| if u[0].outcome == Outcome::Goal { 1.0 } else { 0.0 })
+            .collect(),
+    };
+    let measure = format!(
+        "fraction of the {n_must} of {} evaluation episodes on which a robot driving straight at the target collides that reach the target without collision",
+        must.len()
+    );
+    let values = if n_must == 0 { Vec::new() } else { values };
+    mean_metric(plan, "success_must_react", &measure, &values, key)
 }
 
 /// The success interval of a row.
@@ -472,7 +615,7 @@ pub fn answer(scenario: &str, rows: &[Row]) -> String {
     let mut better = Vec::new();
     let mut worse = Vec::new();
     let mut same = Vec::new();
-    for r in rows.iter().filter(|r| r.unit != "seed") {
+    for r in rows.iter().filter(|r| !std::ptr::eq(*r, learned)) {
         let (m, lo, hi) = success(r);
         let name = format!("{} ({m:.3})", r.controller);
         if llo > hi {

@@ -4,9 +4,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::run::{EpisodeStats, RunLog};
+use super::run::{heldout_episode, EpisodeStats, Policy, RunLog};
 use super::spec::Plan;
+use crate::agent::controller::Controller;
 use crate::seed::{stream, Purpose};
+use crate::sim::env::Env;
 use crate::sim::env::Outcome;
 use crate::stats::{bootstrap_ci, mean};
 
@@ -28,6 +30,8 @@ pub struct HeldoutMetric {
 /// The held-out evaluation of a run.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HeldoutSummary {
+    /// What the held-out episodes are: "generated layouts" or "crossing encounters".
+    pub kind: String,
     /// "fixed" (trained on the experiment's own layout) or "generated".
     pub train: String,
     /// Training layout seeds `0 .. train_layouts` (0 when training on the own layout).
@@ -43,6 +47,22 @@ impl HeldoutSummary {
     pub fn metric(&self, name: &str) -> Option<&HeldoutMetric> {
         self.metrics.iter().find(|m| m.name == name)
     }
+}
+
+/// The robot that drives straight at the target and looks at nothing ([`Controller::Pursuit`]
+/// with no offset) on every held-out layout, in order: the draws on which it collides are the
+/// ones that demand a reaction.
+pub fn go_to_target(plan: &Plan) -> Vec<EpisodeStats> {
+    let Some(g) = &plan.generalisation else { return Vec::new() };
+    let controller = Controller::Pursuit { offset: 0.0 };
+    let mut env = Env::new(plan.env.clone());
+    g.heldout
+        .iter()
+        .map(|(seed, l)| {
+            heldout_episode(&mut env, Policy::Controller(&controller), *seed, l, None)
+                .expect("a controller never diverges")
+        })
+        .collect()
 }
 
 /// Per-seed held-out success rate: the generalisation score of an ablation.
@@ -106,33 +126,46 @@ pub fn episode_metrics(plan: &Plan, units: &[&[EpisodeStats]], key_base: u64) ->
     defs.iter()
         .enumerate()
         .map(|(k, (name, measure, f))| {
-            let xs: Vec<f64> = units.iter().map(|u| f(u)).filter(|x| x.is_finite()).collect();
-            let r6 = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
-            let (m, lo, hi) = if xs.is_empty() {
-                (None, None, None)
-            } else {
-                let mut rng = stream(plan.master_seed, key_base + k as u64, Purpose::Bootstrap);
-                let c = bootstrap_ci(&xs, mean, &plan.bootstrap, &mut rng);
-                (r6(c.point), r6(c.lo), r6(c.hi))
-            };
-            HeldoutMetric {
-                name: (*name).into(),
-                measure: (*measure).into(),
-                seeds: xs.len(),
-                mean: m,
-                ci_lo: lo,
-                ci_hi: hi,
-            }
+            let xs: Vec<f64> = units.iter().map(|u| f(u)).collect();
+            mean_metric(plan, name, measure, &xs, key_base + k as u64)
         })
         .collect()
+}
+
+/// One metric from each unit's value (non-finite values left out: a unit without a successful
+/// episode has no time to goal): their mean with a percentile-bootstrap CI from stream `key`
+/// under `plan`'s master seed.
+pub fn mean_metric(plan: &Plan, name: &str, measure: &str, values: &[f64], key: u64) -> HeldoutMetric {
+    let xs: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
+    let r6 = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
+    let (m, lo, hi) = if xs.is_empty() {
+        (None, None, None)
+    } else {
+        let mut rng = stream(plan.master_seed, key, Purpose::Bootstrap);
+        let c = bootstrap_ci(&xs, mean, &plan.bootstrap, &mut rng);
+        (r6(c.point), r6(c.lo), r6(c.hi))
+    };
+    HeldoutMetric {
+        name: name.into(),
+        measure: measure.into(),
+        seeds: xs.len(),
+        mean: m,
+        ci_lo: lo,
+        ci_hi: hi,
+    }
 }
 
 /// The held-out metrics of a run (units: the seeds); `None` without generalisation.
 pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSummary> {
     let g = plan.generalisation.as_ref()?;
     let units: Vec<&[EpisodeStats]> = log.seeds.iter().map(|s| &s.heldout[..]).collect();
+    let (kind, train) = match (&plan.spec.generalisation, &plan.crossing) {
+        (Some(s), _) => ("generated layouts", s.train.clone()),
+        (None, _) => ("crossing encounters", "a fresh encounter every episode".to_owned()),
+    };
     Some(HeldoutSummary {
-        train: plan.spec.generalisation.as_ref().map_or(String::new(), |s| s.train.clone()),
+        kind: kind.into(),
+        train,
         train_layouts: g.train.len(),
         first_seed: g.heldout.first().map_or(0, |(k, _)| *k),
         layouts: g.heldout.len(),

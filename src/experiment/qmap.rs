@@ -63,8 +63,14 @@ pub struct Frozen<'a> {
 }
 
 /// The moment the maps freeze the movers at: the seed's final greedy evaluation, at its closest
-/// approach to a mover (time 0 without movers).
+/// approach to a mover (time 0 without movers). With a crossing family, whose evaluations each
+/// meet another encounter, the family's nominal crossing (the plan's own mover) as it passes the
+/// crossing point.
 pub fn frozen_moment(plan: &Plan, log: &SeedLog) -> (Vec<f64>, f64) {
+    if plan.crossing.is_some() {
+        let m = &plan.env.movers[0];
+        return (vec![m.phase_offset], -m.phase_offset);
+    }
     match log.trace(EpisodeKind::Eval, plan.epochs) {
         Some(t) => (t.trace.phases.clone(), t.stats.closest_moving.map_or(0.0, |c| c.0)),
         None => (vec![0.0; plan.env.movers.len()], 0.0),

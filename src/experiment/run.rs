@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 
 use super::qmap::{self, QMap};
 use super::spec::Plan;
-use super::units::{compute_all, plan_fingerprint, UnitKey, Work};
+use super::units::{self, compute_all, plan_fingerprint, UnitKey, Work};
 use crate::agent::batch::BatchMlp;
 use crate::agent::behaviour::{nearest_turn, BehaviourSet};
 use crate::agent::controller::Controller;
@@ -19,7 +19,7 @@ use crate::agent::planners::Command;
 use crate::agent::tabular::TabularQ;
 use crate::agent::Learner;
 use crate::seed::{stream, Purpose};
-use crate::sim::env::{Body, Env, Outcome, RewardTerms};
+use crate::sim::env::{Body, Env, Outcome, Perception, RewardTerms};
 use crate::sim::geometry::V2;
 use crate::sim::layout::Layout;
 use crate::sim::robot::Pose;
@@ -133,6 +133,10 @@ pub struct SeedLog {
     pub heldout: Vec<EpisodeStats>,
     /// Seed 0's held-out episodes, step by step, for the first `HELDOUT_TRACED` layouts.
     pub heldout_traces: Vec<Trace>,
+    /// With a crossing family and a learner that sees the mover: the final greedy policy again on
+    /// every held-out draw, with its view of the mover replaced (see [`Counterfactual`]).
+    #[serde(default)]
+    pub counterfactuals: Vec<CounterfactualRun>,
     /// Seed 0's final policy over the arena (empty for the other seeds).
     pub q_maps: Vec<QMap>,
     /// The training epoch in which the learner's parameters or Q-values stopped being finite
@@ -151,10 +155,53 @@ impl SeedLog {
     }
 }
 
-/// The run's data: one log per seed, in seed order.
-#[derive(Clone, Debug, PartialEq)]
+/// How a counterfactual evaluation changes what the trained policy sees of the mover, while the
+/// real mover moves and collides as before.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum Counterfactual {
+    /// The mover's percepts held at their value when the episode starts.
+    Frozen,
+    /// The percepts of the next held-out draw's mover (the last draw takes the first's), which is
+    /// not there.
+    OtherDraw,
+}
+
+impl Counterfactual {
+    pub const ALL: [Counterfactual; 2] = [Counterfactual::Frozen, Counterfactual::OtherDraw];
+
+    /// The name used in the outputs.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Counterfactual::Frozen => "frozen",
+            Counterfactual::OtherDraw => "other_draw",
+        }
+    }
+
+    /// What the policy sees on held-out layout `k` of `heldout`.
+    pub fn perception(self, heldout: &[(u64, Layout)], k: usize) -> Perception {
+        match self {
+            Counterfactual::Frozen => Perception::Frozen,
+            Counterfactual::OtherDraw => {
+                let other = &heldout[(k + 1) % heldout.len()].1;
+                Perception::Ghost { movers: other.movers.clone(), encounter: other.encounter }
+            }
+        }
+    }
+}
+
+/// The final greedy policy on every held-out draw under one counterfactual, in the plan's order.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct CounterfactualRun {
+    pub kind: Counterfactual,
+    pub heldout: Vec<EpisodeStats>,
+}
+
+/// The run's data: one log per seed, in seed order, and one run log per variant of the plan
+/// (its confirmation run and controls, in the plan's order).
+#[derive(Clone, Debug, PartialEq, Default)]
 pub struct RunLog {
     pub seeds: Vec<SeedLog>,
+    pub variants: Vec<RunLog>,
 }
 
 impl RunLog {
@@ -164,7 +211,10 @@ impl RunLog {
         if self.seeds.iter().all(|s| s.diverged.is_none()) {
             return Cow::Borrowed(self);
         }
-        Cow::Owned(RunLog { seeds: self.seeds.iter().filter(|s| s.diverged.is_none()).cloned().collect() })
+        Cow::Owned(RunLog {
+            seeds: self.seeds.iter().filter(|s| s.diverged.is_none()).cloned().collect(),
+            variants: self.variants.clone(),
+        })
     }
 
     /// The indices of the seeds that diverged.
@@ -193,24 +243,53 @@ pub fn is_traced(plan: &Plan, seed: u32, kind: EpisodeKind, epoch: u32) -> bool 
     }
 }
 
-/// Runs every seed of the plan, in parallel on the current rayon pool. The result does not depend
-/// on the number of threads. `progress` is called once per finished training episode.
+/// Runs every seed of the plan and of its variants, in parallel on the current rayon pool. The
+/// result does not depend on the number of threads. `progress` is called once per finished
+/// training episode.
 pub fn run(plan: &Plan, progress: &(dyn Fn() + Sync)) -> RunLog {
-    RunLog { seeds: compute_all(plan, progress) }
+    plan.log(compute_all(plan, progress))
 }
 
-/// An experiment's work units: its seeds.
+impl Plan {
+    /// The plan and its variants' plans, in unit order.
+    fn parts(&self) -> impl Iterator<Item = &Plan> {
+        std::iter::once(self).chain(self.variants.iter().map(|v| &v.plan))
+    }
+
+    /// The part (0 = the plan itself, k = variant k − 1) and seed of unit `u`.
+    fn locate(&self, u: usize) -> (&Plan, u32) {
+        let (part, seed) = units::locate(self.parts().map(|p| p.seeds), u);
+        (self.parts().nth(part).expect("located"), seed)
+    }
+
+    /// The run log from every unit, in unit order: the plan's seeds, then each variant's.
+    pub fn log(&self, units: Vec<SeedLog>) -> RunLog {
+        let mut units = units.into_iter();
+        let mut take = |p: &Plan| units.by_ref().take(p.seeds as usize).collect::<Vec<_>>();
+        let seeds = take(self);
+        let variants =
+            self.variants.iter().map(|v| RunLog { seeds: take(&v.plan), variants: Vec::new() }).collect();
+        RunLog { seeds, variants }
+    }
+}
+
+/// An experiment's work units: its seeds, then its variants' seeds.
 impl Work for Plan {
     type Unit = SeedLog;
     fn units(&self) -> Vec<UnitKey> {
-        let fingerprint = plan_fingerprint(self, "seed log");
-        (0..self.seeds).map(|seed| UnitKey { fingerprint, seed }).collect()
+        self.parts()
+            .flat_map(|p| {
+                let fingerprint = plan_fingerprint(p, "seed log");
+                (0..p.seeds).map(move |seed| UnitKey { fingerprint, seed })
+            })
+            .collect()
     }
-    fn episodes(&self, _: usize) -> u64 {
-        u64::from(self.epochs)
+    fn episodes(&self, u: usize) -> u64 {
+        u64::from(self.locate(u).0.epochs)
     }
     fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> SeedLog {
-        run_seed(self, u as u32, progress)
+        let (plan, seed) = self.locate(u);
+        run_seed(plan, seed, progress)
     }
 }
 
@@ -247,21 +326,29 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
         traces: Vec::new(),
         heldout: Vec::new(),
         heldout_traces: Vec::new(),
+        counterfactuals: Vec::new(),
         q_maps: Vec::new(),
         diverged: None,
     };
+    // With a crossing family, every episode meets a drawn encounter: training episodes draw it
+    // from the environment stream, evaluations on the cadence from the evaluation stream.
+    let crossing = plan.crossing.as_ref();
     // Training on generated layouts: each episode draws one; evaluations go back to the
     // experiment's own layout.
     let train_layouts = plan.generalisation.as_ref().map_or(&[][..], |g| &g.train[..]);
-    let own = &plan.env;
+    let own = plan.env.layout();
     let use_own_layout = |env: &mut Env| {
         if !train_layouts.is_empty() {
-            env.set_layout(&own.world.obstacles, own.start, own.target, &own.movers);
+            env.set_layout(&own);
         }
     };
 
     let mut evaluate = |agent: &mut Learner, env: &mut Env, log: &mut SeedLog, epoch: u32| {
         use_own_layout(env);
+        if let Some(family) = crossing {
+            let (movers, encounter) = family.episode(family.draw(&mut eval_rng));
+            env.set_movers(&movers, encounter);
+        }
         let mut trace = is_traced(plan, index, EpisodeKind::Eval, epoch).then(Trace::default);
         let policy =
             Policy::Learner { agent, behaviours, mode: Mode::Greedy { rng: &mut eval_behaviour_rng } };
@@ -281,7 +368,11 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     for epoch in 1..=plan.epochs {
         if !train_layouts.is_empty() {
             let l = &train_layouts[env_rng.random_range(0..train_layouts.len())];
-            env.set_layout(&l.obstacles, l.start, l.target, &l.movers);
+            env.set_layout(l);
+        }
+        if let Some(family) = crossing {
+            let (movers, encounter) = family.episode(family.draw(&mut env_rng));
+            env.set_movers(&movers, encounter);
         }
         let mut trace = is_traced(plan, index, EpisodeKind::Train, epoch).then(Trace::default);
         let mode =
@@ -312,29 +403,31 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     }
     // Generalisation: the final greedy policy on every held-out layout. Each layout's mover
     // phases come from its own stream, so every seed and condition meets the same episodes.
-    // A network without behaviours runs the untraced layouts in lockstep (one batched forward
-    // pass per step for all of them); traced layouts, and other learners, run one by one.
     if let Some(g) = &plan.generalisation {
         let traced = if index == 0 { HELDOUT_TRACED.min(g.heldout.len()) } else { 0 };
-        let lockstep = matches!((&agent, behaviours), (Learner::Nn(_), None));
-        let sequential = if lockstep { traced } else { g.heldout.len() };
-        for (k, (layout_seed, l)) in g.heldout[..sequential].iter().enumerate() {
-            let mut trace = (k < traced).then(Trace::default);
-            let mode = Mode::Greedy { rng: &mut eval_behaviour_rng };
-            let policy = Policy::Learner { agent: &mut agent, behaviours, mode };
-            let Ok(stats) = heldout_episode(&mut env, policy, *layout_seed, l, trace.as_mut()) else {
-                log.diverged = Some(plan.epochs);
-                log.heldout.clear();
-                log.heldout_traces.clear();
-                return (log, agent);
-            };
-            log.heldout.push(stats);
-            log.heldout_traces.extend(trace);
-        }
-        if let Learner::Nn(q) = &agent {
-            if lockstep {
-                let mut envs = heldout_envs(&env, &g.heldout[sequential..]);
-                log.heldout.extend(lockstep_greedy(&mut envs, &q.net));
+        let own = |_: usize| plan.env.perception.clone();
+        let run =
+            heldout_all(&mut agent, &env, behaviours, &mut eval_behaviour_rng, &g.heldout, traced, &own);
+        let Ok((stats, traces)) = run else {
+            log.diverged = Some(plan.epochs);
+            return (log, agent);
+        };
+        log.heldout = stats;
+        log.heldout_traces = traces;
+        // Counterfactuals: the same policy on the same draws, its view of the mover replaced.
+        if plan.counterfactuals() {
+            for kind in Counterfactual::ALL {
+                let view = |k: usize| kind.perception(&g.heldout, k);
+                let run =
+                    heldout_all(&mut agent, &env, behaviours, &mut eval_behaviour_rng, &g.heldout, 0, &view);
+                let Ok((heldout, _)) = run else {
+                    log.diverged = Some(plan.epochs);
+                    log.heldout.clear();
+                    log.heldout_traces.clear();
+                    log.counterfactuals.clear();
+                    return (log, agent);
+                };
+                log.counterfactuals.push(CounterfactualRun { kind, heldout });
             }
         }
     }
@@ -345,13 +438,54 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     (log, agent)
 }
 
-/// One environment per held-out layout, reset as `heldout_episode` resets it.
-pub fn heldout_envs(template: &Env, layouts: &[(u64, Layout)]) -> Vec<Env> {
+/// The greedy policy on every held-out layout, in order, the learner's view of the movers on
+/// layout `k` being `view(k)`; the first `traced` are recorded step by step. A network without
+/// behaviours runs the untraced layouts in lockstep (one batched forward pass per step for all of
+/// them); traced layouts, and other learners, run one by one.
+fn heldout_all(
+    agent: &mut Learner,
+    template: &Env,
+    behaviours: Option<&BehaviourSet>,
+    rng: &mut ChaCha8Rng,
+    layouts: &[(u64, Layout)],
+    traced: usize,
+    view: &dyn Fn(usize) -> Perception,
+) -> Result<(Vec<EpisodeStats>, Vec<Trace>), Diverged> {
+    let lockstep = matches!((&*agent, behaviours), (Learner::Nn(_), None));
+    let sequential = if lockstep { traced } else { layouts.len() };
+    let mut stats = Vec::with_capacity(layouts.len());
+    let mut traces = Vec::new();
+    let mut env = template.clone();
+    for (k, (layout_seed, l)) in layouts[..sequential].iter().enumerate() {
+        let mut trace = (k < traced).then(Trace::default);
+        env.set_perception(view(k));
+        let policy = Policy::Learner { agent, behaviours, mode: Mode::Greedy { rng } };
+        stats.push(heldout_episode(&mut env, policy, *layout_seed, l, trace.as_mut())?);
+        traces.extend(trace);
+    }
+    if let Learner::Nn(q) = &*agent {
+        if lockstep {
+            let mut envs = heldout_envs(template, &layouts[sequential..], &|k| view(sequential + k));
+            stats.extend(lockstep_greedy(&mut envs, &q.net));
+        }
+    }
+    Ok((stats, traces))
+}
+
+/// One environment per held-out layout, reset as `heldout_episode` resets it, the learner's
+/// view of the movers on layout `k` being `view(k)`.
+pub fn heldout_envs(
+    template: &Env,
+    layouts: &[(u64, Layout)],
+    view: &dyn Fn(usize) -> Perception,
+) -> Vec<Env> {
     layouts
         .iter()
-        .map(|(seed, l)| {
+        .enumerate()
+        .map(|(k, (seed, l))| {
             let mut e = template.clone();
-            e.set_layout(&l.obstacles, l.start, l.target, &l.movers);
+            e.set_layout(l);
+            e.set_perception(view(k));
             e.reset(&mut stream(*seed, 0, Purpose::Eval));
             e
         })
@@ -367,7 +501,7 @@ pub fn heldout_episode(
     layout: &Layout,
     trace: Option<&mut Trace>,
 ) -> Result<EpisodeStats, Diverged> {
-    env.set_layout(&layout.obstacles, layout.start, layout.target, &layout.movers);
+    env.set_layout(layout);
     episode(env, policy, &mut stream(layout_seed, 0, Purpose::Eval), trace)
 }
 
@@ -411,11 +545,9 @@ pub fn episode(
     mut trace: Option<&mut Trace>,
 ) -> Result<EpisodeStats, Diverged> {
     env.reset(env_rng);
-    let n_movers = env.config().movers.len();
-    let movers_now = |env: &Env| -> Vec<V2> { (0..n_movers).map(|i| env.mover_state(i).pos).collect() };
     if let Some(t) = trace.as_mut() {
         t.start = env.pose();
-        t.start_movers = movers_now(env);
+        t.start_movers = env.mover_positions();
         t.phases = env.phases().to_vec();
         t.steps.clear();
     }
@@ -495,7 +627,7 @@ pub fn episode(
                 terms: result.terms,
                 pose: env.pose(),
                 time: env.time(),
-                movers: movers_now(env),
+                movers: env.mover_positions(),
             });
         }
         if let Some(outcome) = result.outcome {

@@ -12,7 +12,9 @@ use crate::agent::explore::{Exploration, Schedule};
 use crate::agent::mlp::Activation;
 use crate::agent::nnq::{NnQConfig, Replay};
 use crate::agent::tabular::TabularConfig;
-use crate::sim::env::{action_name, EnvConfig, Input, RewardConfig, RobotConfig};
+use crate::seed::{stream, Purpose};
+use crate::sim::crossing::{self, Aim, Crossing, CrossingConfig, StraightDrive};
+use crate::sim::env::{action_name, EnvConfig, Input, Perception, RewardConfig, RobotConfig};
 use crate::sim::geometry::{Arena, Shape, V2};
 use crate::sim::layout::{generate, GeneratorConfig, Layout};
 use crate::sim::mover::{Motion, Mover};
@@ -68,6 +70,71 @@ pub struct ExperimentSpec {
     /// may train on generated layouts instead of the experiment's own.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub generalisation: Option<GeneralisationSpec>,
+    /// With this section every episode meets one moving obstacle drawn to cross the robot's
+    /// way on a collision course (`sim::crossing`), and the final policy is evaluated on
+    /// held-out draws. Replaces `[[movers]]`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub crossing: Option<CrossingSpec>,
+    /// Controls: the same experiment with a few keys changed so that a claim should fail (a
+    /// learner blind to the obstacle, say). The run trains each and measures its claims beside
+    /// the experiment's.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub controls: Vec<ControlSpec>,
+}
+
+/// One control of an experiment: a name, why it should fail, and the keys it changes.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct ControlSpec {
+    pub name: String,
+    /// What the control lacks, and which claim it should therefore fail.
+    pub why: String,
+    #[serde(default)]
+    pub set: toml::Table,
+}
+
+/// The crossing family (src/sim/crossing.rs). Training episodes draw their crossing from the
+/// seed's environment stream, greedy evaluations on the cadence from its evaluation stream, and
+/// held-out draw `k` from its own stream `heldout_first + k`, which training never uses.
+#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct CrossingSpec {
+    /// How the mover is aimed: "straight" (at the straight start→target line, timed against a
+    /// robot that drives it; needs `fraction`) or "course" (at the robot's own course when the
+    /// mover comes into view; needs `appear_s` and `lead_s`). The other aim's keys are ignored,
+    /// so that a file can switch aims by setting `aim` alone.
+    pub aim: AimKind,
+    /// `straight`: where the track crosses the start→target segment, as a fraction of it:
+    /// [low, high].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub fraction: Option<[f64; 2]>,
+    /// `course`: when the mover comes into view (s): [low, high].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub appear_s: Option<[f64; 2]>,
+    /// `course`: how far ahead on the robot's course it is aimed (s): [low, high].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub lead_s: Option<[f64; 2]>,
+    /// Angle between the mover's heading and the robot's direction (degrees, either side):
+    /// [low, high] within (0, 180).
+    pub angle_deg: [f64; 2],
+    /// The mover's speed (m/s): [low, high].
+    pub speed: [f64; 2],
+    /// Arrival offset as a fraction of the collision window, in [0, 1).
+    pub timing: f64,
+    /// The mover's disc radius (m).
+    pub radius: f64,
+    /// The first held-out draw's stream seed.
+    pub heldout_first: u64,
+    /// Held-out draws the final policy is evaluated on.
+    pub heldout_draws: u32,
+}
+
+/// How a crossing is aimed (`sim::crossing::Aim`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "lowercase")]
+pub enum AimKind {
+    Straight,
+    Course,
 }
 
 /// Procedural layouts (src/sim/layout.rs) in the experiment's arena, with its robot and target
@@ -97,14 +164,69 @@ pub struct GeneralisationSpec {
     pub max_attempts: u32,
 }
 
-/// The generated layouts of a plan.
+/// The held-out evaluation of a plan: generated layouts (`[generalisation]`) or crossing
+/// encounters on the plan's own layout (`[crossing]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Generalisation {
-    pub generator: GeneratorConfig,
     /// Training layouts by seed (`0 ..`); empty when training on the experiment's own layout.
     pub train: Vec<Layout>,
     /// Held-out layouts with their seeds.
     pub heldout: Vec<(u64, Layout)>,
+    /// With a crossing family, each held-out layout's drawn crossing (empty otherwise).
+    pub draws: Vec<Crossing>,
+}
+
+/// A plan's crossing family: every episode's moving obstacle is drawn (`sim::crossing`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CrossingFamily {
+    pub config: CrossingConfig,
+    /// The straight drive the crossings are timed against: the plan's start, target, robot.
+    pub drive: StraightDrive,
+}
+
+impl CrossingFamily {
+    /// The crossing drawn from `rng`.
+    pub fn draw(&self, rng: &mut impl rand::Rng) -> Crossing {
+        crossing::draw(&self.config, rng)
+    }
+
+    /// What an episode with crossing `c` holds: a mover there from the start (`Straight`), or an
+    /// encounter that comes into view (`Course`).
+    pub fn episode(&self, c: Crossing) -> (Vec<Mover>, Option<Crossing>) {
+        match self.config.aim {
+            Aim::Straight { .. } => (vec![c.straight_mover(&self.drive)], None),
+            Aim::Course { .. } => (Vec::new(), Some(c)),
+        }
+    }
+
+    /// The family's middle: every range at its midpoint, from the right, on time. It stands for
+    /// the family where one fixed encounter is needed (the plan's own layout, the Q maps).
+    pub fn nominal(&self) -> Crossing {
+        let mid = |(lo, hi): (f64, f64)| 0.5 * (lo + hi);
+        let (at, lead) = match self.config.aim {
+            Aim::Straight { fraction } => (mid(fraction), 0.0),
+            Aim::Course { appear, lead } => (mid(appear), mid(lead)),
+        };
+        let (angle, speed) = (mid(self.config.angle), mid(self.config.speed));
+        Crossing { at, lead, side: 1.0, angle, speed, timing: 0.0, radius: self.config.radius }
+    }
+
+    /// The nominal crossing as a mover there from the start: for `Course`, as it comes into view
+    /// against a robot that drives straight at the target.
+    pub fn nominal_mover(&self, world: &World) -> Option<Mover> {
+        let c = self.nominal();
+        match self.config.aim {
+            Aim::Straight { .. } => Some(c.straight_mover(&self.drive)),
+            Aim::Course { .. } => {
+                let d = &self.drive;
+                let pose = Pose {
+                    pos: d.start + V2::from_angle((d.target - d.start).angle()) * (d.speed * c.at),
+                    heading: (d.target - d.start).angle(),
+                };
+                c.course_mover(pose, d.speed, d.radius, c.at, world)
+            }
+        }
+    }
 }
 
 /// Behaviour-level selection (the paper's Sec. II-B): the learner's outputs are these behaviours,
@@ -147,6 +269,11 @@ pub struct ClaimSpec {
     pub quote: String,
     /// The greedy success rate over seeds after the last epoch that counts as reproducing it.
     pub success_target: f64,
+    /// The number of training epochs the paper gives for learning, if it gives one ("after about
+    /// 300 epochs"): the mean greedy success must reach `success_target` within it. Without it,
+    /// within the training budget ("after a long period of learning").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub paper_epochs: Option<u32>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -159,6 +286,10 @@ pub struct RunSpec {
     pub epochs: u32,
     /// A greedy evaluation episode after every `eval_every` training epochs, and after the last.
     pub eval_every: u32,
+    /// A master seed never used while choosing parameters: the run measures every claim again on
+    /// it (the confirmation run), beside the development run on `master_seed`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub confirmation_seed: Option<u64>,
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -272,7 +403,9 @@ pub struct RewardSpec {
 pub struct LearnerSpec {
     /// Only "nn" for now.
     pub kind: String,
-    /// Observation features in order: "sonar", "theta_rt", "d_rt", "d_rd", "theta_rd", "v_do".
+    /// Observation features in order: "sonar", "theta_rt", "d_rt", "d_rd", "theta_rd", "v_do",
+    /// and two not in the paper: "bearing_rd" (where the obstacle is) and "velocity_rd" (its
+    /// velocity in the robot's frame).
     pub inputs: Vec<String>,
     pub hidden: usize,
     /// "sigmoid", "tanh" or "relu".
@@ -295,6 +428,15 @@ pub struct LearnerSpec {
     /// Double Q (needs `target_sync`); false by default, as in the paper.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub double: bool,
+    /// What the learner's inputs show of the moving obstacle: "seen" (the default, the paper)
+    /// or "constant" (the values they take without any mover: a blind control with the same
+    /// inputs and network), in training and in evaluation.
+    #[serde(default, skip_serializing_if = "is_seen")]
+    pub obstacle_percepts: String,
+}
+
+fn is_seen(s: &str) -> bool {
+    s.is_empty() || s == "seen"
 }
 
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -348,16 +490,47 @@ pub struct Plan {
     pub tabular: Option<TabularConfig>,
     /// `Some` when the learner selects behaviours instead of actions.
     pub behaviours: Option<BehaviourSet>,
-    /// `Some` when the run is also evaluated on held-out generated layouts.
+    /// `Some` when the run is also evaluated on held-out layouts (generated, or crossings).
     pub generalisation: Option<Generalisation>,
+    /// `Some` when every episode's moving obstacle is a drawn crossing.
+    pub crossing: Option<CrossingFamily>,
     pub exploration: Exploration,
     pub bootstrap: BootstrapConfig,
+    /// The confirmation run and the controls, each a plan of its own (without variants).
+    pub variants: Vec<Variant>,
+}
+
+/// What a variant of an experiment is for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum VariantKind {
+    /// The experiment on a master seed never used while choosing parameters.
+    Confirmation,
+    /// The experiment changed so that its claims should fail.
+    Control,
+}
+
+/// The confirmation run or a control of an experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Variant {
+    pub kind: VariantKind,
+    pub name: String,
+    pub why: String,
+    pub plan: Plan,
 }
 
 impl Plan {
     /// The learner's number of outputs: one per behaviour, or one per action.
     pub fn n_choices(&self) -> usize {
         self.behaviours.as_ref().map_or(self.env.actions.len(), |b| b.choices.len())
+    }
+
+    /// Whether the run evaluates counterfactuals (`run::Counterfactual`): with a crossing family,
+    /// for a learner whose inputs show the mover as it is.
+    pub fn counterfactuals(&self) -> bool {
+        self.crossing.is_some()
+            && self.env.perception == Perception::Seen
+            && self.env.inputs.iter().any(|i| i.sees_movers())
     }
 
     /// A name for each of the learner's outputs, in order.
@@ -413,13 +586,77 @@ pub fn deserialize<T: serde::de::DeserializeOwned>(value: toml::Table, file: &Pa
     })
 }
 
-/// Validates a resolved table into a plan; `file` names the errors.
+/// Validates a resolved table into a plan, with its confirmation run and controls; `file` names
+/// the errors.
 pub fn plan_from_table(value: toml::Table, file: &Path, overrides: &Overrides) -> Result<Plan, SpecError> {
-    validate(deserialize(value, file)?, file, overrides)
+    let mut plan = validate(deserialize(value.clone(), file)?, file, overrides)?;
+    plan.variants = variants(without_variants(value), &plan, file, overrides)?;
+    Ok(plan)
+}
+
+/// An experiment table without its confirmation seed and controls: what a variant, or an
+/// ablation's condition, starts from.
+pub fn without_variants(mut table: toml::Table) -> toml::Table {
+    table.remove("controls");
+    if let Some(run) = table.get_mut("run").and_then(toml::Value::as_table_mut) {
+        run.remove("confirmation_seed");
+    }
+    table
+}
+
+/// The confirmation run (the experiment on `run.confirmation_seed`) and the controls of `plan`,
+/// each validated from `base` (the experiment's table without its variants).
+fn variants(base: toml::Table, plan: &Plan, file: &Path, o: &Overrides) -> Result<Vec<Variant>, SpecError> {
+    let fail = |key: String, message: String| SpecError::Key { file: file.to_owned(), key, message };
+    let mut out = Vec::new();
+    if let Some(seed) = plan.spec.run.confirmation_seed {
+        if seed == plan.master_seed {
+            return Err(fail("run.confirmation_seed".into(), "must differ from run.master_seed".into()));
+        }
+        let value = i64::try_from(seed)
+            .map_err(|_| fail("run.confirmation_seed".into(), format!("must be < 2^63 (got {seed})")))?;
+        let mut t = base.clone();
+        let run = t.get_mut("run").and_then(toml::Value::as_table_mut).expect("a validated spec has [run]");
+        run.insert("master_seed".into(), toml::Value::Integer(value));
+        out.push(Variant {
+            kind: VariantKind::Confirmation,
+            name: "confirmation".into(),
+            why: "a master seed never used while parameters were chosen".into(),
+            plan: validate(deserialize(t, file)?, file, o)?,
+        });
+    }
+    for (i, c) in plan.spec.controls.iter().enumerate() {
+        let key = |k: &str| format!("controls[{i}] ({}): {k}", c.name);
+        if c.name.is_empty()
+            || c.name == "confirmation"
+            || plan.spec.controls[..i].iter().any(|d| d.name == c.name)
+        {
+            return Err(fail(
+                key("name"),
+                format!("{:?} must be non-empty, unique and not \"confirmation\"", c.name),
+            ));
+        }
+        let mut t = base.clone();
+        merge(&mut t, c.set.clone());
+        let t = without_variants(t);
+        let relabel = |e: SpecError| match e {
+            SpecError::Key { file, key: k, message } => SpecError::Key { file, key: key(&k), message },
+            other => other,
+        };
+        let control = validate(deserialize(t, file).map_err(relabel)?, file, o).map_err(relabel)?;
+        out.push(Variant {
+            kind: VariantKind::Control,
+            name: c.name.clone(),
+            why: c.why.clone(),
+            plan: control,
+        });
+    }
+    Ok(out)
 }
 
 /// An experiment may start from another: `base = "fig8.toml"` (relative to the file's folder)
-/// takes every key of that file, and the keys written here replace the base's. Tables merge key by
+/// takes every key of that file but its variants (`run.confirmation_seed`, `controls`), and the
+/// keys written here replace the base's. Tables merge key by
 /// key; any other value, an array included, is replaced whole. Bases may chain.
 fn resolve_base(mut table: toml::Table, file: &Path, depth: usize) -> Result<toml::Table, SpecError> {
     let Some(base) = table.remove("base") else { return Ok(table) };
@@ -432,7 +669,9 @@ fn resolve_base(mut table: toml::Table, file: &Path, depth: usize) -> Result<tom
     let text = std::fs::read_to_string(&path)
         .map_err(|e| key_error(format!("cannot read {}: {e}", path.display())))?;
     let parsed: toml::Table = toml::from_str(&text).map_err(|e| syntax_error(&text, &path, &e))?;
-    let mut merged = resolve_base(parsed, &path, depth + 1)?;
+    // A base's confirmation run and controls are its own: a file that starts from it declares
+    // its own, if any.
+    let mut merged = without_variants(resolve_base(parsed, &path, depth + 1)?);
     merge(&mut merged, table);
     Ok(merged)
 }
@@ -474,8 +713,16 @@ fn syntax_error(text: &str, file: &Path, e: &toml::de::Error) -> SpecError {
     SpecError::Syntax { file: file.to_owned(), line, column, message: one_line(e.message()) }
 }
 
-const INPUT_NAMES: [&str; 6] =
-    ["\"sonar\"", "\"theta_rt\"", "\"d_rt\"", "\"d_rd\"", "\"theta_rd\"", "\"v_do\""];
+const INPUT_NAMES: [&str; 8] = [
+    "\"sonar\"",
+    "\"theta_rt\"",
+    "\"d_rt\"",
+    "\"d_rd\"",
+    "\"theta_rd\"",
+    "\"v_do\"",
+    "\"bearing_rd\"",
+    "\"velocity_rd\"",
+];
 
 /// Collects the first validation failure with its key.
 struct Check<'a> {
@@ -623,7 +870,7 @@ fn validate_movers(
                 ))
             }
         };
-        let mover = Mover { radius, speed, motion, phase_jitter };
+        let mover = Mover { radius, speed, motion, phase_jitter, phase_offset: 0.0 };
         // Sample the motion every 0.05 s over every time an episode can reach.
         let horizon = f64::from(max_steps) * robot.control_step + phase_jitter;
         let samples = ((horizon + phase_jitter) / 0.05).ceil() as u64 + 1;
@@ -759,7 +1006,7 @@ fn validate_generalisation(
     };
     let first = g.heldout_first;
     let heldout = make((first..first + u64::from(g.heldout_layouts)).collect())?;
-    Ok(Generalisation { generator, train, heldout })
+    Ok(Generalisation { train, heldout, draws: Vec::new() })
 }
 
 fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan, SpecError> {
@@ -939,6 +1186,8 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
             "d_rd" => Input::DistanceRd,
             "theta_rd" => Input::ThetaRd,
             "v_do" => Input::SpeedDo,
+            "bearing_rd" => Input::BearingRd,
+            "velocity_rd" => Input::VelocityRd,
             other => {
                 return Err(c.fail(
                     &format!("learner.inputs[{i}]"),
@@ -995,12 +1244,8 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     };
     let tabular = if l.kind == "tabular" {
         let bins = c.range_u("learner.bins", l.bins as u64, 2, 64)? as usize;
-        let states = (bins as f64).powi(
-            inputs
-                .iter()
-                .map(|i| if *i == Input::Sonar { sonar.headings.len() as i32 } else { 1 })
-                .sum::<i32>(),
-        );
+        let states =
+            (bins as f64).powi(inputs.iter().map(|i| i.width(sonar.headings.len()) as i32).sum::<i32>());
         if states > 5e7 {
             return Err(c.fail(
                 "learner.bins",
@@ -1103,7 +1348,36 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         }
     };
 
-    let movers = validate_movers(&c, &spec.movers, &world, start, &robot, max_steps)?;
+    let perception = match l.obstacle_percepts.as_str() {
+        "" | "seen" => Perception::Seen,
+        "constant" => Perception::Constant,
+        other => {
+            return Err(c.fail(
+                "learner.obstacle_percepts",
+                format!("unknown value {other:?} (known: \"seen\", \"constant\")"),
+            ))
+        }
+    };
+    let mut movers = validate_movers(&c, &spec.movers, &world, start, &robot, max_steps)?;
+    let crossing = match &spec.crossing {
+        None => None,
+        Some(x) => {
+            if !movers.is_empty() {
+                return Err(c.fail("crossing", "replaces [[movers]]: give one or the other".into()));
+            }
+            if spec.generalisation.is_some() {
+                return Err(c.fail(
+                    "crossing",
+                    "defines its own held-out draws: it cannot be combined with [generalisation]".into(),
+                ));
+            }
+            let family = validate_crossing(&c, x, &world, start, target, &robot, goal_radius)?;
+            movers.push(family.nominal_mover(&world).ok_or_else(|| {
+                c.fail("crossing", "the nominal crossing cannot be aimed at the straight way: its point lies in a wall or an obstacle".into())
+            })?);
+            Some(family)
+        }
+    };
     if movers.is_empty() {
         if let Some(i) =
             inputs.iter().position(|i| matches!(i, Input::DistanceRd | Input::ThetaRd | Input::SpeedDo))
@@ -1115,9 +1389,31 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         }
     }
 
-    let generalisation = match &spec.generalisation {
-        None => None,
-        Some(g) => Some(validate_generalisation(&c, g, world.arena, &robot, goal_radius)?),
+    let generalisation = match (&spec.generalisation, &crossing) {
+        (Some(g), _) => Some(validate_generalisation(&c, g, world.arena, &robot, goal_radius)?),
+        (None, Some(family)) => {
+            let x = spec.crossing.as_ref().expect("a family comes from its section");
+            let seeds = x.heldout_first..x.heldout_first + u64::from(x.heldout_draws);
+            let draws: Vec<Crossing> =
+                seeds.clone().map(|k| family.draw(&mut stream(k, 0, Purpose::Crossing))).collect();
+            let heldout = seeds
+                .zip(&draws)
+                .map(|(k, &c)| {
+                    let (movers, encounter) = family.episode(c);
+                    let layout = Layout {
+                        obstacles: world.obstacles.clone(),
+                        start,
+                        target,
+                        movers,
+                        encounter,
+                        attempts: 1,
+                    };
+                    (k, layout)
+                })
+                .collect();
+            Some(Generalisation { train: Vec::new(), heldout, draws })
+        }
+        (None, None) => None,
     };
 
     let env = EnvConfig {
@@ -1132,6 +1428,8 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         actions,
         max_steps,
         inputs,
+        perception,
+        encounter: None,
     };
     Ok(Plan {
         id: spec.id.clone(),
@@ -1145,8 +1443,93 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         tabular,
         behaviours,
         generalisation,
+        crossing,
         exploration,
         bootstrap,
         spec,
+        variants: Vec::new(),
     })
+}
+
+/// Validates the crossing family: its ranges, a start that faces the target (the straight drive
+/// the crossings are timed against is the go-to-target robot's), no tunnelling at its top
+/// speed, and tracks that no draw can run into an obstacle, the start or the target
+/// (`crossing::check`).
+fn validate_crossing(
+    c: &Check,
+    x: &CrossingSpec,
+    world: &World,
+    start: Pose,
+    target: V2,
+    robot: &RobotConfig,
+    goal_radius: f64,
+) -> Result<CrossingFamily, SpecError> {
+    let range = |key: &str, v: [f64; 2], lo: f64, hi: f64| -> Result<(f64, f64), SpecError> {
+        let ok = v.iter().all(|x| x.is_finite() && *x > lo && *x < hi) && v[0] <= v[1];
+        if ok {
+            Ok((v[0], v[1]))
+        } else {
+            Err(c.fail(
+                key,
+                format!("needs [low, high] with {lo} < low ≤ high < {hi} (got [{}, {}])", v[0], v[1]),
+            ))
+        }
+    };
+    let needed = |key: &str, v: Option<[f64; 2]>, aim: &str| {
+        v.ok_or_else(|| c.fail(&format!("crossing.{key}"), format!("required by aim = \"{aim}\"")))
+    };
+    let aim = match x.aim {
+        AimKind::Straight => {
+            let fraction = needed("fraction", x.fraction, "straight")?;
+            Aim::Straight { fraction: range("crossing.fraction", fraction, 0.0, 1.0)? }
+        }
+        AimKind::Course => {
+            let appear = range("crossing.appear_s", needed("appear_s", x.appear_s, "course")?, 0.0, 1e6)?;
+            let lead = range("crossing.lead_s", needed("lead_s", x.lead_s, "course")?, 0.0, 1e6)?;
+            // The straight-driving robot must meet the crossing before it arrives.
+            let reach = robot.speed * (appear.1 + lead.1);
+            let way = (target - start.pos).norm() - goal_radius;
+            if reach >= way {
+                return Err(c.fail(
+                    "crossing.lead_s",
+                    format!("a robot driving straight at the target would arrive before the latest crossing ({reach:.2} m of a {way:.2} m way): lower appear_s or lead_s"),
+                ));
+            }
+            Aim::Course { appear, lead }
+        }
+    };
+    let (a_lo, a_hi) = range("crossing.angle_deg", x.angle_deg, 0.0, 180.0)?;
+    let speed = range("crossing.speed", x.speed, 0.0, 1e3)?;
+    let radius = c.positive("crossing.radius", x.radius)?;
+    if !(x.timing.is_finite() && (0.0..1.0).contains(&x.timing)) {
+        return Err(c.fail("crossing.timing", format!("must lie in [0, 1) (got {})", x.timing)));
+    }
+    no_tunnelling(c, "crossing.speed", robot, speed.1, radius)?;
+    c.range_u("crossing.heldout_draws", u64::from(x.heldout_draws), 1, 100_000)?;
+    if x.heldout_first.checked_add(u64::from(x.heldout_draws)).is_none() {
+        return Err(c.fail("crossing.heldout_first", "too large".into()));
+    }
+    let way = (target - start.pos).angle();
+    if matches!(aim, Aim::Straight { .. })
+        && crate::sim::geometry::wrap_angle(start.heading - way).abs() > 1e-6
+    {
+        return Err(c.fail(
+            "start.heading_deg",
+            format!(
+                "a straight crossing is timed against a robot driving straight at the target: the start must face it ({:.3}°)",
+                way.to_degrees()
+            ),
+        ));
+    }
+    let config = CrossingConfig {
+        aim,
+        angle: (a_lo.to_radians(), a_hi.to_radians()),
+        speed,
+        timing: x.timing,
+        radius,
+    };
+    let drive = StraightDrive { start: start.pos, target, speed: robot.speed, radius: robot.radius };
+    crossing::check(&config, &drive, &world.arena, &world.obstacles, goal_radius)
+        .map_err(|e| c.fail("crossing", e.to_string()))?;
+    Ok(CrossingFamily { config, drive })
 }

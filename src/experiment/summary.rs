@@ -4,8 +4,8 @@
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{self, HeldoutSummary};
-use super::run::{EpisodeStats, RunLog, SeedLog};
-use super::spec::Plan;
+use super::run::{Counterfactual, EpisodeStats, RunLog, SeedLog};
+use super::spec::{Plan, VariantKind};
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Body, Outcome};
 use crate::stats::{bootstrap_ci, mean, median, Ci};
@@ -66,7 +66,30 @@ pub struct Summary {
     pub greedy_success_curve: Vec<CurvePoint>,
     /// Fraction of seeds whose greedy episode collided, at each evaluated epoch.
     pub greedy_collision_curve: Vec<CurvePoint>,
+    /// With a moving obstacle: per tenth of training, the fraction of its training episodes
+    /// that end in a collision with it (mean over seeds, CI); `epoch` is the tenth's last epoch.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub moving_collisions_by_tenth: Vec<CurvePoint>,
     /// The final policy on held-out generated layouts, when the experiment has them.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heldout: Option<HeldoutSummary>,
+    /// The same claims measured on the confirmation run and on each control.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub variants: Vec<VariantSummary>,
+}
+
+/// The claims of one variant of the experiment (its confirmation run, or a control).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct VariantSummary {
+    pub name: String,
+    pub kind: VariantKind,
+    /// What it is for.
+    pub why: String,
+    pub master_seed: u64,
+    pub seeds: u32,
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub diverged: Vec<u32>,
+    pub claims: Vec<Claim>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heldout: Option<HeldoutSummary>,
 }
@@ -285,9 +308,33 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
             plan.eval_every
         ),
         c,
-        Some(format!("≤ {last}")),
-        Some(c.point <= f64::from(last)),
+        None,
+        None,
         Some(format!("{never} of {n} seeds never reached the target greedily within {last} epochs")),
+    );
+
+    // How long learning takes, as the paper counts it: until the learned policy works for most
+    // seeds, not until one lucky success.
+    let c = epochs_to_level(plan, log, target, 14);
+    let (criterion, met) = match plan.spec.claim.paper_epochs {
+        Some(e) => (format!("CI's upper end ≤ {e} (the paper's figure)"), c.hi <= f64::from(e)),
+        None => (format!("CI's upper end ≤ {last} (within the training budget)"), c.hi <= f64::from(last)),
+    };
+    claims.push(
+        "epochs_to_success_target",
+        match plan.spec.claim.paper_epochs {
+            Some(_) => "After about 300 epochs of learning, the robot can avoid obstacles and get to the target point.",
+            None => "After a long period of learning, the robot can successfully get to the target point.",
+        },
+        format!(
+            "first evaluated epoch (every {}) at which the mean greedy success over seeds, averaged over that evaluation and the {} before it, reaches {target}; never = infinite",
+            plan.eval_every,
+            LEVEL_WINDOW - 1
+        ),
+        c,
+        Some(criterion),
+        Some(met),
+        None,
     );
 
     // Before learning: "the robot often collides ... without arriving at the target".
@@ -317,8 +364,10 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
         None,
     );
 
-    if !plan.env.movers.is_empty() {
-        moving_claims(plan, log, &mut claims);
+    let moving_collisions_by_tenth =
+        if plan.env.movers.is_empty() { Vec::new() } else { moving_claims(plan, log, &mut claims) };
+    if plan.crossing.is_some() {
+        crossing_claims(plan, log, &mut claims);
     }
 
     let (level, plateau) = plateau(&greedy_success_curve);
@@ -329,9 +378,9 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
             "first evaluated epoch from which every window of {PLATEAU_WINDOW} evaluations of the mean greedy success curve falls no more than {PLATEAU_TOLERANCE} below its level over the last fifth of training ({level:.3})"
         ),
         Ci { point: plateau.map_or(f64::INFINITY, f64::from), lo: f64::NAN, hi: f64::NAN, level: plan.bootstrap.level },
-        Some(format!("≤ {} (the curve is flat for at least the second half)", last / 2)),
-        Some(plateau.is_some_and(|p| p <= last / 2)),
-        Some("a point value: no CI".into()),
+        None,
+        None,
+        Some("a point value: no CI; it describes the curve and tests nothing".into()),
     );
 
     Summary {
@@ -348,32 +397,173 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
         claims: claims.list,
         greedy_success_curve,
         greedy_collision_curve,
+        moving_collisions_by_tenth,
         heldout: generalisation::summarize(plan, log, 100),
+        variants: plan
+            .variants
+            .iter()
+            .zip(&run.variants)
+            .map(|(v, vlog)| {
+                let s = summarize(&v.plan, vlog);
+                VariantSummary {
+                    name: v.name.clone(),
+                    kind: v.kind,
+                    why: v.why.clone(),
+                    master_seed: s.master_seed,
+                    seeds: s.seeds,
+                    diverged: s.diverged,
+                    claims: s.claims,
+                    heldout: s.heldout,
+                }
+            })
+            .collect(),
     }
 }
 
-/// The claims of the dynamic experiment (Fig. 8 and 9).
-fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
+/// Evaluations averaged by [`epochs_to_level`]: one greedy episode per seed and evaluation is a
+/// noisy bit, and a level crossed by one lucky evaluation is not a level reached.
+pub const LEVEL_WINDOW: usize = 5;
+
+/// The first evaluated epoch at which the mean greedy success over `log`'s seeds, averaged over
+/// that evaluation and the `LEVEL_WINDOW − 1` before it, reaches `level` (∞ if it never does),
+/// with a bootstrap CI over seeds (stream `k`).
+fn epochs_to_level(plan: &Plan, log: &RunLog, level: f64, k: u64) -> Ci {
+    let epochs = plan.eval_epochs();
+    let reached = |seeds: &[f64]| -> f64 {
+        let mean_at = |e: u32| {
+            let hits = seeds
+                .iter()
+                .filter(|&&i| log.seeds[i as usize].eval_at(e).is_some_and(|x| is_goal(&x.stats)))
+                .count();
+            hits as f64 / seeds.len() as f64
+        };
+        let curve: Vec<f64> = epochs.iter().map(|&e| mean_at(e)).collect();
+        (LEVEL_WINDOW - 1..curve.len())
+            .find(|&i| mean(&curve[i + 1 - LEVEL_WINDOW..=i]) >= level)
+            .map_or(f64::INFINITY, |i| f64::from(epochs[i]))
+    };
+    let index: Vec<f64> = (0..log.seeds.len()).map(|i| i as f64).collect();
+    ci(plan, k, &index, reached)
+}
+
+/// The least-squares slope of `ys` against 0, 1, 2, …: the change per step.
+fn slope(ys: &[f64]) -> f64 {
+    let n = ys.len() as f64;
+    let xm = (n - 1.0) / 2.0;
+    let ym = mean(ys);
+    let (num, den) = ys.iter().enumerate().fold((0.0, 0.0), |(a, b), (i, &y)| {
+        let dx = i as f64 - xm;
+        (a + dx * (y - ym), b + dx * dx)
+    });
+    num / den
+}
+
+/// Tenths of training: each the epochs (`lo .. hi`, 0-based indices into `train`) of one tenth.
+fn tenths(epochs: u32) -> Vec<(usize, usize)> {
+    let n = epochs as usize;
+    (0..10).map(|k| (k * n / 10, (k + 1) * n / 10)).filter(|(lo, hi)| hi > lo).collect()
+}
+
+/// The claims of the crossing family: what the final policy does on the held-out encounters
+/// that demand a reaction, and whether it uses what it sees.
+fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
+    let target = plan.spec.claim.success_target;
+    let reference = generalisation::go_to_target(plan);
+    let must: Vec<bool> = reference.iter().map(|e| e.outcome == Outcome::Collision).collect();
+    let n_must = must.iter().filter(|&&m| m).count();
+    let on_must = |eps: &[EpisodeStats]| -> f64 {
+        let hits = eps.iter().zip(&must).filter(|(e, &m)| m && is_goal(e)).count();
+        hits as f64 / n_must.max(1) as f64
+    };
+    let xs: Vec<f64> = log.seeds.iter().map(|s| on_must(&s.heldout)).collect();
+    let c = ci(plan, 15, &xs, mean);
+    claims.push(
+        "avoids_then_arrives",
+        "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
+        format!(
+            "fraction of the held-out encounters on which a robot driving straight at the target collides ({n_must} of {}) that the final greedy policy passes without contact and ends at the target, mean over seeds",
+            must.len()
+        ),
+        c,
+        Some(format!("≥ {target}")),
+        Some(n_must > 0 && c.point >= target),
+        None,
+    );
+    // The causal test: the same policy on the same encounters, its view of the mover replaced.
+    let real = xs;
+    for (k, kind) in Counterfactual::ALL.into_iter().enumerate() {
+        let drops: Option<Vec<f64>> = log
+            .seeds
+            .iter()
+            .zip(&real)
+            .map(|(s, r)| s.counterfactuals.iter().find(|c| c.kind == kind).map(|c| r - on_must(&c.heldout)))
+            .collect();
+        let Some(drops) = drops.filter(|d| !d.is_empty()) else { continue };
+        let c = ci(plan, 16 + k as u64, &drops, mean);
+        let (what, paper) = match kind {
+            Counterfactual::Frozen => (
+                "held at what the camera saw when the obstacle came into view",
+                "... it avoids the obstacle at first ... (the policy uses where the obstacle goes)",
+            ),
+            Counterfactual::OtherDraw => (
+                "taken from another held-out encounter's obstacle",
+                "... it avoids the obstacle at first ... (the policy uses what it sees of this obstacle)",
+            ),
+        };
+        claims.push(
+            &format!("{}_drop", kind.as_str()),
+            paper,
+            format!(
+                "drop in `avoids_then_arrives` when the policy's obstacle percepts are {what} (the real obstacle moves as before), paired per seed, mean over seeds"
+            ),
+            c,
+            Some("> 0 (CI above 0)".into()),
+            Some(c.lo > 0.0),
+            None,
+        );
+    }
+}
+
+/// The claims of the dynamic experiment (Fig. 8 and 9); returns the collisions with the moving
+/// obstacle per tenth of training.
+fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) -> Vec<CurvePoint> {
     let last = plan.epochs;
     let n = claims.n;
-    // Collisions with the moving obstacle in the first and the last tenth of training. Early on the
-    // exploring robot mostly hits a wall before it gets near the obstacle, so the early rate is
-    // low; the claim is that the last rate is lower still.
-    let w = (last / 10).max(1) as usize;
-    let early: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[..w], hit_moving)).collect();
-    let late: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[s.train.len() - w..], hit_moving)).collect();
-    let drop: Vec<f64> = early.iter().zip(&late).map(|(a, b)| a - b).collect();
-    let c = ci(plan, 10, &drop, mean);
+    // Collisions with the moving obstacle, tenth by tenth of training, and their trend: the
+    // least-squares slope over the tenths of each seed's rates. Early on the exploring robot
+    // mostly hits a wall before it gets near the obstacle, so the curve may first rise; "less and
+    // less" asks for a falling trend over the whole of training.
+    let parts = tenths(last);
+    let rates: Vec<Vec<f64>> = log
+        .seeds
+        .iter()
+        .map(|s| {
+            parts.iter().map(|&(lo, hi)| rate(&s.train[lo..hi.min(s.train.len())], hit_moving)).collect()
+        })
+        .collect();
+    let by_tenth: Vec<CurvePoint> = parts
+        .iter()
+        .enumerate()
+        .map(|(k, &(_, hi))| {
+            let xs: Vec<f64> = rates.iter().map(|r| r[k]).collect();
+            let c = ci(plan, (6 << 32) + k as u64, &xs, mean);
+            CurvePoint { epoch: hi as u32, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
+        })
+        .collect();
+    let slopes: Vec<f64> = rates.iter().map(|r| slope(r)).collect();
+    let c = ci(plan, 10, &slopes, mean);
+    let shown: Vec<String> = by_tenth.iter().map(|p| format!("{:.3}", p.mean)).collect();
     claims.push(
         "moving_collisions_fall",
         "With the learning goes on, the robot collides with the dynamic obstacles less and less.",
         format!(
-            "fraction of training episodes ending in a collision with the moving obstacle, first {w} epochs minus last {w}, mean over seeds"
+            "trend of the fraction of training episodes ending in a collision with the moving obstacle over the {} tenths of training: least-squares slope per tenth, mean over seeds",
+            parts.len()
         ),
         c,
-        Some("> 0 (CI above 0)".into()),
-        Some(c.lo > 0.0),
-        Some(format!("first {w}: {:.3}; last {w}: {:.3}", mean(&early), mean(&late))),
+        Some("< 0 (CI below 0)".into()),
+        Some(c.hi < 0.0),
+        Some(format!("by tenth: {}", shown.join(", "))),
     );
 
     // Fig. 8 then Fig. 9. Arriving without a collision already implies passing the obstacle, and
@@ -421,6 +611,7 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
         None,
         None,
     );
+    by_tenth
 }
 
 #[cfg(test)]
@@ -433,6 +624,22 @@ mod tests {
             .enumerate()
             .map(|(i, &m)| CurvePoint { epoch: 10 * i as u32, mean: m, lo: m, hi: m })
             .collect()
+    }
+
+    #[test]
+    fn slope_and_tenths_hand_computed() {
+        // y = 0.5 − 0.1·x over x = 0..4: slope −0.1 exactly; a rise then a fall of the same size
+        // has slope 0.
+        assert!((slope(&[0.5, 0.4, 0.3, 0.2, 0.1]) + 0.1).abs() < 1e-15);
+        assert!(slope(&[0.0, 1.0, 0.0]).abs() < 1e-15);
+        // 25 epochs in tenths: 2 or 3 epochs each, covering 0..25 without gaps.
+        let t = tenths(25);
+        assert_eq!(t.len(), 10);
+        assert_eq!(t[0], (0, 2));
+        assert_eq!(t[9], (22, 25));
+        assert!(t.windows(2).all(|w| w[0].1 == w[1].0));
+        // Fewer epochs than tenths: only the non-empty ones.
+        assert_eq!(tenths(3), vec![(0, 1), (1, 2), (2, 3)]);
     }
 
     #[test]

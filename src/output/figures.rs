@@ -7,17 +7,19 @@ use anyhow::Result;
 
 use super::plot::{
     self, Band, ClosestApproach, HeatPanel, HeatValues, IntervalPlot, IntervalRow, LearningCurvePlot,
-    MoverTrack, PathEnd, PathLine, PathStyle, Snapshot, TrajectoryPlot,
+    MoverTrack, PathEnd, PathLine, PathStyle, ScatterGrid, ScatterPanel, Snapshot, TrajectoryPlot,
 };
 use crate::experiment::ablation::{AblationPlan, AblationSummary};
 use crate::experiment::baselines::{BaselinesPlan, BaselinesSummary, Outcomes};
 use crate::experiment::qmap::{frozen_moment, QMap};
-use crate::experiment::run::{EpisodeKind, RunLog, Trace, TracedEpisode};
+use crate::experiment::run::{EpisodeKind, EpisodeStats, RunLog, Trace, TracedEpisode};
 use crate::experiment::spec::{Plan, Snapshots};
 use crate::experiment::summary::{training_curve, CurvePoint, Summary, LATE_WINDOW, TRAIN_WINDOW};
+use crate::sim::crossing::Crossing;
 use crate::sim::env::{Body, EnvConfig, Outcome};
 use crate::sim::geometry::{wrap_angle, Shape, V2};
 use crate::sim::layout::Layout;
+use crate::sim::mover::Mover;
 use crate::sim::robot::Pose;
 
 fn band(label: &str, points: &[CurvePoint]) -> Band {
@@ -110,7 +112,14 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
                 Some(format!("seed 0, greedy after {last} epochs: {}", t.stats.outcome.as_str())),
                 PathStyle::Learned,
             ));
-            dynamics = moving_scene(plan, t);
+            let radii = slot_radii(&env.movers, env.encounter);
+            let label = |i: usize| {
+                Some(match (&plan.crossing, t.trace.phases.get(i)) {
+                    (None, Some(phase)) => format!("moving obstacle (seed 0, phase {phase:+.2} s)"),
+                    _ => "moving obstacle (seed 0's encounter)".to_owned(),
+                })
+            };
+            dynamics = moving_scene(&t.trace, &t.stats, &radii, label, plan.spec.plot.snapshots);
         }
     }
     let spec = TrajectoryPlot {
@@ -157,33 +166,31 @@ fn map(title: String, env: &EnvConfig, obstacles: &[Shape], start: Pose, target:
 }
 
 /// One map panel per traced episode: the episode's layout (the plan's own, or the held-out
-/// layout it ran on), its path, and its movers' tracks.
+/// layout it ran on), its path, its movers' tracks, and snapshots of the robot and the movers
+/// around their closest approach.
 fn episode_panel(
     plan: &Plan,
     title: String,
     trace: &Trace,
-    outcome: Outcome,
+    stats: &EpisodeStats,
     layout: Option<&Layout>,
 ) -> TrajectoryPlot {
     let env = &plan.env;
-    let (obstacles, start, target, movers) = match layout {
-        Some(l) => (&l.obstacles[..], l.start, l.target, &l.movers[..]),
-        None => (&env.world.obstacles[..], env.start, env.target, &env.movers[..]),
+    let (obstacles, start, target, radii) = match layout {
+        Some(l) => (&l.obstacles[..], l.start, l.target, slot_radii(&l.movers, l.encounter)),
+        None => (&env.world.obstacles[..], env.start, env.target, slot_radii(&env.movers, env.encounter)),
     };
+    let dynamics = moving_scene(trace, stats, &radii, |_| None, Snapshots::Encounter);
     TrajectoryPlot {
         paths: vec![PathLine {
             label: None,
             points: trace.path(),
             style: PathStyle::Learned,
-            end: end(outcome),
+            end: end(stats.outcome),
         }],
-        movers: (0..movers.len().min(trace.start_movers.len()))
-            .map(|i| MoverTrack {
-                label: Some(String::new()),
-                points: trace.mover_path(i),
-                radius: movers[i].radius,
-            })
-            .collect(),
+        movers: dynamics.movers,
+        snapshots: dynamics.snapshots,
+        closest: dynamics.closest,
         ..map(title, env, obstacles, start, target)
     }
 }
@@ -254,6 +261,7 @@ pub fn q_maps(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
 /// `heldout.png` / `.svg`: seed 0's final greedy policy on the first held-out layouts.
 pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
     let Some(g) = &plan.generalisation else { return Ok(()) };
+    let what = if plan.crossing.is_some() { "encounter" } else { "layout" };
     let Some(seed0) = log.seeds.first() else { return Ok(()) };
     let panels: Vec<TrajectoryPlot> = seed0
         .heldout_traces
@@ -261,10 +269,10 @@ pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Resul
         .zip(&seed0.heldout)
         .zip(&g.heldout)
         .map(|((t, e), (k, l))| {
-            episode_panel(plan, format!("layout {k}: {}", e.outcome.as_str()), t, e.outcome, Some(l))
+            episode_panel(plan, format!("{what} {k}: {}", e.outcome.as_str()), t, e, Some(l))
         })
         .collect();
-    let title = format!("{}: seed 0's final greedy policy on held-out layouts", plan.id);
+    let title = format!("{}: seed 0's final greedy policy on held-out {what}s", plan.id);
     plot::draw_trajectory_grid(&title, &panels, 3, png, svg)
 }
 
@@ -278,18 +286,46 @@ pub fn baselines_paths(
     svg: &Path,
 ) -> Result<()> {
     let layout = scenario.generalisation.as_ref().and_then(|g| g.heldout.first().map(|(_, l)| l));
-    let panels: Vec<TrajectoryPlot> = plan
-        .controllers
+    let panels: Vec<TrajectoryPlot> = outcomes
         .iter()
-        .zip(outcomes)
-        .map(|((name, _), o)| {
+        .map(|o| {
+            let name = &plan.controllers[o.controller].0;
             let e = o.units.first().and_then(|u| u.first()).copied();
             let outcome = e.map_or(Outcome::Timeout, |e| e.outcome);
-            episode_panel(scenario, format!("{name}: {}", outcome.as_str()), &o.first_trace, outcome, layout)
+            let stats = e.unwrap_or(EpisodeStats {
+                steps: 0,
+                ret: 0.0,
+                outcome,
+                collided_with: None,
+                path_length: 0.0,
+                min_clearance: 0.0,
+                min_moving_gap: f64::INFINITY,
+                closest_moving: None,
+            });
+            episode_panel(scenario, format!("{name}: {}", outcome.as_str()), &o.first_trace, &stats, layout)
         })
         .collect();
     let which = if layout.is_some() { "the first held-out layout" } else { "its first evaluation episode" };
     plot::draw_trajectory_grid(&format!("{id}: every controller on {which}"), &panels, 3, png, svg)
+}
+
+/// `draws_<scenario>.png` / `.svg`: each listed controller's success on every held-out crossing
+/// encounter of `scenario`, against when the obstacle comes into view and its arrival offset.
+pub fn baselines_draws(summary: &BaselinesSummary, scenario: &str, png: &Path, svg: &Path) -> Result<()> {
+    let panels = summary
+        .draws
+        .iter()
+        .filter(|d| d.scenario == scenario)
+        .map(|d| ScatterPanel { title: d.controller.clone(), points: d.points.clone() })
+        .collect();
+    let spec = ScatterGrid {
+        title: format!("{scenario}: success on each held-out encounter"),
+        x_label: "obstacle comes into view at (s)".into(),
+        y_label: "arrival offset (× collision window)".into(),
+        value_label: "success: fraction of seeds (a planner: 0 or 1)".into(),
+        panels,
+    };
+    plot::draw_scatter_grid(&spec, png, svg)
 }
 
 /// `success.png` / `.svg`: every (scenario, controller)'s success with its CI.
@@ -317,7 +353,8 @@ pub fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -
         x_label: "fraction of evaluation episodes that reach the target without collision".into(),
         rows,
         reference: None,
-        x_range: Some((0.0, 1.0)),
+        // A little room beyond 0 and 1, so that markers there are drawn whole.
+        x_range: Some((-0.03, 1.03)),
     };
     plot::draw_intervals(&spec, png, svg)
 }
@@ -333,31 +370,33 @@ struct Dynamics {
 /// Snapshots are this far apart around the encounter (s).
 const SNAPSHOT_SPACING: f64 = 2.0;
 
-/// The mover tracks, snapshots and closest approach of one traced episode.
-fn moving_scene(plan: &Plan, t: &TracedEpisode) -> Dynamics {
-    let movers = &plan.env.movers;
-    if movers.is_empty() {
+/// The mover tracks, snapshots and closest approach of one traced episode: the movers' radii
+/// by slot (the configured movers, then a crossing encounter's), each track's legend label, and
+/// where the snapshots go.
+fn moving_scene(
+    trace: &Trace,
+    stats: &EpisodeStats,
+    radii: &[f64],
+    label: impl Fn(usize) -> Option<String>,
+    snapshots: Snapshots,
+) -> Dynamics {
+    if radii.is_empty() {
         return Dynamics::default();
     }
-    let trace = &t.trace;
-    let tracks = (0..movers.len())
-        .map(|i| MoverTrack {
-            label: Some(format!("moving obstacle (seed 0, phase {:+.2} s)", trace.phases[i])),
-            points: trace.mover_path(i),
-            radius: movers[i].radius,
-        })
+    let tracks = (0..radii.len().min(trace.start_movers.len()))
+        .map(|i| MoverTrack { label: label(i), points: trace.mover_path(i), radius: radii[i] })
         .collect();
-    let Some((t_close, robot_c, mover_c)) = t.stats.closest_moving else {
+    let Some((t_close, robot_c, mover_c)) = stats.closest_moving else {
         return Dynamics { movers: tracks, ..Dynamics::default() };
     };
-    let gap = t.stats.min_moving_gap;
+    let gap = stats.min_moving_gap;
     // The recorded state at step index `i` (`None` = the start) and its time.
     let at = |i: Option<usize>| match i {
         None => (0.0, trace.start.pos, trace.start_movers.clone()),
         Some(i) => (trace.steps[i].time, trace.steps[i].pose.pos, trace.steps[i].movers.clone()),
     };
     let t_end = trace.steps.last().map_or(0.0, |s| s.time);
-    let times: Vec<f64> = match plan.spec.plot.snapshots {
+    let times: Vec<f64> = match snapshots {
         Snapshots::Encounter => (-2..=2).map(|j| t_close + f64::from(j) * SNAPSHOT_SPACING).collect(),
         Snapshots::Arrival => vec![t_close, 0.5 * (t_close + t_end), t_end],
     };
@@ -385,6 +424,11 @@ fn moving_scene(plan: &Plan, t: &TracedEpisode) -> Dynamics {
         snapshots,
         closest: Some(ClosestApproach { robot: (robot_c.x, robot_c.y), mover: (mover_c.x, mover_c.y), gap }),
     }
+}
+
+/// The radii of a layout's mover slots: its movers', then its crossing encounter's.
+fn slot_radii(movers: &[Mover], encounter: Option<Crossing>) -> Vec<f64> {
+    movers.iter().map(|m| m.radius).chain(encounter.map(|c| c.radius)).collect()
 }
 
 /// An ablation's `learning_curve.png` / `.svg`: each condition's greedy success (top) and
@@ -446,7 +490,7 @@ pub fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> 
         },
         rows,
         reference,
-        x_range: Some((0.0, 1.0)),
+        x_range: Some((-0.03, 1.03)),
     };
     plot::draw_intervals(&spec, png, svg)
 }

@@ -226,6 +226,10 @@ pub fn write_baselines(
     for ((id, p), per_controller) in plan.scenarios.iter().zip(outcomes) {
         let (png, svg) = (out.path(&format!("paths_{id}.png")), out.path(&format!("paths_{id}.svg")));
         figures::baselines_paths(plan, p, id, per_controller, &png, &svg)?;
+        if summary.draws.iter().any(|d| &d.scenario == id) {
+            let (png, svg) = (out.path(&format!("draws_{id}.png")), out.path(&format!("draws_{id}.svg")));
+            figures::baselines_draws(summary, id, &png, &svg)?;
+        }
     }
     let reference = &plan.scenarios[0].1;
     out.finish(Manifest::new(&plan.id, reference, &config, command, git_revision))

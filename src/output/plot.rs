@@ -34,7 +34,7 @@ use super::atomic;
 const FAMILY: &str = "sans-serif";
 
 /// Colour cycle for learning-curve bands (the "tab10" palette).
-const PALETTE: [RGBColor; 8] = [
+const PALETTE: [RGBColor; 10] = [
     RGBColor(31, 119, 180),
     RGBColor(255, 127, 14),
     RGBColor(44, 160, 44),
@@ -43,6 +43,8 @@ const PALETTE: [RGBColor; 8] = [
     RGBColor(140, 86, 75),
     RGBColor(227, 119, 194),
     RGBColor(23, 190, 207),
+    RGBColor(188, 189, 34),
+    RGBColor(127, 127, 127),
 ];
 
 const LEARNED_BLUE: RGBColor = RGBColor(31, 90, 200);
@@ -368,42 +370,34 @@ fn curve_y_range(bands: &[Band]) -> (f64, f64) {
     (lo - pad, hi + pad)
 }
 
-/// Where a panel's legend goes: the corner whose neighbourhood is emptiest at the right end.
-fn legend_position(bands: &[Band], y_range: (f64, f64)) -> SeriesLabelPosition {
-    let tail: Vec<f64> = bands
-        .iter()
-        .filter_map(|b| {
-            let vals: Vec<f64> = b.mean.iter().copied().filter(|v| v.is_finite()).collect();
-            let k = (vals.len() / 4).max(1);
-            let tail = &vals[vals.len().saturating_sub(k)..];
-            (!tail.is_empty()).then(|| tail.iter().sum::<f64>() / tail.len() as f64)
-        })
-        .collect();
-    if tail.is_empty() {
-        return SeriesLabelPosition::UpperRight;
-    }
-    let mid = 0.5 * (y_range.0 + y_range.1);
-    let mean_tail = tail.iter().sum::<f64>() / tail.len() as f64;
-    if mean_tail > mid {
-        SeriesLabelPosition::LowerRight
-    } else {
-        SeriesLabelPosition::UpperRight
-    }
+/// Width (px) of the legend column beside the learning-curve panels: wide enough for the longest
+/// label, so that no legend covers a curve.
+const CURVE_LEGEND_MAX: u32 = 460;
+const CURVE_LEGEND_FONT: f64 = 15.0;
+
+fn curve_legend_width(plot: &LearningCurvePlot) -> u32 {
+    let longest = plot.top.iter().chain(&plot.bottom).map(|b| b.label.chars().count()).max().unwrap_or(0);
+    // DejaVu Sans at 15 px averages about 8 px a character; the sample and padding take 56.
+    ((longest as u32 * 8) + 56).clamp(160, CURVE_LEGEND_MAX)
 }
 
-/// Draws one panel of the learning-curve figure.
+/// Draws one panel of the learning-curve figure: the chart, and its legend in the column to the
+/// right of it (outside the plotting area, so that it hides no data).
 fn draw_panel<DB: DrawingBackend>(
     area: &DrawingArea<DB, Shift>,
+    legend_w: u32,
     x_range: (f64, f64),
     x_label: &str,
     y_label: &str,
     bands: &[Band],
 ) -> Result<(), String> {
     let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+    let (w, _) = area.dim_in_pixel();
+    let (plot_area, legend_area) = area.split_horizontally(w.saturating_sub(legend_w));
     let y_range = curve_y_range(bands);
-    let mut chart = ChartBuilder::on(area)
+    let mut chart = ChartBuilder::on(&plot_area)
         .margin_left(10)
-        .margin_right(30)
+        .margin_right(20)
         .margin_top(8)
         .margin_bottom(4)
         .x_label_area_size(if x_label.is_empty() { 32 } else { 58 })
@@ -427,7 +421,7 @@ fn draw_panel<DB: DrawingBackend>(
         .draw()
         .map_err(e)?;
 
-    let mut any_label = false;
+    let mut legend = Vec::new();
     for (i, band) in bands.iter().enumerate() {
         let colour = PALETTE[i % PALETTE.len()];
         for run in band.band_runs() {
@@ -443,36 +437,26 @@ fn draw_panel<DB: DrawingBackend>(
                 .draw_series(std::iter::once(Polygon::new(outline, colour.mix(0.22).filled())))
                 .map_err(e)?;
         }
-        let mut labelled = false;
-        for run in band.mean_runs() {
-            let series = if run.len() == 1 {
+        let runs = band.mean_runs();
+        for run in &runs {
+            if run.len() == 1 {
                 chart.draw_series(std::iter::once(Circle::new(run[0], 3, colour.filled())))
             } else {
-                chart.draw_series(LineSeries::new(run, colour.stroke_width(2)))
+                chart.draw_series(LineSeries::new(run.clone(), colour.stroke_width(2)))
             }
             .map_err(e)?;
-            if !labelled && !band.label.is_empty() {
-                labelled = true;
-                any_label = true;
-                series.label(band.label.clone()).legend(move |(x, y)| {
-                    EmptyElement::at((x, y))
-                        + Rectangle::new([(0, -7), (26, 7)], colour.mix(0.22).filled())
-                        + PathElement::new(vec![(0, 0), (26, 0)], colour.stroke_width(2))
-                });
-            }
+        }
+        if !runs.is_empty() && !band.label.is_empty() {
+            legend.push((colour, band.label.as_str()));
         }
     }
-    if any_label {
-        chart
-            .configure_series_labels()
-            .position(legend_position(bands, y_range))
-            .margin(12)
-            .legend_area_size(34)
-            .label_font(font(16.0))
-            .background_style(WHITE.mix(0.85))
-            .border_style(RGBColor(160, 160, 160))
-            .draw()
-            .map_err(e)?;
+    // The legend: one row per labelled band, from the top of the column.
+    for (k, (colour, label)) in legend.into_iter().enumerate() {
+        let y = 20 + 30 * k as i32;
+        legend_area.draw(&Rectangle::new([(6, y - 7), (32, y + 7)], colour.mix(0.22).filled())).map_err(e)?;
+        legend_area.draw(&PathElement::new(vec![(6, y), (32, y)], colour.stroke_width(2))).map_err(e)?;
+        let style = TextStyle::from(font(CURVE_LEGEND_FONT)).pos(Pos::new(HPos::Left, VPos::Center));
+        legend_area.draw(&Text::new(label.to_owned(), (40, y), style)).map_err(e)?;
     }
     Ok(())
 }
@@ -505,14 +489,16 @@ fn render_curve<DB: DrawingBackend>(
     let (_, h) = body.dim_in_pixel();
     let (top, bottom) = body.split_vertically((h as f64 * 0.55).round() as u32);
     let x_range = curve_x_range(plot);
-    draw_panel(&top, x_range, "", &plot.top_y_label, &plot.top)?;
-    draw_panel(&bottom, x_range, &plot.x_label, &plot.bottom_y_label, &plot.bottom)?;
+    let legend_w = curve_legend_width(plot);
+    draw_panel(&top, legend_w, x_range, "", &plot.top_y_label, &plot.top)?;
+    draw_panel(&bottom, legend_w, x_range, &plot.x_label, &plot.bottom_y_label, &plot.bottom)?;
     root.present().map_err(e)
 }
 
-/// Draws the two-panel learning-curve figure to `png` (1000×800) and `svg`.
+/// Draws the two-panel learning-curve figure to `png` and `svg`: 1000×800 for the charts, plus
+/// the legend column to their right.
 pub fn draw_learning_curve(plot: &LearningCurvePlot, png: &Path, svg: &Path) -> Result<()> {
-    render_both(plot, png, svg, (1000, 800))
+    render_both(plot, png, svg, (1000 + curve_legend_width(plot), 800))
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -3345,4 +3331,102 @@ mod tests {
         assert!(err.to_string().contains("bad.png"));
         cleanup(&dir);
     }
+}
+
+// ---------------------------------------------------------------------------------------------
+// Scatter of per-draw values (success against the crossing draw)
+// ---------------------------------------------------------------------------------------------
+
+/// One panel of [`draw_scatter_grid`]: points coloured by a value in [0, 1].
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScatterPanel {
+    pub title: String,
+    /// `(x, y, value)`; non-finite points are skipped, values are clamped to [0, 1].
+    pub points: Vec<(f64, f64, f64)>,
+}
+
+/// Panels side by side over shared axes, each point coloured on one [0, 1] scale (viridis).
+#[derive(Clone, Debug, PartialEq)]
+pub struct ScatterGrid {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    /// What the colour shows (the colour bar's label).
+    pub value_label: String,
+    pub panels: Vec<ScatterPanel>,
+}
+
+/// Pixels per scatter panel.
+const SCATTER_PX: (u32, u32) = (460, 400);
+const SCATTER_POINT: i32 = 5;
+
+struct ScatterFigure<'a> {
+    plot: &'a ScatterGrid,
+    bar: ColourBarStrip,
+}
+
+impl ScatterGrid {
+    fn range(&self, pick: impl Fn(&(f64, f64, f64)) -> f64) -> (f64, f64) {
+        let values = self.panels.iter().flat_map(|p| p.points.iter().map(&pick));
+        let (lo, hi) = finite_extent(values).unwrap_or((0.0, 1.0));
+        let pad = if hi > lo { 0.05 * (hi - lo) } else { 0.5 };
+        (lo - pad, hi + pad)
+    }
+}
+
+impl Figure for ScatterFigure<'_> {
+    fn render<DB: DrawingBackend>(&self, root: DrawingArea<DB, Shift>) -> Result<(), String> {
+        let e = |e: DrawingAreaErrorKind<DB::ErrorType>| e.to_string();
+        let plot = self.plot;
+        root.fill(&WHITE).map_err(e)?;
+        let body = root.titled(&plot.title, bold_font(22.0)).map_err(e)?;
+        let (_, h) = body.dim_in_pixel();
+        let (grid, strip) = body.split_vertically(h - self.bar.height());
+        let (xr, yr) = (plot.range(|p| p.0), plot.range(|p| p.1));
+        let columns = plot.panels.len().max(1);
+        for (panel, area) in plot.panels.iter().zip(grid.split_evenly((1, columns))) {
+            let mut chart = ChartBuilder::on(&area)
+                .caption(&panel.title, bold_font(PANEL_TITLE_FONT))
+                .margin(10)
+                .x_label_area_size(48)
+                .y_label_area_size(64)
+                .build_cartesian_2d(xr.0..xr.1, yr.0..yr.1)
+                .map_err(e)?;
+            chart
+                .configure_mesh()
+                .x_desc(&plot.x_label)
+                .y_desc(&plot.y_label)
+                .x_labels(6)
+                .y_labels(6)
+                .x_label_formatter(&|v| format_tick(*v))
+                .y_label_formatter(&|v| format_tick(*v))
+                .label_style(font(14.0))
+                .axis_desc_style(font(16.0))
+                .light_line_style(GRID_LIGHT)
+                .bold_line_style(GRID_BOLD)
+                .draw()
+                .map_err(e)?;
+            let points =
+                panel.points.iter().filter(|p| p.0.is_finite() && p.1.is_finite() && p.2.is_finite());
+            chart
+                .draw_series(points.map(|&(x, y, v)| {
+                    EmptyElement::at((x, y))
+                        + Circle::new((0, 0), SCATTER_POINT, viridis(v.clamp(0.0, 1.0)).filled())
+                        + Circle::new((0, 0), SCATTER_POINT, RGBColor(60, 60, 60).stroke_width(1))
+                }))
+                .map_err(e)?;
+        }
+        self.bar.draw(&strip, 0)?;
+        root.present().map_err(e)
+    }
+}
+
+/// Draws `plot` to `png` and `svg`.
+pub fn draw_scatter_grid(plot: &ScatterGrid, png: &Path, svg: &Path) -> Result<()> {
+    ensure_font()?;
+    let columns = plot.panels.len().max(1) as u32;
+    let width = columns * SCATTER_PX.0;
+    let bar = ColourBarStrip::new(&[(plot.value_label.clone(), (0.0, 1.0))], width)?;
+    let height = SCATTER_PX.1 + 40 + bar.height();
+    render_both(&ScatterFigure { plot, bar }, png, svg, (width, height))
 }

@@ -296,11 +296,20 @@ fn log_episode(rec: &mut Writer, plan: &Plan, name: &str, ep: &TracedEpisode) ->
             &Arrows2D::from_vectors([pt(heading)]).with_origins([pt(pose.pos)]).with_colors([robot_colour()]),
         );
         rec.log(format!("{base}/path"), &LineStrips2D::new([path.clone()]).with_colors([robot_colour()]));
+        // The movers in view (a crossing encounter's is NaN until it comes into view).
+        // (A crossing plan's own layout holds its nominal encounter, so every slot has a radius.)
+        let seen: Vec<(V2, f32)> = movers
+            .iter()
+            .zip(&env.movers)
+            .filter(|(m, _)| m.x.is_finite() && m.y.is_finite())
+            .map(|(&m, d)| (m, d.radius as f32))
+            .collect();
         if !movers.is_empty() {
-            let radii: Vec<f32> = env.movers.iter().map(|m| m.radius as f32).collect();
             rec.log(
                 format!("{base}/movers"),
-                &Points2D::new(movers.iter().map(|&m| pt(m))).with_radii(radii).with_colors([mover_colour()]),
+                &Points2D::new(seen.iter().map(|&(m, _)| pt(m)))
+                    .with_radii(seen.iter().map(|&(_, r)| r))
+                    .with_colors([mover_colour()]),
             );
         }
         let Some(step) = trace.steps.get(k) else { break };
@@ -346,6 +355,9 @@ fn log_episode(rec: &mut Writer, plan: &Plan, name: &str, ep: &TracedEpisode) ->
     Ok(())
 }
 
+/// The learning curve, on the `epoch` timeline; also on `step` (step = epoch there), the timeline
+/// the recording opens on, so that its view is not empty when the recording opens (the viewer
+/// draws every view on one timeline).
 fn log_learning(rec: &mut Writer, summary: &Summary) {
     for (entity, curve) in [
         ("learning/greedy_success", &summary.greedy_success_curve),
@@ -353,6 +365,7 @@ fn log_learning(rec: &mut Writer, summary: &Summary) {
     ] {
         for p in curve {
             rec.set_time_sequence("epoch", i64::from(p.epoch));
+            rec.set_time_sequence("step", i64::from(p.epoch));
             rec.log(entity, &Scalars::new([p.mean]));
         }
     }
@@ -365,10 +378,10 @@ enum Layout {
     View { class: &'static str, name: &'static str, contents: Vec<String> },
 }
 
-/// The viewer layout stored with the recording: the arena views (seed 0 learned, seed 0 early,
-/// every seed's final path) beside the learned episode's Q-values, probabilities and rewards and
-/// the learning curve.
-fn layout() -> Layout {
+/// The viewer layout stored with the recording: the arena views (seed 0 learned, seed 0 early when
+/// it is recorded, every seed's final path) beside the learned episode's Q-values, probabilities
+/// and rewards and the learning curve.
+fn layout(early: bool) -> Layout {
     let arena = |name, episodes: &str| Layout::View {
         class: "2D",
         name,
@@ -381,11 +394,14 @@ fn layout() -> Layout {
         vec![
             Layout::Container(
                 ContainerKind::Tabs,
-                vec![
-                    arena("seed 0 after learning", "seed_0/learned"),
-                    arena("seed 0 at epoch 1", "seed_0/early"),
-                    arena("every seed after learning", "final"),
-                ],
+                [
+                    Some(arena("seed 0 after learning", "seed_0/learned")),
+                    early.then(|| arena("seed 0 at epoch 1", "seed_0/early")),
+                    Some(arena("every seed after learning", "final")),
+                ]
+                .into_iter()
+                .flatten()
+                .collect(),
             ),
             Layout::Container(
                 ContainerKind::Vertical,
@@ -393,7 +409,7 @@ fn layout() -> Layout {
                     series("Q-values (seed 0, learned)", "/episodes/seed_0/learned/q/**"),
                     series("probabilities (seed 0, learned)", "/episodes/seed_0/learned/p/**"),
                     series("rewards (seed 0, learned)", "/episodes/seed_0/learned/reward/**"),
-                    series("learning curve (timeline: epoch)", "/learning/**"),
+                    series("learning curve (x: training epoch)", "/learning/**"),
                 ],
             ),
         ],
@@ -453,10 +469,10 @@ fn log_layout(bp: &mut Writer, node: &Layout, ids: &mut LayoutIds) -> (EntityPat
 
 /// The blueprint store's rows: the layout, the viewport on its root, and the time panel opening on
 /// the per-step timeline, where the episodes play; all at `blueprint` = 0, as the SDK logs them.
-fn log_blueprint(bp: &mut Writer, recording_id: &str) {
+fn log_blueprint(bp: &mut Writer, recording_id: &str, early: bool) {
     bp.set_time_sequence("blueprint", 0);
     let mut ids = LayoutIds { seed: super::fnv1a64(recording_id.as_bytes()), next: 0 };
-    let (_, root) = log_layout(bp, &layout(), &mut ids);
+    let (_, root) = log_layout(bp, &layout(early), &mut ids);
     bp.log("viewport", &ViewportBlueprint::new().with_root_container(RootContainer(root)));
     bp.log("time_panel", &TimePanelBlueprint::new().with_timeline(PanelTimeline("step".into())));
     bp.reset_time();
@@ -484,8 +500,10 @@ pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recordin
         messages.push(LogMsg::SetStoreInfo(SetStoreInfo { row_id: ids.row().as_tuid(), info: info.clone() }));
     }
 
+    let episodes = recorded_episodes(plan, log);
+    let early = episodes.iter().any(|(name, _)| name == "seed_0/early");
     let mut bp = Writer::new(ids);
-    log_blueprint(&mut bp, recording_id);
+    log_blueprint(&mut bp, recording_id, early);
     let (chunks, ids) = bp.into_chunks()?;
     for chunk in chunks {
         messages.push(LogMsg::ArrowMsg(blueprint.store_id.clone(), chunk.to_arrow_msg()?));
@@ -498,7 +516,7 @@ pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recordin
 
     let mut rec = Writer::new(ids);
     log_world(&mut rec, plan);
-    for (name, ep) in recorded_episodes(plan, log) {
+    for (name, ep) in episodes {
         log_episode(&mut rec, plan, &name, ep)?;
     }
     log_learning(&mut rec, summary);

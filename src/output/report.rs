@@ -5,7 +5,8 @@
 use crate::experiment::ablation::{AblationSummary, Interval};
 use crate::experiment::baselines::BaselinesSummary;
 use crate::experiment::generalisation::HeldoutSummary;
-use crate::experiment::summary::{Claim, Summary};
+use crate::experiment::spec::VariantKind;
+use crate::experiment::summary::{Claim, Summary, VariantSummary};
 
 /// Formats an optional number for a table: whole numbers above 1 (epochs) as integers, others
 /// (fractions) with three decimals; `—` for a value that does not exist (a median of seeds that
@@ -72,7 +73,92 @@ pub fn claims_table(s: &Summary) -> String {
             c.detail.as_deref().unwrap_or("")
         ));
     }
+    out.push_str(&variants_table(s));
     out
+}
+
+/// `value [lo, hi]` of a claim, with its verdict when it has a criterion.
+fn cell(c: &Claim) -> String {
+    let v = match (c.ci_lo, c.ci_hi) {
+        (None, None) => num(c.value),
+        _ => format!("{} {}", num(c.value), ci(c)),
+    };
+    match c.met {
+        Some(true) => format!("{v} ✓"),
+        Some(false) => format!("{v} ✗"),
+        None => v,
+    }
+}
+
+/// The claims measured again on the confirmation run and on each control, beside the run's own:
+/// whether each claim held on fresh seeds, and whether each control fails it (a claim that a
+/// control also meets cannot tell the two apart).
+pub fn variants_table(s: &Summary) -> String {
+    if s.variants.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from(
+        "
+The same claims on ",
+    );
+    let described: Vec<String> = s
+        .variants
+        .iter()
+        .map(|v| match v.kind {
+            VariantKind::Confirmation => {
+                format!("the confirmation run (master seed {}, {} seeds: {})", v.master_seed, v.seeds, v.why)
+            }
+            VariantKind::Control => format!("the control *{}* ({})", v.name, v.why),
+        })
+        .collect();
+    out.push_str(&described.join(" and on "));
+    out.push_str(
+        ". ✓ / ✗: the criterion is met / not met.
+
+| claim | this run |",
+    );
+    for v in &s.variants {
+        match v.kind {
+            VariantKind::Confirmation => out.push_str(" confirmation | held |"),
+            VariantKind::Control => out.push_str(&format!(" control: {} | control fails it |", v.name)),
+        }
+    }
+    out.push_str(&format!(
+        "
+|---|---|{}
+",
+        "---|---|".repeat(s.variants.len())
+    ));
+    for c in s.claims.iter().filter(|c| c.met.is_some()) {
+        out.push_str(&format!("| `{}` | {} |", c.id, cell(c)));
+        for v in &s.variants {
+            let Some(other) = v.claims.iter().find(|o| o.id == c.id) else {
+                out.push_str(" — | — |");
+                continue;
+            };
+            out.push_str(&format!(" {} | {} |", cell(other), variant_verdict(v.kind, c, other)));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// For a confirmation: whether the claim's verdict held on it; for a control: whether the
+/// control fails a claim the run meets.
+pub fn variant_verdict(kind: VariantKind, run: &Claim, other: &Claim) -> &'static str {
+    match (kind, run.met, other.met) {
+        (VariantKind::Confirmation, Some(a), Some(b)) if a == b => "yes",
+        (VariantKind::Confirmation, Some(_), Some(_)) => "**no**",
+        (VariantKind::Control, Some(true), Some(false)) => "yes",
+        (VariantKind::Control, Some(true), Some(true)) => "no: it passes too",
+        (VariantKind::Control, Some(false), _) => "— (not met here)",
+        _ => "—",
+    }
+}
+
+/// A variant's claim `id`, if it measured one.
+pub fn variant_claim<'a>(v: &'a VariantSummary, id: &str) -> Option<&'a Claim> {
+    v.claims.iter().find(|c| c.id == id)
 }
 
 /// The marker lines around the generated block for experiment `id`.
@@ -99,10 +185,7 @@ pub fn extract<'a>(doc: &'a str, id: &str) -> Option<&'a str> {
 /// `report.md` for one run: the claims, the plots, and where the assumptions are listed.
 pub fn report(s: &Summary, command: &str) -> String {
     let heldout = s.heldout.as_ref().map_or(String::new(), |h| {
-        format!(
-            "## Held-out generated layouts\n\n{}\n![held-out layouts](heldout.png)\n\n",
-            heldout_table(&[("", h)])
-        )
+        format!("## Held-out {}\n\n{}\n![held-out](heldout.png)\n\n", h.kind, heldout_table(&[("", h)]))
     });
     format!(
         "# {title}\n\nProduced by `{command}`.\n\n## Claims\n\n{table}\n{heldout}## Plots\n\n\
@@ -182,8 +265,9 @@ pub fn heldout_table(rows: &[(&str, &HeldoutSummary)]) -> String {
     }
     let pool = rows.iter().map(|(_, h)| h.train_layouts).max().unwrap_or(0);
     out.push_str(&format!(
-        "\n{} held-out layouts (seeds {}–{}){}. Time to goal and path length average over the successful episodes only.\n",
+        "\n{} held-out {} (seeds {}–{}){}. Time to goal and path length average over the successful episodes only.\n",
         first.layouts,
+        first.kind,
         first.first_seed,
         first.first_seed + first.layouts as u64 - 1,
         if pool > 0 { format!(", disjoint from the training layouts (seeds 0–{})", pool - 1) } else { String::new() },
@@ -242,8 +326,18 @@ pub fn baselines_table(s: &BaselinesSummary) -> String {
 
 /// `report.md` for the baselines.
 pub fn baselines_report(s: &BaselinesSummary, command: &str) -> String {
-    let paths: String =
-        s.scenarios.iter().map(|(id, _)| format!("![{id}: every controller](paths_{id}.png)\n\n")).collect();
+    let paths: String = s
+        .scenarios
+        .iter()
+        .map(|(id, _)| {
+            let draws = if s.draws.iter().any(|d| &d.scenario == id) {
+                format!("![{id}: success on each encounter](draws_{id}.png)\n\n")
+            } else {
+                String::new()
+            };
+            format!("![{id}: every controller](paths_{id}.png)\n\n{draws}")
+        })
+        .collect();
     format!(
         "# {title}\n\n{question}\n\nProduced by `{command}`.\n\n{table}\n![success](success.png)\n\n{paths}",
         title = s.title,
@@ -258,7 +352,7 @@ pub fn block_from_json(json: &str) -> anyhow::Result<(String, String)> {
     if let Ok(s) = serde_json::from_str::<Summary>(json) {
         let mut block = claims_table(&s);
         if let Some(h) = &s.heldout {
-            block.push_str("\nOn the held-out generated layouts:\n\n");
+            block.push_str(&format!("\nOn the held-out {}:\n\n", h.kind));
             block.push_str(&heldout_table(&[("", h)]));
         }
         return Ok((s.id.clone(), block));
@@ -268,4 +362,359 @@ pub fn block_from_json(json: &str) -> anyhow::Result<(String, String)> {
     }
     let s: BaselinesSummary = serde_json::from_str(json)?;
     Ok((s.id.clone(), baselines_table(&s)))
+}
+
+/// One row of the verdict: a claim of the paper and the measured claims that test it.
+struct VerdictRow {
+    paper: &'static str,
+    /// The experiment whose claims test it, and the claim ids (the first is the headline).
+    experiment: &'static str,
+    claims: &'static [&'static str],
+    /// Whether the experiment's controls must fail a claim for it to count as reproduced (not
+    /// for a claim about the untrained robot, which any control shares).
+    controls_must_fail: bool,
+    /// The REPRODUCTION.md section (its anchor).
+    section: &'static str,
+}
+
+const VERDICT: [VerdictRow; 6] = [
+    VerdictRow {
+        paper: "Static obstacles: before learning the robot moves randomly and often collides.",
+        experiment: "fig7",
+        claims: &["early_training_collisions"],
+        controls_must_fail: false,
+        section: "fig-7-static-obstacles",
+    },
+    VerdictRow {
+        paper: "Static obstacles: after about 300 epochs the robot avoids the obstacles and gets to the target (Fig. 7).",
+        experiment: "fig7",
+        claims: &["final_greedy_success", "epochs_to_success_target", "late_greedy_success"],
+        controls_must_fail: true,
+        section: "fig-7-static-obstacles",
+    },
+    VerdictRow {
+        paper: "A moving obstacle: after a long period of learning the robot gets to the target without colliding with it.",
+        experiment: "fig8",
+        claims: &["final_greedy_success", "epochs_to_success_target", "late_greedy_success"],
+        controls_must_fail: true,
+        section: "fig-8-and-fig-9-a-moving-obstacle",
+    },
+    VerdictRow {
+        paper: "A moving obstacle: as learning goes on, the robot collides with it less and less.",
+        experiment: "fig8",
+        claims: &["moving_collisions_fall"],
+        controls_must_fail: true,
+        section: "fig-8-and-fig-9-a-moving-obstacle",
+    },
+    VerdictRow {
+        paper: "When the robot meets the moving obstacle on its way, it avoids it first, then goes to the target (Fig. 8, 9).",
+        experiment: "crossing",
+        claims: &["avoids_then_arrives", "other_draw_drop", "frozen_drop"],
+        controls_must_fail: true,
+        section: "encounters-that-demand-a-reaction-crossing",
+    },
+    VerdictRow {
+        paper: "(argued, not measured) Behaviour-based learning beats planning such as potential fields.",
+        experiment: "baselines",
+        claims: &[],
+        controls_must_fail: false,
+        section: "baselines-classic-local-planners-baselines",
+    },
+];
+
+/// The verdict that opens REPRODUCTION.md: each of the paper's claims marked reproduced, partly
+/// or not, with its headline number and CI, from the committed summaries (`runs` by id, and the
+/// baselines). A claim is reproduced when every measured claim behind it is met on the run and on
+/// its confirmation run and, where it should, each control fails the headline (the first); not
+/// reproduced when none is met; partly otherwise, with the reason.
+pub fn verdict(
+    runs: &std::collections::BTreeMap<String, Summary>,
+    baselines: Option<&BaselinesSummary>,
+) -> String {
+    let mut out = String::from(
+        "| the paper says | verdict | headline (95 % CI) | why | section |\n|---|---|---|---|---|\n",
+    );
+    for row in &VERDICT {
+        let link = format!("[↓](#{})", row.section);
+        if row.claims.is_empty() {
+            let Some(b) = baselines else { continue };
+            let (verdict, why) = planning_verdict(b);
+            out.push_str(&format!("| {} | {verdict} | — | {why} | {link} |\n", row.paper));
+            continue;
+        }
+        let Some(s) = runs.get(row.experiment) else {
+            out.push_str(&format!(
+                "| {} | not run | — | `results/{}` is missing | {link} |\n",
+                row.paper, row.experiment
+            ));
+            continue;
+        };
+        let claims: Vec<&Claim> =
+            row.claims.iter().filter_map(|id| s.claims.iter().find(|c| c.id == *id)).collect();
+        let Some(head) = claims.first() else { continue };
+        let met = claims.iter().filter(|c| c.met == Some(true)).count();
+        let mut why = Vec::new();
+        for c in claims.iter().filter(|c| c.met == Some(false)) {
+            why.push(format!("`{}` not met ({})", c.id, cell(c)));
+        }
+        for v in &s.variants {
+            let theirs: Vec<Option<&Claim>> = claims.iter().map(|c| variant_claim(v, &c.id)).collect();
+            match v.kind {
+                VariantKind::Confirmation => {
+                    for (c, o) in claims.iter().zip(&theirs) {
+                        if let Some(o) = o.filter(|o| o.met != c.met) {
+                            why.push(format!("on the confirmation run `{}` is {}", c.id, cell(o)));
+                        }
+                    }
+                }
+                VariantKind::Control if row.controls_must_fail => {
+                    // A control must fail the headline claim the run meets: one that passes it
+                    // too shows that the claim does not need what the control lacks.
+                    if let (Some(true), Some(o)) = (head.met, theirs[0]) {
+                        if o.met == Some(true) {
+                            why.push(format!(
+                                "the control *{}* passes `{}` too ({})",
+                                v.name,
+                                head.id,
+                                cell(o)
+                            ));
+                        }
+                    }
+                }
+                VariantKind::Control => {}
+            }
+        }
+        let verdict = if met == 0 {
+            "**not reproduced**"
+        } else if why.is_empty() {
+            "reproduced"
+        } else {
+            "partly"
+        };
+        let why = if why.is_empty() {
+            let confirmed = s.variants.iter().any(|v| v.kind == VariantKind::Confirmation);
+            let controlled =
+                row.controls_must_fail && s.variants.iter().any(|v| v.kind == VariantKind::Control);
+            match (confirmed, controlled) {
+                (true, true) => "met on the run and its confirmation run; the blind control fails".to_owned(),
+                (true, false) => "met on the run and its confirmation run".to_owned(),
+                (false, true) => "met; the blind control fails".to_owned(),
+                (false, false) => "met".to_owned(),
+            }
+        } else {
+            why.join("; ")
+        };
+        out.push_str(&format!(
+            "| {} | {verdict} | `{}`: {} | {why} | {link} |\n",
+            row.paper,
+            head.id,
+            cell(head)
+        ));
+    }
+    out
+}
+
+/// Whether learning beat planning in the baselines: on how many scenarios the learned policy's
+/// success interval lies above, below, or overlaps the best planner's.
+fn planning_verdict(b: &BaselinesSummary) -> (&'static str, String) {
+    let success = |r: &crate::experiment::baselines::Row| {
+        r.metrics.iter().find(|m| m.name == "success").and_then(|m| Some((m.mean?, m.ci_lo?, m.ci_hi?)))
+    };
+    let (mut better, mut worse, mut same) = (Vec::new(), Vec::new(), Vec::new());
+    for (id, _) in &b.scenarios {
+        let rows: Vec<_> = b.rows.iter().filter(|r| &r.scenario == id).collect();
+        let Some(learned) = rows.iter().find(|r| r.unit == "seed").and_then(|r| success(r)) else { continue };
+        let best = rows
+            .iter()
+            .filter(|r| r.unit == "episode" && r.controller != "go to target")
+            .filter_map(|r| success(r).map(|s| (r, s)))
+            .max_by(|a, b| a.1 .0.total_cmp(&b.1 .0));
+        let Some((r, s)) = best else { continue };
+        let item = format!("{id} ({}: {:.3} vs {:.3})", r.controller, s.0, learned.0);
+        if learned.1 > s.2 {
+            better.push(item);
+        } else if learned.2 < s.1 {
+            worse.push(item);
+        } else {
+            same.push(item);
+        }
+    }
+    let verdict = if !better.is_empty() && worse.is_empty() {
+        "supported"
+    } else if worse.is_empty() {
+        "partly"
+    } else {
+        "**not supported**"
+    };
+    let mut why = Vec::new();
+    if !worse.is_empty() {
+        why.push(format!("the best planner succeeds more often on {}", worse.join(", ")));
+    }
+    if !same.is_empty() {
+        why.push(format!("no difference on {}", same.join(", ")));
+    }
+    if !better.is_empty() {
+        why.push(format!("the learner is better on {}", better.join(", ")));
+    }
+    (verdict, why.join("; "))
+}
+
+/// REPRODUCTION.md with every generated block replaced: each committed summary's table (`jsons`:
+/// each results folder's id and `summary.json` text) and the verdict. Returns the text and the
+/// ids of the blocks it replaced.
+pub fn regenerate(doc: &str, jsons: &[(String, String)]) -> anyhow::Result<(String, Vec<String>)> {
+    let mut text = doc.to_owned();
+    let mut updated = Vec::new();
+    let mut runs = std::collections::BTreeMap::new();
+    let mut baselines = None;
+    for (id, json) in jsons {
+        let (_, table) =
+            block_from_json(json).map_err(|e| anyhow::anyhow!("parsing results/{id}/summary.json: {e}"))?;
+        if let Some(t) = splice(&text, id, &table) {
+            text = t;
+            updated.push(id.clone());
+        }
+        if let Ok(s) = serde_json::from_str::<Summary>(json) {
+            runs.insert(id.clone(), s);
+        } else if let Ok(b) = serde_json::from_str::<BaselinesSummary>(json) {
+            baselines = Some(b);
+        }
+    }
+    if let Some(t) = splice(&text, "verdict", &verdict(&runs, baselines.as_ref())) {
+        text = t;
+        updated.push("verdict".into());
+    }
+    Ok((text, updated))
+}
+
+/// One line of terminal output for a variant: how its verdicts compare with the run's.
+pub fn variant_line(claims: &[Claim], v: &VariantSummary) -> String {
+    let pairs: Vec<(&Claim, &Claim)> = claims
+        .iter()
+        .filter(|c| c.met.is_some())
+        .filter_map(|c| Some((c, variant_claim(v, &c.id)?)))
+        .collect();
+    match v.kind {
+        VariantKind::Confirmation => {
+            let differ: Vec<&str> =
+                pairs.iter().filter(|(c, o)| c.met != o.met).map(|(c, _)| c.id.as_str()).collect();
+            format!(
+                "confirmation run (master seed {}): {} of {} criteria give this run's verdict{}",
+                v.master_seed,
+                pairs.len() - differ.len(),
+                pairs.len(),
+                if differ.is_empty() { String::new() } else { format!(" (not: {})", differ.join(", ")) }
+            )
+        }
+        VariantKind::Control => {
+            let met: Vec<_> = pairs.iter().filter(|(c, _)| c.met == Some(true)).collect();
+            let fails: Vec<&str> =
+                met.iter().filter(|(_, o)| o.met == Some(false)).map(|(c, _)| c.id.as_str()).collect();
+            format!(
+                "control {}: fails {} of the {} criteria met here{}",
+                v.name,
+                fails.len(),
+                met.len(),
+                if fails.is_empty() { String::new() } else { format!(" ({})", fails.join(", ")) }
+            )
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn claim(id: &str, value: f64, met: Option<bool>) -> Claim {
+        Claim {
+            id: id.into(),
+            paper: String::new(),
+            measure: String::new(),
+            value: Some(value),
+            ci_lo: Some(value - 0.1),
+            ci_hi: Some(value + 0.1),
+            n: 30,
+            criterion: met.map(|_| "≥ 0.8".into()),
+            met,
+            detail: None,
+        }
+    }
+
+    fn summary(id: &str, claims: Vec<Claim>, variants: Vec<VariantSummary>) -> Summary {
+        Summary {
+            id: id.into(),
+            title: String::new(),
+            master_seed: 1,
+            seeds: 30,
+            diverged: Vec::new(),
+            epochs: 300,
+            eval_every: 10,
+            ci_method: String::new(),
+            ci_level: 0.95,
+            bootstrap_reps: 2000,
+            claims,
+            greedy_success_curve: Vec::new(),
+            greedy_collision_curve: Vec::new(),
+            moving_collisions_by_tenth: Vec::new(),
+            heldout: None,
+            variants,
+        }
+    }
+
+    fn variant(kind: VariantKind, claims: Vec<Claim>) -> VariantSummary {
+        VariantSummary {
+            name: if kind == VariantKind::Control { "blind".into() } else { "confirmation".into() },
+            kind,
+            why: String::new(),
+            master_seed: 2,
+            seeds: 30,
+            diverged: Vec::new(),
+            claims,
+            heldout: None,
+        }
+    }
+
+    fn row_of(table: &str, paper_start: &str) -> String {
+        table.lines().find(|l| l.starts_with(&format!("| {paper_start}"))).unwrap().to_owned()
+    }
+
+    /// Reproduced only when met on the run and its confirmation and failed by the control;
+    /// partly when the control passes the headline too or the confirmation disagrees; not
+    /// reproduced when nothing is met.
+    #[test]
+    fn the_verdict_follows_its_rules() {
+        let met = |v| claim("final_greedy_success", v, Some(v >= 0.8));
+        let fig7 = |control: f64, confirm: f64| {
+            summary(
+                "fig7",
+                vec![met(0.95), claim("early_training_collisions", 1.0, Some(true))],
+                vec![
+                    variant(
+                        VariantKind::Confirmation,
+                        vec![met(confirm), claim("early_training_collisions", 1.0, Some(true))],
+                    ),
+                    variant(
+                        VariantKind::Control,
+                        vec![met(control), claim("early_training_collisions", 1.0, Some(true))],
+                    ),
+                ],
+            )
+        };
+        let runs = |s: Summary| std::collections::BTreeMap::from([(s.id.clone(), s)]);
+        let static_row = "Static obstacles: after";
+        assert!(row_of(&verdict(&runs(fig7(0.1, 0.9)), None), static_row).contains("| reproduced |"));
+        let passes = row_of(&verdict(&runs(fig7(0.9, 0.9)), None), static_row);
+        assert!(passes.contains("| partly |") && passes.contains("*blind* passes"), "{passes}");
+        let unconfirmed = row_of(&verdict(&runs(fig7(0.1, 0.5)), None), static_row);
+        assert!(
+            unconfirmed.contains("| partly |") && unconfirmed.contains("confirmation run"),
+            "{unconfirmed}"
+        );
+        // The untrained robot's claim needs no control to fail it.
+        assert!(row_of(&verdict(&runs(fig7(0.9, 0.9)), None), "Static obstacles: before")
+            .contains("| reproduced |"));
+        let failed = summary("fig7", vec![met(0.3)], Vec::new());
+        assert!(row_of(&verdict(&runs(failed), None), static_row).contains("**not reproduced**"));
+        assert!(row_of(&verdict(&runs(fig7(0.1, 0.9)), None), "A moving obstacle: after").contains("not run"));
+    }
 }

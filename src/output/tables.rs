@@ -125,7 +125,8 @@ pub fn baselines_csv(
     outcomes: &[Vec<crate::experiment::baselines::Outcomes>],
 ) -> Result<Vec<u8>> {
     let rows = plan.scenarios.iter().zip(outcomes).flat_map(|((id, _), per)| {
-        plan.controllers.iter().zip(per).flat_map(move |((name, _), o)| {
+        per.iter().flat_map(move |o| {
+            let name = &plan.controllers[o.controller].0;
             let single = o.units.iter().all(|u| u.len() == 1);
             o.units.iter().enumerate().flat_map(move |(u, eps)| {
                 eps.iter().enumerate().map(move |(k, e)| {

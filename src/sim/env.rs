@@ -4,7 +4,9 @@
 
 use rand::Rng;
 
-use super::geometry::{wrap_angle, Shape, V2};
+use super::crossing::Crossing;
+use super::geometry::{wrap_angle, Arena, V2};
+use super::layout::Layout;
 use super::mover::{relative_heading, Mover, MoverState};
 use super::robot::{wheel_speeds, ArcStep, Pose};
 use super::sonar::Sonar;
@@ -75,6 +77,52 @@ pub enum Input {
     ThetaRd,
     /// v_do divided by the robot's own speed.
     SpeedDo,
+    /// Not in the paper: the bearing of the moving obstacle's centre from the robot's heading,
+    /// signed like θ_rt (positive = to the left), divided by π: (−1, 1]. 0 without a mover.
+    BearingRd,
+    /// Not in the paper: the moving obstacle's velocity in the robot's frame (forward, left),
+    /// divided by the robot's own speed: two values, v_do·(cos θ_rd, sin θ_rd) / v. The same
+    /// information as θ_rd and v_do without the jump of θ_rd at ±π.
+    VelocityRd,
+}
+
+impl Input {
+    /// How many numbers the input adds to the observation (`sonar` beams for the sonar).
+    pub fn width(self, sonar_beams: usize) -> usize {
+        match self {
+            Input::Sonar => sonar_beams,
+            Input::VelocityRd => 2,
+            _ => 1,
+        }
+    }
+
+    /// Whether the input shows the moving obstacle (what a blind control replaces).
+    pub fn sees_movers(self) -> bool {
+        matches!(
+            self,
+            Input::DistanceRd | Input::ThetaRd | Input::SpeedDo | Input::BearingRd | Input::VelocityRd
+        )
+    }
+}
+
+/// What the learner's observation shows of the obstacles. The physical world (collisions, eq. 7
+/// and 8, the controllers' percepts) is always the real one; only the observation changes.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub enum Perception {
+    /// The nearest real mover, as the camera sees it (the paper).
+    #[default]
+    Seen,
+    /// Constants: what the observation shows when there is nothing to see (every sonar beam and
+    /// d_rd at the sonar's range, the mover's angles, speed and velocity 0), so that only the
+    /// target is seen. The matched blind control: the same inputs and network, blind to every
+    /// obstacle.
+    Constant,
+    /// Held at what the camera saw when the episode started: a counterfactual evaluation.
+    Frozen,
+    /// The camera sees these movers (another encounter's: its movers at their phase offsets and
+    /// its course-aimed crossing), which are not there, instead of the real ones: a
+    /// counterfactual evaluation.
+    Ghost { movers: Vec<Mover>, encounter: Option<Crossing> },
 }
 
 /// Everything that defines one environment. Built by the experiment plan.
@@ -83,6 +131,9 @@ pub struct EnvConfig {
     pub world: World,
     /// Moving obstacles; the camera percepts and eq. 7 concern the nearest one.
     pub movers: Vec<Mover>,
+    /// A crossing aimed at the robot's course (`sim::crossing`, `Aim::Course`): a mover that
+    /// comes into view during the episode, besides `movers`.
+    pub encounter: Option<Crossing>,
     pub start: Pose,
     pub target: V2,
     /// The target is reached when the robot's centre is within this distance (m).
@@ -96,6 +147,22 @@ pub struct EnvConfig {
     pub max_steps: u32,
     /// The learner's observation, in order.
     pub inputs: Vec<Input>,
+    /// What the observation shows of the movers.
+    pub perception: Perception,
+}
+
+impl EnvConfig {
+    /// The configured layout: static obstacles, start, target, movers and encounter.
+    pub fn layout(&self) -> Layout {
+        Layout {
+            obstacles: self.world.obstacles.clone(),
+            start: self.start,
+            target: self.target,
+            movers: self.movers.clone(),
+            encounter: self.encounter,
+            attempts: 1,
+        }
+    }
 }
 
 /// How an episode ended.
@@ -208,6 +275,20 @@ pub struct SeenMover {
     pub radius: f64,
 }
 
+impl SeenMover {
+    /// Where the camera sees `mover` (in state `st`) from `pose`.
+    fn of(pose: Pose, mover: &Mover, st: &MoverState) -> SeenMover {
+        let d = st.pos - pose.pos;
+        SeenMover {
+            distance: d.norm(),
+            bearing: wrap_angle(d.angle() - pose.heading),
+            heading: relative_heading(pose.heading, st),
+            speed: st.speed,
+            radius: mover.radius,
+        }
+    }
+}
+
 /// A name for the action that turns by `turn` radians: `forward`, `left_30`, `right_10`, ….
 pub fn action_name(turn: f64) -> String {
     let deg = turn.to_degrees().round() as i64;
@@ -263,14 +344,66 @@ pub struct Env {
     steps: u32,
     /// Simulated time since the episode started (s).
     time: f64,
-    /// Each mover's start phase for this episode (s).
+    /// Each configured mover's start phase for this episode (s).
     phases: Vec<f64>,
+    /// The movers there now: the configured ones, and the encounter's once it came into view.
+    movers: Movers,
+    /// With `Perception::Ghost`: the movers the observation shows instead.
+    ghost: Movers,
     sonar: Vec<f64>,
     path_length: f64,
     min_clearance: f64,
     min_moving_gap: f64,
     closest: Option<(f64, V2, V2)>,
+    /// With `Perception::Frozen`: what the camera saw at the episode's start.
+    frozen: Option<SeenMover>,
     done: bool,
+}
+
+/// A set of movers during an episode: some there from the start (at their phases), and perhaps
+/// a course-aimed crossing that comes into view when its time comes and the robot's course is
+/// clear ([`Crossing::course_mover`]).
+#[derive(Clone, Debug, Default)]
+struct Movers {
+    list: Vec<Mover>,
+    phases: Vec<f64>,
+    encounter: Option<Crossing>,
+    /// Whether the encounter's mover has come into view (it is then the last of `list`).
+    launched: bool,
+}
+
+impl Movers {
+    /// Back to the episode's start: `fixed` at `phases`, the encounter not yet in view. Reuses
+    /// the buffers.
+    fn restart(&mut self, fixed: &[Mover], phases: &[f64], encounter: Option<Crossing>) {
+        self.list.clear();
+        self.list.extend_from_slice(fixed);
+        self.phases.clear();
+        self.phases.extend_from_slice(phases);
+        self.encounter = encounter;
+        self.launched = false;
+    }
+
+    /// Brings the encounter's mover into view when its time has come and it can be aimed.
+    fn launch_if_due(&mut self, pose: Pose, robot: &RobotConfig, time: f64, world: &World) {
+        let Some(c) = self.encounter.filter(|c| !self.launched && time >= c.at) else { return };
+        if let Some(m) = c.course_mover(pose, robot.speed, robot.radius, time, world) {
+            self.phases.push(m.phase_offset);
+            self.list.push(m);
+            self.launched = true;
+        }
+    }
+
+    fn state(&self, i: usize, arena: &Arena, time: f64) -> MoverState {
+        self.list[i].state(arena, time + self.phases[i])
+    }
+
+    /// The nearest by centre distance from `pose`, as the camera sees it.
+    fn nearest(&self, pose: Pose, arena: &Arena, time: f64) -> Option<SeenMover> {
+        (0..self.list.len())
+            .map(|i| SeenMover::of(pose, &self.list[i], &self.state(i, arena, time)))
+            .min_by(|a, b| a.distance.total_cmp(&b.distance))
+    }
 }
 
 impl Env {
@@ -280,6 +413,8 @@ impl Env {
         let mut env = Env {
             pose: cfg.start,
             phases: vec![0.0; cfg.movers.len()],
+            movers: Movers::default(),
+            ghost: Movers::default(),
             cfg,
             steps: 0,
             time: 0.0,
@@ -288,6 +423,7 @@ impl Env {
             min_clearance: f64::INFINITY,
             min_moving_gap: f64::INFINITY,
             closest: None,
+            frozen: None,
             done: false,
         };
         env.restart();
@@ -304,23 +440,37 @@ impl Env {
     pub fn reset(&mut self, rng: &mut impl Rng) {
         for (phase, m) in self.phases.iter_mut().zip(&self.cfg.movers) {
             let u: f64 = rng.random();
-            *phase = m.phase_jitter * (2.0 * u - 1.0);
+            *phase = m.phase_offset + m.phase_jitter * (2.0 * u - 1.0);
         }
         self.restart();
     }
 
-    /// Replaces the layout (static obstacles, start, target, movers) for the episodes that
-    /// follow; call `reset` next. Reuses the buffers' capacity, so cycling through layouts of
-    /// similar size allocates rarely.
-    pub fn set_layout(&mut self, obstacles: &[Shape], start: Pose, target: V2, movers: &[Mover]) {
-        self.cfg.world.obstacles.clear();
-        self.cfg.world.obstacles.extend_from_slice(obstacles);
-        self.cfg.start = start;
-        self.cfg.target = target;
+    /// Replaces the moving obstacles and the course-aimed encounter (keeping the static layout)
+    /// for the episodes that follow; call `reset` next.
+    pub fn set_movers(&mut self, movers: &[Mover], encounter: Option<Crossing>) {
         self.cfg.movers.clear();
         self.cfg.movers.extend_from_slice(movers);
+        self.cfg.encounter = encounter;
         self.phases.resize(movers.len(), 0.0);
         self.restart();
+    }
+
+    /// Changes what the observation shows of the movers, from the next episode on (call `reset`
+    /// next).
+    pub fn set_perception(&mut self, perception: Perception) {
+        self.cfg.perception = perception;
+        self.restart();
+    }
+
+    /// Replaces the layout (static obstacles, start, target, movers, encounter) for the episodes
+    /// that follow; call `reset` next. Reuses the buffers' capacity, so cycling through layouts of
+    /// similar size allocates rarely.
+    pub fn set_layout(&mut self, layout: &Layout) {
+        self.cfg.world.obstacles.clear();
+        self.cfg.world.obstacles.extend_from_slice(&layout.obstacles);
+        self.cfg.start = layout.start;
+        self.cfg.target = layout.target;
+        self.set_movers(&layout.movers, layout.encounter);
     }
 
     /// Puts the robot at `pose` at simulated time `time` (the movers where they are then, with
@@ -344,11 +494,38 @@ impl Env {
         self.time = 0.0;
         self.path_length = 0.0;
         self.done = false;
+        self.movers.restart(&self.cfg.movers, &self.phases, self.cfg.encounter);
+        match &self.cfg.perception {
+            Perception::Ghost { movers, encounter } => {
+                let phases: Vec<f64> = movers.iter().map(|m| m.phase_offset).collect();
+                self.ghost.restart(movers, &phases, *encounter);
+            }
+            _ => self.ghost.restart(&[], &[], None),
+        }
+        self.launch_if_due();
         self.min_clearance = self.surface_clearance().max(0.0);
         self.min_moving_gap = f64::INFINITY;
         self.closest = None;
         self.track_moving_gap();
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
+        self.frozen = None;
+        self.freeze_if_seen();
+    }
+
+    /// Brings the encounters (the real one, and a ghost's) into view when they are due.
+    fn launch_if_due(&mut self) {
+        let (pose, robot, time, world) = (self.pose, self.cfg.robot, self.time, &self.cfg.world);
+        self.movers.launch_if_due(pose, &robot, time, world);
+        self.ghost.launch_if_due(pose, &robot, time, world);
+    }
+
+    /// With `Perception::Frozen`: holds what the camera sees at the first observation that shows
+    /// a mover (the episode's start, or the end of the step in which the encounter came into
+    /// view).
+    fn freeze_if_seen(&mut self) {
+        if matches!(self.cfg.perception, Perception::Frozen) && self.frozen.is_none() {
+            self.frozen = self.nearest_mover();
+        }
     }
 
     pub fn pose(&self) -> Pose {
@@ -394,22 +571,51 @@ impl Env {
     pub fn surface_clearance(&self) -> f64 {
         self.cfg.world.clearance(self.pose.pos) - self.cfg.robot.radius
     }
-    /// Every mover's state now.
-    pub fn mover_state(&self, i: usize) -> MoverState {
-        self.cfg.movers[i].state(&self.cfg.world.arena, self.time + self.phases[i])
+    /// How many movers an episode shows: the configured ones, and one for a course-aimed
+    /// encounter (in view or not yet).
+    pub fn mover_slots(&self) -> usize {
+        self.cfg.movers.len() + usize::from(self.cfg.encounter.is_some())
     }
-    /// The nearest mover by centre distance (what the camera reports), with its index.
-    fn nearest_mover(&self) -> Option<(usize, MoverState)> {
-        (0..self.cfg.movers.len())
-            .map(|i| (i, self.mover_state(i)))
-            .min_by(|a, b| (a.1.pos - self.pose.pos).norm().total_cmp(&(b.1.pos - self.pose.pos).norm()))
+    /// Mover `i`'s state now (`i` < the movers in view: the configured ones, then the encounter's
+    /// once it came into view).
+    pub fn mover_state(&self, i: usize) -> MoverState {
+        self.movers.state(i, &self.cfg.world.arena, self.time)
+    }
+    /// Each mover slot's position now, NaN for an encounter not yet in view.
+    pub fn mover_positions(&self) -> Vec<V2> {
+        (0..self.mover_slots())
+            .map(|i| {
+                if i < self.movers.list.len() {
+                    self.mover_state(i).pos
+                } else {
+                    V2::new(f64::NAN, f64::NAN)
+                }
+            })
+            .collect()
+    }
+    /// The movers there now (the encounter's once in view), with their phases.
+    pub fn movers_in_view(&self) -> (&[Mover], &[f64]) {
+        (&self.movers.list, &self.movers.phases)
+    }
+    /// The nearest real mover by centre distance, as the camera sees it.
+    fn nearest_mover(&self) -> Option<SeenMover> {
+        self.movers.nearest(self.pose, &self.cfg.world.arena, self.time)
+    }
+    /// The mover the learner's observation shows (see [`Perception`]).
+    fn perceived_mover(&self) -> Option<SeenMover> {
+        match &self.cfg.perception {
+            Perception::Seen => self.nearest_mover(),
+            Perception::Constant => None,
+            Perception::Frozen => self.frozen,
+            Perception::Ghost { .. } => self.ghost.nearest(self.pose, &self.cfg.world.arena, self.time),
+        }
     }
     /// The smallest gap between the robot's disc and any mover's disc, with that mover's position
     /// (what collisions and clearances use: a large mover can be nearer by surface than the mover
     /// nearest by centre).
     fn closest_mover_gap(&self) -> Option<(f64, V2)> {
-        self.cfg
-            .movers
+        self.movers
+            .list
             .iter()
             .enumerate()
             .map(|(i, m)| {
@@ -436,26 +642,16 @@ impl Env {
             None => f64::INFINITY,
         }
     }
-    /// Camera percepts of the nearest moving obstacle: d_rd (centre distance, m), θ_rd (rad) and
-    /// v_do (m/s). `None` without movers.
+    /// Camera percepts of the nearest real moving obstacle: d_rd (centre distance, m), θ_rd (rad)
+    /// and v_do (m/s). `None` without movers.
     pub fn moving_percepts(&self) -> Option<(f64, f64, f64)> {
-        self.nearest_mover().map(|(_, st)| {
-            ((st.pos - self.pose.pos).norm(), relative_heading(self.pose.heading, &st), st.speed)
-        })
+        self.nearest_mover().map(|m| (m.distance, m.heading, m.speed))
     }
 
-    /// Everything the sonar and the camera report now.
+    /// Everything the sonar and the camera report now (the real movers, whatever the
+    /// observation's `Perception`).
     pub fn percepts(&self) -> Percepts<'_> {
-        let mover = self.nearest_mover().map(|(i, st)| {
-            let d = st.pos - self.pose.pos;
-            SeenMover {
-                distance: d.norm(),
-                bearing: wrap_angle(d.angle() - self.pose.heading),
-                heading: relative_heading(self.pose.heading, &st),
-                speed: st.speed,
-                radius: self.cfg.movers[i].radius,
-            }
-        });
+        let mover = self.nearest_mover();
         Percepts {
             sonar: &self.sonar,
             sonar_headings: &self.cfg.sonar.headings,
@@ -471,14 +667,7 @@ impl Env {
     }
     /// Length of the observation vector.
     pub fn obs_dim(&self) -> usize {
-        self.cfg
-            .inputs
-            .iter()
-            .map(|i| match i {
-                Input::Sonar => self.sonar.len(),
-                _ => 1,
-            })
-            .sum()
+        self.cfg.inputs.iter().map(|i| i.width(self.sonar.len())).sum()
     }
 
     /// The range of each normalised observation input, in order (what a discretiser cuts).
@@ -487,9 +676,10 @@ impl Env {
         for input in &self.cfg.inputs {
             match input {
                 Input::Sonar => out.extend(self.sonar.iter().map(|_| (0.0, 1.0))),
-                Input::ThetaRt | Input::ThetaRd => out.push((-1.0, 1.0)),
+                Input::ThetaRt | Input::ThetaRd | Input::BearingRd => out.push((-1.0, 1.0)),
                 Input::DistanceRt | Input::DistanceRd => out.push((0.0, 1.0)),
                 Input::SpeedDo => out.push((0.0, 2.0)),
+                Input::VelocityRd => out.extend([(-2.0, 2.0), (-2.0, 2.0)]),
             }
         }
         out
@@ -499,12 +689,15 @@ impl Env {
     pub fn observe(&self, out: &mut [f64]) {
         use std::f64::consts::PI;
         let mut k = 0;
-        let moving = self.moving_percepts().unwrap_or((self.cfg.sonar.max_range, 0.0, 0.0));
+        let seen = self.perceived_mover();
+        let distance = seen.map_or(self.cfg.sonar.max_range, |m| m.distance);
+        let (bearing, heading, speed) = seen.map_or((0.0, 0.0, 0.0), |m| (m.bearing, m.heading, m.speed));
         for input in &self.cfg.inputs {
             let v = match input {
                 Input::Sonar => {
+                    let blind = matches!(self.cfg.perception, Perception::Constant);
                     for &r in &self.sonar {
-                        out[k] = r / self.cfg.sonar.max_range;
+                        out[k] = if blind { 1.0 } else { r / self.cfg.sonar.max_range };
                         k += 1;
                     }
                     continue;
@@ -514,9 +707,17 @@ impl Env {
                     let a = self.cfg.world.arena;
                     self.d_rt() / a.width.hypot(a.height)
                 }
-                Input::DistanceRd => (moving.0 / self.cfg.sonar.max_range).min(1.0),
-                Input::ThetaRd => moving.1 / PI,
-                Input::SpeedDo => moving.2 / self.cfg.robot.speed,
+                Input::DistanceRd => (distance / self.cfg.sonar.max_range).min(1.0),
+                Input::ThetaRd => heading / PI,
+                Input::SpeedDo => speed / self.cfg.robot.speed,
+                Input::BearingRd => bearing / PI,
+                Input::VelocityRd => {
+                    let v = speed / self.cfg.robot.speed;
+                    out[k] = v * heading.cos();
+                    out[k + 1] = v * heading.sin();
+                    k += 2;
+                    continue;
+                }
             };
             out[k] = v;
             k += 1;
@@ -565,6 +766,7 @@ impl Env {
             self.path_length += (next.pos - self.pose.pos).norm();
             self.pose = next;
             self.time += h;
+            self.launch_if_due();
             let gap = self.surface_clearance();
             self.min_clearance = self.min_clearance.min(gap.max(0.0));
             let moving_gap = self.track_moving_gap();
@@ -583,11 +785,12 @@ impl Env {
         }
         self.steps += 1;
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
+        self.freeze_if_seen();
 
         let rcfg = &self.cfg.reward;
         let terms = RewardTerms {
             rt: target_reward(d_prev, self.d_rt(), rcfg),
-            rd: if self.cfg.movers.is_empty() {
+            rd: if self.mover_slots() == 0 {
                 0.0
             } else {
                 dynamic_reward(m_prev, self.dynamic_distance(), collided_with == Some(Body::Moving), rcfg)
@@ -654,6 +857,8 @@ mod tests {
             actions: [0.0f64, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0].iter().map(|d| d.to_radians()).collect(),
             max_steps,
             inputs: vec![Input::Sonar, Input::ThetaRt],
+            perception: Perception::Seen,
+            encounter: None,
         }
     }
 
@@ -685,6 +890,7 @@ mod tests {
                 heading: std::f64::consts::FRAC_PI_2,
             },
             phase_jitter: jitter,
+            phase_offset: 0.0,
         }
     }
 
@@ -753,6 +959,7 @@ mod tests {
             speed: 1e-9,
             motion: crate::sim::mover::Motion::Straight { start: p, heading: 0.0 },
             phase_jitter: 0.0,
+            phase_offset: 0.0,
         };
         cfg.movers = vec![still(V2::new(2.0, 6.2), 0.15), still(V2::new(3.25, 5.0), 1.0)];
         let mut env = Env::new(cfg);

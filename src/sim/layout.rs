@@ -92,6 +92,9 @@ pub struct Layout {
     pub target: V2,
     /// Moving obstacles, each a [`Motion::Straight`] crossing the start→target line.
     pub movers: Vec<Mover>,
+    /// A crossing aimed at the robot's course, which comes into view during the episode
+    /// (`sim::crossing`); the generator makes none.
+    pub encounter: Option<super::crossing::Crossing>,
     /// How many draws it took (1 = first draw was accepted).
     pub attempts: u32,
 }
@@ -265,7 +268,14 @@ fn draw(cfg: &GeneratorConfig, rng: &mut ChaCha8Rng) -> Option<Layout> {
         return None;
     }
 
-    Some(Layout { obstacles, start: Pose { pos: start, heading }, target, movers, attempts: 0 })
+    Some(Layout {
+        obstacles,
+        start: Pose { pos: start, heading },
+        target,
+        movers,
+        encounter: None,
+        attempts: 0,
+    })
 }
 
 /// A static circle or box, placed uniformly among the positions where it lies inside the arena.
@@ -306,6 +316,7 @@ fn draw_mover(cfg: &GeneratorConfig, rng: &mut ChaCha8Rng, start: V2, target: V2
         speed: cfg.mover_speed,
         motion: Motion::Straight { start: mover_start, heading },
         phase_jitter: cfg.mover_phase_jitter,
+        phase_offset: 0.0,
     })
 }
 

@@ -1,5 +1,6 @@
 //! The simulator: pure and deterministic. It knows nothing of agents, files, plots or the clock.
 
+pub mod crossing;
 pub mod env;
 pub mod geometry;
 pub mod layout;

@@ -26,6 +26,10 @@ pub struct Mover {
     pub motion: Motion,
     /// Each episode starts the motion at a phase drawn uniformly from [−jitter, +jitter] seconds.
     pub phase_jitter: f64,
+    /// Added to every episode's phase (s): the motion's clock reads `phase_offset` (plus the drawn
+    /// jitter) when the episode starts. 0 for the movers of an experiment file; a crossing
+    /// encounter (`sim::crossing`) uses it to time its arrival.
+    pub phase_offset: f64,
 }
 
 /// Where a mover is and how it moves at one instant: what the camera sees.
@@ -145,6 +149,7 @@ mod tests {
             speed: 0.2,
             motion: Motion::Straight { start: V2::new(5.0, 2.0), heading: FRAC_PI_2 },
             phase_jitter: 0.0,
+            phase_offset: 0.0,
         };
         let s = m.state(&ARENA, 10.0);
         close(s.pos, 5.0, 4.0);
@@ -171,6 +176,7 @@ mod tests {
             speed: 1.0,
             motion: Motion::Bounce { start: V2::new(9.0, 4.0), heading: 0.0 },
             phase_jitter: 0.0,
+            phase_offset: 0.0,
         };
         let s = m.state(&ARENA, 2.0);
         close(s.pos, 8.7, 4.0);
@@ -193,6 +199,7 @@ mod tests {
                 points: vec![V2::new(1.0, 1.0), V2::new(3.0, 1.0), V2::new(3.0, 2.0), V2::new(1.0, 2.0)],
             },
             phase_jitter: 0.0,
+            phase_offset: 0.0,
         };
         close(m.state(&ARENA, 0.5).pos, 1.5, 1.0);
         let s = m.state(&ARENA, 2.5);

@@ -18,6 +18,16 @@ pub fn fig7_text() -> String {
     std::fs::read_to_string(fig7_path()).expect("experiments/fig7.toml")
 }
 
+/// fig7's file without its confirmation run and controls: one unit per seed.
+pub fn fig7_text_without_variants() -> String {
+    let text = fig7_text();
+    let text = text.split("\n# A control that should fail").next().expect("some text").to_owned() + "\n";
+    let text: String =
+        text.lines().filter(|l| !l.starts_with("confirmation_seed")).map(|l| format!("{l}\n")).collect();
+    assert!(!text.contains("controls") && !text.contains("confirmation"), "fig7.toml's variants moved");
+    text
+}
+
 /// The fig7 plan with overrides.
 pub fn fig7(overrides: &Overrides) -> Plan {
     spec::load(&fig7_path(), overrides).expect("fig7 validates")
