@@ -7,6 +7,7 @@
 
 pub mod agent;
 pub mod experiment;
+pub mod num;
 pub mod output;
 pub mod seed;
 pub mod sim;

@@ -9,6 +9,7 @@ use anyhow::{bail, Context, Result};
 use clap::{Args, Parser, Subcommand};
 use indicatif::{ProgressBar, ProgressStyle};
 
+use qavoid::agent::batch::Kernel;
 use qavoid::experiment::run::SeedLog;
 use qavoid::experiment::spec::{self, Overrides, Plan};
 use qavoid::experiment::summary::summarize;
@@ -131,6 +132,14 @@ struct RunOpts {
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
+    // The batch kernels give the same bits at every level; QAVOID_KERNEL forces one (tests, and
+    // a check on a new machine that it does).
+    if let Ok(name) = std::env::var("QAVOID_KERNEL") {
+        if let Err(e) = Kernel::parse(&name).and_then(Kernel::force) {
+            eprintln!("error: QAVOID_KERNEL: {e}");
+            return ExitCode::FAILURE;
+        }
+    }
     match dispatch(cli) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) => {

@@ -40,6 +40,14 @@ pub fn seed_key(master: u64, index: u64) -> u64 {
     splitmix64(splitmix64(master) ^ index)
 }
 
+/// The bootstrap stream of statistic `key` under `master`, for resampling draw `resampling`: 0
+/// is the draw every result uses; another gives an independent draw of every statistic's
+/// replicates (the tests rerun decisions on several).
+pub fn bootstrap_stream(master: u64, key: u64, resampling: u64) -> ChaCha8Rng {
+    let master = if resampling == 0 { master } else { splitmix64(master ^ splitmix64(resampling)) };
+    stream(master, key, Purpose::Bootstrap)
+}
+
 /// The stream for (`master`, `index`, `purpose`).
 pub fn stream(master: u64, index: u64, purpose: Purpose) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed_key(master, index));

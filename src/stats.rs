@@ -161,12 +161,51 @@ pub struct Ci {
     pub hi: f64,
     /// Nominal coverage, e.g. `0.95`.
     pub level: f64,
+    /// Where `lo` would fall under another resampling draw: the replicate order statistics at
+    /// the ranks of a 95 % binomial band around its quantile ([`quantile_band`]). A decision
+    /// on `lo` against a threshold inside this band is within Monte-Carlo error.
+    pub lo_band: (f64, f64),
+    /// The same for `hi`.
+    pub hi_band: (f64, f64),
+}
+
+/// A decision of a CI end against a threshold, robust to the resampling draw.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Decision {
+    Yes,
+    No,
+    /// The threshold lies within the end's Monte-Carlo band: another resampling draw could
+    /// decide either way.
+    Inconclusive,
 }
 
 impl Ci {
     /// A degenerate interval `lo = hi = point`.
     pub fn degenerate(point: f64, level: f64) -> Self {
-        Ci { point, lo: point, hi: point, level }
+        Ci { point, lo: point, hi: point, level, lo_band: (point, point), hi_band: (point, point) }
+    }
+
+    /// An interval with the given ends and no Monte-Carlo error on them (not from resampling).
+    pub fn exact(point: f64, lo: f64, hi: f64, level: f64) -> Self {
+        Ci { point, lo, hi, level, lo_band: (lo, lo), hi_band: (hi, hi) }
+    }
+
+    /// Whether the interval lies above `t` (`lo > t`), for every resampling draw within
+    /// Monte-Carlo error.
+    pub fn above(&self, t: f64) -> Decision {
+        decide(self.lo_band.0 > t, self.lo_band.1 > t)
+    }
+
+    /// Whether the interval lies below `t` (`hi < t`), for every resampling draw within
+    /// Monte-Carlo error.
+    pub fn below(&self, t: f64) -> Decision {
+        decide(self.hi_band.1 < t, self.hi_band.0 < t)
+    }
+
+    /// Whether the interval reaches no further than `t` (`hi ≤ t`), within Monte-Carlo error.
+    pub fn at_most(&self, t: f64) -> Decision {
+        decide(self.hi_band.1 <= t, self.hi_band.0 <= t)
     }
 
     /// The interval of an empty sample: `point`, `lo`, `hi` all `NaN`; `level` kept.
@@ -185,6 +224,48 @@ impl Ci {
     }
 }
 
+/// How one interval compares with another (or with a reference value), robust to the
+/// resampling draw of both.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Comparison {
+    Better,
+    Worse,
+    /// The intervals overlap for every resampling draw within Monte-Carlo error.
+    Indistinguishable,
+    /// Within Monte-Carlo error of the decision: another resampling draw could decide it.
+    Inconclusive,
+}
+
+impl Comparison {
+    /// From whether `better` and `worse` hold (each robustly decided).
+    pub fn of(better: Decision, worse: Decision) -> Comparison {
+        match (better, worse) {
+            (Decision::Yes, _) => Comparison::Better,
+            (_, Decision::Yes) => Comparison::Worse,
+            (Decision::No, Decision::No) => Comparison::Indistinguishable,
+            _ => Comparison::Inconclusive,
+        }
+    }
+
+    /// `a` against `b` by their intervals: better when `a`'s lies wholly above `b`'s, worse when
+    /// wholly below, each decided over both ends' Monte-Carlo bands.
+    pub fn of_intervals(a: &Ci, b: &Ci) -> Comparison {
+        let better = decide(a.lo_band.0 > b.hi_band.1, a.lo_band.1 > b.hi_band.0);
+        let worse = decide(a.hi_band.1 < b.lo_band.0, a.hi_band.0 < b.lo_band.1);
+        Comparison::of(better, worse)
+    }
+}
+
+/// `Yes` when the decision holds at both ends of the band, `No` at neither, else inconclusive.
+fn decide(whole_band: bool, some_of_band: bool) -> Decision {
+    match (whole_band, some_of_band) {
+        (true, _) => Decision::Yes,
+        (false, false) => Decision::No,
+        (false, true) => Decision::Inconclusive,
+    }
+}
+
 /// Settings for the bootstrap CIs.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct BootstrapConfig {
@@ -192,12 +273,24 @@ pub struct BootstrapConfig {
     pub reps: usize,
     /// Nominal coverage in `[0, 1]`, e.g. `0.95`.
     pub level: f64,
+    /// Which resampling draw (`seed::bootstrap_stream`): 0 for every result.
+    pub resampling: u64,
+    /// Replicates behind a statistic that decides something (a criterion on a CI end, a
+    /// comparison): more than `reps`, so that fewer decisions fall within Monte-Carlo error.
+    pub decision_reps: usize,
+}
+
+impl BootstrapConfig {
+    /// The same settings with `decision_reps` replicates.
+    pub fn for_decisions(&self) -> BootstrapConfig {
+        BootstrapConfig { reps: self.decision_reps, ..*self }
+    }
 }
 
 impl Default for BootstrapConfig {
-    /// 2000 replicates, 95 % level.
+    /// 2000 replicates (10 000 for decisions), 95 % level, the results' resampling draw.
     fn default() -> Self {
-        BootstrapConfig { reps: 2000, level: 0.95 }
+        BootstrapConfig { reps: 2000, level: 0.95, resampling: 0, decision_reps: 10_000 }
     }
 }
 
@@ -337,12 +430,30 @@ pub fn percentile_ci(point: f64, replicates: &mut [f64], level: f64) -> Ci {
         return Ci::degenerate(point, level);
     }
     replicates.sort_unstable_by(f64::total_cmp);
+    let (qlo, qhi) = ((1.0 - level) / 2.0, (1.0 + level) / 2.0);
     Ci {
         point,
-        lo: quantile_unchecked(replicates, (1.0 - level) / 2.0),
-        hi: quantile_unchecked(replicates, (1.0 + level) / 2.0),
+        lo: quantile_unchecked(replicates, qlo),
+        hi: quantile_unchecked(replicates, qhi),
         level,
+        lo_band: quantile_band(replicates, qlo),
+        hi_band: quantile_band(replicates, qhi),
     }
+}
+
+/// The Monte-Carlo band of the `q` quantile of `sorted` (B replicates): the order statistics at
+/// ranks B·q ∓ 1.96·√(B·q·(1 − q)), clamped to the sample. The number of replicates below the
+/// true quantile is binomial(B, q), so another draw of replicates puts the sample quantile inside
+/// this band about 95 % of the time, whatever the distribution.
+pub fn quantile_band(sorted: &[f64], q: f64) -> (f64, f64) {
+    let n = sorted.len();
+    if n == 0 {
+        return (f64::NAN, f64::NAN);
+    }
+    let b = n as f64;
+    let half = 1.96 * (b * q * (1.0 - q)).sqrt();
+    let rank = |r: f64| (r.floor().max(0.0) as usize).min(n - 1);
+    (sorted[rank(b * q - half)], sorted[rank((b * q + half).ceil())])
 }
 
 /// [`quantile`] without the NaN/sortedness debug checks: bootstrap replicate
@@ -555,7 +666,7 @@ mod tests {
         let mut rng = ChaCha8Rng::seed_from_u64(1);
         let xs = [5.0; 10];
         let ci = bootstrap_ci(&xs, mean, &BootstrapConfig::default(), &mut rng);
-        assert_eq!(ci, Ci { point: 5.0, lo: 5.0, hi: 5.0, level: 0.95 });
+        assert_eq!(ci, Ci::degenerate(5.0, 0.95));
     }
 
     #[test]
@@ -569,7 +680,7 @@ mod tests {
         let ci = bootstrap_ci(&[2.5], mean, &cfg, &mut rng);
         assert_eq!(ci, Ci::degenerate(2.5, 0.95));
 
-        let zero = BootstrapConfig { reps: 0, level: 0.9 };
+        let zero = BootstrapConfig { reps: 0, level: 0.9, ..BootstrapConfig::default() };
         let ci = bootstrap_ci(&[1.0, 2.0, 6.0], mean, &zero, &mut rng);
         assert_eq!(ci, Ci::degenerate(3.0, 0.9));
 
@@ -641,13 +752,14 @@ mod tests {
         assert!(close(ci.lo, 1.0) && close(ci.hi, 39.0), "{ci:?}");
         // Level 0.5 over [1, 2, 3, 4, 5]: quantiles 0.25 / 0.75 -> 2 and 4.
         let mut r = [5.0, 1.0, 4.0, 2.0, 3.0];
-        assert_eq!(percentile_ci(3.0, &mut r, 0.5), Ci { point: 3.0, lo: 2.0, hi: 4.0, level: 0.5 });
+        let c = percentile_ci(3.0, &mut r, 0.5);
+        assert_eq!((c.point, c.lo, c.hi, c.level), (3.0, 2.0, 4.0, 0.5));
     }
 
     #[test]
     fn stratified_with_one_stratum_equals_plain() {
         let xs = normalish(25, 8);
-        let cfg = BootstrapConfig { reps: 500, level: 0.9 };
+        let cfg = BootstrapConfig { reps: 500, level: 0.9, ..BootstrapConfig::default() };
         for stat in [mean as fn(&[f64]) -> f64, median, iqm] {
             let mut r1 = ChaCha8Rng::seed_from_u64(77);
             let mut r2 = ChaCha8Rng::seed_from_u64(77);
@@ -741,5 +853,19 @@ mod tests {
     #[should_panic(expected = "NaN")]
     fn nan_input_is_caller_error() {
         median(&[1.0, f64::NAN]);
+    }
+
+    #[test]
+    fn quantile_band_hand_computed() {
+        // B = 2000 replicates 0, 1, …, 1999; q = 0.025: B·q = 50, 1.96·√(2000·0.025·0.975) =
+        // 13.69, so the band runs from rank ⌊36.31⌋ = 36 to ⌈63.69⌉ = 64.
+        let sorted: Vec<f64> = (0..2000).map(f64::from).collect();
+        assert_eq!(quantile_band(&sorted, 0.025), (36.0, 64.0));
+        assert_eq!(quantile_band(&sorted, 0.975), (1936.0, 1964.0));
+        // A decision inside the band is inconclusive, outside it is not.
+        let c = Ci { lo_band: (0.49, 0.53), ..Ci::exact(0.7, 0.51, 0.9, 0.95) };
+        assert_eq!(c.above(0.5), Decision::Inconclusive);
+        assert_eq!(c.above(0.4), Decision::Yes);
+        assert_eq!(c.above(0.6), Decision::No);
     }
 }

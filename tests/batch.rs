@@ -70,7 +70,7 @@ fn q_maps_hold_the_networks_greedy_choice_and_value() {
         let q = agent.q_values(&obs).to_vec();
         let best = qavoid::agent::explore::greedy(&q);
         assert_eq!(m.greedy[k], best as f64, "({i}, {j})");
-        assert!((m.max_q[k] - q[best]).abs() <= 1e-12 * q[best].abs().max(1.0), "({i}, {j})");
+        assert_eq!(m.max_q[k].to_bits(), q[best].to_bits(), "({i}, {j}): the per-sample Q, bit for bit");
         checked += 1;
     }
     assert!(checked >= 3, "{checked} free cells checked");

@@ -8,14 +8,16 @@ use qavoid::experiment::spec::{parse, Overrides, Plan};
 use qavoid::experiment::summary::summarize;
 use qavoid::output::{tables, write_run};
 
-/// fig7 with a step size far too large for a tanh network and γ near 1: in the quick run, seed
-/// 1's weights leave the finite numbers at epoch 7, seed 0's stay finite (found by a scan of
-/// activations, initial ranges and step sizes).
+/// fig7 (without its confirmation run and control) with a tanh network started from huge weights,
+/// a large step size and γ near 1: in the quick run, seed 1's weights leave the finite numbers at
+/// epoch 17, seed 0's stay finite (found by a scan of activations, initial ranges, step sizes and
+/// discounts; the only such setting among 72).
 fn unstable() -> Plan {
-    let text = common::fig7_text()
-        .replace("learning_rate = 0.1", "learning_rate = 10")
+    let text = common::fig7_text_without_variants()
+        .replace("learning_rate = 0.1", "learning_rate = 1")
         .replace("activation = \"sigmoid\"", "activation = \"tanh\"")
-        .replace("gamma = 0.7", "gamma = 0.999");
+        .replace("init_range = 0.5", "init_range = 100")
+        .replace("gamma = 0.7", "gamma = 0.99");
     parse(&text, std::path::Path::new("unstable.toml"), &Overrides { quick: true, seeds: Some(2) }).unwrap()
 }
 

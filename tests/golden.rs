@@ -116,7 +116,7 @@ fn the_first_draws_of_every_stream_are_pinned() {
 
 /// FNV-1a 64 of the reduced fig7 run's summary.json, episodes.csv and eval.csv.
 const FIG7_QUICK: [(&str, u64); 3] = [
-    ("summary.json", 0xf6fcfe7fd8e56f96),
+    ("summary.json", 0xb9ccfc0c3d9c8112),
     ("episodes.csv", 0x65b56237036917b8),
     ("eval.csv", 0xbfe287a7edf2e8e5),
 ];

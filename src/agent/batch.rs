@@ -1,79 +1,29 @@
-//! Batched Q inference: the MLP's weights copied into faer matrices (f32 or f64), two matrix
-//! products per batch, and a vectorised pure-Rust exp for the hidden activations.
+//! Batched Q inference, two ways:
+//! - the portable kernel ([`BatchMlp::q_values`], [`BatchMlp::greedy_and_max`]): the per-sample
+//!   forward pass of `agent::mlp` written across a batch, the same sums in the same order with
+//!   the same `num` activations, so that a batched Q is the per-sample Q bit for bit, on every
+//!   CPU. Everything that enters a result (held-out lockstep episodes, Q maps, replay minibatch
+//!   targets) runs it;
+//! - faer's matrix products ([`BatchMlp::forward_rows`], [`BatchMlp::forward_cols`]), faster at
+//!   large batches but not bit-portable: faer picks its microkernels (and so its summation order
+//!   and its use of fused multiply-adds) by CPU. The benches run both.
 //!
-//! Why a hand-written exp: the activation pass over `hidden × n` values costs more than both
-//! matrix products at these sizes, and glibc's `exp` after a faer matmul has been measured ~70×
-//! slower (AVX upper-state penalty, see DEPENDENCIES.md). The kernels below are plain loops that
-//! LLVM vectorises; they are compiled three times (AVX-512, AVX2+FMA, baseline SSE2) and picked at
-//! run time, so the crate needs no `target-cpu` flag.
+//! The vectorised loops are compiled three times (AVX-512, AVX2, baseline SSE2) and picked at run
+//! time, so the crate needs no `target-cpu` flag; none fuses a multiply-add, so all three give
+//! the same bits ([`Kernel`], and `QAVOID_KERNEL` in the CLI to force one).
+
+use std::sync::atomic::{AtomicU8, Ordering};
 
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 
 use crate::agent::mlp::{Activation, Mlp};
+use crate::num::{self, Float};
 
 /// A float type the batch path runs in: f32 or f64.
-pub trait Real: faer::traits::RealField + Copy + Default + PartialOrd + std::fmt::Debug + 'static {
+pub trait Real: faer::traits::RealField + Float + Default + std::fmt::Debug + 'static {
     fn from_f64(x: f64) -> Self;
     fn to_f64(self) -> f64;
-    /// e^x for `x` clamped to the range where the result is a finite normal number
-    /// (f32: [−87, 88], f64: [−708, 709]); `FMA` selects fused multiply-adds (only inside a
-    /// kernel compiled with the `fma` target feature, where they are single instructions).
-    #[doc(hidden)]
-    fn exp_kernel<const FMA: bool>(x: Self) -> Self;
-    /// |z| beyond which the sigmoid is clamped: 1/(1+e^CLAMP) stays a normal number, so no
-    /// subnormal (slow) or infinite intermediate appears.
-    #[doc(hidden)]
-    const SIGMOID_CLAMP: Self;
-    #[doc(hidden)]
-    const ZERO: Self;
-    #[doc(hidden)]
-    const ONE: Self;
-    #[doc(hidden)]
-    const TWO: Self;
-}
-
-#[inline(always)]
-fn madd<T: Real, const FMA: bool>(a: T, b: T, c: T) -> T {
-    if FMA {
-        // RealField has no mul_add; go through the concrete types.
-        mul_add(a, b, c)
-    } else {
-        a * b + c
-    }
-}
-
-#[inline(always)]
-fn mul_add<T: Real>(a: T, b: T, c: T) -> T {
-    use std::any::TypeId;
-    // Monomorphised away: exactly one branch survives for each T.
-    if TypeId::of::<T>() == TypeId::of::<f32>() {
-        let (a, b, c) = unsafe { (cast::<T, f32>(a), cast::<T, f32>(b), cast::<T, f32>(c)) };
-        unsafe { cast::<f32, T>(a.mul_add(b, c)) }
-    } else if TypeId::of::<T>() == TypeId::of::<f64>() {
-        let (a, b, c) = unsafe { (cast::<T, f64>(a), cast::<T, f64>(b), cast::<T, f64>(c)) };
-        unsafe { cast::<f64, T>(a.mul_add(b, c)) }
-    } else {
-        a * b + c
-    }
-}
-
-/// # Safety
-/// `A` and `B` must be the same type.
-#[inline(always)]
-unsafe fn cast<A: Copy, B: Copy>(a: A) -> B {
-    unsafe { std::mem::transmute_copy(&a) }
-}
-
-#[inline(always)]
-fn clamp<T: Real>(x: T, lo: T, hi: T) -> T {
-    // Comparisons rather than f32::clamp: compiles to two vector min/max (NaN passes through).
-    let x = if x < lo { lo } else { x };
-    if x > hi {
-        hi
-    } else {
-        x
-    }
 }
 
 impl Real for f32 {
@@ -85,33 +35,6 @@ impl Real for f32 {
     fn to_f64(self) -> f64 {
         self as f64
     }
-    #[inline(always)]
-    fn exp_kernel<const FMA: bool>(x: f32) -> f32 {
-        // x = k·ln2 + r, |r| ≤ ln2/2; e^x = 2^k · e^r (Cephes expf polynomial for e^r).
-        const SHIFT: f32 = 12_582_912.0; // 1.5·2^23: adding it rounds to an integer in the low bits.
-        const LOG2E: f32 = std::f32::consts::LOG2_E;
-        const C1: f32 = 355.0 / 512.0; // ln2 = C1 + C2, C1 with few bits so k·C1 is exact.
-        const C2: f32 = -2.121_944_4e-4;
-        let x = clamp(x, -87.0, 88.0);
-        let t = madd::<f32, FMA>(x, LOG2E, SHIFT);
-        let k = t - SHIFT;
-        let r = madd::<f32, FMA>(k, -C1, x);
-        let r = madd::<f32, FMA>(k, -C2, r);
-        let mut p = 1.987_569_1e-4;
-        p = madd::<f32, FMA>(p, r, 1.398_199_9e-3);
-        p = madd::<f32, FMA>(p, r, 8.333_452e-3);
-        p = madd::<f32, FMA>(p, r, 4.166_579_6e-2);
-        p = madd::<f32, FMA>(p, r, 1.666_666_5e-1);
-        p = madd::<f32, FMA>(p, r, 0.5);
-        let e = madd::<f32, FMA>(p, r * r, r) + 1.0;
-        // t's mantissa holds 2^22 + k; shifting (k + 127) into the exponent field builds 2^k.
-        let scale = f32::from_bits(t.to_bits().wrapping_add(127) << 23);
-        e * scale
-    }
-    const SIGMOID_CLAMP: f32 = 80.0;
-    const ZERO: f32 = 0.0;
-    const ONE: f32 = 1.0;
-    const TWO: f32 = 2.0;
 }
 
 impl Real for f64 {
@@ -123,57 +46,6 @@ impl Real for f64 {
     fn to_f64(self) -> f64 {
         self
     }
-    #[inline(always)]
-    fn exp_kernel<const FMA: bool>(x: f64) -> f64 {
-        // x = k·ln2 + r, |r| ≤ ln2/2; e^r by its Taylor series to r^12 (truncation < 3e-16).
-        const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
-        const LOG2E: f64 = std::f64::consts::LOG2_E;
-        const C1: f64 = 6.931_457_519_531_25e-1; // ln2 = C1 + C2 (Cody–Waite)
-        const C2: f64 = 1.428_606_820_309_417_3e-6;
-        const INV_FACT: [f64; 11] = [
-            1.0 / 479_001_600.0, // 1/12!
-            1.0 / 39_916_800.0,
-            1.0 / 3_628_800.0,
-            1.0 / 362_880.0,
-            1.0 / 40_320.0,
-            1.0 / 5_040.0,
-            1.0 / 720.0,
-            1.0 / 120.0,
-            1.0 / 24.0,
-            1.0 / 6.0,
-            1.0 / 2.0,
-        ];
-        let x = clamp(x, -708.0, 709.0);
-        let t = madd::<f64, FMA>(x, LOG2E, SHIFT);
-        let k = t - SHIFT;
-        let r = madd::<f64, FMA>(k, -C1, x);
-        let r = madd::<f64, FMA>(k, -C2, r);
-        let mut p = INV_FACT[0];
-        for &c in &INV_FACT[1..] {
-            p = madd::<f64, FMA>(p, r, c);
-        }
-        let e = madd::<f64, FMA>(p, r * r, r) + 1.0;
-        let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
-        e * scale
-    }
-    const SIGMOID_CLAMP: f64 = 700.0;
-    const ZERO: f64 = 0.0;
-    const ONE: f64 = 1.0;
-    const TWO: f64 = 2.0;
-}
-
-#[inline(always)]
-fn sigmoid<T: Real, const FMA: bool>(z: T) -> T {
-    let z = clamp(z, -T::SIGMOID_CLAMP, T::SIGMOID_CLAMP);
-    T::ONE / (T::ONE + T::exp_kernel::<FMA>(-z))
-}
-
-#[inline(always)]
-fn tanh<T: Real, const FMA: bool>(z: T) -> T {
-    // tanh z = 1 − 2/(e^{2z} + 1); |z| ≥ 20 already rounds to ±1 in f64.
-    let lim = T::from_f64(20.0);
-    let z = clamp(z, -lim, lim);
-    T::ONE - T::TWO / (T::exp_kernel::<FMA>(z + z) + T::ONE)
 }
 
 /// Which compiled copy of the vectorised loops runs.
@@ -187,7 +59,44 @@ pub enum Kernel {
     Avx512,
 }
 
+/// The kernel level forced for this process (0: none; else 1 + the kernel's index).
+static FORCED: AtomicU8 = AtomicU8::new(0);
+
 impl Kernel {
+    /// The kernel the batch loops run with: the one forced by [`Kernel::force`], else the
+    /// widest this CPU runs. Every kernel gives the same bits; only the speed differs.
+    pub fn current() -> Kernel {
+        match FORCED.load(Ordering::Relaxed) {
+            1 => Kernel::Baseline,
+            2 => Kernel::Avx2,
+            3 => Kernel::Avx512,
+            _ => Kernel::detect(),
+        }
+    }
+
+    /// Runs every batch loop of this process with `kernel` (the CLI's `QAVOID_KERNEL`; the
+    /// tests compare every output byte across kernels). Fails if the CPU lacks it.
+    pub fn force(kernel: Kernel) -> Result<(), String> {
+        if kernel > Kernel::detect() {
+            return Err(format!(
+                "the {kernel:?} kernel is not supported by this CPU (best: {:?})",
+                Kernel::detect()
+            ));
+        }
+        FORCED.store(1 + kernel as u8, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Parses a kernel name: `baseline`, `avx2` or `avx512`.
+    pub fn parse(name: &str) -> Result<Kernel, String> {
+        match name {
+            "baseline" => Ok(Kernel::Baseline),
+            "avx2" => Ok(Kernel::Avx2),
+            "avx512" => Ok(Kernel::Avx512),
+            other => Err(format!("unknown kernel {other:?} (known: baseline, avx2, avx512)")),
+        }
+    }
+
     /// The widest kernel this CPU runs.
     pub fn detect() -> Kernel {
         #[cfg(target_arch = "x86_64")]
@@ -223,10 +132,10 @@ impl Ord for Kernel {
 
 /// z ← act(z + bias) over a slice; `bias` is one value for the whole slice.
 #[inline(always)]
-fn map_body<T: Real, const FMA: bool>(act: Activation, z: &mut [T], bias: T) {
+fn map_body<T: Real>(act: Activation, z: &mut [T], bias: T) {
     match act {
-        Activation::Sigmoid => z.iter_mut().for_each(|v| *v = sigmoid::<T, FMA>(*v + bias)),
-        Activation::Tanh => z.iter_mut().for_each(|v| *v = tanh::<T, FMA>(*v + bias)),
+        Activation::Sigmoid => z.iter_mut().for_each(|v| *v = num::sigmoid(*v + bias)),
+        Activation::Tanh => z.iter_mut().for_each(|v| *v = num::tanh(*v + bias)),
         Activation::Relu => z.iter_mut().for_each(|v| {
             let s = *v + bias;
             *v = if s > T::ZERO { s } else { T::ZERO }
@@ -236,32 +145,57 @@ fn map_body<T: Real, const FMA: bool>(act: Activation, z: &mut [T], bias: T) {
 
 /// z ← exp(z) over a slice.
 #[inline(always)]
-fn exp_body<T: Real, const FMA: bool>(z: &mut [T]) {
-    z.iter_mut().for_each(|v| *v = T::exp_kernel::<FMA>(*v));
+fn exp_body<T: Real>(z: &mut [T]) {
+    z.iter_mut().for_each(|v| *v = num::exp(*v));
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
-fn map_avx512<T: Real>(act: Activation, z: &mut [T], bias: T) {
-    map_body::<T, true>(act, z, bias)
+/// acc ← acc + w·x over a slice (one input's contribution to one unit across the batch).
+#[inline(always)]
+fn axpy_body<T: Real>(acc: &mut [T], w: T, x: &[T]) {
+    acc.iter_mut().zip(x).for_each(|(a, &v)| *a += w * v);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn map_avx2<T: Real>(act: Activation, z: &mut [T], bias: T) {
-    map_body::<T, true>(act, z, bias)
+/// acc ← w·x over a slice (the first term of a sum).
+#[inline(always)]
+fn scale_body<T: Real>(acc: &mut [T], w: T, x: &[T]) {
+    acc.iter_mut().zip(x).for_each(|(a, &v)| *a = w * v);
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx512f,fma")]
-fn exp_avx512<T: Real>(z: &mut [T]) {
-    exp_body::<T, true>(z)
+/// The loops, each compiled for AVX-512, for AVX2 and for the baseline, as one dispatching
+/// function per loop.
+macro_rules! kernels {
+    ($($name:ident($($arg:ident: $ty:ty),*) => $body:ident;)*) => {
+        $(
+            fn $name<T: Real>(kernel: Kernel, $($arg: $ty),*) {
+                #[cfg(target_arch = "x86_64")]
+                #[target_feature(enable = "avx512f")]
+                fn avx512<T: Real>($($arg: $ty),*) {
+                    $body::<T>($($arg),*)
+                }
+                #[cfg(target_arch = "x86_64")]
+                #[target_feature(enable = "avx2")]
+                fn avx2<T: Real>($($arg: $ty),*) {
+                    $body::<T>($($arg),*)
+                }
+                assert_available(kernel);
+                match kernel {
+                    // SAFETY: assert_available checked that the CPU has the target features.
+                    #[cfg(target_arch = "x86_64")]
+                    Kernel::Avx512 => unsafe { avx512::<T>($($arg),*) },
+                    #[cfg(target_arch = "x86_64")]
+                    Kernel::Avx2 => unsafe { avx2::<T>($($arg),*) },
+                    _ => $body::<T>($($arg),*),
+                }
+            }
+        )*
+    };
 }
 
-#[cfg(target_arch = "x86_64")]
-#[target_feature(enable = "avx2,fma")]
-fn exp_avx2<T: Real>(z: &mut [T]) {
-    exp_body::<T, true>(z)
+kernels! {
+    map_with(act: Activation, z: &mut [T], bias: T) => map_body;
+    exp_with(z: &mut [T]) => exp_body;
+    axpy_with(acc: &mut [T], w: T, x: &[T]) => axpy_body;
+    scale_with(acc: &mut [T], w: T, x: &[T]) => scale_body;
 }
 
 fn assert_available(kernel: Kernel) {
@@ -270,33 +204,17 @@ fn assert_available(kernel: Kernel) {
 
 /// z ← act(z + bias) in place with the given kernel. Panics if the CPU lacks `kernel`.
 pub fn activate_with<T: Real>(kernel: Kernel, act: Activation, z: &mut [T], bias: T) {
-    assert_available(kernel);
-    match kernel {
-        // SAFETY: assert_available checked that the CPU has the kernel's target features.
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 => unsafe { map_avx512(act, z, bias) },
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2 => unsafe { map_avx2(act, z, bias) },
-        _ => map_body::<T, false>(act, z, bias),
-    }
+    map_with(kernel, act, z, bias)
 }
 
-/// z ← act(z) in place with the widest kernel the CPU runs.
+/// z ← act(z) in place with the current kernel.
 pub fn activate<T: Real>(act: Activation, z: &mut [T]) {
-    activate_with(Kernel::detect(), act, z, T::ZERO)
+    activate_with(Kernel::current(), act, z, T::ZERO)
 }
 
-/// z ← e^z in place (arguments clamped as in [`Real::exp_kernel`]) with the given kernel.
+/// z ← e^z in place (arguments clamped as in [`Float::exp`]) with the given kernel.
 pub fn exp_in_place_with<T: Real>(kernel: Kernel, z: &mut [T]) {
-    assert_available(kernel);
-    match kernel {
-        // SAFETY: as in activate_with.
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx512 => unsafe { exp_avx512(z) },
-        #[cfg(target_arch = "x86_64")]
-        Kernel::Avx2 => unsafe { exp_avx2(z) },
-        _ => exp_body::<T, false>(z),
-    }
+    exp_with(kernel, z)
 }
 
 /// Clears the upper halves of the vector registers after a faer matmul. faer's x86 kernels
@@ -377,7 +295,7 @@ impl<T: Real> BatchMlp<T> {
         let (ni, nh, no) = (m.inputs, m.hidden, m.outputs);
         BatchMlp {
             activation: m.activation,
-            kernel: Kernel::detect(),
+            kernel: Kernel::current(),
             w1: Dense::from_fn(nh, ni, |j, i| c(m.w1[j * ni + i])),
             w1t: Dense::from_fn(ni, nh, |i, j| c(m.w1[j * ni + i])),
             b1: m.b1.iter().map(|&b| c(b)).collect(),
@@ -412,36 +330,56 @@ impl<T: Real> BatchMlp<T> {
         self.activation = m.activation;
     }
 
-    /// Q of `n` row-major states into `q` (n × outputs, row-major, in f64).
+    /// Q of `n` row-major states into `q` (n × outputs, row-major, in f64), by the portable
+    /// kernel: in f64, each row is `Mlp::forward`'s Q bit for bit.
     pub fn q_values(&mut self, states: &[f64], n: usize, q: &mut [f64]) {
         let no = self.outputs();
         assert!(q.len() >= n * no, "q needs n × outputs slots");
-        self.forward_flat(states, n);
-        for j in 0..n {
-            for k in 0..no {
-                q[j * no + k] = self.qbuf[k * n + j].to_f64();
+        for (b0, len) in blocks(n) {
+            self.portable_block(&states[b0 * self.inputs()..(b0 + len) * self.inputs()], len);
+            for j in 0..len {
+                for k in 0..no {
+                    q[(b0 + j) * no + k] = self.qbuf[k * len + j].to_f64();
+                }
             }
         }
     }
 
-    /// The rows-layout forward pass (the faster one, see benches/inference.rs) of `n` row-major
-    /// f64 states: transposes while converting, so that column i of the n × inputs buffer is
-    /// input i over the batch; leaves Q in `qbuf`, column k holding output k over the batch.
-    fn forward_flat(&mut self, states: &[f64], n: usize) {
-        let (ni, no) = (self.inputs(), self.outputs());
-        assert_eq!(states.len(), n * ni, "states must hold n × inputs values");
-        ensure_len(&mut self.xbuf, n * ni);
-        ensure_len(&mut self.qbuf, n * no);
+    /// The portable forward pass of `m` ≤ [`BLOCK`] row-major f64 states: `Mlp::forward` across
+    /// the batch, the same sums in the same order (each unit's first product, then the others
+    /// added in input order, then the bias; the `num` activation), vectorised along the batch.
+    /// Leaves Q in `qbuf`, output k over the batch at `k·m ..`.
+    fn portable_block(&mut self, states: &[f64], m: usize) {
+        let (ni, nh, no) = (self.inputs(), self.hidden(), self.outputs());
+        assert_eq!(states.len(), m * ni, "states must hold n × inputs values");
+        assert!(ni > 0 && nh > 0 && no > 0, "the network needs inputs, hidden units and outputs");
+        ensure_len(&mut self.xbuf, m * ni);
+        ensure_len(&mut self.hid, m * nh);
+        ensure_len(&mut self.qbuf, m * no);
         for (j, s) in states.chunks_exact(ni).enumerate() {
             for (i, &v) in s.iter().enumerate() {
-                self.xbuf[i * n + j] = T::from_f64(v);
+                self.xbuf[i * m + j] = T::from_f64(v);
             }
         }
-        // Borrow the buffers out so that forward_rows may borrow self mutably.
-        let (xbuf, mut qbuf) = (std::mem::take(&mut self.xbuf), std::mem::take(&mut self.qbuf));
-        let x = MatRef::from_column_major_slice(&xbuf[..n * ni], n, ni);
-        self.forward_rows(x, MatMut::from_column_major_slice_mut(&mut qbuf[..n * no], n, no));
-        (self.xbuf, self.qbuf) = (xbuf, qbuf);
+        let kernel = self.kernel;
+        let (x, hid, q) = (&self.xbuf[..m * ni], &mut self.hid[..m * nh], &mut self.qbuf[..m * no]);
+        for (j, h) in hid.chunks_exact_mut(m).enumerate() {
+            let w = |i: usize| self.w1.data[i * nh + j];
+            scale_with(kernel, h, w(0), &x[..m]);
+            for i in 1..ni {
+                axpy_with(kernel, h, w(i), &x[i * m..(i + 1) * m]);
+            }
+            map_with(kernel, self.activation, h, self.b1[j]);
+        }
+        for (k, out) in q.chunks_exact_mut(m).enumerate() {
+            let w = |j: usize| self.w2.data[j * no + k];
+            scale_with(kernel, out, w(0), &hid[..m]);
+            for j in 1..nh {
+                axpy_with(kernel, out, w(j), &hid[j * m..(j + 1) * m]);
+            }
+            let b = self.b2[k];
+            out.iter_mut().for_each(|v| *v += b);
+        }
     }
 
     pub fn inputs(&self) -> usize {
@@ -534,29 +472,35 @@ impl<T: Real> BatchMlp<T> {
         }
     }
 
-    /// Convenience for callers with a flat row-major slice of n states (n × inputs): writes the
-    /// greedy action (lowest index among ties, as `explore::greedy`) and the max Q per state.
+    /// For a flat row-major slice of n states (n × inputs), by the portable kernel: writes the
+    /// greedy action (lowest index among ties, as `explore::greedy`) and the max Q per state. In
+    /// f64 these are what `Mlp::forward` and `explore::greedy` give, bit for bit.
     pub fn greedy_and_max(&mut self, states: &[f64], n: usize, actions: &mut [usize], max_q: &mut [f64]) {
         let (ni, no) = (self.inputs(), self.outputs());
         assert!(actions.len() >= n && max_q.len() >= n, "actions and max_q need n slots");
-        assert!(ni > 0 && no > 0, "the network needs inputs and outputs");
-        self.forward_flat(states, n);
-        let qbuf = &self.qbuf;
-        // Column-wise running argmax; `>` keeps the lowest index among ties, as explore::greedy.
-        // (f32 → f64 is exact, so comparing in f64 orders exactly as in T.)
-        let (actions, max_q) = (&mut actions[..n], &mut max_q[..n]);
-        actions.fill(0);
-        max_q.iter_mut().zip(&qbuf[..n]).for_each(|(m, &v)| *m = v.to_f64());
-        for (k, col) in qbuf[..n * no].chunks_exact(n.max(1)).enumerate().skip(1) {
-            for ((a, m), &v) in actions.iter_mut().zip(max_q.iter_mut()).zip(col) {
-                let v = v.to_f64();
-                if v > *m {
-                    *m = v;
-                    *a = k;
+        for (b0, len) in blocks(n) {
+            self.portable_block(&states[b0 * ni..(b0 + len) * ni], len);
+            // Column-wise running argmax; `>` keeps the lowest index among ties, as
+            // explore::greedy. (f32 → f64 is exact, so comparing in f64 orders exactly as in T.)
+            let (actions, max_q) = (&mut actions[b0..b0 + len], &mut max_q[b0..b0 + len]);
+            actions.fill(0);
+            max_q.iter_mut().zip(&self.qbuf[..len]).for_each(|(m, &v)| *m = v.to_f64());
+            for (k, col) in self.qbuf[..len * no].chunks_exact(len).enumerate().skip(1) {
+                for ((a, m), &v) in actions.iter_mut().zip(max_q.iter_mut()).zip(col) {
+                    let v = v.to_f64();
+                    if v > *m {
+                        *m = v;
+                        *a = k;
+                    }
                 }
             }
         }
     }
+}
+
+/// `(first state, length)` of each block of at most [`BLOCK`] states of a batch of `n`.
+fn blocks(n: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..n).step_by(BLOCK).map(move |b0| (b0, BLOCK.min(n - b0)))
 }
 
 #[cfg(test)]
@@ -644,6 +588,36 @@ mod tests {
             }
         }
         worst
+    }
+
+    /// The portable kernel is `Mlp::forward`, bit for bit, at every kernel level, every shape,
+    /// activation and batch size (across a block boundary too).
+    #[test]
+    fn portable_q_is_the_per_sample_q_bit_for_bit() {
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        for kernel in Kernel::available() {
+            for act in ACTS {
+                for (ni, nh, no) in SHAPES {
+                    let m = Mlp::new(ni, nh, no, act, 2.0, &mut rng);
+                    let mut b = BatchMlp::<f64>::from_mlp(&m);
+                    b.set_kernel(kernel);
+                    for n in [1, 5, 64, BLOCK + 3] {
+                        let s = states(&mut rng, n, ni);
+                        let want = reference(&m, &s, n);
+                        let mut got = vec![0.0; n * no];
+                        b.q_values(&s, n, &mut got);
+                        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                        assert!(bits(&got) == bits(&want), "{kernel:?} {act:?} {ni}-{nh}-{no} n {n}");
+                        let (mut a, mut mq) = (vec![0; n], vec![0.0; n]);
+                        b.greedy_and_max(&s, n, &mut a, &mut mq);
+                        for (j, q) in want.chunks_exact(no).enumerate() {
+                            let g = crate::agent::explore::greedy(q);
+                            assert_eq!((a[j], mq[j].to_bits()), (g, q[g].to_bits()));
+                        }
+                    }
+                }
+            }
+        }
     }
 
     #[test]
@@ -740,13 +714,18 @@ mod tests {
 
     #[test]
     fn exp_clamps_instead_of_overflowing() {
+        // Finite everywhere: e^88 / e^709 above the range, 0 below it (never a subnormal).
         for kernel in Kernel::available() {
             let mut a = [-1e6f32, 1e6, f32::MAX, f32::MIN, 88.0, -87.0];
             exp_in_place_with(kernel, &mut a);
-            assert!(a.iter().all(|v| v.is_finite() && *v > 0.0), "{kernel:?} {a:?}");
+            assert!(a.iter().all(|v| v.is_finite() && (*v == 0.0 || v.is_normal())), "{kernel:?} {a:?}");
+            assert_eq!((a[0], a[3]), (0.0, 0.0));
+            assert!(a[5] > 0.0);
             let mut b = [-1e6f64, 1e6, f64::MAX, f64::MIN, 709.0, -708.0];
             exp_in_place_with(kernel, &mut b);
-            assert!(b.iter().all(|v| v.is_finite() && *v > 0.0), "{kernel:?} {b:?}");
+            assert!(b.iter().all(|v| v.is_finite() && (*v == 0.0 || v.is_normal())), "{kernel:?} {b:?}");
+            assert_eq!((b[0], b[3]), (0.0, 0.0));
+            assert!(b[5] > 0.0);
         }
     }
 

@@ -32,7 +32,7 @@ impl Schedule {
             }
             Schedule::Exponential { start, end, epochs } => {
                 let f = progress(epoch, epochs);
-                start * (end / start).powf(f)
+                start * crate::num::pow(end / start, f)
             }
         }
     }
@@ -80,7 +80,7 @@ pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
     let m = q.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
     let mut sum = 0.0;
     for (p, &v) in probs.iter_mut().zip(q) {
-        *p = ((v - m) / temperature).exp();
+        *p = crate::num::exp((v - m) / temperature);
         sum += *p;
     }
     // sum ≥ 1 because the maximal term is exp(0) = 1.

@@ -3,6 +3,8 @@
 
 use rand::Rng;
 
+use crate::num::dot;
+
 /// Hidden-layer activation. The paper uses the sigmoid.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Activation {
@@ -15,8 +17,8 @@ impl Activation {
     #[inline]
     pub fn apply(self, z: f64) -> f64 {
         match self {
-            Activation::Sigmoid => 1.0 / (1.0 + (-z).exp()),
-            Activation::Tanh => z.tanh(),
+            Activation::Sigmoid => crate::num::sigmoid(z),
+            Activation::Tanh => crate::num::tanh(z),
             Activation::Relu => z.max(0.0),
         }
     }
@@ -83,14 +85,14 @@ impl Mlp {
     /// Forward pass for one input: writes hidden activations to `h` and outputs to `q`.
     pub fn forward(&self, x: &[f64], h: &mut [f64], q: &mut [f64]) {
         debug_assert_eq!(x.len(), self.inputs);
+        // The batch kernels (`agent::batch`) compute these sums in this order, bit for bit.
         for (j, hj) in h.iter_mut().enumerate() {
             let row = &self.w1[j * self.inputs..(j + 1) * self.inputs];
-            let z = self.b1[j] + row.iter().zip(x).map(|(w, xi)| w * xi).sum::<f64>();
-            *hj = self.activation.apply(z);
+            *hj = self.activation.apply(self.b1[j] + dot(row, x));
         }
         for (k, qk) in q.iter_mut().enumerate() {
             let row = &self.w2[k * self.hidden..(k + 1) * self.hidden];
-            *qk = self.b2[k] + row.iter().zip(h.iter()).map(|(w, hj)| w * hj).sum::<f64>();
+            *qk = self.b2[k] + dot(row, h);
         }
     }
 

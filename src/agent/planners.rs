@@ -437,10 +437,12 @@ impl Dwa {
     fn arc(v: f64, omega: f64, t: f64) -> (V2, f64) {
         let th = omega * t;
         let pos = if th.abs() < 1e-9 {
-            V2::new(v * t * (0.5 * th).cos(), v * t * (0.5 * th).sin())
+            let (s, c) = crate::num::sin_cos(0.5 * th);
+            V2::new(v * t * c, v * t * s)
         } else {
             let r = v / omega;
-            V2::new(r * th.sin(), r * (1.0 - th.cos()))
+            let (s, c) = crate::num::sin_cos(th);
+            V2::new(r * s, r * (1.0 - c))
         };
         (pos, th)
     }

@@ -12,11 +12,11 @@ use super::run::{run_seed, RunLog, SeedLog};
 use super::spec::{self, ExperimentSpec, Overrides, Plan, SpecError};
 use super::summary::{first_success_epoch, greedy_curve, CurvePoint, LATE_WINDOW};
 use super::units::{self, compute_all, UnitKey, Work};
-use crate::seed::{stream, Purpose};
+use crate::seed::bootstrap_stream;
 use crate::sim::env::Outcome;
 use crate::stats::{
     bootstrap_ci, iqm, mean, median, probability_of_improvement, stratified_bootstrap_ci,
-    two_sample_bootstrap_ci, Ci,
+    two_sample_bootstrap_ci, Ci, Comparison,
 };
 
 /// An ablation file as written.
@@ -202,6 +202,10 @@ pub struct ConditionSummary {
     /// P(this condition's score > the reference's) over seed pairs, with a CI; `None` for the
     /// reference itself.
     pub poi_vs_reference: Option<Interval>,
+    /// What that CI says, against ½: better, worse, indistinguishable, or inconclusive when a CI
+    /// end lies within Monte-Carlo error of ½; `None` for the reference.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub vs_reference: Option<Comparison>,
     /// Greedy success after the last epoch: fraction of seeds, with a CI.
     pub final_success: Interval,
     /// Median first evaluated epoch with a greedy success (∞ = never), with a CI.
@@ -223,6 +227,8 @@ pub struct AblationSummary {
     pub seeds: u32,
     pub ci_level: f64,
     pub bootstrap_reps: usize,
+    /// Replicates behind the probabilities of improvement (they decide the answer).
+    pub decision_reps: usize,
     pub conditions: Vec<ConditionSummary>,
     /// One sentence, generated from the numbers: which conditions differ from the reference.
     pub answer: String,
@@ -278,11 +284,17 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
     let mut conditions = Vec::new();
     for (k, (((name, p), log), xs)) in plan.conditions.iter().zip(logs).zip(&scores).enumerate() {
         let key = 100 * k as u64;
-        let mut rng = stream(master, key, Purpose::Bootstrap);
+        let mut rng = bootstrap_stream(master, key, cfg.resampling);
         let iqm_ci = stratified_bootstrap_ci(std::slice::from_ref(xs), iqm, &cfg, &mut rng);
         let poi = (k != plan.reference).then(|| {
-            let mut rng = stream(master, key + 1, Purpose::Bootstrap);
-            two_sample_bootstrap_ci(xs, ref_scores, probability_of_improvement, &cfg, &mut rng)
+            let mut rng = bootstrap_stream(master, key + 1, cfg.resampling);
+            two_sample_bootstrap_ci(
+                xs,
+                ref_scores,
+                probability_of_improvement,
+                &cfg.for_decisions(),
+                &mut rng,
+            )
         });
         let fin: Vec<f64> = log
             .seeds
@@ -295,10 +307,10 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
                 }
             })
             .collect();
-        let mut rng = stream(master, key + 2, Purpose::Bootstrap);
+        let mut rng = bootstrap_stream(master, key + 2, cfg.resampling);
         let final_success = bootstrap_ci(&fin, mean, &cfg, &mut rng);
         let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
-        let mut rng = stream(master, key + 3, Purpose::Bootstrap);
+        let mut rng = bootstrap_stream(master, key + 3, cfg.resampling);
         let epochs_ci = bootstrap_ci(&first, median, &cfg, &mut rng);
         conditions.push(ConditionSummary {
             name: name.clone(),
@@ -307,6 +319,7 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
             mean: (mean(xs) * 1e6).round() / 1e6,
             median: (median(xs) * 1e6).round() / 1e6,
             poi_vs_reference: poi.map(r6),
+            vs_reference: poi.map(|c| Comparison::of(c.above(0.5), c.below(0.5))),
             final_success: r6(final_success),
             epochs_to_first_success: r6(epochs_ci),
             never_succeeded: first.iter().filter(|x| x.is_infinite()).count(),
@@ -339,6 +352,7 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
         seeds: reference.seeds,
         ci_level: cfg.level,
         bootstrap_reps: cfg.reps,
+        decision_reps: cfg.decision_reps,
         conditions,
         answer,
         curves,
@@ -346,32 +360,39 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
 }
 
 /// The generated one-sentence answer: the conditions whose probability of improvement over the
-/// reference has a CI that excludes ½, better or worse.
+/// reference has a CI that excludes ½, better or worse, and those too close to call (a CI end
+/// within Monte-Carlo error of ½), so that no word depends on the resampling draw.
 pub fn answer(conditions: &[ConditionSummary]) -> String {
     let reference = conditions.iter().find(|c| c.reference).map_or("the reference", |c| c.name.as_str());
-    let mut better = Vec::new();
-    let mut worse = Vec::new();
-    for c in conditions {
-        if let Some(Interval { lo: Some(lo), hi: Some(hi), .. }) = c.poi_vs_reference {
-            if lo > 0.5 {
-                better.push(c.name.as_str());
-            } else if hi < 0.5 {
-                worse.push(c.name.as_str());
-            }
-        }
-    }
+    let named = |want: Comparison| -> Vec<&str> {
+        conditions.iter().filter(|c| c.vs_reference == Some(want)).map(|c| c.name.as_str()).collect()
+    };
+    let (better, worse, close) =
+        (named(Comparison::Better), named(Comparison::Worse), named(Comparison::Inconclusive));
     let list = |v: &[&str]| v.iter().map(|n| format!("`{n}`")).collect::<Vec<_>>().join(", ");
-    let others = conditions.len() - 1 - better.len() - worse.len();
-    let rest = if others > 0 { "; the others are indistinguishable from it" } else { "" };
+    let others = conditions.len() - 1 - better.len() - worse.len() - close.len();
+    let rest = match (others > 0, close.is_empty()) {
+        (true, true) => "; the others are indistinguishable from it".to_owned(),
+        (true, false) => format!(
+            "; too close to call at this number of resamples (a CI end within Monte-Carlo error of ½): {}; the others are indistinguishable from it",
+            list(&close)
+        ),
+        (false, false) => format!(
+            "; too close to call at this number of resamples (a CI end within Monte-Carlo error of ½): {}",
+            list(&close)
+        ),
+        (false, true) => String::new(),
+    };
     let diverged: Vec<String> = conditions
         .iter()
         .filter(|c| !c.diverged.is_empty())
         .map(|c| format!("`{}` ({})", c.name, c.diverged.len()))
         .collect();
     let comparison = match (better.is_empty(), worse.is_empty()) {
-        (true, true) => format!(
+        (true, true) if close.is_empty() => format!(
             "No condition differs from `{reference}` at this number of seeds: every probability-of-improvement CI contains ½."
         ),
+        (true, true) => format!("No condition is shown to differ from `{reference}`{rest}."),
         (false, true) => format!("Better than `{reference}`: {}{rest}.", list(&better)),
         (true, false) => format!("Worse than `{reference}`: {}{rest}.", list(&worse)),
         (false, false) => format!("Better than `{reference}`: {}; worse: {}{rest}.", list(&better), list(&worse)),
@@ -400,6 +421,10 @@ mod tests {
                 lo: Some(lo),
                 hi: Some(hi),
             }),
+            vs_reference: poi.map(|(lo, hi)| {
+                let c = Ci::exact(0.5 * (lo + hi), lo, hi, 0.95);
+                Comparison::of(c.above(0.5), c.below(0.5))
+            }),
             final_success: ci(0.5),
             epochs_to_first_success: ci(10.0),
             never_succeeded: 0,
@@ -424,5 +449,15 @@ mod tests {
         assert!(answer(&cs).starts_with("No condition differs from `paper`"));
         let cs = vec![cond("paper", None), cond("b", Some((0.1, 0.45)))];
         assert_eq!(answer(&cs), "Worse than `paper`: `b`.");
+        // A CI end whose Monte-Carlo band straddles ½ decides nothing.
+        let mut close = cond("d", Some((0.51, 0.8)));
+        let c = Ci { lo_band: (0.49, 0.53), ..Ci::exact(0.65, 0.51, 0.8, 0.95) };
+        close.vs_reference = Some(Comparison::of(c.above(0.5), c.below(0.5)));
+        assert_eq!(close.vs_reference, Some(Comparison::Inconclusive));
+        let cs = vec![cond("paper", None), cond("a", Some((0.55, 0.9))), close];
+        assert_eq!(
+            answer(&cs),
+            "Better than `paper`: `a`; too close to call at this number of resamples (a CI end within Monte-Carlo error of ½): `d`."
+        );
     }
 }

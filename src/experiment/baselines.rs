@@ -18,6 +18,7 @@ use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Env, Outcome};
 use crate::sim::layout::Layout;
+use crate::stats::{Ci, Comparison};
 
 /// A baselines file as written.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -458,6 +459,8 @@ pub struct BaselinesSummary {
     pub question: String,
     pub ci_level: f64,
     pub bootstrap_reps: usize,
+    /// Replicates behind the success intervals (they decide the answers).
+    pub decision_reps: usize,
     /// Each scenario: its id and what its evaluation episodes are.
     pub scenarios: Vec<(String, String)>,
     pub rows: Vec<Row>,
@@ -554,6 +557,7 @@ pub fn summarize(plan: &BaselinesPlan, outcomes: &[Vec<Outcomes>]) -> BaselinesS
         question: plan.question.clone(),
         ci_level: reference.bootstrap.level,
         bootstrap_reps: reference.bootstrap.reps,
+        decision_reps: reference.bootstrap.decision_reps,
         scenarios,
         rows,
         answers,
@@ -592,13 +596,13 @@ fn must_react_success(
         must.len()
     );
     let values = if n_must == 0 { Vec::new() } else { values };
-    mean_metric(plan, "success_must_react", &measure, &values, key)
+    mean_metric(plan, &plan.bootstrap, "success_must_react", &measure, &values, key)
 }
 
-/// The success interval of a row.
-fn success(r: &Row) -> (f64, f64, f64) {
+/// The success of a row: its mean, and its interval with the Monte-Carlo bands of its ends.
+fn success(r: &Row) -> (f64, Ci) {
     let m = r.metrics.iter().find(|m| m.name == "success").expect("success is always measured");
-    (m.mean.unwrap_or(f64::NAN), m.ci_lo.unwrap_or(f64::NAN), m.ci_hi.unwrap_or(f64::NAN))
+    (m.mean.unwrap_or(f64::NAN), m.ci.unwrap_or_else(|| Ci::nan(0.95)))
 }
 
 /// "On <scenario>, <best> succeeds most (…); the learned policy is better than / worse than /
@@ -607,7 +611,7 @@ pub fn answer(scenario: &str, rows: &[Row]) -> String {
     let Some(learned) = rows.iter().find(|r| r.unit == "seed") else {
         return format!("On {scenario} no learned policy was run.");
     };
-    let (lm, llo, lhi) = success(learned);
+    let (lm, lci) = success(learned);
     let diverged = match learned.diverged.len() {
         0 => String::new(),
         k => format!(" ({k} of {} trained seeds diverged and are left out)", k + learned.units),
@@ -615,15 +619,15 @@ pub fn answer(scenario: &str, rows: &[Row]) -> String {
     let mut better = Vec::new();
     let mut worse = Vec::new();
     let mut same = Vec::new();
+    let mut close = Vec::new();
     for r in rows.iter().filter(|r| !std::ptr::eq(*r, learned)) {
-        let (m, lo, hi) = success(r);
+        let (m, ci) = success(r);
         let name = format!("{} ({m:.3})", r.controller);
-        if llo > hi {
-            better.push(name);
-        } else if lhi < lo {
-            worse.push(name);
-        } else {
-            same.push(name);
+        match Comparison::of_intervals(&lci, &ci) {
+            Comparison::Better => better.push(name),
+            Comparison::Worse => worse.push(name),
+            Comparison::Indistinguishable => same.push(name),
+            Comparison::Inconclusive => close.push(name),
         }
     }
     let mut parts = Vec::new();
@@ -635,6 +639,12 @@ pub fn answer(scenario: &str, rows: &[Row]) -> String {
     }
     if !same.is_empty() {
         parts.push(format!("cannot be told apart from {}", same.join(", ")));
+    }
+    if !close.is_empty() {
+        parts.push(format!(
+            "is too close to call against {} (an interval end within Monte-Carlo error of the other's)",
+            close.join(", ")
+        ));
     }
     format!("On {scenario}, the learned policy (success {lm:.3}){diverged} {}.", parts.join("; "))
 }

@@ -7,10 +7,10 @@ use serde::{Deserialize, Serialize};
 use super::run::{heldout_episode, EpisodeStats, Policy, RunLog};
 use super::spec::Plan;
 use crate::agent::controller::Controller;
-use crate::seed::{stream, Purpose};
+use crate::seed::bootstrap_stream;
 use crate::sim::env::Env;
 use crate::sim::env::Outcome;
-use crate::stats::{bootstrap_ci, mean};
+use crate::stats::{bootstrap_ci, mean, BootstrapConfig, Ci};
 
 /// One metric over seeds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -25,6 +25,10 @@ pub struct HeldoutMetric {
     pub mean: Option<f64>,
     pub ci_lo: Option<f64>,
     pub ci_hi: Option<f64>,
+    /// The interval unrounded, with its ends' Monte-Carlo bands, for decisions made when it is
+    /// computed (not written out).
+    #[serde(skip)]
+    pub ci: Option<Ci>,
 }
 
 /// The held-out evaluation of a run.
@@ -127,7 +131,9 @@ pub fn episode_metrics(plan: &Plan, units: &[&[EpisodeStats]], key_base: u64) ->
         .enumerate()
         .map(|(k, (name, measure, f))| {
             let xs: Vec<f64> = units.iter().map(|u| f(u)).collect();
-            mean_metric(plan, name, measure, &xs, key_base + k as u64)
+            // Success decides the comparisons: it gets the decision replicates.
+            let cfg = if *name == "success" { plan.bootstrap.for_decisions() } else { plan.bootstrap };
+            mean_metric(plan, &cfg, name, measure, &xs, key_base + k as u64)
         })
         .collect()
 }
@@ -135,23 +141,28 @@ pub fn episode_metrics(plan: &Plan, units: &[&[EpisodeStats]], key_base: u64) ->
 /// One metric from each unit's value (non-finite values left out: a unit without a successful
 /// episode has no time to goal): their mean with a percentile-bootstrap CI from stream `key`
 /// under `plan`'s master seed.
-pub fn mean_metric(plan: &Plan, name: &str, measure: &str, values: &[f64], key: u64) -> HeldoutMetric {
+pub fn mean_metric(
+    plan: &Plan,
+    cfg: &BootstrapConfig,
+    name: &str,
+    measure: &str,
+    values: &[f64],
+    key: u64,
+) -> HeldoutMetric {
     let xs: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     let r6 = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
-    let (m, lo, hi) = if xs.is_empty() {
-        (None, None, None)
-    } else {
-        let mut rng = stream(plan.master_seed, key, Purpose::Bootstrap);
-        let c = bootstrap_ci(&xs, mean, &plan.bootstrap, &mut rng);
-        (r6(c.point), r6(c.lo), r6(c.hi))
-    };
+    let ci = (!xs.is_empty()).then(|| {
+        let mut rng = bootstrap_stream(plan.master_seed, key, plan.bootstrap.resampling);
+        bootstrap_ci(&xs, mean, cfg, &mut rng)
+    });
     HeldoutMetric {
         name: name.into(),
         measure: measure.into(),
         seeds: xs.len(),
-        mean: m,
-        ci_lo: lo,
-        ci_hi: hi,
+        mean: ci.and_then(|c| r6(c.point)),
+        ci_lo: ci.and_then(|c| r6(c.lo)),
+        ci_hi: ci.and_then(|c| r6(c.hi)),
+        ci,
     }
 }
 

@@ -460,6 +460,13 @@ pub struct ExplorationSpec {
 pub struct StatsSpec {
     pub bootstrap_reps: usize,
     pub ci_level: f64,
+    /// Replicates behind the statistics that decide something (criteria on CI ends, the
+    /// ablations' and baselines' comparisons).
+    pub decision_reps: usize,
+    /// Another resampling draw of every bootstrap (0, the default, is the results'): for
+    /// checking that no decision depends on the draw.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub resampling: u64,
 }
 
 fn is_zero<T: Default + PartialEq>(v: &T) -> bool {
@@ -1312,6 +1319,8 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     }
     let st = &spec.stats;
     let bootstrap = BootstrapConfig {
+        resampling: st.resampling,
+        decision_reps: c.range_u("stats.decision_reps", st.decision_reps as u64, 100, 1_000_000)? as usize,
         reps: c.range_u("stats.bootstrap_reps", st.bootstrap_reps as u64, 100, 1_000_000)? as usize,
         level: c.open_unit("stats.ci_level", st.ci_level)?,
     };

@@ -6,9 +6,9 @@ use serde::{Deserialize, Serialize};
 use super::generalisation::{self, HeldoutSummary};
 use super::run::{Counterfactual, EpisodeStats, RunLog, SeedLog};
 use super::spec::{Plan, VariantKind};
-use crate::seed::{stream, Purpose};
+use crate::seed::bootstrap_stream;
 use crate::sim::env::{Body, Outcome};
-use crate::stats::{bootstrap_ci, mean, median, Ci};
+use crate::stats::{bootstrap_ci, mean, median, Ci, Decision};
 
 /// Width of the trailing window over which training outcomes are averaged for the curve.
 pub const TRAIN_WINDOW: u32 = 10;
@@ -32,6 +32,10 @@ pub struct Claim {
     /// The pass criterion, when the claim has one.
     pub criterion: Option<String>,
     pub met: Option<bool>,
+    /// The criterion falls on a CI end within its Monte-Carlo error (another resampling draw
+    /// could decide either way): `met` is then false, and the report says "inconclusive".
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub inconclusive: bool,
     pub detail: Option<String>,
 }
 
@@ -61,6 +65,8 @@ pub struct Summary {
     pub ci_method: String,
     pub ci_level: f64,
     pub bootstrap_reps: usize,
+    /// Replicates behind the statistics that decide a criterion.
+    pub decision_reps: usize,
     pub claims: Vec<Claim>,
     /// Greedy success rate over seeds at each evaluated epoch.
     pub greedy_success_curve: Vec<CurvePoint>,
@@ -107,8 +113,14 @@ fn finite(x: f64) -> Option<f64> {
 /// shifts another's interval. Claims use small `k`; each curve has its own block of 2^32 keys
 /// (`n << 32` plus the point's index), so no two statistics share a stream.
 fn ci(plan: &Plan, k: u64, xs: &[f64], stat: impl Fn(&[f64]) -> f64) -> Ci {
-    let mut rng = stream(plan.master_seed, k, Purpose::Bootstrap);
+    let mut rng = bootstrap_stream(plan.master_seed, k, plan.bootstrap.resampling);
     bootstrap_ci(xs, stat, &plan.bootstrap, &mut rng)
+}
+
+/// `ci` with the replicates of a statistic that decides a criterion (`stats.decision_reps`).
+fn decided_ci(plan: &Plan, k: u64, xs: &[f64], stat: impl Fn(&[f64]) -> f64) -> Ci {
+    let mut rng = bootstrap_stream(plan.master_seed, k, plan.bootstrap.resampling);
+    bootstrap_ci(xs, stat, &plan.bootstrap.for_decisions(), &mut rng)
 }
 
 fn indicator(b: bool) -> f64 {
@@ -222,9 +234,10 @@ impl Claims {
         measure: String,
         c: Ci,
         criterion: Option<String>,
-        met: Option<bool>,
+        met: impl Into<Met>,
         detail: Option<String>,
     ) {
+        let met = met.into();
         self.list.push(Claim {
             id: id.into(),
             paper: paper.into(),
@@ -234,9 +247,30 @@ impl Claims {
             ci_hi: finite(c.hi),
             n: self.n,
             criterion,
-            met,
+            met: met.0,
+            inconclusive: met.1,
             detail,
         });
+    }
+}
+
+/// A claim's verdict: met or not (or no criterion), and whether that is within Monte-Carlo
+/// error of the resampling.
+struct Met(Option<bool>, bool);
+
+impl From<Option<bool>> for Met {
+    fn from(m: Option<bool>) -> Met {
+        Met(m, false)
+    }
+}
+
+impl From<Decision> for Met {
+    fn from(d: Decision) -> Met {
+        match d {
+            Decision::Yes => Met(Some(true), false),
+            Decision::No => Met(Some(false), false),
+            Decision::Inconclusive => Met(Some(false), true),
+        }
     }
 }
 
@@ -260,7 +294,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
     let at_last = |curve: &[CurvePoint]| {
         let p = curve.last().expect("the last epoch is always evaluated");
         debug_assert_eq!(p.epoch, last);
-        Ci { point: p.mean, lo: p.lo, hi: p.hi, level: plan.bootstrap.level }
+        Ci::exact(p.mean, p.lo, p.hi, plan.bootstrap.level)
     };
     let successes = log.seeds.iter().filter(|s| final_eval(s).is_some_and(|e| is_goal(&e))).count();
     let c = at_last(&greedy_success_curve);
@@ -317,8 +351,8 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
     // seeds, not until one lucky success.
     let c = epochs_to_level(plan, log, target, 14);
     let (criterion, met) = match plan.spec.claim.paper_epochs {
-        Some(e) => (format!("CI's upper end ≤ {e} (the paper's figure)"), c.hi <= f64::from(e)),
-        None => (format!("CI's upper end ≤ {last} (within the training budget)"), c.hi <= f64::from(last)),
+        Some(e) => (format!("CI's upper end ≤ {e} (the paper's figure)"), c.at_most(f64::from(e))),
+        None => (format!("CI's upper end ≤ {last} (within the training budget)"), c.at_most(f64::from(last))),
     };
     claims.push(
         "epochs_to_success_target",
@@ -333,7 +367,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
         ),
         c,
         Some(criterion),
-        Some(met),
+        met,
         None,
     );
 
@@ -377,7 +411,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
         format!(
             "first evaluated epoch from which every window of {PLATEAU_WINDOW} evaluations of the mean greedy success curve falls no more than {PLATEAU_TOLERANCE} below its level over the last fifth of training ({level:.3})"
         ),
-        Ci { point: plateau.map_or(f64::INFINITY, f64::from), lo: f64::NAN, hi: f64::NAN, level: plan.bootstrap.level },
+        Ci::exact(plateau.map_or(f64::INFINITY, f64::from), f64::NAN, f64::NAN, plan.bootstrap.level),
         None,
         None,
         Some("a point value: no CI; it describes the curve and tests nothing".into()),
@@ -394,6 +428,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
         ci_method: "percentile bootstrap over seeds".into(),
         ci_level: plan.bootstrap.level,
         bootstrap_reps: plan.bootstrap.reps,
+        decision_reps: plan.bootstrap.decision_reps,
         claims: claims.list,
         greedy_success_curve,
         greedy_collision_curve,
@@ -443,7 +478,7 @@ fn epochs_to_level(plan: &Plan, log: &RunLog, level: f64, k: u64) -> Ci {
             .map_or(f64::INFINITY, |i| f64::from(epochs[i]))
     };
     let index: Vec<f64> = (0..log.seeds.len()).map(|i| i as f64).collect();
-    ci(plan, k, &index, reached)
+    decided_ci(plan, k, &index, reached)
 }
 
 /// The least-squares slope of `ys` against 0, 1, 2, …: the change per step.
@@ -499,7 +534,7 @@ fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
             .map(|(s, r)| s.counterfactuals.iter().find(|c| c.kind == kind).map(|c| r - on_must(&c.heldout)))
             .collect();
         let Some(drops) = drops.filter(|d| !d.is_empty()) else { continue };
-        let c = ci(plan, 16 + k as u64, &drops, mean);
+        let c = decided_ci(plan, 16 + k as u64, &drops, mean);
         let (what, paper) = match kind {
             Counterfactual::Frozen => (
                 "held at what the camera saw when the obstacle came into view",
@@ -518,7 +553,7 @@ fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
             ),
             c,
             Some("> 0 (CI above 0)".into()),
-            Some(c.lo > 0.0),
+            c.above(0.0),
             None,
         );
     }
@@ -551,7 +586,7 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) -> Vec<CurvePoi
         })
         .collect();
     let slopes: Vec<f64> = rates.iter().map(|r| slope(r)).collect();
-    let c = ci(plan, 10, &slopes, mean);
+    let c = decided_ci(plan, 10, &slopes, mean);
     let shown: Vec<String> = by_tenth.iter().map(|p| format!("{:.3}", p.mean)).collect();
     claims.push(
         "moving_collisions_fall",
@@ -562,7 +597,7 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) -> Vec<CurvePoi
         ),
         c,
         Some("< 0 (CI below 0)".into()),
-        Some(c.hi < 0.0),
+        c.below(0.0),
         Some(format!("by tenth: {}", shown.join(", "))),
     );
 

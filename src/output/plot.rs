@@ -814,7 +814,8 @@ fn circle_points(cx: f64, cy: f64, r: f64) -> Vec<(f64, f64)> {
     (0..=N)
         .map(|i| {
             let a = 2.0 * PI * i as f64 / N as f64;
-            (cx + r * a.cos(), cy + r * a.sin())
+            let (s, c) = crate::num::sin_cos(a);
+            (cx + r * c, cy + r * s)
         })
         .collect()
 }
@@ -989,7 +990,7 @@ fn draw_map_chart<DB: DrawingBackend>(
         let size = w.max(h);
         let len = (0.07 * size).max(if robot_ok { 2.5 * plot.robot_radius } else { 0.0 });
         let head = 0.022 * size;
-        let (c, s) = (heading.cos(), heading.sin());
+        let (s, c) = crate::num::sin_cos(heading);
         let tip = (sx + len * c, sy + len * s);
         let base = (tip.0 - head * c, tip.1 - head * s);
         let half = 0.5 * head;
@@ -1067,7 +1068,7 @@ const MOVER_HEAD_PX: f64 = 14.0;
 /// point at least `min_len` away (or the farthest earlier one), `None` if all points coincide.
 fn end_direction(pts: &[(f64, f64)], min_len: f64) -> Option<(f64, f64)> {
     let (&last, earlier) = pts.split_last()?;
-    let dist = |p: &(f64, f64)| (last.0 - p.0).hypot(last.1 - p.1);
+    let dist = |p: &(f64, f64)| crate::num::hypot(last.0 - p.0, last.1 - p.1);
     let from = earlier
         .iter()
         .rev()
@@ -1192,7 +1193,7 @@ impl Blob {
                     .filter(|&(i, j)| {
                         let x = clip.x0 + (i as f64 + 0.5) * STEP;
                         let y = clip.y0 + (j as f64 + 0.5) * STEP;
-                        (x - c.0).hypot(y - c.1) <= r
+                        crate::num::hypot(x - c.0, y - c.1) <= r
                     })
                     .count();
                 inside as f64 * STEP * STEP
@@ -1254,7 +1255,7 @@ fn push_dense_line(out: &mut Vec<(f64, f64)>, pts: &[(f64, f64)]) {
     }
     for w in pts.windows(2) {
         let (a, b) = (w[0], w[1]);
-        let n = ((b.0 - a.0).hypot(b.1 - a.1) / STEP).ceil().clamp(1.0, 10_000.0) as usize;
+        let n = (crate::num::hypot(b.0 - a.0, b.1 - a.1) / STEP).ceil().clamp(1.0, 10_000.0) as usize;
         out.extend((1..=n).map(|k| {
             let t = k as f64 / n as f64;
             (a.0 + t * (b.0 - a.0), a.1 + t * (b.1 - a.1))
@@ -1370,7 +1371,7 @@ fn place_map_labels<DB: DrawingBackend>(
             let (pa, pb) = (px(chart, a), px(chart, b));
             let mid = (0.5 * (pa.0 + pb.0), 0.5 * (pa.1 + pb.1));
             let (dx, dy) = (pb.0 - pa.0, pb.1 - pa.1);
-            let len = dx.hypot(dy);
+            let len = crate::num::hypot(dx, dy);
             let (nx, ny) = if len > 0.0 { (-dy / len, dx / len) } else { (0.0, -1.0) };
             let (hx, hy) = (f64::from(half.0), f64::from(half.1));
             let reach = gap + nx.abs() * hx + ny.abs() * hy;
@@ -1445,7 +1446,7 @@ fn draw_dynamic_overlay<DB: DrawingBackend>(
         let Some(r) = snapshot_robot(s) else { continue };
         for (m, mr) in snapshot_movers(plot, s) {
             let (dx, dy) = (m.0 - r.0, m.1 - r.1);
-            let d = dx.hypot(dy);
+            let d = crate::num::hypot(dx, dy);
             if d <= robot_r + mr + 2.0 / px_per_m {
                 continue;
             }
@@ -2069,7 +2070,7 @@ fn check_heat_panel(panel: &HeatPanel) -> Result<()> {
 /// Nice tick values over `lo..=hi` (about three to six) and their spacing.
 fn nice_ticks(lo: f64, hi: f64) -> (Vec<f64>, f64) {
     let raw = (hi - lo) / 5.0;
-    let mag = 10f64.powf(raw.log10().floor());
+    let mag = crate::num::pow(10.0, crate::num::log10(raw).floor());
     let step = [1.0, 2.0, 2.5, 5.0, 10.0].iter().map(|f| f * mag).find(|&s| s >= raw).unwrap_or(10.0 * mag);
     let first = (lo / step).ceil();
     let ticks = (0..)

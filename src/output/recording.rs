@@ -84,7 +84,8 @@ fn circle(c: V2, r: f64) -> Vec<[f32; 2]> {
     (0..=48)
         .map(|k| {
             let a = f64::from(k) / 48.0 * std::f64::consts::TAU;
-            [(c.x + r * a.cos()) as f32, (c.y + r * a.sin()) as f32]
+            let (s, co) = crate::num::sin_cos(a);
+            [(c.x + r * co) as f32, (c.y + r * s) as f32]
         })
         .collect()
 }

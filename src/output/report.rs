@@ -39,13 +39,14 @@ pub fn claim_line(c: &Claim) -> String {
 /// The claims table of one summary.
 pub fn claims_table(s: &Summary) -> String {
     let mut out = format!(
-        "`{}`: {} seeds × {} epochs, {:.0} % {} ({} resamples).\n\n",
+        "`{}`: {} seeds × {} epochs, {:.0} % {} ({} resamples; {} for a statistic that decides a criterion on a CI end).\n\n",
         s.id,
         s.seeds,
         s.epochs,
         s.ci_level * 100.0,
         s.ci_method,
-        s.bootstrap_reps
+        s.bootstrap_reps,
+        s.decision_reps
     );
     if !s.diverged.is_empty() {
         out.push_str(&format!(
@@ -65,10 +66,11 @@ pub fn claims_table(s: &Summary) -> String {
             num(c.value),
             ci(c),
             c.criterion.as_deref().unwrap_or("—"),
-            match c.met {
-                Some(true) => "yes",
-                Some(false) => "**no**",
-                None => "—",
+            match (c.met, c.inconclusive) {
+                (_, true) => "inconclusive (within Monte-Carlo error)",
+                (Some(true), _) => "yes",
+                (Some(false), _) => "**no**",
+                (None, _) => "—",
             },
             c.detail.as_deref().unwrap_or("")
         ));
@@ -83,10 +85,11 @@ fn cell(c: &Claim) -> String {
         (None, None) => num(c.value),
         _ => format!("{} {}", num(c.value), ci(c)),
     };
-    match c.met {
-        Some(true) => format!("{v} ✓"),
-        Some(false) => format!("{v} ✗"),
-        None => v,
+    match (c.met, c.inconclusive) {
+        (_, true) => format!("{v} (inconclusive)"),
+        (Some(true), _) => format!("{v} ✓"),
+        (Some(false), _) => format!("{v} ✗"),
+        (None, _) => v,
     }
 }
 
@@ -208,11 +211,12 @@ fn interval(i: &Interval) -> String {
 /// The table of an ablation: one row per condition, and the generated answer.
 pub fn ablation_table(s: &AblationSummary) -> String {
     let mut out = format!(
-        "`{}`: {} seeds per condition, {:.0} % bootstrap CIs ({} resamples). Score: {}.\n\n",
+        "`{}`: {} seeds per condition, {:.0} % bootstrap CIs ({} resamples; {} for the probabilities of improvement, which decide the answer). Score: {}.\n\n",
         s.id,
         s.seeds,
         s.ci_level * 100.0,
         s.bootstrap_reps,
+        s.decision_reps,
         s.score
     );
     out.push_str(
@@ -288,12 +292,13 @@ pub fn ablation_report(s: &AblationSummary, command: &str) -> String {
 /// The baselines' tables: one per scenario, a row per controller, and the generated answers.
 pub fn baselines_table(s: &BaselinesSummary) -> String {
     let mut out = format!(
-        "`{}`: {:.0} % bootstrap CIs ({} resamples). For the learned policy a unit is a trained seed \
+        "`{}`: {:.0} % bootstrap CIs ({} resamples; {} for success, which decides the answers). For the learned policy a unit is a trained seed \
          (its mean over the evaluation episodes; the CI is over seeds); a planner needs no training, \
          so its unit is an episode (the CI is over episodes, and is a point when every episode is the same).\n",
         s.id,
         s.ci_level * 100.0,
-        s.bootstrap_reps
+        s.bootstrap_reps,
+        s.decision_reps
     );
     for (id, what) in &s.scenarios {
         out.push_str(&format!("\n**{id}** ({what}):\n\n"));
@@ -636,6 +641,7 @@ mod tests {
             n: 30,
             criterion: met.map(|_| "≥ 0.8".into()),
             met,
+            inconclusive: false,
             detail: None,
         }
     }
@@ -652,6 +658,7 @@ mod tests {
             ci_method: String::new(),
             ci_level: 0.95,
             bootstrap_reps: 2000,
+            decision_reps: 10_000,
             claims,
             greedy_success_curve: Vec::new(),
             greedy_collision_curve: Vec::new(),

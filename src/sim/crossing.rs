@@ -75,8 +75,9 @@ pub struct StraightDrive {
 /// touch when that is at most `contact` (the sum of the radii).
 pub fn collision_window(robot_speed: f64, mover_speed: f64, angle: f64, contact: f64) -> f64 {
     let (u, v) = (robot_speed, mover_speed);
-    let a = (u * u + v * v - 2.0 * u * v * angle.cos()).sqrt();
-    contact * a / (u * v * angle.sin())
+    let (sin, cos) = crate::num::sin_cos(angle);
+    let a = (u * u + v * v - 2.0 * u * v * cos).sqrt();
+    contact * a / (u * v * sin)
 }
 
 fn uniform(rng: &mut impl Rng, (lo, hi): (f64, f64)) -> f64 {
@@ -223,7 +224,7 @@ pub fn check(
         return Ok(());
     };
     let way = (drive.target - drive.start).norm();
-    let diagonal = arena.width.hypot(arena.height);
+    let diagonal = crate::num::hypot(arena.width, arena.height);
     let n = CHECK_STEPS;
     let step = |(lo, hi): (f64, f64)| (hi - lo) / n as f64;
     let (df, da) = (step(range), step(cfg.angle));

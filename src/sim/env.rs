@@ -705,7 +705,7 @@ impl Env {
                 Input::ThetaRt => self.theta_rt() / PI,
                 Input::DistanceRt => {
                     let a = self.cfg.world.arena;
-                    self.d_rt() / a.width.hypot(a.height)
+                    self.d_rt() / crate::num::hypot(a.width, a.height)
                 }
                 Input::DistanceRd => (distance / self.cfg.sonar.max_range).min(1.0),
                 Input::ThetaRd => heading / PI,
@@ -713,8 +713,9 @@ impl Env {
                 Input::BearingRd => bearing / PI,
                 Input::VelocityRd => {
                     let v = speed / self.cfg.robot.speed;
-                    out[k] = v * heading.cos();
-                    out[k + 1] = v * heading.sin();
+                    let (sin, cos) = crate::num::sin_cos(heading);
+                    out[k] = v * cos;
+                    out[k + 1] = v * sin;
                     k += 2;
                     continue;
                 }

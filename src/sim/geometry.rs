@@ -16,7 +16,7 @@ impl V2 {
     }
     /// The unit vector at angle `a` (radians, counter-clockwise from +x).
     pub fn from_angle(a: f64) -> Self {
-        let (s, c) = a.sin_cos();
+        let (s, c) = crate::num::sin_cos(a);
         V2 { x: c, y: s }
     }
     pub fn dot(self, o: V2) -> f64 {
@@ -35,7 +35,7 @@ impl V2 {
     }
     /// Angle of the vector, radians in (−π, π].
     pub fn angle(self) -> f64 {
-        self.y.atan2(self.x)
+        crate::num::atan2(self.y, self.x)
     }
 }
 
@@ -185,7 +185,7 @@ pub struct Cone {
 
 impl Cone {
     pub fn new(apex: V2, axis: V2, half: f64) -> Self {
-        let (sin, cos) = half.sin_cos();
+        let (sin, cos) = crate::num::sin_cos(half);
         Cone::with_trig(apex, axis, cos, sin)
     }
 

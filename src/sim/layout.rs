@@ -473,7 +473,7 @@ mod tests {
                 let frac = sigma / (t - s).norm();
                 assert!((0.35 - 1e-9..=0.65 + 1e-9).contains(&frac), "seed {seed}: crossing at {frac}");
                 assert!((tau / m.speed - sigma / cfg.robot_speed).abs() < 1e-9, "seed {seed}: timing");
-                let angle = d.dot(e).clamp(-1.0, 1.0).acos();
+                let angle = crate::num::acos(d.dot(e).clamp(-1.0, 1.0));
                 assert!((CROSSING_ANGLE.0 - 1e-9..=CROSSING_ANGLE.1 + 1e-9).contains(&angle), "seed {seed}");
                 // No wall stops it before the crossing.
                 let at_crossing = m.state(&cfg.arena, tau / m.speed);

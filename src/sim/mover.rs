@@ -107,20 +107,26 @@ impl Mover {
                 let n = points.len();
                 let seg = |i: usize| (points[i], points[(i + 1) % n]);
                 let perimeter: f64 = (0..n).map(|i| (seg(i).1 - seg(i).0).norm()).sum();
-                let mut rest = if perimeter > 0.0 { s.rem_euclid(perimeter) } else { 0.0 };
+                // The last segment of positive length takes whatever the walk leaves: `rest −=
+                // len` rounds differently from the perimeter's sum, so a time a few ulps short of
+                // a lap can be left over after every other segment.
+                let Some(last) = (0..n).rev().find(|&i| (seg(i).1 - seg(i).0).norm() > 0.0) else {
+                    return MoverState { pos: points[0], heading: 0.0, speed: 0.0 };
+                };
+                let mut rest = s.rem_euclid(perimeter);
                 for i in 0..n {
                     let (a, b) = seg(i);
                     let len = (b - a).norm();
-                    if rest <= len && len > 0.0 {
+                    if len > 0.0 && (rest <= len || i == last) {
                         return MoverState {
-                            pos: a + (b - a) * (rest / len),
+                            pos: a + (b - a) * (rest / len).min(1.0),
                             heading: (b - a).angle(),
                             speed: self.speed,
                         };
                     }
                     rest -= len;
                 }
-                MoverState { pos: points[0], heading: 0.0, speed: 0.0 }
+                unreachable!("the last segment of positive length returns")
             }
         }
     }
@@ -208,6 +214,33 @@ mod tests {
         close(m.state(&ARENA, 5.5).pos, 1.0, 1.5);
         close(m.state(&ARENA, 6.5).pos, 1.5, 1.0);
         close(m.state(&ARENA, -0.5).pos, 1.0, 1.5);
+    }
+
+    /// A time a few ulps short of a lap fell through the segment walk (heading 0, speed 0 at
+    /// the first point): it is on the last segment, just short of its end.
+    #[test]
+    fn waypoints_at_the_end_of_a_lap() {
+        let m = Mover {
+            radius: 0.1,
+            speed: 1.0,
+            motion: Motion::Waypoints {
+                points: vec![V2::new(1.0, 1.0), V2::new(2.0, 4.0), V2::new(3.0, 3.0)],
+            },
+            phase_jitter: 0.0,
+            phase_offset: 0.0,
+        };
+        let t = 7.404918347287665; // one ulp below the perimeter √10 + √2 + √8
+        let s = m.state(&ARENA, t);
+        assert_eq!(s.speed, 1.0);
+        // The last segment runs from (3, 3) back to (1, 1): heading −135°.
+        assert!((s.heading + 3.0 * FRAC_PI_4).abs() < 1e-12, "{s:?}");
+        close(s.pos, 1.0, 1.0);
+        for k in -4..=4 {
+            let t = t + f64::from(k) * 1e-15;
+            let s = m.state(&ARENA, t);
+            assert_eq!(s.speed, 1.0, "t = {t}");
+            close(s.pos, 1.0, 1.0);
+        }
     }
 
     #[test]

@@ -37,7 +37,8 @@ impl ArcStep {
         let dth = omega * dt;
         // A straight step moves along the mid heading (second-order term keeps the tiny-turn
         // limit smooth); an arc step rotates the heading by the whole turn.
-        let (sin, cos) = if dth.abs() < 1e-9 { (0.5 * dth).sin_cos() } else { dth.sin_cos() };
+        let (sin, cos) =
+            if dth.abs() < 1e-9 { crate::num::sin_cos(0.5 * dth) } else { crate::num::sin_cos(dth) };
         ArcStep { v, omega, dt, dth, cos, sin }
     }
 

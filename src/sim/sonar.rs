@@ -32,7 +32,7 @@ impl Sonar {
         mount_radius: f64,
     ) -> Self {
         let cs = |a: f64| {
-            let (s, c) = a.sin_cos();
+            let (s, c) = crate::num::sin_cos(a);
             (c, s)
         };
         Sonar {

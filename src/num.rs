@@ -1,0 +1,270 @@
+//! Portable numerics: every transcendental function the simulator and the learners use, computed
+//! the same way on every CPU and with every C library, so that a run gives the same bits
+//! anywhere (rapier's `enhanced-determinism` is the model).
+//!
+//! - `exp`, `sigmoid` and `tanh` are the project's own: a Cody–Waite reduction and a polynomial,
+//!   written once and generic over f32 and f64, so that the per-sample forward pass, the batch
+//!   kernels and the lanes all run this very code. Nothing here fuses a multiply-add: Rust never
+//!   contracts `a * b + c`, so a vector kernel compiled for AVX-512 rounds every lane exactly as
+//!   the scalar baseline does (measured in `results/bench`: fusing saved too little to pay for a
+//!   software `fma` on the CPUs without one, which would be needed for the same bits there).
+//! - `sin_cos`, `atan2`, `acos`, `hypot`, `ln` and `pow` come from the `libm` crate, a pure-Rust
+//!   port of musl's libm: no platform libm, whose last bits differ between glibc, musl and macOS.
+//! - `sqrt`, `+`, `−`, `×`, `÷` are IEEE 754 operations, exact to the last bit everywhere; `dot`
+//!   sums in a fixed order.
+
+/// A float type the kernels run in: f32 or f64.
+pub trait Float:
+    Copy
+    + PartialOrd
+    + std::ops::Add<Output = Self>
+    + std::ops::Sub<Output = Self>
+    + std::ops::Mul<Output = Self>
+    + std::ops::Div<Output = Self>
+    + std::ops::Neg<Output = Self>
+{
+    const ZERO: Self;
+    const ONE: Self;
+    const TWO: Self;
+    /// |z| beyond which [`sigmoid`] is clamped: 1/(1 + e^CLAMP) stays a normal number.
+    const SIGMOID_CLAMP: Self;
+    /// |z| beyond which [`tanh`] is ±1 to the last bit.
+    const TANH_CLAMP: Self;
+    /// e^x: exact to a few ulp where the result is a normal number (f32: x in [−87, 88], f64:
+    /// [−708, 709]), 0 below that range (where it would be subnormal), and e^88 or e^709 above.
+    fn exp(x: Self) -> Self;
+}
+
+/// `x` clamped to [lo, hi] by two comparisons (vector min/max; NaN passes through).
+#[inline(always)]
+pub fn clamp<T: Float>(x: T, lo: T, hi: T) -> T {
+    let x = if x < lo { lo } else { x };
+    if x > hi {
+        hi
+    } else {
+        x
+    }
+}
+
+impl Float for f32 {
+    const ZERO: f32 = 0.0;
+    const ONE: f32 = 1.0;
+    const TWO: f32 = 2.0;
+    const SIGMOID_CLAMP: f32 = 80.0;
+    const TANH_CLAMP: f32 = 10.0;
+
+    #[inline(always)]
+    fn exp(x: f32) -> f32 {
+        // x = k·ln2 + r, |r| ≤ ln2/2; e^x = 2^k · e^r (Cephes expf polynomial for e^r).
+        const SHIFT: f32 = 12_582_912.0; // 1.5·2^23: adding it rounds to an integer in the low bits.
+        const LOG2E: f32 = std::f32::consts::LOG2_E;
+        const C1: f32 = 355.0 / 512.0; // ln2 = C1 + C2, C1 with few bits so k·C1 is exact.
+        const C2: f32 = -2.121_944_4e-4;
+        let below = x < -87.0;
+        let x = clamp(x, -87.0, 88.0);
+        let t = x * LOG2E + SHIFT;
+        let k = t - SHIFT;
+        let r = x - k * C1;
+        let r = r - k * C2;
+        let mut p = 1.987_569_1e-4;
+        p = p * r + 1.398_199_9e-3;
+        p = p * r + 8.333_452e-3;
+        p = p * r + 4.166_579_6e-2;
+        p = p * r + 1.666_666_5e-1;
+        p = p * r + 0.5;
+        let e = p * (r * r) + r + 1.0;
+        // t's mantissa holds 2^22 + k; shifting (k + 127) into the exponent field builds 2^k.
+        let scale = f32::from_bits(t.to_bits().wrapping_add(127) << 23);
+        if below {
+            0.0
+        } else {
+            e * scale
+        }
+    }
+}
+
+impl Float for f64 {
+    const ZERO: f64 = 0.0;
+    const ONE: f64 = 1.0;
+    const TWO: f64 = 2.0;
+    const SIGMOID_CLAMP: f64 = 700.0;
+    const TANH_CLAMP: f64 = 20.0;
+
+    #[inline(always)]
+    fn exp(x: f64) -> f64 {
+        // x = k·ln2 + r, |r| ≤ ln2/2; e^r by its Taylor series to r^12 (truncation < 3e-16).
+        const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
+        const LOG2E: f64 = std::f64::consts::LOG2_E;
+        const C1: f64 = 6.931_457_519_531_25e-1; // ln2 = C1 + C2 (Cody–Waite)
+        const C2: f64 = 1.428_606_820_309_417_3e-6;
+        const INV_FACT: [f64; 11] = [
+            1.0 / 479_001_600.0, // 1/12!
+            1.0 / 39_916_800.0,
+            1.0 / 3_628_800.0,
+            1.0 / 362_880.0,
+            1.0 / 40_320.0,
+            1.0 / 5_040.0,
+            1.0 / 720.0,
+            1.0 / 120.0,
+            1.0 / 24.0,
+            1.0 / 6.0,
+            1.0 / 2.0,
+        ];
+        let below = x < -708.0;
+        let x = clamp(x, -708.0, 709.0);
+        let t = x * LOG2E + SHIFT;
+        let k = t - SHIFT;
+        let r = x - k * C1;
+        let r = r - k * C2;
+        let mut p = INV_FACT[0];
+        for &c in &INV_FACT[1..] {
+            p = p * r + c;
+        }
+        let e = p * (r * r) + r + 1.0;
+        let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
+        if below {
+            0.0
+        } else {
+            e * scale
+        }
+    }
+}
+
+/// e^x (see [`Float::exp`]).
+#[inline(always)]
+pub fn exp<T: Float>(x: T) -> T {
+    T::exp(x)
+}
+
+/// The logistic sigmoid 1 / (1 + e^−z), its argument clamped so that no intermediate is
+/// subnormal or infinite.
+#[inline(always)]
+pub fn sigmoid<T: Float>(z: T) -> T {
+    let z = clamp(z, -T::SIGMOID_CLAMP, T::SIGMOID_CLAMP);
+    T::ONE / (T::ONE + T::exp(-z))
+}
+
+/// tanh z = 1 − 2 / (e^{2z} + 1), its argument clamped where the result is ±1 anyway.
+#[inline(always)]
+pub fn tanh<T: Float>(z: T) -> T {
+    let z = clamp(z, -T::TANH_CLAMP, T::TANH_CLAMP);
+    T::ONE - T::TWO / (T::exp(z + z) + T::ONE)
+}
+
+/// Σ a_i·b_i in index order (the first product alone, then each next one added).
+#[inline(always)]
+pub fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut terms = a.iter().zip(b).map(|(x, y)| x * y);
+    let first = terms.next().unwrap_or(0.0);
+    terms.fold(first, |acc, t| acc + t)
+}
+
+/// (sin a, cos a).
+#[inline]
+pub fn sin_cos(a: f64) -> (f64, f64) {
+    libm::sincos(a)
+}
+
+#[inline]
+pub fn sin(a: f64) -> f64 {
+    libm::sin(a)
+}
+
+#[inline]
+pub fn cos(a: f64) -> f64 {
+    libm::cos(a)
+}
+
+/// The angle of (x, y), in (−π, π].
+#[inline]
+pub fn atan2(y: f64, x: f64) -> f64 {
+    libm::atan2(y, x)
+}
+
+#[inline]
+pub fn acos(x: f64) -> f64 {
+    libm::acos(x)
+}
+
+/// √(x² + y²) without overflow (slower than `sqrt(x² + y²)`; for sizes, not for hot loops).
+#[inline]
+pub fn hypot(x: f64, y: f64) -> f64 {
+    libm::hypot(x, y)
+}
+
+#[inline]
+pub fn ln(x: f64) -> f64 {
+    libm::log(x)
+}
+
+#[inline]
+pub fn log10(x: f64) -> f64 {
+    libm::log10(x)
+}
+
+/// x^y.
+#[inline]
+pub fn pow(x: f64, y: f64) -> f64 {
+    libm::pow(x, y)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn exp_is_accurate_over_its_range() {
+        // Against libm's exp (correctly rounded to within an ulp): f64 within 4 ulp, f32 within
+        // 2e-7 relative.
+        let mut worst: f64 = 0.0;
+        for k in -6989..=6990 {
+            let x = f64::from(k) * 0.1013;
+            let (want, got) = (libm::exp(x), exp(x));
+            worst = worst.max(((got - want) / want).abs());
+        }
+        assert!(worst < 4.0 * f64::EPSILON, "f64 worst relative error {worst:e}");
+        let mut worst: f64 = 0.0;
+        for k in -870..=880 {
+            let x = k as f32 * 0.1;
+            let (want, got) = (libm::exp(f64::from(x)), f64::from(exp(x)));
+            worst = worst.max(((got - want) / want).abs());
+        }
+        assert!(worst < 2e-7, "f32 worst relative error {worst:e}");
+        // Below the normal range: 0, not a subnormal.
+        assert_eq!(exp(-710.0f64), 0.0);
+        assert_eq!(exp(-1e300f64), 0.0);
+        assert_eq!(exp(-90.0f32), 0.0);
+    }
+
+    #[test]
+    fn sigmoid_and_tanh_hand_computed_and_saturating() {
+        assert_eq!(sigmoid(0.0f64), 0.5);
+        assert_eq!(tanh(0.0f64), 0.0);
+        // σ(ln 3) = 3/4, tanh(ln 2) = 3/5.
+        assert!((sigmoid(3f64.ln()) - 0.75).abs() < 1e-15);
+        assert!((tanh(2f64.ln()) - 0.6).abs() < 1e-15);
+        assert_eq!(sigmoid(1e6f64), 1.0);
+        assert!(sigmoid(-1e6f64) > 0.0 && sigmoid(-1e6f64).is_normal());
+        assert_eq!(tanh(1e6f64), 1.0);
+        assert_eq!(tanh(-1e6f64), -1.0);
+        assert!(sigmoid(f64::NAN).is_nan());
+    }
+
+    #[test]
+    fn dot_sums_in_index_order() {
+        // (1e16 + 1) − 1e16 loses the 1 in f64: left to right gives 0, other orders 1.
+        assert_eq!(dot(&[1e16, 1.0, -1e16], &[1.0, 1.0, 1.0]), 0.0);
+        assert_eq!(dot(&[2.0, 3.0], &[4.0, 5.0]), 23.0);
+        assert_eq!(dot(&[], &[]), 0.0);
+    }
+
+    #[test]
+    fn libm_functions_hand_computed() {
+        let (s, c) = sin_cos(std::f64::consts::FRAC_PI_6);
+        assert!((s - 0.5).abs() < 1e-15 && (c - 0.75f64.sqrt()).abs() < 1e-15);
+        assert!((atan2(1.0, -1.0) - 0.75 * std::f64::consts::PI).abs() < 1e-15);
+        assert_eq!(hypot(3.0, 4.0), 5.0);
+        assert!((pow(0.02, 0.5) - 0.02f64.sqrt()).abs() < 1e-16);
+        assert!((ln(std::f64::consts::E) - 1.0).abs() < 1e-15);
+    }
+}
