@@ -102,12 +102,18 @@ fn committed_baselines_are_what_the_code_computes() {
     assert_same_outputs(&common::root().join("results/baselines"), &dir, "baselines");
 }
 
+/// Recordings committed (the others are written by every run but not committed: .gitignore).
+const COMMITTED_RECORDINGS: [&str; 2] = ["fig7.rrd", "crossing.rrd"];
+
 /// Every file of a fresh run in `dir` equals its committed copy, byte for byte (but
 /// `manifest.json` for its git revision, and for the recording a build without the `rerun`
-/// feature does not write).
+/// feature does not write); recordings are compared where they are committed.
 fn assert_same_outputs(committed: &std::path::Path, dir: &std::path::Path, id: &str) {
     for (name, bytes) in common::files(dir) {
         let path = committed.join(&name);
+        if name.ends_with(".rrd") && !COMMITTED_RECORDINGS.contains(&name.as_str()) {
+            continue;
+        }
         assert!(path.is_file(), "{} is not committed", path.display());
         let old = common::content(&path);
         if name == "manifest.json" {

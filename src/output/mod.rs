@@ -139,6 +139,18 @@ pub fn write_run(
     out.put("eval.csv", &tables::eval_csv(log)?)?;
     if let Some(seeds) = heldout_seeds(plan) {
         out.put("heldout.csv", &tables::heldout_csv(&seeds, &[("", log)], false)?)?;
+        if plan.counterfactuals() {
+            out.put("counterfactuals.csv", &tables::counterfactuals_csv(&seeds, log)?)?;
+        }
+    }
+    if !plan.variants.is_empty() {
+        // The confirmation run's and the controls' data, as an ablation's: condition first.
+        let named: Vec<(&str, &RunLog)> =
+            plan.variants.iter().map(|v| v.name.as_str()).zip(&log.variants).collect();
+        out.put("variants.csv", &tables::long_csv(&named)?)?;
+        if let Some(seeds) = heldout_seeds(plan) {
+            out.put("variants_heldout.csv", &tables::heldout_csv(&seeds, &named, true)?)?;
+        }
     }
     out.put("summary.json", &json(summary)?)?;
     out.put("report.md", report::report(summary, command).as_bytes())?;

@@ -118,6 +118,21 @@ pub fn heldout_csv(
     to_bytes(&header(first), rows)
 }
 
+/// `counterfactuals.csv`: one row per (view, seed, held-out layout) for the final greedy policy
+/// with its view of the mover replaced (`frozen`, `other_draw`), then the episode columns.
+pub fn counterfactuals_csv(plan_layouts: &[u64], log: &RunLog) -> Result<Vec<u8>> {
+    let rows = log.seeds.iter().flat_map(|s| {
+        s.counterfactuals.iter().flat_map(move |c| {
+            c.heldout.iter().zip(plan_layouts).map(move |(e, k)| {
+                let mut row = vec![c.kind.as_str().to_owned(), s.index.to_string(), k.to_string()];
+                row.extend(episode_fields(e));
+                row
+            })
+        })
+    });
+    to_bytes(&header(&["view", "seed", "layout_seed"]), rows)
+}
+
 /// `reproduce baselines`' `episodes.csv`: one row per (scenario, controller, unit, evaluation
 /// episode); a unit is a trained seed for the learned policy and the episode itself otherwise.
 pub fn baselines_csv(
