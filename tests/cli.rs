@@ -12,7 +12,7 @@ fn qavoid() -> Command {
 }
 
 /// Every file a run writes, and nothing else (in particular no temporary file).
-const FILES: [&str; 12] = [
+const FILES: [&str; 13] = [
     "config.toml",
     "episodes.csv",
     "eval.csv",
@@ -24,6 +24,7 @@ const FILES: [&str; 12] = [
     "trajectory.svg",
     "qmap.png",
     "qmap.svg",
+    "variants.csv",
     "manifest.json",
 ];
 
