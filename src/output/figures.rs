@@ -68,7 +68,7 @@ pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, 
         bottom_y_label: format!("training episodes (last {TRAIN_WINDOW})"),
         bottom,
     };
-    plot::draw_learning_curve(&spec, png, svg)
+    Ok(plot::draw_learning_curve(&spec, png, svg)?)
 }
 
 fn end(o: Outcome) -> PathEnd {
@@ -135,7 +135,7 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
             env.target,
         )
     };
-    plot::draw_trajectory(&spec, png, svg)
+    Ok(plot::draw_trajectory(&spec, png, svg)?)
 }
 
 /// An empty map of `env`'s arena with the given layout (obstacles, start pose, target).
@@ -255,7 +255,7 @@ pub fn q_maps(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
         kind: HeatValues::Continuous { label: "max_a Q(s, a)".into() },
     }));
     let title = format!("{}: seed 0's network after {} epochs over the arena", plan.id, plan.epochs);
-    plot::draw_heat_grid(&title, &panels, seed0.q_maps.len(), png, svg)
+    Ok(plot::draw_heat_grid(&title, &panels, seed0.q_maps.len(), png, svg)?)
 }
 
 /// `heldout.png` / `.svg`: seed 0's final greedy policy on the first held-out layouts.
@@ -273,7 +273,7 @@ pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Resul
         })
         .collect();
     let title = format!("{}: seed 0's final greedy policy on held-out {what}s", plan.id);
-    plot::draw_trajectory_grid(&title, &panels, 3, png, svg)
+    Ok(plot::draw_trajectory_grid(&title, &panels, 3, png, svg)?)
 }
 
 /// `paths_<scenario>.png` / `.svg`: every controller on the scenario's first evaluation episode.
@@ -306,7 +306,7 @@ pub fn baselines_paths(
         })
         .collect();
     let which = if layout.is_some() { "the first held-out layout" } else { "its first evaluation episode" };
-    plot::draw_trajectory_grid(&format!("{id}: every controller on {which}"), &panels, 3, png, svg)
+    Ok(plot::draw_trajectory_grid(&format!("{id}: every controller on {which}"), &panels, 3, png, svg)?)
 }
 
 /// `draws_<scenario>.png` / `.svg`: each listed controller's success on every held-out crossing
@@ -325,7 +325,7 @@ pub fn baselines_draws(summary: &BaselinesSummary, scenario: &str, png: &Path, s
         value_label: "success: fraction of seeds (a planner: 0 or 1)".into(),
         panels,
     };
-    plot::draw_scatter_grid(&spec, png, svg)
+    Ok(plot::draw_scatter_grid(&spec, png, svg)?)
 }
 
 /// `success.png` / `.svg`: every (scenario, controller)'s success with its CI.
@@ -356,7 +356,7 @@ pub fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -
         // A little room beyond 0 and 1, so that markers there are drawn whole.
         x_range: Some((-0.03, 1.03)),
     };
-    plot::draw_intervals(&spec, png, svg)
+    Ok(plot::draw_intervals(&spec, png, svg)?)
 }
 
 /// The moving obstacles' part of a trajectory plot.
@@ -464,7 +464,7 @@ pub fn ablation_curves(
         bottom_y_label: format!("training collisions (last {TRAIN_WINDOW})"),
         bottom,
     };
-    plot::draw_learning_curve(&spec, png, svg)
+    Ok(plot::draw_learning_curve(&spec, png, svg)?)
 }
 
 /// An ablation's `intervals.png` / `.svg`: each condition's IQM with its CI.
@@ -492,5 +492,5 @@ pub fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> 
         reference,
         x_range: Some((-0.03, 1.03)),
     };
-    plot::draw_intervals(&spec, png, svg)
+    Ok(plot::draw_intervals(&spec, png, svg)?)
 }
