@@ -255,7 +255,7 @@ fn the_blueprint_lays_out_every_view() {
             "2D: seed 0 after learning",
             "2D: seed 0 at epoch 1",
             "TimeSeries: Q-values (seed 0, learned)",
-            "TimeSeries: learning curve (timeline: epoch)",
+            "TimeSeries: learning curve (x: training epoch)",
             "TimeSeries: probabilities (seed 0, learned)",
             "TimeSeries: rewards (seed 0, learned)",
         ]
