@@ -6,9 +6,11 @@
 //! interval; `output` writes files. See ARCHITECTURE.md.
 
 pub mod agent;
+pub mod atomic;
 pub mod experiment;
 pub mod num;
 pub mod output;
 pub mod seed;
 pub mod sim;
 pub mod stats;
+pub mod work;

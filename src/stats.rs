@@ -273,7 +273,7 @@ pub struct BootstrapConfig {
     pub reps: usize,
     /// Nominal coverage in `[0, 1]`, e.g. `0.95`.
     pub level: f64,
-    /// Which resampling draw (`seed::bootstrap_stream`): 0 for every result.
+    /// Which resampling draw (`seed::Streams`): 0 for every result.
     pub resampling: u64,
     /// Replicates behind a statistic that decides something (a criterion on a CI end, a
     /// comparison): more than `reps`, so that fewer decisions fall within Monte-Carlo error.

@@ -67,7 +67,9 @@ fn quick_into(name: &str, threads: usize) -> Vec<(String, Vec<u8>)> {
         }
     }
     let dir = common::scratch(name);
-    qavoid::output::write_ablation(&dir, &plan, &logs, &summary, "test", None).unwrap();
+    let study = qavoid::experiment::study::Study::from(plan);
+    let finished = qavoid::experiment::study::Finished::Ablation { logs, summary };
+    qavoid::output::write(&dir, &study, &finished, "test", None).unwrap();
     common::files(&dir)
 }
 

@@ -68,15 +68,9 @@ fn a_reduced_run_is_deterministic_and_planners_are_measured_on_the_same_episodes
             (o, s)
         });
         let dir = common::scratch(name);
-        qavoid::output::write_baselines(
-            &dir,
-            &plan,
-            &outcomes,
-            &summary,
-            "qavoid reproduce baselines --quick",
-            None,
-        )
-        .unwrap();
+        let study = qavoid::experiment::study::Study::from(plan.clone());
+        let finished = qavoid::experiment::study::Finished::Baselines { outcomes, summary: summary.clone() };
+        qavoid::output::write(&dir, &study, &finished, "qavoid reproduce baselines --quick", None).unwrap();
         (common::files(&dir), summary)
     };
     let (a, summary) = write("baselines-a", 1);

@@ -45,7 +45,7 @@ fn q_maps_hold_the_networks_greedy_choice_and_value() {
     let (phases, time) = qmap::frozen_moment(&plan, &log);
     let again = qmap::compute(&plan, &mut agent, Frozen { phases: &phases, time });
     // NaN ≠ NaN, so compare bits.
-    let bits = |ms: &[qmap::QMap]| -> Vec<u64> {
+    let bits = |ms: &[qavoid::experiment::log::QMap]| -> Vec<u64> {
         ms.iter().flat_map(|m| m.greedy.iter().chain(&m.max_q).map(|v| v.to_bits())).collect()
     };
     assert!(bits(&again) == bits(maps), "the maps are a pure function of the network");

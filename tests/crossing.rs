@@ -7,7 +7,8 @@ mod common;
 
 use qavoid::agent::controller::Controller;
 use qavoid::experiment::ablation;
-use qavoid::experiment::run::{heldout_episode, run_seed, Counterfactual, EpisodeStats, Policy};
+use qavoid::experiment::log::{Counterfactual, EpisodeStats};
+use qavoid::experiment::run::{heldout_episode, run_seed, Policy};
 use qavoid::experiment::spec::{self, Overrides, Plan};
 use qavoid::sim::env::{Env, Outcome, Perception};
 

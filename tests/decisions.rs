@@ -11,7 +11,7 @@ use qavoid::experiment::ablation;
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::{self, Overrides, Plan};
 use qavoid::experiment::summary::summarize;
-use qavoid::seed::bootstrap_stream;
+use qavoid::seed::{ClaimStat, Stat, Streams};
 use qavoid::stats::{
     probability_of_improvement, two_sample_bootstrap_ci, BootstrapConfig, Comparison, Decision,
 };
@@ -39,7 +39,7 @@ fn a_ci_end_at_the_threshold_is_inconclusive_not_a_coin_flip() {
         let x: Vec<f64> = x0.iter().map(|v| v + f64::from(shift) * 0.001).collect();
         let cis: Vec<_> = (0..DRAWS)
             .map(|r| {
-                let mut rng = bootstrap_stream(1, 1, r + 1);
+                let mut rng = Streams::new(1, r + 1).rng(Stat::Claim(ClaimStat::FirstSuccess));
                 two_sample_bootstrap_ci(&x, &y, probability_of_improvement, &cfg, &mut rng)
             })
             .collect();

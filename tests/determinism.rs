@@ -5,8 +5,9 @@ mod common;
 
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::Overrides;
+use qavoid::experiment::study::{Finished, Study};
 use qavoid::experiment::summary::summarize;
-use qavoid::output::write_run;
+use qavoid::output;
 
 fn run_into(id: &str, name: &str, threads: usize) -> Vec<(String, Vec<u8>)> {
     let path = common::root().join(format!("experiments/{id}.toml"));
@@ -15,8 +16,15 @@ fn run_into(id: &str, name: &str, threads: usize) -> Vec<(String, Vec<u8>)> {
     let log = pool.install(|| run(&plan, &|| ()));
     let summary = summarize(&plan, &log);
     let dir = common::scratch(name);
-    write_run(&dir, &plan, &log, &summary, &format!("qavoid reproduce {id} --quick --seeds 6"), None)
-        .unwrap();
+    let finished = Finished::Experiment { log, summary: Box::new(summary) };
+    output::write(
+        &dir,
+        &Study::from(plan),
+        &finished,
+        &format!("qavoid reproduce {id} --quick --seeds 6"),
+        None,
+    )
+    .unwrap();
     common::files(&dir)
 }
 

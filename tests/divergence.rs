@@ -5,8 +5,9 @@ mod common;
 
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::{parse, Overrides, Plan};
+use qavoid::experiment::study::{Finished, Study};
 use qavoid::experiment::summary::summarize;
-use qavoid::output::{tables, write_run};
+use qavoid::output::{self, tables};
 
 /// fig7 (without its confirmation run and control) with a tanh network started from huge weights,
 /// a large step size and γ near 1: in the quick run, seed 1's weights leave the finite numbers at
@@ -56,7 +57,9 @@ fn a_diverged_seed_is_marked_and_the_run_goes_on() {
 
     // And every output is still written.
     let dir = common::scratch("divergence");
-    write_run(&dir, &plan, &log, &summary, "qavoid run unstable.toml --quick --seeds 2", None).unwrap();
+    let finished = Finished::Experiment { log, summary: Box::new(summary) };
+    output::write(&dir, &Study::from(plan), &finished, "qavoid run unstable.toml --quick --seeds 2", None)
+        .unwrap();
     let json = std::fs::read_to_string(dir.join("summary.json")).unwrap();
     assert!(json.contains("\"diverged\": [\n    1\n  ]"), "{json}");
     let report = std::fs::read_to_string(dir.join("report.md")).unwrap();
@@ -76,6 +79,8 @@ fn a_run_whose_every_seed_diverged_still_writes_its_outputs() {
     assert_eq!(summary.seeds, 0);
     assert_eq!(summary.diverged, vec![0, 1]);
     let dir = common::scratch("divergence-all");
-    write_run(&dir, &plan, &log, &summary, "qavoid run unstable.toml --quick --seeds 2", None).unwrap();
+    let finished = Finished::Experiment { log, summary: Box::new(summary) };
+    output::write(&dir, &Study::from(plan), &finished, "qavoid run unstable.toml --quick --seeds 2", None)
+        .unwrap();
     assert!(dir.join("summary.json").is_file());
 }

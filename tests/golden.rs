@@ -11,8 +11,9 @@ use rand::Rng;
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::Overrides;
 use qavoid::experiment::summary::summarize;
-use qavoid::output::{fnv1a64, tables};
+use qavoid::output::tables;
 use qavoid::seed::{stream, Purpose};
+use qavoid::work::fnv1a64;
 
 const PURPOSES: [(Purpose, &str); 8] = [
     (Purpose::Env, "env"),

@@ -12,10 +12,12 @@ use std::process::Command;
 use re_sdk::log::{Chunk, LogMsg};
 use re_sdk::StoreKind;
 
-use qavoid::experiment::run::{run, EpisodeKind, RunLog};
+use qavoid::experiment::log::{EpisodeKind, RunLog};
+use qavoid::experiment::run::run;
 use qavoid::experiment::spec::{self, Overrides, Plan};
+use qavoid::experiment::study::{Finished, Study};
 use qavoid::experiment::summary::summarize;
-use qavoid::output::{recording, write_run};
+use qavoid::output::{self, recording};
 
 fn quick(id: &str, dir: &str) -> (Plan, RunLog, std::path::PathBuf) {
     let plan = spec::load(
@@ -26,7 +28,9 @@ fn quick(id: &str, dir: &str) -> (Plan, RunLog, std::path::PathBuf) {
     let log = run(&plan, &|| ());
     let summary = summarize(&plan, &log);
     let out = common::scratch(dir);
-    write_run(&out, &plan, &log, &summary, "test", None).unwrap();
+    let finished = Finished::Experiment { log, summary: Box::new(summary) };
+    output::write(&out, &Study::from(plan.clone()), &finished, "test", None).unwrap();
+    let Finished::Experiment { log, .. } = finished else { unreachable!("built as an experiment") };
     (plan, log, out)
 }
 

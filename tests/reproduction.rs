@@ -4,8 +4,9 @@ mod common;
 
 use qavoid::experiment::run::run;
 use qavoid::experiment::spec::{self, Overrides};
+use qavoid::experiment::study::{Finished, Study, StudySummary};
 use qavoid::experiment::summary::summarize;
-use qavoid::output::{report, write_run};
+use qavoid::output::{self, report};
 
 /// Re-runs the default `reproduce <id>` of every committed result and compares every file byte
 /// for byte (`manifest.json` records the git revision, so only its other fields are compared).
@@ -26,7 +27,8 @@ fn committed_results_are_what_the_code_computes() {
         let log = run(&plan, &|| ());
         let summary = summarize(&plan, &log);
         let dir = common::scratch(&format!("reproduce-{id}"));
-        write_run(&dir, &plan, &log, &summary, &format!("qavoid reproduce {id}"), None).unwrap();
+        let finished = Finished::Experiment { log, summary: Box::new(summary) };
+        output::write(&dir, &Study::from(plan), &finished, &format!("qavoid reproduce {id}"), None).unwrap();
         assert_same_outputs(&committed, &dir, &id);
         checked.push(id);
     }
@@ -45,7 +47,8 @@ fn reproduction_md_tables_match_the_committed_summaries() {
         let Ok(text) = std::fs::read_to_string(dir.join("summary.json")) else {
             continue;
         };
-        let (id, table) = report::block_from_json(&text).unwrap();
+        let summary = StudySummary::from_json(&text).unwrap();
+        let (id, table) = (summary.id().to_owned(), report::block(&summary));
         let block = report::extract(&doc, &id)
             .unwrap_or_else(|| panic!("REPRODUCTION.md has no generated block for {id}"));
         assert_eq!(block, table, "REPRODUCTION.md is stale for {id}: run `cargo run --release -- report`");
@@ -75,8 +78,8 @@ fn committed_ablations_are_what_the_code_computes() {
         let logs = ablation::run_all(&plan, &|| ());
         let summary = ablation::summarize(&plan, &logs);
         let dir = common::scratch(&format!("reproduce-{id}"));
-        qavoid::output::write_ablation(&dir, &plan, &logs, &summary, &format!("qavoid reproduce {id}"), None)
-            .unwrap();
+        let finished = Finished::Ablation { logs, summary };
+        output::write(&dir, &Study::from(plan), &finished, &format!("qavoid reproduce {id}"), None).unwrap();
         assert_same_outputs(&committed, &dir, &id);
         n += 1;
     }
@@ -97,8 +100,8 @@ fn committed_baselines_are_what_the_code_computes() {
     let outcomes = baselines::run_all(&plan, &|| ());
     let summary = baselines::summarize(&plan, &outcomes);
     let dir = common::scratch("reproduce-baselines");
-    qavoid::output::write_baselines(&dir, &plan, &outcomes, &summary, "qavoid reproduce baselines", None)
-        .unwrap();
+    let finished = Finished::Baselines { outcomes, summary };
+    output::write(&dir, &Study::from(plan), &finished, "qavoid reproduce baselines", None).unwrap();
     assert_same_outputs(&common::root().join("results/baselines"), &dir, "baselines");
 }
 

@@ -8,16 +8,17 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{self, success_rates, HeldoutSummary};
-use super::run::{run_seed, RunLog, SeedLog};
+use super::log::{RunLog, SeedLog};
+use super::run::run_seed;
 use super::spec::{self, ExperimentSpec, Overrides, Plan, SpecError};
-use super::summary::{first_success_epoch, greedy_curve, CurvePoint, LATE_WINDOW};
-use super::units::{self, compute_all, UnitKey, Work};
-use crate::seed::bootstrap_stream;
+use super::summary::{first_success_epoch, greedy_curve, training_curve, CurvePoint, LATE_WINDOW};
+use crate::seed::{ConditionCurveStat, ConditionStat, Stat, Streams, MAX_CONDITIONS};
 use crate::sim::env::Outcome;
 use crate::stats::{
     bootstrap_ci, iqm, mean, median, probability_of_improvement, stratified_bootstrap_ci,
     two_sample_bootstrap_ci, Ci, Comparison,
 };
+use crate::work::{self as units, compute_all, UnitKey, Work};
 
 /// An ablation file as written.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -63,14 +64,18 @@ pub fn is_ablation(path: &Path) -> bool {
 
 /// Reads and validates an ablation file. Errors name the file, the condition and the key.
 pub fn load(path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecError> {
-    let table = spec::read_table(path)?;
+    from_table(spec::read_table(path)?, path, overrides)
+}
+
+/// Validates an ablation file already parsed into `table` (read from `path`).
+pub fn from_table(table: toml::Table, path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecError> {
     let key_error =
         |key: &str, message: String| SpecError::Key { file: path.to_owned(), key: key.into(), message };
     let a: AblationSpec = spec::deserialize(table, path)?;
-    if a.conditions.len() < 2 {
+    if a.conditions.len() < 2 || a.conditions.len() > MAX_CONDITIONS {
         return Err(key_error(
             "conditions",
-            format!("needs at least two conditions (got {})", a.conditions.len()),
+            format!("needs 2 to {MAX_CONDITIONS} conditions (got {})", a.conditions.len()),
         ));
     }
     let base_path = path.parent().unwrap_or(Path::new(".")).join(&a.ablation_of);
@@ -96,6 +101,15 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecErro
         .iter()
         .position(|c| c.name == a.reference)
         .ok_or_else(|| key_error("reference", format!("names no condition ({:?})", a.reference)))?;
+    // The conditions are compared on one scope of bootstrap streams (paired): they share the
+    // reference's master seed and statistics settings.
+    let same = |p: &Plan, r: &Plan| p.master_seed == r.master_seed && p.spec.stats == r.spec.stats;
+    if let Some(i) = conditions.iter().position(|(_, p)| !same(p, &conditions[reference].1)) {
+        return Err(key_error(
+            &format!("conditions[{i}] ({})", conditions[i].0),
+            "a condition may not change run.master_seed or [stats]: the conditions are compared on the same seeds and bootstrap streams".into(),
+        ));
+    }
     // Compared on held-out layouts, every condition must meet the same ones.
     let heldout = |p: &Plan| p.generalisation.as_ref().map(|g| g.heldout.clone());
     let want = heldout(&conditions[reference].1);
@@ -234,6 +248,10 @@ pub struct AblationSummary {
     pub answer: String,
     /// Greedy success curve of each condition, in condition order.
     pub curves: Vec<Vec<CurvePoint>>,
+    /// Each condition's training collisions per epoch, mean over seeds with CIs: the learning
+    /// curve's lower panel (not in `summary.json`: only the figure draws it).
+    #[serde(skip)]
+    pub training_collision_curves: Vec<Vec<CurvePoint>>,
 }
 
 /// The per-seed score: the fraction of greedy evaluations in the last `LATE_WINDOW` epochs that
@@ -270,7 +288,9 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
     let logs = &healthy[..];
     let reference = &plan.conditions[plan.reference].1;
     let cfg = reference.bootstrap;
-    let master = reference.master_seed;
+    // One scope of streams: the conditions share the reference's master seed and statistics
+    // settings (`load` refuses a condition that changes them).
+    let st = Streams::new(reference.master_seed, cfg.resampling);
     // With held-out layouts the question is generalisation, and the score is the held-out
     // success rate; otherwise late greedy success on the experiment's own layout.
     let heldout = reference.generalisation.is_some();
@@ -283,11 +303,12 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
     let ref_scores = &scores[plan.reference];
     let mut conditions = Vec::new();
     for (k, (((name, p), log), xs)) in plan.conditions.iter().zip(logs).zip(&scores).enumerate() {
-        let key = 100 * k as u64;
-        let mut rng = bootstrap_stream(master, key, cfg.resampling);
+        let condition = k as u32;
+        let stat = |stat: ConditionStat| Stat::Condition { condition, stat };
+        let mut rng = st.rng(stat(ConditionStat::Iqm));
         let iqm_ci = stratified_bootstrap_ci(std::slice::from_ref(xs), iqm, &cfg, &mut rng);
         let poi = (k != plan.reference).then(|| {
-            let mut rng = bootstrap_stream(master, key + 1, cfg.resampling);
+            let mut rng = st.rng(stat(ConditionStat::Improvement));
             two_sample_bootstrap_ci(
                 xs,
                 ref_scores,
@@ -307,10 +328,10 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
                 }
             })
             .collect();
-        let mut rng = bootstrap_stream(master, key + 2, cfg.resampling);
+        let mut rng = st.rng(stat(ConditionStat::FinalSuccess));
         let final_success = bootstrap_ci(&fin, mean, &cfg, &mut rng);
         let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
-        let mut rng = bootstrap_stream(master, key + 3, cfg.resampling);
+        let mut rng = st.rng(stat(ConditionStat::FirstSuccess));
         let epochs_ci = bootstrap_ci(&first, median, &cfg, &mut rng);
         conditions.push(ConditionSummary {
             name: name.clone(),
@@ -323,7 +344,7 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
             final_success: r6(final_success),
             epochs_to_first_success: r6(epochs_ci),
             never_succeeded: first.iter().filter(|x| x.is_infinite()).count(),
-            heldout: generalisation::summarize(p, log, key + 10),
+            heldout: generalisation::summarize(p, &st, log, |m| stat(ConditionStat::Heldout(m))),
             diverged: runs[k].diverged(),
         });
     }
@@ -332,7 +353,33 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
         .iter()
         .zip(logs)
         .enumerate()
-        .map(|(k, ((_, p), log))| greedy_curve(p, log, |e| e.outcome == Outcome::Goal, (10 + k as u64) << 32))
+        .map(|(k, ((_, p), log))| {
+            let (condition, curve) = (k as u32, ConditionCurveStat::GreedySuccess);
+            greedy_curve(
+                p,
+                &st,
+                log,
+                |e| e.outcome == Outcome::Goal,
+                |point| Stat::ConditionCurve { condition, curve, point },
+            )
+        })
+        .collect();
+    // The lower panel of the learning-curve figure.
+    let training_collision_curves = plan
+        .conditions
+        .iter()
+        .zip(logs)
+        .enumerate()
+        .map(|(k, ((_, p), log))| {
+            let (condition, curve) = (k as u32, ConditionCurveStat::TrainCollisions);
+            training_curve(
+                p,
+                &st,
+                log,
+                |e| e.outcome == Outcome::Collision,
+                |point| Stat::ConditionCurve { condition, curve, point },
+            )
+        })
         .collect();
     let answer = answer(&conditions);
     AblationSummary {
@@ -356,6 +403,7 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
         conditions,
         answer,
         curves,
+        training_collision_curves,
     }
 }
 

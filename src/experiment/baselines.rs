@@ -5,20 +5,23 @@
 //! its held-out layouts. The learned policy is the scenario's NN-Q learner, trained seed by seed
 //! through the one loop, then run greedily on the same episodes.
 
+use crate::seed::{Stat, Streams, MAX_CONTROLLERS, MUST_REACT};
 use std::path::Path;
 
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{episode_metrics, mean_metric, HeldoutMetric};
-use super::run::{episode, heldout_episode, train_seed, Diverged, EpisodeStats, Mode, Policy, Trace};
+use super::log::{Diverged, EpisodeStats, Trace};
+use super::run::plan_fingerprint;
+use super::run::{episode, heldout_episode, train_seed, Mode, Policy};
 use super::spec::{self, Overrides, Plan, SpecError, VariantKind};
-use super::units::{self, compute_all, plan_fingerprint, UnitKey, Work};
 use crate::agent::controller::Controller;
 use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Env, Outcome};
 use crate::sim::layout::Layout;
 use crate::stats::{Ci, Comparison};
+use crate::work::{self as units, compute_all, UnitKey, Work};
 
 /// A baselines file as written.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -148,15 +151,26 @@ pub fn is_baselines(path: &Path) -> bool {
 
 /// Reads and validates a baselines file; errors name the file and the key.
 pub fn load(path: &Path, overrides: &Overrides) -> Result<BaselinesPlan, SpecError> {
-    let table = spec::read_table(path)?;
+    from_table(spec::read_table(path)?, path, overrides)
+}
+
+/// Validates a baselines file already parsed into `table` (read from `path`).
+pub fn from_table(
+    table: toml::Table,
+    path: &Path,
+    overrides: &Overrides,
+) -> Result<BaselinesPlan, SpecError> {
     let fail =
         |key: &str, message: String| SpecError::Key { file: path.to_owned(), key: key.into(), message };
     let b: BaselinesSpec = spec::deserialize(table, path)?;
     if b.scenarios.is_empty() {
         return Err(fail("scenarios", "needs at least one scenario".into()));
     }
-    if b.controllers.is_empty() {
-        return Err(fail("controllers", "needs at least one controller".into()));
+    if b.controllers.is_empty() || b.controllers.len() > MAX_CONTROLLERS {
+        return Err(fail(
+            "controllers",
+            format!("needs 1 to {MAX_CONTROLLERS} controllers (got {})", b.controllers.len()),
+        ));
     }
     if b.episodes == 0 || b.episodes > 100_000 {
         return Err(fail("episodes", format!("must lie in [1, 100000] (got {})", b.episodes)));
@@ -498,6 +512,8 @@ pub fn summarize(plan: &BaselinesPlan, outcomes: &[Vec<Outcomes>]) -> BaselinesS
             None => format!("{} episodes on its own layout", plan.episodes),
         };
         scenarios.push((id.clone(), what));
+        // Each scenario resamples under its own plan's master seed.
+        let st = super::summary::streams(p);
         let first = rows.len();
         // The episodes on which a robot that drives straight at the target collides: those that
         // demand a reaction.
@@ -507,9 +523,10 @@ pub fn summarize(plan: &BaselinesPlan, outcomes: &[Vec<Outcomes>]) -> BaselinesS
             let ci = o.controller;
             let (name, contender) = &plan.controllers[ci];
             let units: Vec<&[EpisodeStats]> = o.units.iter().map(|u| &u[..]).collect();
-            let key = (1000 + 100 * si as u64 + ci as u64) * 16;
-            let mut metrics = episode_metrics(p, &units, key);
-            metrics.insert(1, must_react_success(p, contender, &o.units, &must, key + 8));
+            let (scenario, controller) = (si as u32, ci as u32);
+            let stat = |metric: u32| Stat::Baseline { scenario, controller, metric };
+            let mut metrics = episode_metrics(p, &st, &units, stat);
+            metrics.insert(1, must_react_success(p, &st, contender, &o.units, &must, stat(MUST_REACT)));
             rows.push(Row {
                 scenario: id.clone(),
                 controller: name.clone(),
@@ -570,10 +587,11 @@ pub fn summarize(plan: &BaselinesPlan, outcomes: &[Vec<Outcomes>]) -> BaselinesS
 /// the target, if it is one of them (the others are not units of this metric).
 fn must_react_success(
     plan: &Plan,
+    st: &Streams,
     contender: &Contender,
     units: &[Vec<EpisodeStats>],
     must: &[bool],
-    key: u64,
+    stat: Stat,
 ) -> HeldoutMetric {
     let n_must = must.iter().filter(|&&m| m).count();
     let values: Vec<f64> = match contender {
@@ -596,7 +614,7 @@ fn must_react_success(
         must.len()
     );
     let values = if n_must == 0 { Vec::new() } else { values };
-    mean_metric(plan, &plan.bootstrap, "success_must_react", &measure, &values, key)
+    mean_metric(st, &plan.bootstrap, "success_must_react", &measure, &values, stat)
 }
 
 /// The success of a row: its mean, and its interval with the Monte-Carlo bands of its ends.

@@ -4,10 +4,11 @@
 
 use serde::{Deserialize, Serialize};
 
-use super::run::{heldout_episode, EpisodeStats, Policy, RunLog};
+use super::log::{EpisodeStats, RunLog};
+use super::run::{heldout_episode, Policy};
 use super::spec::Plan;
 use crate::agent::controller::Controller;
-use crate::seed::bootstrap_stream;
+use crate::seed::{Stat, Streams};
 use crate::sim::env::Env;
 use crate::sim::env::Outcome;
 use crate::stats::{bootstrap_ci, mean, BootstrapConfig, Ci};
@@ -90,9 +91,14 @@ fn over_successes(eps: &[EpisodeStats], f: impl Fn(&EpisodeStats) -> f64) -> f64
 
 /// The episode metrics over units (a unit is a trained seed's list of evaluation episodes, or
 /// one episode of a controller that needs no training): each unit's value, then the mean over
-/// units with a percentile-bootstrap CI. Bootstrap streams are keyed `key_base + metric index`
-/// under `plan`'s master seed.
-pub fn episode_metrics(plan: &Plan, units: &[&[EpisodeStats]], key_base: u64) -> Vec<HeldoutMetric> {
+/// units with a percentile-bootstrap CI. Metric `k` (its index in the list) draws on stream
+/// `stat(k)` of `s`.
+pub fn episode_metrics(
+    plan: &Plan,
+    s: &Streams,
+    units: &[&[EpisodeStats]],
+    stat: impl Fn(u32) -> Stat,
+) -> Vec<HeldoutMetric> {
     let dt = plan.env.robot.control_step;
     type PerUnit = Box<dyn Fn(&[EpisodeStats]) -> f64>;
     let defs: [(&str, &str, PerUnit); 6] = [
@@ -133,28 +139,25 @@ pub fn episode_metrics(plan: &Plan, units: &[&[EpisodeStats]], key_base: u64) ->
             let xs: Vec<f64> = units.iter().map(|u| f(u)).collect();
             // Success decides the comparisons: it gets the decision replicates.
             let cfg = if *name == "success" { plan.bootstrap.for_decisions() } else { plan.bootstrap };
-            mean_metric(plan, &cfg, name, measure, &xs, key_base + k as u64)
+            mean_metric(s, &cfg, name, measure, &xs, stat(k as u32))
         })
         .collect()
 }
 
 /// One metric from each unit's value (non-finite values left out: a unit without a successful
-/// episode has no time to goal): their mean with a percentile-bootstrap CI from stream `key`
-/// under `plan`'s master seed.
+/// episode has no time to goal): their mean with a percentile-bootstrap CI from stream `stat`
+/// of `s`.
 pub fn mean_metric(
-    plan: &Plan,
+    s: &Streams,
     cfg: &BootstrapConfig,
     name: &str,
     measure: &str,
     values: &[f64],
-    key: u64,
+    stat: Stat,
 ) -> HeldoutMetric {
     let xs: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     let r6 = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
-    let ci = (!xs.is_empty()).then(|| {
-        let mut rng = bootstrap_stream(plan.master_seed, key, plan.bootstrap.resampling);
-        bootstrap_ci(&xs, mean, cfg, &mut rng)
-    });
+    let ci = (!xs.is_empty()).then(|| bootstrap_ci(&xs, mean, cfg, &mut s.rng(stat)));
     HeldoutMetric {
         name: name.into(),
         measure: measure.into(),
@@ -167,7 +170,13 @@ pub fn mean_metric(
 }
 
 /// The held-out metrics of a run (units: the seeds); `None` without generalisation.
-pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSummary> {
+/// Metric `k` draws on stream `stat(k)` of `s`.
+pub fn summarize(
+    plan: &Plan,
+    s: &Streams,
+    log: &RunLog,
+    stat: impl Fn(u32) -> Stat,
+) -> Option<HeldoutSummary> {
     let g = plan.generalisation.as_ref()?;
     let units: Vec<&[EpisodeStats]> = log.seeds.iter().map(|s| &s.heldout[..]).collect();
     let (kind, train) = match (&plan.spec.generalisation, &plan.crossing) {
@@ -180,6 +189,6 @@ pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSumm
         train_layouts: g.train.len(),
         first_seed: g.heldout.first().map_or(0, |(k, _)| *k),
         layouts: g.heldout.len(),
-        metrics: episode_metrics(plan, &units, key_base),
+        metrics: episode_metrics(plan, s, &units, stat),
     })
 }

@@ -2,58 +2,19 @@
 //! and a few headings, the greedy choice (action or behaviour) and max_a Q(s, a), with s the
 //! observation the robot would have there. One batched forward pass per heading (faer).
 
-use super::run::{EpisodeKind, SeedLog};
+use super::log::{EpisodeKind, QMap, SeedLog};
 use super::spec::Plan;
 use crate::agent::batch::BatchMlp;
 use crate::agent::explore::greedy;
 use crate::agent::Learner;
 use crate::sim::env::Env;
+use crate::sim::geometry::V2;
 use crate::sim::robot::Pose;
 
 /// Cells along the arena's longer side; the other side gets as many square cells as fit.
 pub const CELLS: usize = 256;
 /// Headings drawn, relative to the start heading (degrees).
 pub const HEADINGS_DEG: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
-
-/// The policy over the arena at one heading. Cell (i, j) is centred at ((i + ½)·w/nx,
-/// (j + ½)·h/ny), index j·nx + i; NaN where the robot's disc would touch a wall or obstacle.
-#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-pub struct QMap {
-    /// Heading (rad).
-    pub heading: f64,
-    pub nx: usize,
-    pub ny: usize,
-    /// The greedy choice's index (as f64, NaN when masked). Stored in a unit file as one byte a
-    /// cell, which halves seed 0's unit.
-    #[serde(with = "greedy_bytes")]
-    pub greedy: Vec<f64>,
-    /// max_a Q(s, a) (NaN when masked).
-    pub max_q: Vec<f64>,
-}
-
-/// A greedy map as bytes: a choice index is a small integer (< 255), a masked cell is 255.
-mod greedy_bytes {
-    use serde::{Deserialize, Deserializer, Serialize, Serializer};
-
-    const MASKED: u8 = u8::MAX;
-
-    pub fn serialize<S: Serializer>(cells: &[f64], s: S) -> Result<S::Ok, S::Error> {
-        let bytes = cells
-            .iter()
-            .map(|&c| match c {
-                c if c.is_nan() => Ok(MASKED),
-                c if (0.0..f64::from(MASKED)).contains(&c) && c.fract() == 0.0 => Ok(c as u8),
-                c => Err(serde::ser::Error::custom(format!("greedy choice {c} does not fit a byte"))),
-            })
-            .collect::<Result<Vec<u8>, S::Error>>()?;
-        bytes.serialize(s)
-    }
-
-    pub fn deserialize<'de, D: Deserializer<'de>>(d: D) -> Result<Vec<f64>, D::Error> {
-        let bytes: Vec<u8> = <Vec<u8>>::deserialize(d)?;
-        Ok(bytes.into_iter().map(|b| if b == MASKED { f64::NAN } else { f64::from(b) }).collect())
-    }
-}
 
 /// Where the movers are frozen in the maps: the episode phases and the time (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -75,6 +36,14 @@ pub fn frozen_moment(plan: &Plan, log: &SeedLog) -> (Vec<f64>, f64) {
         Some(t) => (t.trace.phases.clone(), t.stats.closest_moving.map_or(0.0, |c| c.0)),
         None => (vec![0.0; plan.env.movers.len()], 0.0),
     }
+}
+
+/// Where each mover is at [`frozen_moment`] of seed 0's log (world frame, m): what the Q-map
+/// figure draws over the maps.
+pub fn frozen_movers(plan: &Plan, seed0: &SeedLog) -> Vec<V2> {
+    let env = &plan.env;
+    let (phases, time) = frozen_moment(plan, seed0);
+    env.movers.iter().zip(&phases).map(|(m, phase)| m.state(&env.world.arena, time + phase).pos).collect()
 }
 
 /// The Q maps of `agent` on the plan's own layout, one per heading of [`HEADINGS_DEG`].
@@ -132,4 +101,31 @@ pub fn compute(plan: &Plan, agent: &mut Learner, frozen: Frozen) -> Vec<QMap> {
             map
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    /// A Q map's greedy cells travel as one byte each and come back exactly, the masked ones
+    /// as NaN.
+    #[test]
+    fn q_maps_round_trip() {
+        use crate::experiment::log::QMap;
+        use crate::work::store::{decode, encode};
+        use crate::work::UnitKey;
+        let map = QMap {
+            heading: 0.5,
+            nx: 2,
+            ny: 2,
+            greedy: vec![0.0, f64::NAN, 6.0, 3.0],
+            max_q: vec![0.25, f64::NAN, -1.0, 2.0],
+        };
+        let key = UnitKey { fingerprint: 1, seed: 0 };
+        let back: QMap = decode(&encode(1, &key, &map).unwrap(), 1, &key).unwrap();
+        assert_eq!((back.nx, back.ny, back.heading), (2, 2, 0.5));
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&back.greedy), bits(&[0.0, f64::NAN, 6.0, 3.0]));
+        assert_eq!(bits(&back.max_q), bits(&map.max_q));
+        let bad = QMap { greedy: vec![300.0, 0.0, 0.0, 0.0], ..map };
+        assert!(encode(1, &key, &bad).is_err(), "a choice that does not fit a byte is refused");
+    }
 }

@@ -4,10 +4,12 @@
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{self, HeldoutSummary};
-use super::run::{Counterfactual, EpisodeStats, RunLog, SeedLog};
+use super::log::{Counterfactual, EpisodeStats, RunLog, SeedLog};
+use super::qmap;
 use super::spec::{Plan, VariantKind};
-use crate::seed::bootstrap_stream;
+use crate::seed::{ClaimStat, CurveStat, Stat, Streams};
 use crate::sim::env::{Body, Outcome};
+use crate::sim::geometry::V2;
 use crate::stats::{bootstrap_ci, mean, median, Ci, Decision};
 
 /// Width of the trailing window over which training outcomes are averaged for the curve.
@@ -82,6 +84,25 @@ pub struct Summary {
     /// The same claims measured on the confirmation run and on each control.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub variants: Vec<VariantSummary>,
+    /// The learning curve's lower panel (not in `summary.json`: only the figure draws it).
+    #[serde(skip)]
+    pub training: TrainingCurves,
+    /// Where the Q-map figure freezes each mover (world frame, m): empty without movers or
+    /// without Q maps (not in `summary.json`).
+    #[serde(skip)]
+    pub q_map_movers: Vec<V2>,
+}
+
+/// Per training epoch, the fraction of the trailing `TRAIN_WINDOW` training episodes that end
+/// each way, mean over seeds with CIs.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct TrainingCurves {
+    /// Reaching the target.
+    pub goals: Vec<CurvePoint>,
+    /// Any collision.
+    pub collisions: Vec<CurvePoint>,
+    /// A collision with a moving obstacle (empty without movers).
+    pub moving: Vec<CurvePoint>,
 }
 
 /// The claims of one variant of the experiment (its confirmation run, or a control).
@@ -109,18 +130,20 @@ fn finite(x: f64) -> Option<f64> {
     x.is_finite().then(|| r6(x))
 }
 
-/// Bootstrap CIs draw from their own stream per statistic `k`, so adding a statistic never
-/// shifts another's interval. Claims use small `k`; each curve has its own block of 2^32 keys
-/// (`n << 32` plus the point's index), so no two statistics share a stream.
-fn ci(plan: &Plan, k: u64, xs: &[f64], stat: impl Fn(&[f64]) -> f64) -> Ci {
-    let mut rng = bootstrap_stream(plan.master_seed, k, plan.bootstrap.resampling);
-    bootstrap_ci(xs, stat, &plan.bootstrap, &mut rng)
+/// The bootstrap streams of a summary of `plan`: one per statistic ([`Stat`]), so adding a
+/// statistic never shifts another's interval.
+pub fn streams(plan: &Plan) -> Streams {
+    Streams::new(plan.master_seed, plan.bootstrap.resampling)
+}
+
+/// The bootstrap CI of `f` over `xs`, on statistic `k`'s stream.
+fn ci(plan: &Plan, s: &Streams, k: Stat, xs: &[f64], f: impl Fn(&[f64]) -> f64) -> Ci {
+    bootstrap_ci(xs, f, &plan.bootstrap, &mut s.rng(k))
 }
 
 /// `ci` with the replicates of a statistic that decides a criterion (`stats.decision_reps`).
-fn decided_ci(plan: &Plan, k: u64, xs: &[f64], stat: impl Fn(&[f64]) -> f64) -> Ci {
-    let mut rng = bootstrap_stream(plan.master_seed, k, plan.bootstrap.resampling);
-    bootstrap_ci(xs, stat, &plan.bootstrap.for_decisions(), &mut rng)
+fn decided_ci(plan: &Plan, s: &Streams, k: Stat, xs: &[f64], f: impl Fn(&[f64]) -> f64) -> Ci {
+    bootstrap_ci(xs, f, &plan.bootstrap.for_decisions(), &mut s.rng(k))
 }
 
 fn indicator(b: bool) -> f64 {
@@ -155,11 +178,13 @@ pub fn first_success_epoch(seed: &SeedLog) -> f64 {
 }
 
 /// Per evaluated epoch, the fraction of seeds whose greedy episode satisfies `pred`, with CIs.
+/// Point `i` draws on stream `stat(i)`.
 pub fn greedy_curve(
     plan: &Plan,
+    s: &Streams,
     log: &RunLog,
     pred: impl Fn(&EpisodeStats) -> bool,
-    stream_base: u64,
+    stat: impl Fn(u32) -> Stat,
 ) -> Vec<CurvePoint> {
     plan.eval_epochs()
         .iter()
@@ -170,7 +195,7 @@ pub fn greedy_curve(
                 .iter()
                 .map(|s| indicator(s.eval_at(epoch).is_some_and(|e| pred(&e.stats))))
                 .collect();
-            let c = ci(plan, stream_base + i as u64, &xs, mean);
+            let c = ci(plan, s, stat(i as u32), &xs, mean);
             CurvePoint { epoch, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect()
@@ -178,17 +203,19 @@ pub fn greedy_curve(
 
 /// Per training epoch, the fraction of training episodes in the trailing `TRAIN_WINDOW` epochs
 /// that satisfy `pred`, averaged over seeds, with CIs over seeds.
+/// The point of epoch `e` draws on stream `stat(e)`.
 pub fn training_curve(
     plan: &Plan,
+    s: &Streams,
     log: &RunLog,
     pred: impl Fn(&EpisodeStats) -> bool,
-    stream_base: u64,
+    stat: impl Fn(u32) -> Stat,
 ) -> Vec<CurvePoint> {
     (1..=plan.epochs)
         .map(|epoch| {
             let lo = epoch.saturating_sub(TRAIN_WINDOW) as usize;
             let xs: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[lo..epoch as usize], &pred)).collect();
-            let c = ci(plan, stream_base + u64::from(epoch), &xs, mean);
+            let c = ci(plan, s, stat(epoch), &xs, mean);
             CurvePoint { epoch, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect()
@@ -219,13 +246,15 @@ pub fn plateau(curve: &[CurvePoint]) -> (f64, Option<u32>) {
 }
 
 /// Builds claims with their shared fields.
-struct Claims {
+struct Claims<'a> {
     /// The seeds measured: those that did not diverge.
     n: u32,
     list: Vec<Claim>,
+    /// The summary's bootstrap streams.
+    streams: &'a Streams,
 }
 
-impl Claims {
+impl Claims<'_> {
     #[allow(clippy::too_many_arguments)]
     fn push(
         &mut self,
@@ -274,23 +303,56 @@ impl From<Decision> for Met {
     }
 }
 
-/// Measures the paper's claims for a run. The statistics are over the seeds whose learner did
-/// not diverge; the others are listed in `diverged`.
+/// Measures the paper's claims for a run, and every number its figures draw. The statistics are
+/// over the seeds whose learner did not diverge; the others are listed in `diverged`.
 pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
+    let st = streams(plan);
+    let mut summary = measure(plan, run, &st);
+    let healthy = run.healthy();
+    let log: &RunLog = &healthy;
+    let curve = |pred: fn(&EpisodeStats) -> bool, c: CurveStat| {
+        training_curve(plan, &st, log, pred, |e| Stat::Curve(c, e))
+    };
+    summary.training = TrainingCurves {
+        goals: curve(is_goal, CurveStat::TrainGoals),
+        collisions: curve(|e| e.outcome == Outcome::Collision, CurveStat::TrainCollisions),
+        moving: if plan.env.movers.is_empty() {
+            Vec::new()
+        } else {
+            curve(hit_moving, CurveStat::TrainMoving)
+        },
+    };
+    summary.q_map_movers = match run.seeds.first() {
+        Some(seed0) if !seed0.q_maps.is_empty() => qmap::frozen_movers(plan, seed0),
+        _ => Vec::new(),
+    };
+    summary
+}
+
+/// The claims, curves and held-out numbers of `summary.json`, on the streams `st`.
+fn measure(plan: &Plan, run: &RunLog, st: &Streams) -> Summary {
     let healthy = run.healthy();
     let log: &RunLog = &healthy;
     let n = log.seeds.len() as u32;
     let last = plan.epochs;
     let quote = plan.spec.claim.quote.as_str();
     let target = plan.spec.claim.success_target;
-    let mut claims = Claims { n, list: Vec::new() };
+    let s = st;
+    let mut claims = Claims { n, list: Vec::new(), streams: s };
     let final_eval = |s: &SeedLog| final_stats(s, last);
 
     // The headline: greedy success after the last training epoch.
     // The learning curves' last points are the final greedy evaluation: the two final-epoch claims
     // take their numbers from there rather than bootstrapping the same fractions again.
-    let greedy_success_curve = greedy_curve(plan, log, is_goal, 1 << 32);
-    let greedy_collision_curve = greedy_curve(plan, log, |e| e.outcome == Outcome::Collision, 2 << 32);
+    let greedy_success_curve =
+        greedy_curve(plan, s, log, is_goal, |i| Stat::Curve(CurveStat::GreedySuccess, i));
+    let greedy_collision_curve = greedy_curve(
+        plan,
+        s,
+        log,
+        |e| e.outcome == Outcome::Collision,
+        |i| Stat::Curve(CurveStat::GreedyCollision, i),
+    );
     let at_last = |curve: &[CurvePoint]| {
         let p = curve.last().expect("the last epoch is always evaluated");
         debug_assert_eq!(p.epoch, last);
@@ -317,7 +379,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
     };
     let late: Vec<f64> = log.seeds.iter().map(|s| rate(&late_evals(s), is_goal)).collect();
     let n_late = log.seeds.first().map_or(0, |s| late_evals(s).len());
-    let c = ci(plan, 4, &late, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::LateSuccess), &late, mean);
     claims.push(
         "late_greedy_success",
         quote,
@@ -333,7 +395,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
     // How long learning takes: the first greedy success.
     let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
     let never = first.iter().filter(|x| x.is_infinite()).count();
-    let c = ci(plan, 1, &first, median);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::FirstSuccess), &first, median);
     claims.push(
         "epochs_to_first_greedy_success",
         quote,
@@ -349,7 +411,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
 
     // How long learning takes, as the paper counts it: until the learned policy works for most
     // seeds, not until one lucky success.
-    let c = epochs_to_level(plan, log, target, 14);
+    let c = epochs_to_level(plan, claims.streams, log, target);
     let (criterion, met) = match plan.spec.claim.paper_epochs {
         Some(e) => (format!("CI's upper end ≤ {e} (the paper's figure)"), c.at_most(f64::from(e))),
         None => (format!("CI's upper end ≤ {last} (within the training budget)"), c.at_most(f64::from(last))),
@@ -375,7 +437,7 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
     let early = TRAIN_WINDOW.min(last) as usize;
     let early_collisions: Vec<f64> =
         log.seeds.iter().map(|s| rate(&s.train[..early], |e| e.outcome == Outcome::Collision)).collect();
-    let c = ci(plan, 2, &early_collisions, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::EarlyCollisions), &early_collisions, mean);
     claims.push(
         "early_training_collisions",
         "At the beginning ... the robot moves randomly because the Q values are initialized at random. Thus the robot often collides with obstacles without arriving at the target point.",
@@ -433,13 +495,15 @@ pub fn summarize(plan: &Plan, run: &RunLog) -> Summary {
         greedy_success_curve,
         greedy_collision_curve,
         moving_collisions_by_tenth,
-        heldout: generalisation::summarize(plan, log, 100),
+        heldout: generalisation::summarize(plan, s, log, Stat::Heldout),
+        training: TrainingCurves::default(),
+        q_map_movers: Vec::new(),
         variants: plan
             .variants
             .iter()
             .zip(&run.variants)
             .map(|(v, vlog)| {
-                let s = summarize(&v.plan, vlog);
+                let s = measure(&v.plan, vlog, &streams(&v.plan));
                 VariantSummary {
                     name: v.name.clone(),
                     kind: v.kind,
@@ -461,8 +525,8 @@ pub const LEVEL_WINDOW: usize = 5;
 
 /// The first evaluated epoch at which the mean greedy success over `log`'s seeds, averaged over
 /// that evaluation and the `LEVEL_WINDOW − 1` before it, reaches `level` (∞ if it never does),
-/// with a bootstrap CI over seeds (stream `k`).
-fn epochs_to_level(plan: &Plan, log: &RunLog, level: f64, k: u64) -> Ci {
+/// with a bootstrap CI over seeds.
+fn epochs_to_level(plan: &Plan, s: &Streams, log: &RunLog, level: f64) -> Ci {
     let epochs = plan.eval_epochs();
     let reached = |seeds: &[f64]| -> f64 {
         let mean_at = |e: u32| {
@@ -478,7 +542,7 @@ fn epochs_to_level(plan: &Plan, log: &RunLog, level: f64, k: u64) -> Ci {
             .map_or(f64::INFINITY, |i| f64::from(epochs[i]))
     };
     let index: Vec<f64> = (0..log.seeds.len()).map(|i| i as f64).collect();
-    decided_ci(plan, k, &index, reached)
+    decided_ci(plan, s, Stat::Claim(ClaimStat::EpochsToLevel), &index, reached)
 }
 
 /// The least-squares slope of `ys` against 0, 1, 2, …: the change per step.
@@ -501,7 +565,7 @@ fn tenths(epochs: u32) -> Vec<(usize, usize)> {
 
 /// The claims of the crossing family: what the final policy does on the held-out encounters
 /// that demand a reaction, and whether it uses what it sees.
-fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
+fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims<'_>) {
     let target = plan.spec.claim.success_target;
     let reference = generalisation::go_to_target(plan);
     let must: Vec<bool> = reference.iter().map(|e| e.outcome == Outcome::Collision).collect();
@@ -511,7 +575,7 @@ fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
         hits as f64 / n_must.max(1) as f64
     };
     let xs: Vec<f64> = log.seeds.iter().map(|s| on_must(&s.heldout)).collect();
-    let c = ci(plan, 15, &xs, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::AvoidsThenArrives), &xs, mean);
     claims.push(
         "avoids_then_arrives",
         "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
@@ -534,7 +598,13 @@ fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
             .map(|(s, r)| s.counterfactuals.iter().find(|c| c.kind == kind).map(|c| r - on_must(&c.heldout)))
             .collect();
         let Some(drops) = drops.filter(|d| !d.is_empty()) else { continue };
-        let c = decided_ci(plan, 16 + k as u64, &drops, mean);
+        let c = decided_ci(
+            plan,
+            claims.streams,
+            Stat::Claim(ClaimStat::CounterfactualDrop(k as u32)),
+            &drops,
+            mean,
+        );
         let (what, paper) = match kind {
             Counterfactual::Frozen => (
                 "held at what the camera saw when the obstacle came into view",
@@ -561,7 +631,7 @@ fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) {
 
 /// The claims of the dynamic experiment (Fig. 8 and 9); returns the collisions with the moving
 /// obstacle per tenth of training.
-fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) -> Vec<CurvePoint> {
+fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims<'_>) -> Vec<CurvePoint> {
     let last = plan.epochs;
     let n = claims.n;
     // Collisions with the moving obstacle, tenth by tenth of training, and their trend: the
@@ -581,12 +651,12 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) -> Vec<CurvePoi
         .enumerate()
         .map(|(k, &(_, hi))| {
             let xs: Vec<f64> = rates.iter().map(|r| r[k]).collect();
-            let c = ci(plan, (6 << 32) + k as u64, &xs, mean);
+            let c = ci(plan, claims.streams, Stat::Curve(CurveStat::MovingByTenth, k as u32), &xs, mean);
             CurvePoint { epoch: hi as u32, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect();
     let slopes: Vec<f64> = rates.iter().map(|r| slope(r)).collect();
-    let c = decided_ci(plan, 10, &slopes, mean);
+    let c = decided_ci(plan, claims.streams, Stat::Claim(ClaimStat::MovingTrend), &slopes, mean);
     let shown: Vec<String> = by_tenth.iter().map(|p| format!("{:.3}", p.mean)).collect();
     claims.push(
         "moving_collisions_fall",
@@ -616,7 +686,7 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) -> Vec<CurvePoi
         .iter()
         .map(|s| indicator(final_eval(s).is_some_and(|e| is_goal(&e) && e.min_moving_gap <= reach)))
         .collect();
-    let c = ci(plan, 13, &met, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::MeetsAvoidsArrives), &met, mean);
     claims.push(
         "meets_avoids_arrives",
         "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
@@ -633,7 +703,7 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims) -> Vec<CurvePoi
     // reached the target.
     let gaps: Vec<f64> =
         log.seeds.iter().filter_map(final_eval).filter(is_goal).map(|e| e.min_moving_gap).collect();
-    let c = ci(plan, 12, &gaps, median);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::ClosestApproach), &gaps, median);
     claims.push(
         "closest_approach",
         "... it avoids the obstacle at first ...",

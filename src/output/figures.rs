@@ -3,20 +3,22 @@
 
 use std::path::Path;
 
-use anyhow::Result;
+use super::plot::PlotError;
+
+type Result<T> = std::result::Result<T, PlotError>;
 
 use super::plot::{
     self, Band, ClosestApproach, HeatPanel, HeatValues, IntervalPlot, IntervalRow, LearningCurvePlot,
     MoverTrack, PathEnd, PathLine, PathStyle, ScatterGrid, ScatterPanel, Snapshot, TrajectoryPlot,
 };
+use crate::agent::explore::Exploration;
 use crate::experiment::ablation::{AblationPlan, AblationSummary};
 use crate::experiment::baselines::{BaselinesPlan, BaselinesSummary, Outcomes};
-use crate::experiment::qmap::{frozen_moment, QMap};
-use crate::experiment::run::{EpisodeKind, EpisodeStats, RunLog, Trace, TracedEpisode};
+use crate::experiment::log::{EpisodeKind, EpisodeStats, QMap, RunLog, Trace, TracedEpisode};
 use crate::experiment::spec::{Plan, Snapshots};
-use crate::experiment::summary::{training_curve, CurvePoint, Summary, LATE_WINDOW, TRAIN_WINDOW};
+use crate::experiment::summary::{CurvePoint, Summary, LATE_WINDOW, TRAIN_WINDOW};
 use crate::sim::crossing::Crossing;
-use crate::sim::env::{Body, EnvConfig, Outcome};
+use crate::sim::env::{EnvConfig, Outcome};
 use crate::sim::geometry::{wrap_angle, Shape, V2};
 use crate::sim::layout::Layout;
 use crate::sim::mover::Mover;
@@ -33,21 +35,17 @@ fn band(label: &str, points: &[CurvePoint]) -> Band {
 }
 
 /// `learning_curve.png` / `.svg`.
-pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
-    // Over the seeds the statistics are over: those that did not diverge.
-    let healthy = log.healthy();
-    let log: &RunLog = &healthy;
+pub fn learning_curve(plan: &Plan, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
     let level = (plan.bootstrap.level * 100.0).round();
-    let train_collisions = training_curve(plan, log, |e| e.outcome == Outcome::Collision, 3 << 32);
-    let train_goals = training_curve(plan, log, |e| e.outcome == Outcome::Goal, 4 << 32);
+    let training = &summary.training;
     // The same colour order as the top panel: reaching the target first, collisions second.
+    let how = exploring(plan);
     let mut bottom = vec![
-        band("reaches target (Boltzmann)", &train_goals),
-        band("collision (Boltzmann)", &train_collisions),
+        band(&format!("reaches target ({how})"), &training.goals),
+        band(&format!("collision ({how})"), &training.collisions),
     ];
-    if !plan.env.movers.is_empty() {
-        let moving = training_curve(plan, log, |e| e.collided_with == Some(Body::Moving), 5 << 32);
-        bottom.push(band("collision with the moving obstacle", &moving));
+    if !training.moving.is_empty() {
+        bottom.push(band("collision with the moving obstacle", &training.moving));
     }
     let spec = LearningCurvePlot {
         title: format!(
@@ -68,7 +66,7 @@ pub fn learning_curve(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, 
         bottom_y_label: format!("training episodes (last {TRAIN_WINDOW})"),
         bottom,
     };
-    Ok(plot::draw_learning_curve(&spec, png, svg)?)
+    plot::draw_learning_curve(&spec, png, svg)
 }
 
 fn end(o: Outcome) -> PathEnd {
@@ -81,6 +79,14 @@ fn end(o: Outcome) -> PathEnd {
 
 fn line(t: &TracedEpisode, label: Option<String>, style: PathStyle) -> PathLine {
     PathLine { label, points: t.trace.path(), style, end: end(t.stats.outcome) }
+}
+
+/// How the training episodes choose, for the curve labels.
+fn exploring(plan: &Plan) -> &'static str {
+    match plan.exploration {
+        Exploration::Boltzmann(_) => "Boltzmann",
+        Exploration::EpsilonGreedy(_) => "ε-greedy",
+    }
 }
 
 /// `trajectory.png` / `.svg`: the layout, seed 0's first training episode (exploring, untrained)
@@ -135,7 +141,7 @@ pub fn trajectory(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<(
             env.target,
         )
     };
-    Ok(plot::draw_trajectory(&spec, png, svg)?)
+    plot::draw_trajectory(&spec, png, svg)
 }
 
 /// An empty map of `env`'s arena with the given layout (obstacles, start pose, target).
@@ -199,20 +205,14 @@ fn episode_panel(
 /// heading and quarter turns from it): the greedy choice (top row) and max_a Q (bottom row), with
 /// seed 0's final greedy path and, with movers, each mover frozen where it was when that path came
 /// closest to it.
-pub fn q_maps(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
+pub fn q_maps(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
     let Some(seed0) = log.seeds.first() else { return Ok(()) };
     if seed0.q_maps.is_empty() {
         return Ok(());
     }
     let env = &plan.env;
     let last = seed0.trace(EpisodeKind::Eval, plan.epochs);
-    let (phases, time) = frozen_moment(plan, seed0);
-    let frozen: Vec<(f64, f64)> = (0..env.movers.len())
-        .map(|i| {
-            let p = env.movers[i].state(&env.world.arena, time + phases[i]).pos;
-            (p.x, p.y)
-        })
-        .collect();
+    let frozen: Vec<(f64, f64)> = summary.q_map_movers.iter().map(|p| (p.x, p.y)).collect();
     let overlay = |title: String| TrajectoryPlot {
         paths: last.map(|t| line(t, None, PathStyle::Learned)).into_iter().collect(),
         movers: env
@@ -255,7 +255,7 @@ pub fn q_maps(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
         kind: HeatValues::Continuous { label: "max_a Q(s, a)".into() },
     }));
     let title = format!("{}: seed 0's network after {} epochs over the arena", plan.id, plan.epochs);
-    Ok(plot::draw_heat_grid(&title, &panels, seed0.q_maps.len(), png, svg)?)
+    plot::draw_heat_grid(&title, &panels, seed0.q_maps.len(), png, svg)
 }
 
 /// `heldout.png` / `.svg`: seed 0's final greedy policy on the first held-out layouts.
@@ -273,7 +273,7 @@ pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Resul
         })
         .collect();
     let title = format!("{}: seed 0's final greedy policy on held-out {what}s", plan.id);
-    Ok(plot::draw_trajectory_grid(&title, &panels, 3, png, svg)?)
+    plot::draw_trajectory_grid(&title, &panels, 3, png, svg)
 }
 
 /// `paths_<scenario>.png` / `.svg`: every controller on the scenario's first evaluation episode.
@@ -306,7 +306,7 @@ pub fn baselines_paths(
         })
         .collect();
     let which = if layout.is_some() { "the first held-out layout" } else { "its first evaluation episode" };
-    Ok(plot::draw_trajectory_grid(&format!("{id}: every controller on {which}"), &panels, 3, png, svg)?)
+    plot::draw_trajectory_grid(&format!("{id}: every controller on {which}"), &panels, 3, png, svg)
 }
 
 /// `draws_<scenario>.png` / `.svg`: each listed controller's success on every held-out crossing
@@ -325,7 +325,7 @@ pub fn baselines_draws(summary: &BaselinesSummary, scenario: &str, png: &Path, s
         value_label: "success: fraction of seeds (a planner: 0 or 1)".into(),
         panels,
     };
-    Ok(plot::draw_scatter_grid(&spec, png, svg)?)
+    plot::draw_scatter_grid(&spec, png, svg)
 }
 
 /// `success.png` / `.svg`: every (scenario, controller)'s success with its CI.
@@ -356,7 +356,7 @@ pub fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -
         // A little room beyond 0 and 1, so that markers there are drawn whole.
         x_range: Some((-0.03, 1.03)),
     };
-    Ok(plot::draw_intervals(&spec, png, svg)?)
+    plot::draw_intervals(&spec, png, svg)
 }
 
 /// The moving obstacles' part of a trajectory plot.
@@ -433,25 +433,14 @@ fn slot_radii(movers: &[Mover], encounter: Option<Crossing>) -> Vec<f64> {
 
 /// An ablation's `learning_curve.png` / `.svg`: each condition's greedy success (top) and
 /// training collisions (bottom).
-pub fn ablation_curves(
-    plan: &AblationPlan,
-    logs: &[RunLog],
-    summary: &AblationSummary,
-    png: &Path,
-    svg: &Path,
-) -> Result<()> {
-    let healthy: Vec<_> = logs.iter().map(RunLog::healthy).collect();
-    let logs = &healthy[..];
+pub fn ablation_curves(plan: &AblationPlan, summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
     let level = (summary.ci_level * 100.0).round();
     let top = plan.conditions.iter().zip(&summary.curves).map(|((name, _), c)| band(name, c)).collect();
     let bottom = plan
         .conditions
         .iter()
-        .zip(logs)
-        .enumerate()
-        .map(|(k, ((name, p), log))| {
-            band(name, &training_curve(p, log, |e| e.outcome == Outcome::Collision, (40 + k as u64) << 32))
-        })
+        .zip(&summary.training_collision_curves)
+        .map(|((name, _), c)| band(name, c))
         .collect();
     let spec = LearningCurvePlot {
         title: format!(
@@ -464,7 +453,7 @@ pub fn ablation_curves(
         bottom_y_label: format!("training collisions (last {TRAIN_WINDOW})"),
         bottom,
     };
-    Ok(plot::draw_learning_curve(&spec, png, svg)?)
+    plot::draw_learning_curve(&spec, png, svg)
 }
 
 /// An ablation's `intervals.png` / `.svg`: each condition's IQM with its CI.
@@ -492,5 +481,5 @@ pub fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> 
         reference,
         x_range: Some((-0.03, 1.03)),
     };
-    Ok(plot::draw_intervals(&spec, png, svg)?)
+    plot::draw_intervals(&spec, png, svg)
 }

@@ -1,41 +1,81 @@
-//! Output writers: every file a run produces. Only this module and `main.rs` touch the disk, and
-//! every file is written atomically (temporary sibling, then rename).
+//! Output writers: every file a study produces, from the data and the summary the study
+//! computed (this module computes no statistic and runs nothing). Every file is written
+//! atomically, and a study's folder is assembled whole beside the old one and then put in its
+//! place ([`crate::atomic`]).
 
-pub mod atomic;
 pub mod figures;
 pub mod plot;
 #[cfg(feature = "rerun")]
 pub mod recording;
 pub mod report;
-pub mod slurm;
-pub mod store;
 pub mod tables;
 
 use std::path::{Path, PathBuf};
 
-use anyhow::{Context, Result};
 use serde::Serialize;
 
-use crate::experiment::ablation::{AblationPlan, AblationSummary};
+use crate::atomic::{self, FileError};
+use crate::experiment::ablation::AblationPlan;
 use crate::experiment::baselines::{BaselinesPlan, BaselinesSummary, Outcomes};
-use crate::experiment::run::RunLog;
+use crate::experiment::log::RunLog;
 use crate::experiment::spec::Plan;
+use crate::experiment::study::{Finished, Study};
 use crate::experiment::summary::Summary;
+use crate::work::fnv1a64;
+
+/// Why a study's outputs could not be written. Whatever fails, the previous outputs stay.
+#[derive(Debug, thiserror::Error)]
+pub enum OutputError {
+    /// A file operation failed.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// A plot could not be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] plot::PlotError),
+    /// A CSV table could not be written.
+    #[error("writing a CSV table")]
+    Csv(#[from] csv::Error),
+    /// The resolved configuration could not be serialised.
+    #[error("serialising the resolved configuration")]
+    Config(#[from] toml::ser::Error),
+    /// The summary or the manifest could not be serialised.
+    #[error("serialising JSON")]
+    Json(#[from] serde_json::Error),
+    /// The Rerun recording could not be written.
+    #[cfg(feature = "rerun")]
+    #[error(transparent)]
+    Recording(#[from] recording::RecordingError),
+    /// A committed `summary.json` that parses as no kind of summary.
+    #[error(transparent)]
+    Summary(#[from] report::BadSummary),
+    /// The results do not belong to the study (another kind).
+    #[error("the results of a {0} study passed with another kind of study")]
+    Mismatch(&'static str),
+}
+
+type Result<T> = std::result::Result<T, OutputError>;
 
 /// Provenance of a run, written as `manifest.json`. No wall-clock time: two runs of the same
 /// command on the same revision give the same bytes.
 #[derive(Clone, Debug, Serialize)]
 pub struct Manifest {
+    /// `qavoid`.
     pub crate_name: String,
+    /// The crate's version.
     pub crate_version: String,
     /// `git describe`-style revision of the working tree, when it is a git checkout.
     pub git_revision: Option<String>,
+    /// The study's id.
     pub experiment: String,
+    /// The (reference) plan's master seed.
     pub master_seed: u64,
+    /// The seed indices run.
     pub seeds: Vec<u32>,
+    /// Training epochs per seed.
     pub epochs: u32,
     /// FNV-1a 64 of the resolved `config.toml` bytes.
     pub config_hash: String,
+    /// The command that computes these outputs.
     pub command: String,
     /// The files written, in order.
     pub files: Vec<String>,
@@ -44,17 +84,57 @@ pub struct Manifest {
 /// Whether this build writes Rerun recordings (the `rerun` cargo feature).
 pub const RECORDINGS: bool = cfg!(feature = "rerun");
 
-pub use crate::experiment::units::fnv1a64;
-
 /// The resolved configuration, as `config.toml` holds it.
-pub fn config_toml(plan: &Plan) -> Result<String> {
-    toml::to_string(&plan.spec).context("serialising the resolved configuration")
+pub fn config_toml(plan: &Plan) -> std::result::Result<String, toml::ser::Error> {
+    toml::to_string(&plan.spec)
 }
 
 fn json<T: Serialize>(v: &T) -> Result<Vec<u8>> {
     let mut b = serde_json::to_vec_pretty(v)?;
     b.push(b'\n');
     Ok(b)
+}
+
+/// `git rev-parse --short=12 HEAD` of the current folder, with `-dirty` when the tree has changes
+/// outside `results/`; `None` outside git (or without git).
+pub fn git_revision() -> Option<String> {
+    let out = std::process::Command::new("git").args(["rev-parse", "--short=12", "HEAD"]).output().ok()?;
+    if !out.status.success() {
+        return None;
+    }
+    let rev = String::from_utf8(out.stdout).ok()?.trim().to_owned();
+    let dirty = std::process::Command::new("git")
+        // Committed results are regenerated after the code is committed: they do not make the
+        // code's revision dirty.
+        .args(["status", "--porcelain", "--untracked-files=no", "--", ".", ":(exclude)results"])
+        .output()
+        .ok()
+        .is_some_and(|o| !o.stdout.is_empty());
+    Some(if dirty { format!("{rev}-dirty") } else { rev })
+}
+
+/// Regenerates the tables of `doc` (REPRODUCTION.md) from every `<results>/<id>/summary.json`
+/// and writes it (atomically); returns the blocks updated.
+pub fn regenerate_doc(results: &Path, doc: &Path) -> Result<Vec<String>> {
+    let text = std::fs::read_to_string(doc).map_err(FileError::io("reading", doc))?;
+    let mut jsons = Vec::new();
+    for entry in std::fs::read_dir(results).map_err(FileError::io("reading", results))? {
+        let dir = entry.map_err(FileError::io("reading", results))?.path();
+        let summary_path = dir.join("summary.json");
+        let Some(id) = dir.file_name().map(|n| n.to_string_lossy().into_owned()) else {
+            continue;
+        };
+        if summary_path.is_file() {
+            jsons.push((
+                id,
+                std::fs::read_to_string(&summary_path).map_err(FileError::io("reading", &summary_path))?,
+            ));
+        }
+    }
+    jsons.sort();
+    let (text, updated) = report::regenerate(&text, &jsons)?;
+    atomic::write(doc, text.as_bytes())?;
+    Ok(updated)
 }
 
 /// One output folder, assembled whole in a staging sibling: files are written into it
@@ -71,12 +151,12 @@ impl Folder {
     fn create(dir: &Path) -> Result<Self> {
         atomic::check_output_dir(dir)?;
         let staging = atomic::staging_dir(dir);
-        std::fs::create_dir_all(&staging).with_context(|| format!("creating {}", staging.display()))?;
+        std::fs::create_dir_all(&staging).map_err(FileError::io("creating", &staging))?;
         Ok(Folder { dir: dir.to_owned(), staging, written: Vec::new() })
     }
 
     fn put(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
-        atomic::write(&self.path(name), bytes)
+        Ok(atomic::write(&self.path(name), bytes)?)
     }
 
     /// The path for a file that another writer (a plot, a recording) puts there itself.
@@ -123,8 +203,34 @@ fn heldout_seeds(plan: &Plan) -> Option<Vec<u64>> {
     plan.generalisation.as_ref().map(|g| g.heldout.iter().map(|(k, _)| *k).collect())
 }
 
-/// Writes every output of a run into `dir` (created if missing) and returns the paths written.
-pub fn write_run(
+/// Writes every output of a finished study into `dir` (created if missing; a previous run's
+/// outputs there are replaced whole) and returns the paths written. `command` is the command
+/// recorded as computing them; `git_revision` the code's revision, if known.
+pub fn write(
+    dir: &Path,
+    study: &Study,
+    finished: &Finished,
+    command: &str,
+    git_revision: Option<String>,
+) -> Result<Vec<PathBuf>> {
+    match (study, finished) {
+        (Study::Experiment(plan), Finished::Experiment { log, summary }) => {
+            write_run(dir, plan, log, summary, command, git_revision)
+        }
+        (Study::Ablation(plan), Finished::Ablation { logs, summary }) => {
+            write_ablation(dir, plan, logs, summary, command, git_revision)
+        }
+        (Study::Baselines(plan), Finished::Baselines { outcomes, summary }) => {
+            write_baselines(dir, plan, outcomes, summary, command, git_revision)
+        }
+        (Study::Experiment(_), _) => Err(OutputError::Mismatch("experiment")),
+        (Study::Ablation(_), _) => Err(OutputError::Mismatch("ablation")),
+        (Study::Baselines(_), _) => Err(OutputError::Mismatch("baselines")),
+    }
+}
+
+/// Writes every output of a run into `dir`.
+fn write_run(
     dir: &Path,
     plan: &Plan,
     log: &RunLog,
@@ -155,12 +261,12 @@ pub fn write_run(
     out.put("summary.json", &json(summary)?)?;
     out.put("report.md", report::report(summary, command).as_bytes())?;
     let (png, svg) = (out.path("learning_curve.png"), out.path("learning_curve.svg"));
-    figures::learning_curve(plan, log, summary, &png, &svg)?;
+    figures::learning_curve(plan, summary, &png, &svg)?;
     let (png, svg) = (out.path("trajectory.png"), out.path("trajectory.svg"));
     figures::trajectory(plan, log, &png, &svg)?;
     if log.seeds.first().is_some_and(|s| !s.q_maps.is_empty()) {
         let (png, svg) = (out.path("qmap.png"), out.path("qmap.svg"));
-        figures::q_maps(plan, log, &png, &svg)?;
+        figures::q_maps(plan, log, summary, &png, &svg)?;
     }
     if plan.generalisation.is_some() {
         let (png, svg) = (out.path("heldout.png"), out.path("heldout.svg"));
@@ -178,16 +284,16 @@ pub fn write_run(
 /// Writes every output of an ablation into `dir` and returns the paths written: `config.toml`
 /// (every condition's resolved experiment), `long.csv`, `summary.json`, `report.md`, the learning
 /// curves, the interval plot and `manifest.json`.
-pub fn write_ablation(
+fn write_ablation(
     dir: &Path,
     plan: &AblationPlan,
     logs: &[RunLog],
-    summary: &AblationSummary,
+    summary: &crate::experiment::ablation::AblationSummary,
     command: &str,
     git_revision: Option<String>,
 ) -> Result<Vec<PathBuf>> {
     let mut out = Folder::create(dir)?;
-    let config = toml::to_string(&plan.resolved()).context("serialising the resolved ablation")?;
+    let config = toml::to_string(&plan.resolved())?;
     out.put("config.toml", config.as_bytes())?;
     let named: Vec<(&str, &RunLog)> = plan.conditions.iter().map(|(n, _)| n.as_str()).zip(logs).collect();
     out.put("long.csv", &tables::long_csv(&named)?)?;
@@ -197,7 +303,7 @@ pub fn write_ablation(
     out.put("summary.json", &json(summary)?)?;
     out.put("report.md", report::ablation_report(summary, command).as_bytes())?;
     let (png, svg) = (out.path("learning_curve.png"), out.path("learning_curve.svg"));
-    figures::ablation_curves(plan, logs, summary, &png, &svg)?;
+    figures::ablation_curves(plan, summary, &png, &svg)?;
     let (png, svg) = (out.path("intervals.png"), out.path("intervals.svg"));
     figures::ablation_intervals(summary, &png, &svg)?;
     let reference = &plan.conditions[plan.reference].1;
@@ -215,7 +321,7 @@ struct ResolvedBaselines<'a> {
 /// Writes every output of `reproduce baselines` into `dir` and returns the paths written:
 /// `config.toml`, `episodes.csv`, `summary.json`, `report.md`, the success interval plot, the
 /// paths of every controller on each scenario's first evaluation episode, and `manifest.json`.
-pub fn write_baselines(
+fn write_baselines(
     dir: &Path,
     plan: &BaselinesPlan,
     outcomes: &[Vec<Outcomes>],
@@ -228,7 +334,7 @@ pub fn write_baselines(
         baselines: &plan.spec,
         scenarios: plan.scenarios.iter().map(|(_, p)| &p.spec).collect(),
     };
-    let config = toml::to_string(&resolved).context("serialising the resolved baselines")?;
+    let config = toml::to_string(&resolved)?;
     out.put("config.toml", config.as_bytes())?;
     out.put("episodes.csv", &tables::baselines_csv(plan, outcomes)?)?;
     out.put("summary.json", &json(summary)?)?;

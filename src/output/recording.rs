@@ -34,7 +34,7 @@
 use std::collections::HashMap;
 use std::path::Path;
 
-use anyhow::{bail, Context, Result};
+use crate::atomic::FileError;
 use re_sdk::external::re_log_types::{BlueprintActivationCommand, SetStoreInfo, StoreInfo};
 use re_sdk::log::{Chunk, ChunkId, LogMsg, RowId};
 use re_sdk::{
@@ -50,11 +50,45 @@ use re_sdk_types::blueprint::components::{
 use re_sdk_types::components::{Color, Name};
 use re_sdk_types::datatypes::Uuid;
 
-use crate::experiment::run::{EpisodeKind, RunLog, TracedEpisode};
+use crate::experiment::log::{EpisodeKind, RunLog, TracedEpisode};
 use crate::experiment::spec::Plan;
 use crate::experiment::summary::Summary;
 use crate::sim::env::action_name;
 use crate::sim::geometry::{Shape, V2};
+
+/// Why a recording could not be written or read.
+#[derive(Debug, thiserror::Error)]
+pub enum RecordingError {
+    /// The Rerun SDK refused (building a chunk, encoding, decoding): what was being done, with
+    /// the SDK's error as the source.
+    #[error("{what}")]
+    Sdk {
+        /// What was being done.
+        what: String,
+        /// The SDK's error.
+        #[source]
+        source: Box<dyn std::error::Error + Send + Sync>,
+    },
+    /// An encoded stream that is not laid out as expected.
+    #[error("{0}")]
+    Format(String),
+    /// Writing or opening the file failed.
+    #[error(transparent)]
+    File(#[from] FileError),
+}
+
+type Result<T> = std::result::Result<T, RecordingError>;
+
+/// Names what an SDK call was doing when it failed.
+trait Sdk<T> {
+    fn sdk(self, what: impl FnOnce() -> String) -> Result<T>;
+}
+
+impl<T, E: std::error::Error + Send + Sync + 'static> Sdk<T> for std::result::Result<T, E> {
+    fn sdk(self, what: impl FnOnce() -> String) -> Result<T> {
+        self.map_err(|e| RecordingError::Sdk { what: what(), source: Box::new(e) })
+    }
+}
 
 /// The application id both stores carry.
 const APP: &str = "qavoid";
@@ -166,7 +200,7 @@ impl Writer {
     /// Seconds on a duration timeline, converted as the SDK's `set_duration_secs` converts them.
     fn set_duration_secs(&mut self, timeline: &'static str, secs: f64) -> Result<()> {
         let duration = std::time::Duration::try_from_secs_f64(secs)
-            .with_context(|| format!("{timeline} = {secs} s is not a duration"))?;
+            .sdk(|| format!("{timeline} = {secs} s is not a duration"))?;
         self.time.insert_cell(timeline, TimeCell::from(duration));
         Ok(())
     }
@@ -216,7 +250,7 @@ impl Writer {
                             b.with_serialized_batches(r.id, r.time.clone(), r.components.iter().cloned())
                         })
                         .build()
-                        .with_context(|| format!("building a chunk of {entity}"))?;
+                        .sdk(|| format!("building a chunk of {entity}"))?;
                     chunks.push(chunk);
                 }
             }
@@ -507,7 +541,10 @@ pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recordin
     log_blueprint(&mut bp, recording_id, early);
     let (chunks, ids) = bp.into_chunks()?;
     for chunk in chunks {
-        messages.push(LogMsg::ArrowMsg(blueprint.store_id.clone(), chunk.to_arrow_msg()?));
+        messages.push(LogMsg::ArrowMsg(
+            blueprint.store_id.clone(),
+            chunk.to_arrow_msg().sdk(|| "encoding a chunk".into())?,
+        ));
     }
     messages.push(LogMsg::BlueprintActivationCommand(BlueprintActivationCommand {
         blueprint_id: blueprint.store_id.clone(),
@@ -523,11 +560,14 @@ pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recordin
     log_learning(&mut rec, summary);
     let (chunks, _) = rec.into_chunks()?;
     for chunk in chunks {
-        messages.push(LogMsg::ArrowMsg(recording.store_id.clone(), chunk.to_arrow_msg()?));
+        messages.push(LogMsg::ArrowMsg(
+            recording.store_id.clone(),
+            chunk.to_arrow_msg().sdk(|| "encoding a chunk".into())?,
+        ));
     }
 
-    let bytes = encode(&messages).with_context(|| format!("encoding {}", path.display()))?;
-    super::atomic::write(path, &bytes)
+    let bytes = encode(&messages).sdk(|| format!("encoding {}", path.display()))?;
+    Ok(crate::atomic::write(path, &bytes)?)
 }
 
 /// An `.rrd` stream of `messages`, with the header, framing, compression and footer of the SDK's
@@ -535,12 +575,13 @@ pub fn write(path: &Path, plan: &Plan, log: &RunLog, summary: &Summary, recordin
 fn encode(messages: &[LogMsg]) -> Result<Vec<u8>> {
     use re_log_encoding::{CrateVersion, Encoder, EncodingOptions};
     let mut encoder =
-        Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, Vec::new())?;
+        Encoder::new_eager(CrateVersion::LOCAL, EncodingOptions::PROTOBUF_COMPRESSED, Vec::new())
+            .sdk(|| "starting an .rrd stream".into())?;
     for msg in messages {
-        encoder.append(msg)?;
+        encoder.append(msg).sdk(|| "encoding a message".into())?;
     }
-    encoder.finish()?;
-    sort_footer(encoder.into_inner()?)
+    encoder.finish().sdk(|| "finishing the stream".into())?;
+    sort_footer(encoder.into_inner().sdk(|| "finishing the stream".into())?)
 }
 
 /// Rewrites the end of an encoded stream so that its footer depends on the content alone. The
@@ -556,56 +597,68 @@ fn sort_footer(mut bytes: Vec<u8>) -> Result<Vec<u8>> {
     };
     type Footer = <RrdFooter as ToTransport>::Output;
 
-    let tail = bytes.len().checked_sub(StreamFooter::ENCODED_SIZE_BYTES).context("no stream footer")?;
-    let stream_footer = StreamFooter::from_rrd_bytes(&bytes[tail..])?;
+    let tail = bytes
+        .len()
+        .checked_sub(StreamFooter::ENCODED_SIZE_BYTES)
+        .ok_or_else(|| RecordingError::Format("no stream footer".into()))?;
+    let stream_footer =
+        StreamFooter::from_rrd_bytes(&bytes[tail..]).sdk(|| "reading the stream footer".into())?;
     let [entry] = stream_footer.entries[..] else {
-        bail!("{} footers, expected one", stream_footer.entries.len());
+        return Err(RecordingError::Format(format!("{} footers, expected one", stream_footer.entries.len())));
     };
     let span = entry.rrd_footer_byte_span_from_start_excluding_header;
-    let start = usize::try_from(span.start)?;
-    let header = start.checked_sub(MessageHeader::ENCODED_SIZE_BYTES).context("footer without a header")?;
-    if start.checked_add(usize::try_from(span.len)?) != Some(tail) {
-        bail!("the footer does not end where the stream footer starts");
+    let start = usize::try_from(span.start).sdk(|| "the footer's offset".into())?;
+    let header = start
+        .checked_sub(MessageHeader::ENCODED_SIZE_BYTES)
+        .ok_or_else(|| RecordingError::Format("footer without a header".into()))?;
+    if start.checked_add(usize::try_from(span.len).sdk(|| "the footer's length".into())?) != Some(tail) {
+        return Err(RecordingError::Format("the footer does not end where the stream footer starts".into()));
     }
 
-    let mut footer = Footer::from_rrd_bytes(&bytes[start..tail])?;
+    let mut footer = Footer::from_rrd_bytes(&bytes[start..tail]).sdk(|| "reading the footer".into())?;
     let mut keyed = Vec::new();
     for manifest in &footer.manifests {
-        let mut manifest = manifest.to_application(())?;
+        let mut manifest = manifest.to_application(()).sdk(|| "reading a manifest".into())?;
         let mut fields = manifest.sorbet_schema.fields().to_vec();
         fields.sort();
         manifest.sorbet_schema = re_sdk::external::arrow::datatypes::Schema::new_with_metadata(
             fields,
             manifest.sorbet_schema.metadata,
         );
-        let manifest = manifest.to_transport(())?;
+        let manifest = manifest.to_transport(()).sdk(|| "writing a manifest".into())?;
         let mut key = Vec::new();
-        manifest.to_rrd_bytes(&mut key)?;
+        manifest.to_rrd_bytes(&mut key).sdk(|| "writing a manifest".into())?;
         keyed.push((key, manifest));
     }
     keyed.sort_by(|a, b| a.0.cmp(&b.0));
     footer.manifests = keyed.into_iter().map(|(_, manifest)| manifest).collect();
 
     let mut payload = Vec::new();
-    footer.to_rrd_bytes(&mut payload)?;
+    footer.to_rrd_bytes(&mut payload).sdk(|| "writing the footer".into())?;
     bytes.truncate(header);
-    MessageHeader { kind: MessageKind::End, len: payload.len() as u64 }.to_rrd_bytes(&mut bytes)?;
+    MessageHeader { kind: MessageKind::End, len: payload.len() as u64 }
+        .to_rrd_bytes(&mut bytes)
+        .sdk(|| "writing the footer's header".into())?;
     let offset = bytes.len() as u64;
     bytes.extend_from_slice(&payload);
-    StreamFooter::from_rrd_footer_bytes(offset, &payload).to_rrd_bytes(&mut bytes)?;
+    StreamFooter::from_rrd_footer_bytes(offset, &payload)
+        .to_rrd_bytes(&mut bytes)
+        .sdk(|| "writing the stream footer".into())?;
     Ok(bytes)
 }
 
 /// The recording-store chunks of an `.rrd` file, decoded with the SDK's own decoder. The
 /// blueprint (the viewer layout) is left out: it is not the run's data.
 fn recording_chunks(path: &Path) -> Result<Vec<re_sdk::log::Chunk>> {
-    let file = std::fs::File::open(path).with_context(|| format!("opening {}", path.display()))?;
+    let file = std::fs::File::open(path).map_err(FileError::io("opening", path))?;
     let mut chunks = Vec::new();
     for msg in re_log_encoding::DecoderApp::decode_lazy(std::io::BufReader::new(file)) {
-        let msg = msg.with_context(|| format!("decoding {}", path.display()))?;
+        let msg = msg.sdk(|| format!("decoding {}", path.display()))?;
         let re_sdk::log::LogMsg::ArrowMsg(store, arrow) = msg else { continue };
         if store.kind() == re_sdk::StoreKind::Recording {
-            chunks.push(re_sdk::log::Chunk::from_arrow_msg(&arrow)?);
+            chunks.push(
+                re_sdk::log::Chunk::from_arrow_msg(&arrow).sdk(|| format!("decoding {}", path.display()))?,
+            );
         }
     }
     Ok(chunks)

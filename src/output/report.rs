@@ -6,6 +6,7 @@ use crate::experiment::ablation::{AblationSummary, Interval};
 use crate::experiment::baselines::BaselinesSummary;
 use crate::experiment::generalisation::HeldoutSummary;
 use crate::experiment::spec::VariantKind;
+use crate::experiment::study::StudySummary;
 use crate::experiment::summary::{Claim, Summary, VariantSummary};
 
 /// Formats an optional number for a table: whole numbers above 1 (epochs) as integers, others
@@ -351,22 +352,59 @@ pub fn baselines_report(s: &BaselinesSummary, command: &str) -> String {
     )
 }
 
-/// The generated REPRODUCTION.md block of a committed `summary.json` (a run, an ablation or the
-/// baselines), with the id it belongs to.
-pub fn block_from_json(json: &str) -> anyhow::Result<(String, String)> {
-    if let Ok(s) = serde_json::from_str::<Summary>(json) {
-        let mut block = claims_table(&s);
-        if let Some(h) = &s.heldout {
-            block.push_str(&format!("\nOn the held-out {}:\n\n", h.kind));
-            block.push_str(&heldout_table(&[("", h)]));
+/// The generated REPRODUCTION.md block of a summary: its claims (and held-out) table, an
+/// ablation's or the baselines' table.
+pub fn block(summary: &StudySummary) -> String {
+    match summary {
+        StudySummary::Experiment(s) => {
+            let mut block = claims_table(s);
+            if let Some(h) = &s.heldout {
+                block.push_str(&format!("\nOn the held-out {}:\n\n", h.kind));
+                block.push_str(&heldout_table(&[("", h)]));
+            }
+            block
         }
-        return Ok((s.id.clone(), block));
+        StudySummary::Ablation(s) => ablation_table(s),
+        StudySummary::Baselines(s) => baselines_table(s),
     }
-    if let Ok(s) = serde_json::from_str::<AblationSummary>(json) {
-        return Ok((s.id.clone(), ablation_table(&s)));
+}
+
+/// A `summary.json` that parses as no kind of summary.
+#[derive(Debug, thiserror::Error)]
+#[error("parsing results/{id}/summary.json")]
+pub struct BadSummary {
+    /// The study whose summary it is.
+    pub id: String,
+    /// The JSON error.
+    #[source]
+    pub source: serde_json::Error,
+}
+
+/// What a finished study says on the terminal: one line per claim and variant, an ablation's
+/// conditions and answer, the baselines' answers.
+pub fn terminal_lines(summary: &StudySummary) -> Vec<String> {
+    match summary {
+        StudySummary::Experiment(s) => {
+            let mut lines = Vec::new();
+            if !s.diverged.is_empty() {
+                lines.push(format!(
+                    "{} seed(s) diverged and are left out of the statistics: {:?}",
+                    s.diverged.len(),
+                    s.diverged
+                ));
+            }
+            lines.extend(s.claims.iter().map(claim_line));
+            lines.extend(s.variants.iter().map(|v| variant_line(&s.claims, v)));
+            lines
+        }
+        StudySummary::Ablation(s) => s
+            .conditions
+            .iter()
+            .map(|c| format!("{}: IQM {}", c.name, num(c.iqm.point)))
+            .chain(std::iter::once(s.answer.clone()))
+            .collect(),
+        StudySummary::Baselines(s) => s.answers.clone(),
     }
-    let s: BaselinesSummary = serde_json::from_str(json)?;
-    Ok((s.id.clone(), baselines_table(&s)))
 }
 
 /// One row of the verdict: a claim of the paper and the measured claims that test it.
@@ -567,22 +605,24 @@ fn planning_verdict(b: &BaselinesSummary) -> (&'static str, String) {
 /// REPRODUCTION.md with every generated block replaced: each committed summary's table (`jsons`:
 /// each results folder's id and `summary.json` text) and the verdict. Returns the text and the
 /// ids of the blocks it replaced.
-pub fn regenerate(doc: &str, jsons: &[(String, String)]) -> anyhow::Result<(String, Vec<String>)> {
+pub fn regenerate(doc: &str, jsons: &[(String, String)]) -> Result<(String, Vec<String>), BadSummary> {
     let mut text = doc.to_owned();
     let mut updated = Vec::new();
     let mut runs = std::collections::BTreeMap::new();
     let mut baselines = None;
     for (id, json) in jsons {
-        let (_, table) =
-            block_from_json(json).map_err(|e| anyhow::anyhow!("parsing results/{id}/summary.json: {e}"))?;
-        if let Some(t) = splice(&text, id, &table) {
+        let summary =
+            StudySummary::from_json(json).map_err(|source| BadSummary { id: id.clone(), source })?;
+        if let Some(t) = splice(&text, id, &block(&summary)) {
             text = t;
             updated.push(id.clone());
         }
-        if let Ok(s) = serde_json::from_str::<Summary>(json) {
-            runs.insert(id.clone(), s);
-        } else if let Ok(b) = serde_json::from_str::<BaselinesSummary>(json) {
-            baselines = Some(b);
+        match summary {
+            StudySummary::Experiment(s) => {
+                runs.insert(id.clone(), *s);
+            }
+            StudySummary::Baselines(b) => baselines = Some(b),
+            StudySummary::Ablation(_) => {}
         }
     }
     if let Some(t) = splice(&text, "verdict", &verdict(&runs, baselines.as_ref())) {
@@ -665,6 +705,8 @@ mod tests {
             moving_collisions_by_tenth: Vec::new(),
             heldout: None,
             variants,
+            training: Default::default(),
+            q_map_movers: Vec::new(),
         }
     }
 

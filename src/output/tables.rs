@@ -1,9 +1,10 @@
 //! CSV tables of a run: one row per training episode (`episodes.csv`) and one per greedy
 //! evaluation (`eval.csv`). Numbers are written with fixed precision so the bytes are stable.
 
-use anyhow::Result;
+/// A table that could not be written (the CSV writer's error).
+type Result<T> = std::result::Result<T, csv::Error>;
 
-use crate::experiment::run::{EpisodeStats, RunLog};
+use crate::experiment::log::{EpisodeStats, RunLog};
 use crate::sim::env::Outcome;
 
 fn to_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<Vec<u8>> {
@@ -12,7 +13,7 @@ fn to_bytes(header: &[&str], rows: impl Iterator<Item = Vec<String>>) -> Result<
     for row in rows {
         w.write_record(&row)?;
     }
-    w.into_inner().map_err(|e| anyhow::anyhow!("csv buffer: {e}"))
+    w.into_inner().map_err(|e| csv::Error::from(e.into_error()))
 }
 
 /// The columns every episode row ends with.

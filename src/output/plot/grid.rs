@@ -230,7 +230,7 @@ mod tests {
     use super::*;
     use std::fs;
 
-    use crate::output::atomic;
+    use crate::atomic;
     use crate::output::plot::map::PANEL_MAP;
     use crate::output::plot::test_util::{check_outputs, cleanup, grid_panel, png_size, scratch_dir};
     use crate::output::plot::{PathEnd, PathLine};

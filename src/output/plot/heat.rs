@@ -370,7 +370,7 @@ mod tests {
     use super::*;
     use std::fs;
 
-    use crate::output::atomic;
+    use crate::atomic;
     use crate::output::plot::colour_bar::COLOUR_BAR_BLOCK_H;
     use crate::output::plot::grid::{GRID_TITLE_H, PANEL_TITLE_H};
     use crate::output::plot::map::PANEL_MAP;

@@ -1,7 +1,7 @@
 //! Plots (PNG and SVG, bundled font): the style and machinery every plot kind shares.
 //!
 //! Every plot is rendered twice from the same drawing code, once to a PNG bitmap and once to an
-//! SVG, each written atomically through [`crate::output::atomic::write_with`]. Text uses DejaVu
+//! SVG, each written atomically through [`crate::atomic::write_with`]. Text uses DejaVu
 //! Sans from the `dejavu` crate, registered with plotters under the family name `sans-serif`, so
 //! no system fonts are needed.
 //!
@@ -31,7 +31,7 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 use plotters::style::{register_font, FontStyle};
 
-use super::atomic;
+use crate::atomic::{self, FileError};
 
 mod colour_bar;
 mod curve;
@@ -69,8 +69,8 @@ pub enum PlotError {
     Draw { file: PathBuf, message: String },
     /// The drawn file could not be put in place: renaming its temporary sibling onto `file` failed
     /// (`source` says why).
-    #[error("writing {file}")]
-    Write { file: PathBuf, source: anyhow::Error },
+    #[error(transparent)]
+    Write(#[from] FileError),
 }
 
 impl PlotError {
@@ -179,17 +179,11 @@ fn render_pair(
     })
 }
 
-/// Writes `file` atomically, `draw` rendering it to the temporary sibling it is given. This is
-/// the boundary with [`atomic::write_with`], which speaks `anyhow`: a drawing error crosses it
-/// as a [`PlotError::Draw`] and comes back out as one; any other error (putting the file in
-/// place) becomes a [`PlotError::Write`] with that error as its source.
+/// Writes `file` atomically, `draw` rendering it to the temporary sibling it is given: a drawing
+/// error is a [`PlotError::Draw`], putting the file in place a [`PlotError::Write`].
 fn write_figure(file: &Path, draw: impl FnOnce(&Path) -> Result<(), String>) -> Result<(), PlotError> {
     atomic::write_with(file, |tmp| {
-        draw(tmp).map_err(|message| anyhow::Error::new(PlotError::Draw { file: file.to_owned(), message }))
-    })
-    .map_err(|e| match e.downcast::<PlotError>() {
-        Ok(drawing) => drawing,
-        Err(source) => PlotError::Write { file: file.to_owned(), source },
+        draw(tmp).map_err(|message| PlotError::Draw { file: file.to_owned(), message })
     })
 }
 
@@ -365,9 +359,9 @@ mod tests {
         // Drawing nothing leaves no temporary file to rename: a write error, with the cause as
         // its source.
         let err = write_figure(&file, |_| Ok(())).expect_err("rename fails");
-        assert!(matches!(&err, PlotError::Write { file: f, .. } if *f == file), "{err:?}");
-        let source = std::error::Error::source(&err).expect("a source").to_string();
-        assert!(source.starts_with("renaming "), "{source}");
+        assert!(matches!(&err, PlotError::Write(FileError::Rename { to, .. }) if *to == file), "{err:?}");
+        assert!(err.to_string().starts_with("renaming "), "{err}");
+        assert!(std::error::Error::source(&err).is_some(), "the io::Error is kept as the source");
         // A drawing that writes its file succeeds.
         write_figure(&file, |tmp| fs::write(tmp, b"png").map_err(|e| e.to_string())).expect("writes");
         assert_eq!(fs::read(&file).expect("read"), b"png");

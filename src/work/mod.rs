@@ -1,14 +1,21 @@
-//! Work units: the pieces an experiment's computation splits into, so that a run can resume from
-//! the units it already finished and a sweep can be sharded across machines. A unit is one seed of
+//! Work units: the pieces a study's computation splits into, so that a run can resume from the
+//! units it already finished and a sweep can be sharded across machines. A unit is one seed of
 //! one plan (an experiment's seed, an ablation condition's seed, or a baselines scenario's trained
 //! seed and its evaluation episodes); it is a pure function of its plan and seed index, so a unit
-//! computed anywhere is the same bytes. Pure: no I/O (the store is `output::store`).
+//! computed anywhere is the same bytes.
+//!
+//! This module knows nothing of experiments: a study implements [`Work`]. The trait, the keys
+//! and the shard arithmetic here are pure; [`store`] keeps finished units on disk (the resume
+//! cache and shard folders) and [`slurm`] writes and submits job arrays.
+
+pub mod slurm;
+pub mod store;
+
+use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
-
-use super::spec::Plan;
 
 /// FNV-1a 64-bit: a stable, dependency-free fingerprint of bytes.
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
@@ -21,7 +28,9 @@ pub fn fnv1a64(bytes: &[u8]) -> u64 {
 /// and the kind of unit) and which seed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub struct UnitKey {
+    /// What the unit computes: the resolved configuration and the kind of unit.
     pub fingerprint: u64,
+    /// The seed index within its plan.
     pub seed: u32,
 }
 
@@ -30,16 +39,6 @@ impl UnitKey {
     pub fn file_name(&self) -> String {
         format!("{:016x}-{:05}.unit", self.fingerprint, self.seed)
     }
-}
-
-/// The fingerprint of a plan's seeds of kind `kind`: FNV-1a of the resolved configuration (with
-/// the seed count left out, since one seed's result does not depend on how many others run) and
-/// of the kind. Two plans with the same fingerprint compute the same units.
-pub fn plan_fingerprint(plan: &Plan, kind: &str) -> u64 {
-    let mut spec = plan.spec.clone();
-    spec.run.seeds = 0;
-    let text = toml::to_string(&spec).expect("a validated spec serialises");
-    fnv1a64(format!("{text}\n# unit: {kind}\n").as_bytes())
 }
 
 /// The fingerprint of a whole unit list: two runs with the same one split into the same units.
@@ -83,14 +82,21 @@ pub fn compute_all<W: Work>(work: &W, progress: &(dyn Fn() + Sync)) -> Vec<W::Un
 /// robin spreads every condition over the shards; the split depends only on the plan.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Shard {
+    /// This shard's number, 0 ≤ index < count.
     pub index: u32,
+    /// How many shards the units are dealt to.
     pub count: u32,
 }
 
+/// A `--shard` argument that is not `K/N` with 0 ≤ K < N.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("--shard {0:?}: expected K/N with 0 ≤ K < N, e.g. 0/4")]
+pub struct ShardSyntax(pub String);
+
 impl Shard {
     /// Parses `K/N` (0 ≤ K < N).
-    pub fn parse(text: &str) -> Result<Shard, String> {
-        let bad = || format!("--shard {text:?}: expected K/N with 0 ≤ K < N, e.g. 0/4");
+    pub fn parse(text: &str) -> Result<Shard, ShardSyntax> {
+        let bad = || ShardSyntax(text.to_owned());
         let (k, n) = text.split_once('/').ok_or_else(bad)?;
         let index: u32 = k.trim().parse().map_err(|_| bad())?;
         let count: u32 = n.trim().parse().map_err(|_| bad())?;
@@ -109,6 +115,23 @@ impl Shard {
     pub fn owner(position: usize, count: u32) -> u32 {
         (position % count as usize) as u32
     }
+}
+
+/// The folder of a run's outputs unless `--out` names one: `results/<id>`.
+pub fn default_out(id: &str) -> PathBuf {
+    PathBuf::from("results").join(id)
+}
+
+/// The folder of shard `shard` of study `id` unless `--out` names one:
+/// `results/.shards/<id>/K-of-N`.
+pub fn default_shard_out(id: &str, shard: Shard) -> PathBuf {
+    PathBuf::from("results").join(".shards").join(id).join(format!("{}-of-{}", shard.index, shard.count))
+}
+
+/// The resume cache of an output folder unless `--cache` names one: `.qavoid-cache` in its
+/// parent, shared by the studies written there.
+pub fn default_cache(out: &Path) -> PathBuf {
+    out.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new(".")).join(".qavoid-cache")
 }
 
 #[cfg(test)]

@@ -1,11 +1,63 @@
 //! Atomic file output: every file is written to a temporary sibling and renamed into place, so an
-//! interrupted or failed run never leaves a partial file under its final name.
+//! interrupted or failed run never leaves a partial file under its final name, and a finished
+//! folder replaces the previous one in one step.
 
 use std::fs;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
+/// A file operation that failed: what was being done, to which path, and the operating system's
+/// error as the source.
+#[derive(Debug, thiserror::Error)]
+pub enum FileError {
+    /// An I/O call failed.
+    #[error("{action} {}", path.display())]
+    Io {
+        /// What was being done ("creating", "writing", "reading", …).
+        action: &'static str,
+        /// The path it was done to.
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A rename of a finished file or folder onto its final name failed.
+    #[error("renaming {} to {}", from.display(), to.display())]
+    Rename {
+        /// The finished temporary.
+        from: PathBuf,
+        /// Its final name.
+        to: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// An output folder that is a file.
+    #[error("--out {} is a file, not a folder", .0.display())]
+    NotAFolder(PathBuf),
+    /// An output folder that holds files of someone else's.
+    #[error("--out {} is a folder that holds no qavoid manifest.json: refusing to replace it (name an empty or new folder)", .0.display())]
+    Foreign(PathBuf),
+    /// An output folder whose staging sibling cannot be created.
+    #[error("cannot write the outputs to {}: creating {}", dir.display(), staging.display())]
+    Unwritable {
+        /// The output folder.
+        dir: PathBuf,
+        /// Its staging sibling.
+        staging: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+impl FileError {
+    /// A closure that wraps an `io::Error` of `action` on `path`.
+    pub fn io(action: &'static str, path: &Path) -> impl FnOnce(std::io::Error) -> FileError {
+        let path = path.to_owned();
+        move |source| FileError::Io { action, path, source }
+    }
+}
 
 /// The temporary sibling used while `path` is being written (`name.ext` -> `.name.tmp-PID.ext`):
 /// the process id keeps two processes that write the same file (two runs sharing a seed cache)
@@ -21,17 +73,21 @@ pub fn tmp_path(path: &Path) -> PathBuf {
 }
 
 /// Renames a finished temporary file onto its final name.
-pub fn commit(tmp: &Path, path: &Path) -> Result<()> {
-    fs::rename(tmp, path).with_context(|| format!("renaming {} to {}", tmp.display(), path.display()))
+pub fn commit(tmp: &Path, path: &Path) -> Result<(), FileError> {
+    fs::rename(tmp, path).map_err(|source| FileError::Rename {
+        from: tmp.to_owned(),
+        to: path.to_owned(),
+        source,
+    })
 }
 
 /// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
-pub fn write(path: &Path, bytes: &[u8]) -> Result<()> {
+pub fn write(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let tmp = tmp_path(path);
-    let result = (|| -> Result<()> {
-        let mut f = fs::File::create(&tmp).with_context(|| format!("creating {}", tmp.display()))?;
-        f.write_all(bytes).with_context(|| format!("writing {}", tmp.display()))?;
-        f.sync_all().with_context(|| format!("syncing {}", tmp.display()))?;
+    let result = (|| -> Result<(), FileError> {
+        let mut f = fs::File::create(&tmp).map_err(FileError::io("creating", &tmp))?;
+        f.write_all(bytes).map_err(FileError::io("writing", &tmp))?;
+        f.sync_all().map_err(FileError::io("syncing", &tmp))?;
         Ok(())
     })();
     if let Err(e) = result {
@@ -42,14 +98,18 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Runs `render` against the temporary sibling of `path`, then renames it into place; on error the
-/// temporary file is removed and `path` is untouched.
-pub fn write_with(path: &Path, render: impl FnOnce(&Path) -> Result<()>) -> Result<()> {
+/// temporary file is removed and `path` is untouched. `render`'s error type must hold a
+/// `FileError` (for the rename).
+pub fn write_with<E: From<FileError>>(
+    path: &Path,
+    render: impl FnOnce(&Path) -> Result<(), E>,
+) -> Result<(), E> {
     let tmp = tmp_path(path);
     if let Err(e) = render(&tmp) {
         let _ = fs::remove_file(&tmp);
         return Err(e);
     }
-    commit(&tmp, path)
+    Ok(commit(&tmp, path)?)
 }
 
 /// A hidden sibling of `dir` used while it is being replaced (`.name.what`).
@@ -66,46 +126,43 @@ pub fn staging_dir(dir: &Path) -> PathBuf {
 /// Checks, before any work, that a run's outputs can go to `dir`: it does not exist, or it is a
 /// folder that is empty or holds a previous run's outputs (a `manifest.json`), which it will
 /// replace; and its staging sibling can be created. Leaves nothing behind.
-pub fn check_output_dir(dir: &Path) -> Result<()> {
+pub fn check_output_dir(dir: &Path) -> Result<(), FileError> {
     if dir.exists() {
         if !dir.is_dir() {
-            bail!("--out {} is a file, not a folder", dir.display());
+            return Err(FileError::NotAFolder(dir.to_owned()));
         }
-        let empty = fs::read_dir(dir).with_context(|| format!("reading {}", dir.display()))?.next().is_none();
+        let empty = fs::read_dir(dir).map_err(FileError::io("reading", dir))?.next().is_none();
         if !empty && !dir.join("manifest.json").is_file() {
-            bail!(
-                "--out {} is a folder that holds no qavoid manifest.json: refusing to replace it (name an empty or new folder)",
-                dir.display()
-            );
+            return Err(FileError::Foreign(dir.to_owned()));
         }
     }
     let staging = staging_dir(dir);
     let _ = fs::remove_dir_all(&staging);
-    fs::create_dir_all(&staging).with_context(|| {
-        format!("cannot write the outputs to {}: creating {}", dir.display(), staging.display())
+    fs::create_dir_all(&staging).map_err(|source| FileError::Unwritable {
+        dir: dir.to_owned(),
+        staging: staging.clone(),
+        source,
     })?;
-    fs::remove_dir_all(&staging).with_context(|| format!("removing {}", staging.display()))
+    fs::remove_dir_all(&staging).map_err(FileError::io("removing", &staging))
 }
 
 /// Puts the finished folder `staging` in place of `dir`. On Linux the two are exchanged in one
 /// step (renameat2 with RENAME_EXCHANGE), so that `dir` holds the previous complete outputs or
 /// the new ones, never a mix; elsewhere (or on a filesystem without the exchange) the old folder
 /// is renamed aside first. The old outputs are then removed.
-pub fn replace_dir(staging: &Path, dir: &Path) -> Result<()> {
+pub fn replace_dir(staging: &Path, dir: &Path) -> Result<(), FileError> {
     if !dir.exists() {
-        return fs::rename(staging, dir)
-            .with_context(|| format!("renaming {} to {}", staging.display(), dir.display()));
+        return commit(staging, dir);
     }
     if exchange(staging, dir).is_ok() {
         // `staging` now holds the previous outputs.
-        return fs::remove_dir_all(staging).with_context(|| format!("removing {}", staging.display()));
+        return fs::remove_dir_all(staging).map_err(FileError::io("removing", staging));
     }
     let old = sibling(dir, "old");
     let _ = fs::remove_dir_all(&old);
-    fs::rename(dir, &old).with_context(|| format!("renaming {} to {}", dir.display(), old.display()))?;
-    fs::rename(staging, dir)
-        .with_context(|| format!("renaming {} to {}", staging.display(), dir.display()))?;
-    fs::remove_dir_all(&old).with_context(|| format!("removing {}", old.display()))
+    commit(dir, &old)?;
+    commit(staging, dir)?;
+    fs::remove_dir_all(&old).map_err(FileError::io("removing", &old))
 }
 
 #[cfg(target_os = "linux")]

@@ -1,4 +1,4 @@
-//! Unit stores: a folder of finished work units (`experiment::units`), one file each, written
+//! Unit stores: a folder of finished work units ([`super::Work`]), one file each, written
 //! atomically. The resume cache is one; a shard's output folder is another, read back by `merge`.
 //!
 //! A unit file is `QAVOIDU1`, then little-endian: the build fingerprint (u64), the unit's
@@ -9,32 +9,62 @@
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
 
-use anyhow::{bail, Context, Result};
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::{Deserialize, Serialize};
 
-use super::atomic;
-use crate::experiment::units::{fnv1a64, units_fingerprint, Shard, UnitKey, Work};
+use super::{fnv1a64, units_fingerprint, Shard, UnitKey, Work};
+use crate::atomic::{self, FileError};
 
 const MAGIC: &[u8; 8] = b"QAVOIDU1";
 
-/// The fingerprint of the running build: FNV-1a of the executable's bytes, so that a unit
-/// computed by other code (another revision, a modified tree) is never taken for this one's.
-/// Read once per process (`reproduce all` asks for it once per experiment).
-pub fn build_fingerprint() -> Result<u64> {
-    static BUILD: std::sync::OnceLock<u64> = std::sync::OnceLock::new();
-    if let Some(&b) = BUILD.get() {
-        return Ok(b);
-    }
-    let exe = std::env::current_exe().context("locating the qavoid executable")?;
-    let bytes = std::fs::read(&exe).with_context(|| format!("reading {}", exe.display()))?;
-    Ok(*BUILD.get_or_init(|| fnv1a64(&bytes)))
+/// Why storing, gathering or merging units failed. Each names the folder or unit.
+#[derive(Debug, thiserror::Error)]
+pub enum StoreError {
+    /// A file operation failed.
+    #[error(transparent)]
+    File(#[from] FileError),
+    /// A unit could not be encoded (a value that its format cannot hold).
+    #[error("encoding a work unit")]
+    Encode(#[source] postcard::Error),
+    /// A shard manifest could not be written or parsed.
+    #[error("{what} {}", path.display())]
+    Manifest {
+        /// "writing" or "parsing".
+        what: &'static str,
+        /// The manifest's path.
+        path: PathBuf,
+        /// The JSON error.
+        #[source]
+        source: serde_json::Error,
+    },
+    /// A folder passed to `merge` that is not a shard folder.
+    #[error("{} is not a shard folder: cannot read {}", dir.display(), path.display())]
+    NotAShard {
+        /// The folder.
+        dir: PathBuf,
+        /// Its missing or unreadable `shard.json`.
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+    /// The shard folders do not make up this study's units (named in the message).
+    #[error("{0}")]
+    Mismatch(String),
+}
+
+/// The fingerprint of a build: FNV-1a of its executable's bytes (the caller passes its own
+/// executable), so that a unit computed by other code (another revision, a modified tree) is
+/// never taken for this one's.
+pub fn build_fingerprint(exe: &Path) -> Result<u64, StoreError> {
+    let bytes = std::fs::read(exe).map_err(FileError::io("reading", exe))?;
+    Ok(fnv1a64(&bytes))
 }
 
 /// Encodes one unit file.
-pub fn encode<T: Serialize>(build: u64, key: &UnitKey, unit: &T) -> Result<Vec<u8>> {
-    let payload = postcard::to_allocvec(unit).context("encoding a work unit")?;
+pub fn encode<T: Serialize>(build: u64, key: &UnitKey, unit: &T) -> Result<Vec<u8>, StoreError> {
+    let payload = postcard::to_allocvec(unit).map_err(StoreError::Encode)?;
     let mut b = Vec::with_capacity(payload.len() + 44);
     b.extend_from_slice(MAGIC);
     b.extend_from_slice(&build.to_le_bytes());
@@ -86,17 +116,21 @@ pub fn decode<T: DeserializeOwned>(bytes: &[u8], build: u64, key: &UnitKey) -> R
 /// A folder of unit files.
 #[derive(Clone, Debug)]
 pub struct Store {
+    /// The folder.
     pub dir: PathBuf,
+    /// The fingerprint of the build whose units this store reads and writes (the caller's: FNV-1a
+    /// of the executable, so that units of other code are never taken for this one's).
     pub build: u64,
 }
 
 impl Store {
     /// A store in `dir`, created if missing.
-    pub fn open(dir: &Path, build: u64) -> Result<Store> {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    pub fn open(dir: &Path, build: u64) -> Result<Store, StoreError> {
+        std::fs::create_dir_all(dir).map_err(FileError::io("creating", dir))?;
         Ok(Store { dir: dir.to_owned(), build })
     }
 
+    /// The path of unit `key`'s file.
     pub fn path(&self, key: &UnitKey) -> PathBuf {
         self.dir.join(key.file_name())
     }
@@ -111,8 +145,40 @@ impl Store {
     }
 
     /// Saves a finished unit (atomically).
-    pub fn save<T: Serialize>(&self, key: &UnitKey, unit: &T) -> Result<()> {
-        atomic::write(&self.path(key), &encode(self.build, key, unit)?)
+    pub fn save<T: Serialize>(&self, key: &UnitKey, unit: &T) -> Result<(), StoreError> {
+        Ok(atomic::write(&self.path(key), &encode(self.build, key, unit)?)?)
+    }
+}
+
+impl Reuse {
+    /// What a store held, as lines for the terminal; `what` names a unit, singular ("seed").
+    pub fn lines(&self, what: &str, dir: &Path) -> Vec<String> {
+        let plural = |n: usize| {
+            if n == 1 {
+                format!("{n} cached {what} was")
+            } else {
+                format!("{n} cached {what}s were")
+            }
+        };
+        let mut lines = Vec::new();
+        if self.reused > 0 {
+            lines.push(format!(
+                "reused {} of {} finished {what}s from {}",
+                self.reused,
+                self.wanted,
+                dir.display()
+            ));
+        }
+        if self.other_build > 0 {
+            lines.push(format!(
+                "  {} computed by another build of qavoid: computing again",
+                plural(self.other_build)
+            ));
+        }
+        if self.damaged > 0 {
+            lines.push(format!("  {} damaged: computing again", plural(self.damaged)));
+        }
+        lines
     }
 }
 
@@ -143,7 +209,7 @@ pub fn gather<W: Work>(
     fresh: bool,
     start: &dyn Fn(&Reuse),
     progress: &(dyn Fn() + Sync),
-) -> Result<Vec<W::Unit>> {
+) -> Result<Vec<W::Unit>, StoreError> {
     let keys = work.units();
     let mut reuse = Reuse { wanted: positions.len(), ..Reuse::default() };
     let mut units: Vec<Option<W::Unit>> = Vec::with_capacity(positions.len());
@@ -160,7 +226,7 @@ pub fn gather<W: Work>(
     let missing: Vec<usize> = (0..positions.len()).filter(|&i| units[i].is_none()).collect();
     reuse.episodes = missing.iter().map(|&i| work.episodes(positions[i])).sum();
     start(&reuse);
-    let computed: Vec<(usize, Result<W::Unit>)> = missing
+    let computed: Vec<(usize, Result<W::Unit, StoreError>)> = missing
         .into_par_iter()
         .map(|i| {
             let p = positions[i];
@@ -178,8 +244,11 @@ pub fn gather<W: Work>(
 /// What a shard's folder says about itself (`shard.json`).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ShardManifest {
+    /// The study's id.
     pub experiment: String,
+    /// This shard's index.
     pub shard: u32,
+    /// The number of shards.
     pub shards: u32,
     /// `units_fingerprint` of the experiment's whole unit list.
     pub plan: String,
@@ -189,6 +258,7 @@ pub struct ShardManifest {
     pub units: Vec<String>,
 }
 
+/// The file name of a shard folder's manifest.
 pub const SHARD_MANIFEST: &str = "shard.json";
 
 /// Computes shard `shard` of `work` into the store's folder (its units and `shard.json`),
@@ -201,7 +271,7 @@ pub fn run_shard<W: Work>(
     fresh: bool,
     start: &dyn Fn(&Reuse),
     progress: &(dyn Fn() + Sync),
-) -> Result<ShardManifest> {
+) -> Result<ShardManifest, StoreError> {
     let keys = work.units();
     let positions = shard.positions(keys.len());
     let (dir, build) = (&store.dir, store.build);
@@ -214,9 +284,14 @@ pub fn run_shard<W: Work>(
         build: format!("{build:016x}"),
         units: positions.iter().map(|&p| keys[p].file_name()).collect(),
     };
-    let mut json = serde_json::to_vec_pretty(&manifest)?;
+    let path = dir.join(SHARD_MANIFEST);
+    let mut json = serde_json::to_vec_pretty(&manifest).map_err(|source| StoreError::Manifest {
+        what: "writing",
+        path: path.clone(),
+        source,
+    })?;
     json.push(b'\n');
-    atomic::write(&dir.join(SHARD_MANIFEST), &json)?;
+    atomic::write(&path, &json)?;
     Ok(manifest)
 }
 
@@ -228,41 +303,56 @@ pub fn merge_shards<W: Work>(
     experiment: &str,
     dirs: &[PathBuf],
     build: u64,
-) -> Result<Vec<W::Unit>> {
+) -> Result<Vec<W::Unit>, StoreError> {
     let keys = work.units();
     let plan = format!("{:016x}", units_fingerprint(&keys));
     let mut shards: Vec<(ShardManifest, &PathBuf)> = Vec::new();
     for dir in dirs {
         let path = dir.join(SHARD_MANIFEST);
-        let text = std::fs::read_to_string(&path).with_context(|| {
-            format!("{} is not a shard folder: cannot read {}", dir.display(), path.display())
+        let text = std::fs::read_to_string(&path).map_err(|source| StoreError::NotAShard {
+            dir: dir.clone(),
+            path: path.clone(),
+            source,
         })?;
-        let m: ShardManifest =
-            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        let m: ShardManifest = serde_json::from_str(&text).map_err(|source| StoreError::Manifest {
+            what: "parsing",
+            path: path.clone(),
+            source,
+        })?;
         if m.experiment != experiment {
-            bail!("{} is a shard of experiment {:?}, not {experiment:?}", dir.display(), m.experiment);
+            return Err(StoreError::Mismatch(format!(
+                "{} is a shard of experiment {:?}, not {experiment:?}",
+                dir.display(),
+                m.experiment
+            )));
         }
         if m.plan != plan {
-            bail!(
+            return Err(StoreError::Mismatch(format!(
                 "{} is a shard of another configuration of {experiment} (plan {}, this one is {plan}): \
                  merge with the same experiment file and the same --quick/--seeds",
                 dir.display(),
                 m.plan
-            );
+            )));
         }
         if m.build != format!("{build:016x}") {
-            bail!(
+            return Err(StoreError::Mismatch(format!(
                 "{} was computed by another build of qavoid (build {}, this one is {build:016x})",
                 dir.display(),
                 m.build
-            );
+            )));
         }
         if let Some((_, other)) = shards.iter().find(|(o, _)| o.shard == m.shard) {
-            bail!("shard {}/{} appears twice: {} and {}", m.shard, m.shards, other.display(), dir.display());
+            return Err(StoreError::Mismatch(format!(
+                "shard {}/{} appears twice: {} and {}",
+                m.shard,
+                m.shards,
+                other.display(),
+                dir.display()
+            )));
         }
         if let Some((o, other)) = shards.first() {
             if o.shards != m.shards {
-                bail!(
+                return Err(StoreError::Mismatch(format!(
                     "{} is shard {}/{} but {} is shard {}/{}",
                     dir.display(),
                     m.shard,
@@ -270,23 +360,23 @@ pub fn merge_shards<W: Work>(
                     other.display(),
                     o.shard,
                     o.shards
-                );
+                )));
             }
         }
         shards.push((m, dir));
     }
     let Some(count) = shards.first().map(|(m, _)| m.shards) else {
-        bail!("merge needs at least one shard folder")
+        return Err(StoreError::Mismatch("merge needs at least one shard folder".into()));
     };
     let present: BTreeSet<u32> = shards.iter().map(|(m, _)| m.shard).collect();
     let missing: Vec<String> =
         (0..count).filter(|k| !present.contains(k)).map(|k| format!("{k}/{count}")).collect();
     if !missing.is_empty() {
-        bail!(
+        return Err(StoreError::Mismatch(format!(
             "missing shard{} {} of {experiment}",
             if missing.len() > 1 { "s" } else { "" },
             missing.join(", ")
-        );
+        )));
     }
     let dir_of =
         |k: u32| shards.iter().find(|(m, _)| m.shard == k).map(|(_, d)| (*d).clone()).expect("present");
@@ -297,8 +387,16 @@ pub fn merge_shards<W: Work>(
             let store = Store { dir: dir.clone(), build };
             match store.load(key) {
                 Ok(Some(u)) => Ok(u),
-                Ok(None) => bail!("{} lacks unit {} (an unfinished shard?)", dir.display(), key.file_name()),
-                Err(e) => bail!("{}: unit {} is unusable: {e:?}", dir.display(), key.file_name()),
+                Ok(None) => Err(StoreError::Mismatch(format!(
+                    "{} lacks unit {} (an unfinished shard?)",
+                    dir.display(),
+                    key.file_name()
+                ))),
+                Err(e) => Err(StoreError::Mismatch(format!(
+                    "{}: unit {} is unusable: {e:?}",
+                    dir.display(),
+                    key.file_name()
+                ))),
             }
         })
         .collect()
@@ -322,27 +420,5 @@ mod tests {
         flipped[40] ^= 1;
         assert!(matches!(decode::<Vec<f64>>(&flipped, 9, &key), Err(Unusable::Corrupt(_))));
         assert!(matches!(decode::<Vec<f64>>(&bytes[..bytes.len() - 3], 9, &key), Err(Unusable::Corrupt(_))));
-    }
-
-    /// A Q map's greedy cells travel as one byte each and come back exactly, the masked ones
-    /// as NaN.
-    #[test]
-    fn q_maps_round_trip() {
-        use crate::experiment::qmap::QMap;
-        let map = QMap {
-            heading: 0.5,
-            nx: 2,
-            ny: 2,
-            greedy: vec![0.0, f64::NAN, 6.0, 3.0],
-            max_q: vec![0.25, f64::NAN, -1.0, 2.0],
-        };
-        let key = UnitKey { fingerprint: 1, seed: 0 };
-        let back: QMap = decode(&encode(1, &key, &map).unwrap(), 1, &key).unwrap();
-        assert_eq!((back.nx, back.ny, back.heading), (2, 2, 0.5));
-        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
-        assert_eq!(bits(&back.greedy), bits(&[0.0, f64::NAN, 6.0, 3.0]));
-        assert_eq!(bits(&back.max_q), bits(&map.max_q));
-        let bad = QMap { greedy: vec![300.0, 0.0, 0.0, 0.0], ..map };
-        assert!(encode(1, &key, &bad).is_err(), "a choice that does not fit a byte is refused");
     }
 }
