@@ -30,16 +30,28 @@ use super::world::World;
 pub enum Aim {
     /// At the straight start→target line: its track crosses the line at a fraction of the way
     /// (uniform in this range) when a robot driving the line from the start would get there.
-    Straight { fraction: (f64, f64) },
+    Straight {
+        /// Range `(lo, hi)` of the crossing point's position along start→target, as a fraction
+        /// of the way (0 = start, 1 = target).
+        fraction: (f64, f64),
+    },
     /// At the robot's own course: it comes into view `appear` s into the episode (uniform in this
     /// range), aimed at the point the robot reaches `lead` s later (uniform) if it holds its
     /// course.
-    Course { appear: (f64, f64), lead: (f64, f64) },
+    Course {
+        /// Range `(lo, hi)` of the episode time (s) at which the mover comes into view (or the
+        /// earliest time it may, if the robot's course is not clear then).
+        appear: (f64, f64),
+        /// Range `(lo, hi)` of the lead time (s): how far ahead on the robot's course, in
+        /// seconds of driving, the aimed point lies.
+        lead: (f64, f64),
+    },
 }
 
 /// The family: ranges the draws come from and the bodies involved. Validated by the plan.
 #[derive(Clone, Debug, PartialEq)]
 pub struct CrossingConfig {
+    /// What the mover is aimed at, with the range of where or when.
     pub aim: Aim,
     /// The angle between the mover's heading and the robot's direction (the start→target line,
     /// or its course) in rad: uniform in this range, on a side (left or right) drawn with equal
@@ -56,10 +68,13 @@ pub struct CrossingConfig {
     pub radius: f64,
 }
 
-/// The robot the crossings are aimed at.
+/// The robot the crossings are aimed at: one that drives the straight line from `start` to
+/// `target` at constant `speed` (what `Aim::Straight` times its movers against).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StraightDrive {
+    /// The robot's start position (m, world frame).
     pub start: V2,
+    /// The target's position (m, world frame).
     pub target: V2,
     /// Forward speed (m/s).
     pub speed: f64,
@@ -73,6 +88,18 @@ pub struct StraightDrive {
 /// point, their separation is s·a + δ·v·m̂ with a = robot velocity − mover velocity, so its
 /// minimum over s is |δ|·v·|m̂ × ê|·u / |a| (u the robot's speed, ê its direction); the discs
 /// touch when that is at most `contact` (the sum of the radii).
+///
+/// `angle` is in rad, between the two headings (π/2 perpendicular); speeds in m/s, `contact`
+/// in m, the result in s. At `angle` 0 or π (parallel tracks) the window is infinite or NaN.
+///
+/// ```
+/// use qavoid::sim::crossing::collision_window;
+///
+/// // Perpendicular, robot 0.3 m/s, mover 0.15 m/s, radii 0.15 + 0.15: |a| = √(0.09 + 0.0225)
+/// // = 0.335410 m/s, so the half-width is 0.3 · 0.335410 / (0.3 · 0.15) = √5 = 2.236068 s.
+/// let w = collision_window(0.3, 0.15, std::f64::consts::FRAC_PI_2, 0.3);
+/// assert!((w - 5f64.sqrt()).abs() < 1e-12);
+/// ```
 pub fn collision_window(robot_speed: f64, mover_speed: f64, angle: f64, contact: f64) -> f64 {
     let (u, v) = (robot_speed, mover_speed);
     let (sin, cos) = crate::num::sin_cos(angle);
@@ -93,13 +120,15 @@ pub struct Crossing {
     pub at: f64,
     /// `Course`: the lead time (s) to the aimed point; `Straight`: 0.
     pub lead: f64,
-    /// +1 when the mover heads to the robot's left (it comes from the right), −1 otherwise.
+    /// +1 when the mover heads to the robot's left (it comes from the right), −1 otherwise: its
+    /// heading is the robot's direction plus `side · angle`.
     pub side: f64,
     /// Angle between the mover's heading and the robot's direction (rad), in (0, π).
     pub angle: f64,
     /// Speed (m/s).
     pub speed: f64,
-    /// The arrival offset as a fraction of the collision window, in [−timing, timing].
+    /// The arrival offset δ as a fraction of the collision window's half-width (positive: the
+    /// mover arrives after the robot), in [−timing, timing] of the config.
     pub timing: f64,
     /// The mover's radius (m).
     pub radius: f64,
@@ -108,6 +137,26 @@ pub struct Crossing {
 /// Draws one crossing: exactly six uniform numbers from `rng` (`Straight` draws no lead but
 /// takes the number all the same, so both aims advance a stream alike), in the order: place or
 /// time, lead, side, angle, speed, timing.
+///
+/// ```
+/// use qavoid::sim::crossing::{draw, Aim, CrossingConfig};
+/// use rand::SeedableRng;
+///
+/// let cfg = CrossingConfig {
+///     aim: Aim::Straight { fraction: (0.3, 0.7) },
+///     angle: (1.0, 2.0),
+///     speed: (0.1, 0.2),
+///     timing: 0.8,
+///     radius: 0.15,
+/// };
+/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+/// let c = draw(&cfg, &mut rng);
+/// assert!((0.3..=0.7).contains(&c.at) && c.lead == 0.0);
+/// assert!((1.0..=2.0).contains(&c.angle) && (0.1..=0.2).contains(&c.speed));
+/// assert!(c.timing.abs() <= 0.8 && (c.side == 1.0 || c.side == -1.0));
+/// // The same stream state gives the same crossing.
+/// assert_eq!(c, draw(&cfg, &mut rand_chacha::ChaCha8Rng::seed_from_u64(3)));
+/// ```
 pub fn draw(cfg: &CrossingConfig, rng: &mut impl Rng) -> Crossing {
     let (at, lead) = match cfg.aim {
         Aim::Straight { fraction } => {
@@ -125,8 +174,9 @@ pub fn draw(cfg: &CrossingConfig, rng: &mut impl Rng) -> Crossing {
 }
 
 impl Crossing {
-    /// The half-width of this crossing's collision window (s) for a robot of `robot_speed` and
-    /// `robot_radius`.
+    /// The half-width of this crossing's collision window (s) for a robot of `robot_speed` (m/s)
+    /// and `robot_radius` (m): [`collision_window`] with this crossing's speed, angle and the sum
+    /// of the two radii.
     pub fn window(&self, robot_speed: f64, robot_radius: f64) -> f64 {
         collision_window(robot_speed, self.speed, self.angle, robot_radius + self.radius)
     }
@@ -146,7 +196,11 @@ impl Crossing {
     }
 
     /// `Straight`: the mover, there from the episode's start, whose track crosses the straight
-    /// line at fraction `at` when `drive` gets there, plus the drawn offset.
+    /// line at fraction `at` when `drive` gets there, plus the drawn offset
+    /// (`timing × window`, s). Its `phase_offset` is minus that arrival time, so with zero
+    /// `phase_jitter` the episode's phase is exactly that offset (set by `Env::reset`; note that
+    /// `Env::new` starts every mover at phase 0 until the first reset). Nothing here checks the
+    /// track for obstacles: see [`check`].
     pub fn straight_mover(&self, drive: &StraightDrive) -> Mover {
         let way = drive.target - drive.start;
         let point = drive.start + way * self.at;
@@ -188,20 +242,60 @@ fn line_distance(p: V2, a: V2, dir: V2) -> f64 {
     (p - a).cross(dir).abs()
 }
 
-/// Grid points per range when [`check`] scans the family's tracks.
+/// Grid steps per range when [`check`] scans the family's tracks (`CHECK_STEPS + 1` points per
+/// range, both ends included).
 pub const CHECK_STEPS: usize = 256;
 
-/// What makes a family unusable: a track that could run into something.
+/// What makes a family unusable: a track that could run into something. The error describes the
+/// first grid point of [`check`]'s scan that fails: fractions ascending, then side +1 before −1,
+/// then angles ascending; at each fraction the wall first, and at each track the obstacles in
+/// order, then the start, then the target.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
 pub enum CrossingError {
+    /// A track line passes too near a static obstacle: within the mover's radius plus the scan's
+    /// slack.
     #[error("a crossing track (fraction {fraction:.3}, angle {angle_deg:.1}°) passes within {gap:.3} m of static obstacle {obstacle}, less than the mover's radius")]
-    Obstacle { fraction: f64, angle_deg: f64, obstacle: usize, gap: f64 },
+    Obstacle {
+        /// The crossing point's fraction of the start→target way.
+        fraction: f64,
+        /// The crossing angle, in degrees (for the message).
+        angle_deg: f64,
+        /// Index of the obstacle in the `obstacles` slice given to [`check`].
+        obstacle: usize,
+        /// Distance (m) between the obstacle and the track line.
+        gap: f64,
+    },
+    /// A track line passes too near the robot's start: within the mover's plus the robot's radius
+    /// plus the scan's slack.
     #[error("a crossing track (fraction {fraction:.3}, angle {angle_deg:.1}°) passes within {gap:.3} m of the robot's start, so the mover could start on the robot")]
-    Start { fraction: f64, angle_deg: f64, gap: f64 },
+    Start {
+        /// The crossing point's fraction of the start→target way.
+        fraction: f64,
+        /// The crossing angle, in degrees.
+        angle_deg: f64,
+        /// Distance (m) from the robot's start to the track line.
+        gap: f64,
+    },
+    /// A track line passes too near the target: within the two radii plus the goal radius plus
+    /// the scan's slack.
     #[error("a crossing track (fraction {fraction:.3}, angle {angle_deg:.1}°) passes within {gap:.3} m of the target, so the mover could park on it")]
-    Target { fraction: f64, angle_deg: f64, gap: f64 },
+    Target {
+        /// The crossing point's fraction of the start→target way.
+        fraction: f64,
+        /// The crossing angle, in degrees.
+        angle_deg: f64,
+        /// Distance (m) from the target to the track line.
+        gap: f64,
+    },
+    /// A crossing point lies too near a wall for the mover's disc to pass there.
     #[error("the crossing point at fraction {fraction:.3} lies within {gap:.3} m of a wall: the mover cannot pass there")]
-    Wall { fraction: f64, gap: f64 },
+    Wall {
+        /// The crossing point's fraction of the start→target way.
+        fraction: f64,
+        /// The crossing point's distance (m) to the nearest wall (its clearance, not net of the
+        /// mover's radius).
+        gap: f64,
+    },
 }
 
 /// Checks that no draw of a `Straight` family can give a mover that runs into a static obstacle,

@@ -12,10 +12,11 @@ use super::robot::{wheel_speeds, ArcStep, Pose};
 use super::sonar::Sonar;
 use super::world::World;
 
-/// The robot body and its motion per control step.
+/// The robot body and its motion per control step. Every action drives at the same `speed`; only
+/// the turn differs (see `robot::wheel_speeds`).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct RobotConfig {
-    /// Radius of the robot's disc (m).
+    /// Radius of the robot's disc (m): collisions are disc against shape.
     pub radius: f64,
     /// Distance between the drive wheels (m); 0.2 in the paper.
     pub wheel_base: f64,
@@ -23,11 +24,17 @@ pub struct RobotConfig {
     pub speed: f64,
     /// Duration of one control step (s).
     pub control_step: f64,
-    /// Collision and goal checks per control step.
+    /// Collision and goal checks per control step: the step's arc is walked in this many equal
+    /// substeps of `control_step / substeps` s, and the episode ends at the first substep that
+    /// touches something or reaches the goal. Expected ≥ 1 (with 0 the robot never moves).
     pub substeps: u32,
 }
 
 /// The reward of eq. 6–8, and where the paper leaves "closer" open, how it is measured.
+///
+/// Each equation compares a distance before and after one control step: a fall by more than its
+/// dead band is "closer", a rise by more is "farther", anything within ± the dead band is
+/// "otherwise" (0). The values in the field docs are the paper's (§III, Step 3).
 #[derive(Clone, Debug, PartialEq)]
 pub struct RewardConfig {
     /// eq. 6: closer to the target (+0.3).
@@ -42,8 +49,8 @@ pub struct RewardConfig {
     pub dynamic_farther: f64,
     /// eq. 7: collision with the moving obstacle (−1.0).
     pub dynamic_collision: f64,
-    /// d_rd is clamped to this range (m) before it is compared: beyond it the moving obstacle does
-    /// not count as near.
+    /// d_rd (centre-to-centre, m) is clamped to this range before it is compared: beyond it the
+    /// moving obstacle does not count as near.
     pub dynamic_sense_range: f64,
     /// A change of d_rd within ± this (m) is "otherwise" (0).
     pub dynamic_dead_band: f64,
@@ -62,7 +69,18 @@ pub struct RewardConfig {
     pub goal: f64,
 }
 
-/// One feature of the learner's input vector, each normalised to about [−1, 1].
+/// One feature of the learner's input vector, each normalised to about [−1, 1]. The paper's fig. 7
+/// network reads the six sonar ranges and θ_rt (7 inputs); its fig. 8 network reads d_rd, θ_rd
+/// and θ_rt (§IV). Angles are in the robot's frame (relative to its heading, positive = left).
+///
+/// ```
+/// use qavoid::sim::env::Input;
+///
+/// // With six sonar beams, [Sonar, ThetaRt] is the paper's 7-input observation.
+/// assert_eq!(Input::Sonar.width(6) + Input::ThetaRt.width(6), 7);
+/// assert_eq!(Input::VelocityRd.width(6), 2);
+/// assert!(Input::ThetaRd.sees_movers() && !Input::Sonar.sees_movers());
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Input {
     /// Every sonar range divided by the sonar's maximum range: [0, 1] each.
@@ -75,7 +93,8 @@ pub enum Input {
     DistanceRd,
     /// θ_rd / π: (−1, 1].
     ThetaRd,
-    /// v_do divided by the robot's own speed.
+    /// v_do divided by the robot's own speed: ≥ 0 (0 for a stopped mover or none). Its declared
+    /// range (`Env::obs_ranges`) is [0, 2].
     SpeedDo,
     /// Not in the paper: the bearing of the moving obstacle's centre from the robot's heading,
     /// signed like θ_rt (positive = to the left), divided by π: (−1, 1]. 0 without a mover.
@@ -96,7 +115,8 @@ impl Input {
         }
     }
 
-    /// Whether the input shows the moving obstacle (what a blind control replaces).
+    /// Whether the input shows the moving obstacle (what a blind control replaces): every input
+    /// but `Sonar`, `ThetaRt` and `DistanceRt`.
     pub fn sees_movers(self) -> bool {
         matches!(
             self,
@@ -117,31 +137,47 @@ pub enum Perception {
     /// target is seen. The matched blind control: the same inputs and network, blind to every
     /// obstacle.
     Constant,
-    /// Held at what the camera saw when the episode started: a counterfactual evaluation.
+    /// Held at what the camera saw at the first observation that showed a mover (the episode's
+    /// start, or the end of the step in which a course-aimed encounter came into view; until then
+    /// the mover inputs read as for `Constant`): a counterfactual evaluation. The sonar stays
+    /// real.
     Frozen,
     /// The camera sees these movers (another encounter's: its movers at their phase offsets and
     /// its course-aimed crossing), which are not there, instead of the real ones: a
-    /// counterfactual evaluation.
-    Ghost { movers: Vec<Mover>, encounter: Option<Crossing> },
+    /// counterfactual evaluation. The sonar stays real.
+    Ghost {
+        /// The ghost movers, each at its own `phase_offset` (no jitter is drawn for them).
+        movers: Vec<Mover>,
+        /// A ghost course-aimed crossing, aimed at the real robot's course when its time comes.
+        encounter: Option<Crossing>,
+    },
 }
 
 /// Everything that defines one environment. Built by the experiment plan.
 #[derive(Clone, Debug, PartialEq)]
 pub struct EnvConfig {
+    /// The walls and static obstacles: what the sonar echoes and eq. 8 concerns.
     pub world: World,
     /// Moving obstacles; the camera percepts and eq. 7 concern the nearest one.
     pub movers: Vec<Mover>,
     /// A crossing aimed at the robot's course (`sim::crossing`, `Aim::Course`): a mover that
     /// comes into view during the episode, besides `movers`.
     pub encounter: Option<Crossing>,
+    /// Where every episode starts (the paper restarts at the initial point after a collision).
     pub start: Pose,
+    /// The target point (m, world frame): the centre of the goal disc.
     pub target: V2,
     /// The target is reached when the robot's centre is within this distance (m).
     pub goal_radius: f64,
+    /// The robot's body and motion per step.
     pub robot: RobotConfig,
+    /// The sonar ring.
     pub sonar: Sonar,
+    /// The reward's values and dead bands (eq. 6–8).
     pub reward: RewardConfig,
-    /// The turn (rad, positive = left) that each action makes over one control step.
+    /// The turn (rad, positive = left) that each action makes over one control step; the action
+    /// index of [`Env::step`] indexes this. The paper's seven basic actions are 0, ±10°, ±30°,
+    /// ±50° (§II.B).
     pub actions: Vec<f64>,
     /// Episodes are truncated after this many control steps.
     pub max_steps: u32,
@@ -152,7 +188,8 @@ pub struct EnvConfig {
 }
 
 impl EnvConfig {
-    /// The configured layout: static obstacles, start, target, movers and encounter.
+    /// The configured layout: static obstacles, start, target, movers and encounter (clones;
+    /// `attempts` is 1).
     pub fn layout(&self) -> Layout {
         Layout {
             obstacles: self.world.obstacles.clone(),
@@ -168,12 +205,16 @@ impl EnvConfig {
 /// How an episode ended.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, serde::Serialize, serde::Deserialize)]
 pub enum Outcome {
+    /// The robot's centre came within `goal_radius` of the target (terminated).
     Goal,
+    /// The robot's disc touched a wall, a static obstacle or a moving obstacle (terminated).
     Collision,
+    /// The step limit `max_steps` was reached first (truncated).
     Timeout,
 }
 
 impl Outcome {
+    /// The lowercase name written to result files: `"goal"`, `"collision"` or `"timeout"`.
     pub fn as_str(self) -> &'static str {
         match self {
             Outcome::Goal => "goal",
@@ -193,6 +234,7 @@ pub enum Body {
 }
 
 impl Body {
+    /// The lowercase name written to result files: `"static"` or `"moving"`.
     pub fn as_str(self) -> &'static str {
         match self {
             Body::Static => "static",
@@ -201,7 +243,16 @@ impl Body {
     }
 }
 
-/// The reward's parts; `total()` is what the learner receives.
+/// The reward's parts; `total()` is what the learner receives (the paper's total reinforcement
+/// signal is the sum of the three parts, §II.C).
+///
+/// ```
+/// use qavoid::sim::env::RewardTerms;
+///
+/// // Closer to the target (+0.3) but into a static obstacle (−1.2).
+/// let t = RewardTerms { rt: 0.3, rd: 0.0, rs: -1.2, goal: 0.0 };
+/// assert!((t.total() + 0.9).abs() < 1e-15);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct RewardTerms {
     /// eq. 6.
@@ -215,6 +266,7 @@ pub struct RewardTerms {
 }
 
 impl RewardTerms {
+    /// `rt + rd + rs + goal`, summed in that order.
     pub fn total(&self) -> f64 {
         self.rt + self.rd + self.rs + self.goal
     }
@@ -224,13 +276,18 @@ impl RewardTerms {
 /// `truncated` (step limit, bootstrap) are never both true.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepResult {
+    /// The reward the learner receives: `terms.total()`.
     pub reward: f64,
+    /// The reward's parts (eq. 6, 7, 8 and the goal bonus).
     pub terms: RewardTerms,
+    /// The episode ended by goal or collision: the TD target does not bootstrap.
     pub terminated: bool,
+    /// The episode ended by the step limit alone: the TD target still bootstraps.
     pub truncated: bool,
-    /// Set on the last step of an episode.
+    /// Set on the last step of an episode; `None` while it goes on.
     pub outcome: Option<Outcome>,
-    /// Set when the step ended in a collision.
+    /// Set when the step ended in a collision (`None` otherwise). A substep that touches both a
+    /// static and a moving obstacle reports `Static`.
     pub collided_with: Option<Body>,
 }
 
@@ -238,7 +295,7 @@ pub struct StepResult {
 /// Hand-made behaviours and planners decide on this, as the learner decides on its inputs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Percepts<'a> {
-    /// Sonar ranges (m), one per beam.
+    /// Sonar ranges (m), one per beam, in the order of `sonar_headings`.
     pub sonar: &'a [f64],
     /// Each beam's axis relative to the robot's heading (rad).
     pub sonar_headings: &'a [f64],
@@ -251,25 +308,29 @@ pub struct Percepts<'a> {
     pub sonar_mount: f64,
     /// Camera: distance to the target (m).
     pub d_rt: f64,
-    /// Camera: signed angle from the heading to the target (rad).
+    /// Camera: signed angle from the heading to the target (rad, (−π, π], positive = left).
     pub theta_rt: f64,
-    /// Camera: the nearest moving obstacle, if any.
+    /// Camera: the real moving obstacle nearest by centre distance; `None` when no mover is in
+    /// view (none configured, or the encounter has not come into view yet).
     pub mover: Option<SeenMover>,
-    /// The robot's own forward speed (m/s) and radius (m).
+    /// The robot's own forward speed (m/s).
     pub speed: f64,
+    /// The robot's own radius (m).
     pub radius: f64,
 }
 
-/// The nearest moving obstacle as the camera sees it.
+/// The nearest moving obstacle as the camera sees it: robot-relative quantities (§II.A, Fig. 3).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct SeenMover {
     /// d_rd: centre-to-centre distance (m).
     pub distance: f64,
-    /// Signed angle from the robot's heading to the mover's centre (rad).
+    /// Signed angle from the robot's heading to the mover's centre (rad, (−π, π], positive =
+    /// left): where it is, not where it goes.
     pub bearing: f64,
-    /// θ_rd: its direction of motion relative to the robot's heading (rad).
+    /// θ_rd: its direction of motion relative to the robot's heading (rad, (−π, π], see
+    /// `mover::relative_heading`).
     pub heading: f64,
-    /// v_do (m/s).
+    /// v_do (m/s): its current speed, 0 once stopped at a wall.
     pub speed: f64,
     /// Its disc's radius (m).
     pub radius: f64,
@@ -289,7 +350,16 @@ impl SeenMover {
     }
 }
 
-/// A name for the action that turns by `turn` radians: `forward`, `left_30`, `right_10`, ….
+/// A name for the action that turns by `turn` radians: `forward`, `left_30`, `right_10`, …. The
+/// turn is rounded to whole degrees, so turns within ±0.5° of 0 are all `forward`.
+///
+/// ```
+/// use qavoid::sim::env::action_name;
+///
+/// assert_eq!(action_name(0.0), "forward");
+/// assert_eq!(action_name(30f64.to_radians()), "left_30");
+/// assert_eq!(action_name(-50f64.to_radians()), "right_50");
+/// ```
 pub fn action_name(turn: f64) -> String {
     let deg = turn.to_degrees().round() as i64;
     match deg {
@@ -311,13 +381,43 @@ fn closer_farther(prev: f64, now: f64, dead_band: f64, closer: f64, farther: f64
     }
 }
 
-/// eq. 6 on the target distance before and after a step.
+/// eq. 6 on the target distance d_rt (m) before and after a step: `target_closer` when it fell by
+/// more than `target_dead_band`, `target_farther` when it rose by more, 0 otherwise.
+///
+/// ```
+/// use qavoid::sim::env::{dynamic_reward, static_reward, target_reward, RewardConfig};
+///
+/// // The paper's values, with 1 cm dead bands.
+/// let cfg = RewardConfig {
+///     target_closer: 0.3,
+///     target_farther: -0.3,
+///     target_dead_band: 0.01,
+///     dynamic_closer: -0.5,
+///     dynamic_farther: 0.5,
+///     dynamic_collision: -1.0,
+///     dynamic_sense_range: 1.5,
+///     dynamic_dead_band: 0.01,
+///     static_closer: -0.6,
+///     static_farther: 0.6,
+///     static_collision: -1.2,
+///     static_sense_range: 1.0,
+///     static_dead_band: 0.01,
+///     goal: 0.0,
+/// };
+/// assert_eq!(target_reward(5.0, 4.85, &cfg), 0.3); // 15 cm closer
+/// assert_eq!(target_reward(5.0, 5.005, &cfg), 0.0); // within the dead band
+/// assert_eq!(dynamic_reward(1.2, 1.0, false, &cfg), -0.5); // the mover got nearer
+/// assert_eq!(static_reward(0.6, 0.8, false, &cfg), 0.6); // away from the obstacle
+/// assert_eq!(static_reward(0.6, 0.8, true, &cfg), -1.2); // a collision overrides
+/// ```
 pub fn target_reward(prev: f64, now: f64, cfg: &RewardConfig) -> f64 {
     closer_farther(prev, now, cfg.target_dead_band, cfg.target_closer, cfg.target_farther)
 }
 
-/// eq. 7 on d_rd before and after a step (each already clamped to the sensing range): collision
-/// overrides; then closer / farther beyond the dead band; 0 otherwise.
+/// eq. 7 on d_rd (m) before and after a step (each already clamped to `dynamic_sense_range`):
+/// `dynamic_collision` when `collided` (with a moving obstacle); then `dynamic_closer` /
+/// `dynamic_farther` beyond `dynamic_dead_band`; 0 otherwise. Note the signs: closer to the
+/// moving obstacle is penalised.
 pub fn dynamic_reward(prev: f64, now: f64, collided: bool, cfg: &RewardConfig) -> f64 {
     if collided {
         cfg.dynamic_collision
@@ -326,8 +426,10 @@ pub fn dynamic_reward(prev: f64, now: f64, collided: bool, cfg: &RewardConfig) -
     }
 }
 
-/// eq. 8 on the obstacle distances before and after a step (each already clamped to the sensing
-/// range): collision overrides; then closer / farther beyond the dead band; 0 otherwise.
+/// eq. 8 on the static obstacle distance (m; the environment uses the minimum sonar range) before
+/// and after a step (each already clamped to `static_sense_range`): `static_collision` when
+/// `collided` (with a wall or static obstacle); then `static_closer` / `static_farther` beyond
+/// `static_dead_band`; 0 otherwise.
 pub fn static_reward(prev: f64, now: f64, collided: bool, cfg: &RewardConfig) -> f64 {
     if collided {
         cfg.static_collision
@@ -336,7 +438,63 @@ pub fn static_reward(prev: f64, now: f64, collided: bool, cfg: &RewardConfig) ->
     }
 }
 
-/// A running episode. Owns its configuration; allocates only in `new` and `set_layout`.
+/// A running episode. Owns its configuration. Allocates in `new`, in the `set_*` methods (which
+/// may grow buffers), in the methods that return a `Vec`, and when a course-aimed encounter first
+/// comes into view in an episode (a push that grows the movers' buffers at most once); a reset
+/// under `Perception::Ghost` also collects the ghost movers' phases into a new `Vec`. Stepping and
+/// other resets reuse their buffers.
+///
+/// The step contract is Gymnasium's: [`Env::step`] returns `terminated` for a goal or a
+/// collision and `truncated` for the step limit, never both; after either, call [`Env::reset`]
+/// (or `reset_with_phases`) before stepping again.
+///
+/// ```
+/// use qavoid::sim::env::{Env, EnvConfig, Input, Perception, RewardConfig, RobotConfig};
+/// use qavoid::sim::geometry::{Arena, V2};
+/// use qavoid::sim::robot::Pose;
+/// use qavoid::sim::sonar::Sonar;
+/// use qavoid::sim::world::World;
+///
+/// let deg = |d: &[f64]| d.iter().map(|d| d.to_radians()).collect::<Vec<_>>();
+/// let cfg = EnvConfig {
+///     world: World { arena: Arena { width: 10.0, height: 10.0 }, obstacles: vec![] },
+///     movers: vec![],
+///     encounter: None,
+///     start: Pose { pos: V2::new(2.0, 5.0), heading: 0.0 },
+///     target: V2::new(8.0, 5.0),
+///     goal_radius: 0.3,
+///     robot: RobotConfig { radius: 0.15, wheel_base: 0.2, speed: 0.3, control_step: 0.5, substeps: 5 },
+///     sonar: Sonar::new(deg(&[50.0, 30.0, 10.0, -10.0, -30.0, -50.0]), 15f64.to_radians(), 0.1, 5.0, 0.15),
+///     reward: RewardConfig {
+///         target_closer: 0.3,
+///         target_farther: -0.3,
+///         target_dead_band: 0.01,
+///         dynamic_closer: -0.5,
+///         dynamic_farther: 0.5,
+///         dynamic_collision: -1.0,
+///         dynamic_sense_range: 1.5,
+///         dynamic_dead_band: 0.01,
+///         static_closer: -0.6,
+///         static_farther: 0.6,
+///         static_collision: -1.2,
+///         static_sense_range: 1.0,
+///         static_dead_band: 0.01,
+///         goal: 0.0,
+///     },
+///     actions: deg(&[0.0, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0]),
+///     max_steps: 100,
+///     inputs: vec![Input::Sonar, Input::ThetaRt],
+///     perception: Perception::Seen,
+/// };
+/// let mut env = Env::new(cfg);
+/// assert_eq!(env.obs_dim(), 7);
+/// // Forward for one 0.5 s step at 0.3 m/s: 0.15 m towards the target, in open space.
+/// let r = env.step(0);
+/// assert!((env.pose().pos.x - 2.15).abs() < 1e-12);
+/// assert!((env.d_rt() - 5.85).abs() < 1e-12);
+/// assert_eq!((r.terms.rt, r.terms.rd, r.terms.rs), (0.3, 0.0, 0.0));
+/// assert!(!r.terminated && !r.truncated && r.outcome.is_none());
+/// ```
 #[derive(Clone, Debug)]
 pub struct Env {
     cfg: EnvConfig,
@@ -407,7 +565,8 @@ impl Movers {
 }
 
 impl Env {
-    /// A new environment, reset with every mover at phase 0.
+    /// A new environment, reset with every mover at phase 0 (not at its `phase_offset`: call
+    /// [`Env::reset`] or [`Env::reset_with_phases`] to set the phases).
     pub fn new(cfg: EnvConfig) -> Self {
         let n = cfg.sonar.headings.len();
         let mut env = Env {
@@ -430,13 +589,15 @@ impl Env {
         env
     }
 
+    /// The configuration, as last changed by the `set_*` methods.
     pub fn config(&self) -> &EnvConfig {
         &self.cfg
     }
 
     /// Starts a new episode from the initial point (the paper restarts there after a collision).
     /// Draws each mover's start phase from `rng`: one uniform draw per mover, always, so that the
-    /// stream advances the same way whatever the jitter.
+    /// stream advances the same way whatever the jitter. Mover `i`'s phase (s) is
+    /// `phase_offset + phase_jitter · (2u − 1)`, u uniform in [0, 1).
     pub fn reset(&mut self, rng: &mut impl Rng) {
         for (phase, m) in self.phases.iter_mut().zip(&self.cfg.movers) {
             let u: f64 = rng.random();
@@ -482,7 +643,12 @@ impl Env {
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
     }
 
-    /// Starts a new episode with the given mover phases (s), one per mover.
+    /// Starts a new episode with the given mover phases (s), one per configured mover (the
+    /// encounter's is set when it comes into view). Draws nothing.
+    ///
+    /// # Panics
+    ///
+    /// If `phases.len()` differs from the number of configured movers.
     pub fn reset_with_phases(&mut self, phases: &[f64]) {
         self.phases.copy_from_slice(phases);
         self.restart();
@@ -528,9 +694,11 @@ impl Env {
         }
     }
 
+    /// The robot's pose now (world frame).
     pub fn pose(&self) -> Pose {
         self.pose
     }
+    /// Control steps taken in this episode.
     pub fn steps(&self) -> u32 {
         self.steps
     }
@@ -577,7 +745,7 @@ impl Env {
         self.cfg.movers.len() + usize::from(self.cfg.encounter.is_some())
     }
     /// Mover `i`'s state now (`i` < the movers in view: the configured ones, then the encounter's
-    /// once it came into view).
+    /// once it came into view). Panics when `i` is not below the number of movers in view.
     pub fn mover_state(&self, i: usize) -> MoverState {
         self.movers.state(i, &self.cfg.world.arena, self.time)
     }
@@ -643,7 +811,7 @@ impl Env {
         }
     }
     /// Camera percepts of the nearest real moving obstacle: d_rd (centre distance, m), θ_rd (rad)
-    /// and v_do (m/s). `None` without movers.
+    /// and v_do (m/s). `None` while no mover is in view.
     pub fn moving_percepts(&self) -> Option<(f64, f64, f64)> {
         self.nearest_mover().map(|m| (m.distance, m.heading, m.speed))
     }
@@ -665,12 +833,14 @@ impl Env {
             radius: self.cfg.robot.radius,
         }
     }
-    /// Length of the observation vector.
+    /// Length of the observation vector: the sum of the inputs' widths.
     pub fn obs_dim(&self) -> usize {
         self.cfg.inputs.iter().map(|i| i.width(self.sonar.len())).sum()
     }
 
-    /// The range of each normalised observation input, in order (what a discretiser cuts).
+    /// The range of each normalised observation input, in order (what a discretiser cuts). These
+    /// are declared bounds, not clamps: `SpeedDo` and `VelocityRd` exceed their ±2 when a mover is
+    /// more than twice as fast as the robot.
     pub fn obs_ranges(&self) -> Vec<(f64, f64)> {
         let mut out = Vec::with_capacity(self.obs_dim());
         for input in &self.cfg.inputs {
@@ -685,7 +855,12 @@ impl Env {
         out
     }
 
-    /// Writes the normalised observation into `out` (length `obs_dim()`).
+    /// Writes the normalised observation into `out` (length `obs_dim()`), input by input as
+    /// documented on [`Input`], showing the movers as the configured [`Perception`] says.
+    ///
+    /// # Panics
+    ///
+    /// If `out` is shorter than `obs_dim()` (a longer `out` is caught only by a `debug_assert!`).
     pub fn observe(&self, out: &mut [f64]) {
         use std::f64::consts::PI;
         let mut k = 0;
@@ -739,8 +914,9 @@ impl Env {
         self.moving_percepts().map_or(range, |(d, _, _)| d.min(range))
     }
 
-    /// Executes action `action` for one control step. Panics if the episode has already ended
-    /// (call `reset`), or if `action` is out of range.
+    /// Executes action `action` (an index into `EnvConfig::actions`) for one control step: see
+    /// [`Env::step_turn`]. Panics if the episode has already ended (call `reset`), or if `action`
+    /// is out of range.
     pub fn step(&mut self, action: usize) -> StepResult {
         self.step_turn(self.cfg.actions[action])
     }
@@ -748,6 +924,12 @@ impl Env {
     /// Executes a turn of `turn` rad over one control step at the robot's speed: a continuous
     /// command, for controllers that are not limited to the basic actions. Panics if the episode
     /// has already ended.
+    ///
+    /// The step's arc is walked in `substeps` substeps; after each the movers advance, a due
+    /// encounter comes into view, and the episode ends at the first substep whose robot disc
+    /// touches a wall or static obstacle, then a mover, then reaches the goal (checked in that
+    /// order). The sonar is read at the end, and the reward compares each distance before and
+    /// after the whole step (eq. 6–8); eq. 7 is 0 when the episode has no mover slots.
     pub fn step_turn(&mut self, turn: f64) -> StepResult {
         assert!(!self.done, "step after the episode ended; call reset()");
         let robot = self.cfg.robot;

@@ -3,25 +3,56 @@
 
 use std::ops::{Add, Mul, Neg, Sub};
 
-/// A point or vector in the plane, metres.
+/// A point or vector in the plane (m), in the world frame unless an item says otherwise.
+/// `Default` is the origin. Supports `+`, `−` (binary and unary) and scaling by an `f64` on the
+/// right (`v * k`).
+///
+/// # Examples
+///
+/// ```
+/// use qavoid::sim::geometry::V2;
+///
+/// let v = V2::new(3.0, 4.0);
+/// assert_eq!(v.norm(), 5.0);
+/// assert_eq!(v.norm2(), 25.0);
+/// assert_eq!(v.dot(V2::new(1.0, 0.0)), 3.0);
+/// // +x × +y = +1: the cross product is positive when `o` lies counter-clockwise of `self`.
+/// assert_eq!(V2::new(1.0, 0.0).cross(V2::new(0.0, 1.0)), 1.0);
+/// assert_eq!(v - V2::new(1.0, 1.0), V2::new(2.0, 3.0));
+/// assert_eq!(-v * 2.0, V2::new(-6.0, -8.0));
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct V2 {
+    /// Abscissa (m): along the arena's width in the world frame.
     pub x: f64,
+    /// Ordinate (m): along the arena's height in the world frame.
     pub y: f64,
 }
 
 impl V2 {
+    /// The point or vector `(x, y)`; usable in `const` items.
     pub const fn new(x: f64, y: f64) -> Self {
         V2 { x, y }
     }
-    /// The unit vector at angle `a` (radians, counter-clockwise from +x).
+    /// The unit vector at angle `a` (radians, counter-clockwise from +x): `(cos a, sin a)`,
+    /// computed with the portable `num::sin_cos`.
+    ///
+    /// ```
+    /// use qavoid::sim::geometry::V2;
+    ///
+    /// let up = V2::from_angle(std::f64::consts::FRAC_PI_2);
+    /// assert!(up.x.abs() < 1e-15 && up.y == 1.0);
+    /// ```
     pub fn from_angle(a: f64) -> Self {
         let (s, c) = crate::num::sin_cos(a);
         V2 { x: c, y: s }
     }
+    /// Dot product `self.x·o.x + self.y·o.y`.
     pub fn dot(self, o: V2) -> f64 {
         self.x * o.x + self.y * o.y
     }
+    /// The z-component of the 3-D cross product, `self.x·o.y − self.y·o.x`: positive when `o`
+    /// points counter-clockwise (to the left) of `self`, negative clockwise, 0 when parallel.
     pub fn cross(self, o: V2) -> f64 {
         self.x * o.y - self.y * o.x
     }
@@ -30,10 +61,13 @@ impl V2 {
     pub fn norm(self) -> f64 {
         (self.x * self.x + self.y * self.y).sqrt()
     }
+    /// Squared Euclidean length `x² + y²` (m²): no square root, for comparisons.
     pub fn norm2(self) -> f64 {
         self.dot(self)
     }
-    /// Angle of the vector, radians in (−π, π].
+    /// Angle of the vector, radians in (−π, π], counter-clockwise from +x (`atan2(y, x)` from
+    /// `num::atan2`; the zero vector gives 0). One exception from IEEE signed zeros: a `y` of
+    /// −0.0 with `x < 0` (or `x` = −0.0) gives −π, not π; `wrap_angle` maps it to π.
     pub fn angle(self) -> f64 {
         crate::num::atan2(self.y, self.x)
     }
@@ -64,7 +98,22 @@ impl Neg for V2 {
     }
 }
 
-/// Wraps an angle to (−π, π].
+/// Wraps an angle (rad) to (−π, π]: the result differs from `a` by a whole number of turns.
+/// −π maps to +π. NaN and infinities give NaN.
+///
+/// # Examples
+///
+/// ```
+/// use qavoid::sim::geometry::wrap_angle;
+/// use std::f64::consts::{FRAC_PI_2, FRAC_PI_4, PI};
+///
+/// // 270° is −90°; −315° is +45°.
+/// assert!((wrap_angle(3.0 * PI / 2.0) + FRAC_PI_2).abs() < 1e-12);
+/// assert!((wrap_angle(-7.0 * PI / 4.0) - FRAC_PI_4).abs() < 1e-12);
+/// // The interval is half-open: −π becomes +π, +π stays.
+/// assert_eq!(wrap_angle(-PI), PI);
+/// assert_eq!(wrap_angle(PI), PI);
+/// ```
 pub fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
     let mut w = a.rem_euclid(TAU); // [0, 2π)
@@ -74,22 +123,46 @@ pub fn wrap_angle(a: f64) -> f64 {
     w
 }
 
-/// A static obstacle shape.
+/// A static obstacle shape in the world frame: a solid disc or a solid axis-aligned box. Every
+/// query treats the shape as filled, so a point inside is at distance 0 and a ray starting inside
+/// hits at 0.
+///
+/// # Examples
+///
+/// ```
+/// use qavoid::sim::geometry::{Shape, V2};
+///
+/// let disc = Shape::Circle { center: V2::new(0.0, 0.0), radius: 5.0 };
+/// // (6, 8) is 10 m from the centre, so 5 m from the surface; the nearest surface point is
+/// // halfway, (3, 4).
+/// assert_eq!(disc.distance(V2::new(6.0, 8.0)), 5.0);
+/// assert_eq!(disc.closest_point(V2::new(6.0, 8.0)), V2::new(3.0, 4.0));
+/// assert_eq!(disc.distance(V2::new(1.0, 0.0)), 0.0); // inside
+///
+/// let square = Shape::Rect { min: V2::new(0.0, 0.0), max: V2::new(1.0, 1.0) };
+/// // From (4, 5) the nearest point is the corner (1, 1): √(3² + 4²) = 5.
+/// assert_eq!(square.distance(V2::new(4.0, 5.0)), 5.0);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Shape {
+    /// A solid disc.
     Circle {
+        /// Centre of the disc (m, world frame).
         center: V2,
+        /// Radius of the disc (m); expected positive.
         radius: f64,
     },
     /// An axis-aligned box `[min.x, max.x] × [min.y, max.y]`.
     Rect {
+        /// The lower-left corner (m, world frame): smallest x and smallest y.
         min: V2,
+        /// The upper-right corner (m, world frame): `max.x ≥ min.x`, `max.y ≥ min.y`.
         max: V2,
     },
 }
 
 impl Shape {
-    /// The point of the shape nearest to `p` (`p` itself when inside).
+    /// The point of the shape nearest to `p` (`p` itself when inside or on the boundary).
     pub fn closest_point(&self, p: V2) -> V2 {
         match *self {
             Shape::Circle { center, radius } => {
@@ -105,7 +178,7 @@ impl Shape {
         }
     }
 
-    /// Distance from `p` to the shape; 0 inside.
+    /// Euclidean distance (m) from `p` to the shape; 0 inside or on the boundary.
     pub fn distance(&self, p: V2) -> f64 {
         match *self {
             Shape::Circle { center, radius } => ((p - center).norm() - radius).max(0.0),
@@ -113,8 +186,17 @@ impl Shape {
         }
     }
 
-    /// First distance `t ≥ 0` at which the ray `origin + t·dir` (`dir` a unit vector) meets the
-    /// shape; `Some(0)` when `origin` is inside.
+    /// First distance `t ≥ 0` (m) at which the ray `origin + t·dir` (`dir` a unit vector) meets the
+    /// shape; `Some(0)` when `origin` is inside; `None` when the ray misses it. Dispatches to
+    /// [`ray_circle`] or [`ray_rect`].
+    ///
+    /// ```
+    /// use qavoid::sim::geometry::{Shape, V2};
+    ///
+    /// let disc = Shape::Circle { center: V2::new(4.0, 0.0), radius: 1.0 };
+    /// assert_eq!(disc.ray(V2::new(0.0, 0.0), V2::new(1.0, 0.0)), Some(3.0));
+    /// assert_eq!(disc.ray(V2::new(0.0, 0.0), V2::new(0.0, 1.0)), None);
+    /// ```
     pub fn ray(&self, origin: V2, dir: V2) -> Option<f64> {
         match *self {
             Shape::Circle { center, radius } => ray_circle(origin, dir, center, radius),
@@ -122,16 +204,36 @@ impl Shape {
         }
     }
 
-    /// Nearest distance from the cone's apex to any point of the shape inside the cone. Closed
-    /// form: the shape and the cone are convex, so the minimiser is the shape's closest point when
-    /// that lies in the cone, and otherwise lies on one of the cone's two edge rays.
+    /// Nearest distance (m) from the cone's apex to any point of the shape inside the cone (a
+    /// sonar echo); `Some(0)` when the apex is inside the shape; `None` when no part of the shape
+    /// lies in the cone. Closed form: the shape and the cone are convex, so the minimiser is the
+    /// shape's closest point when that lies in the cone, and otherwise lies on one of the cone's
+    /// two edge rays.
+    ///
+    /// ```
+    /// use qavoid::sim::geometry::{Cone, Shape, V2};
+    ///
+    /// // A 15° half-angle cone along +x from the origin.
+    /// let cone = Cone::new(V2::new(0.0, 0.0), V2::new(1.0, 0.0), 15f64.to_radians());
+    /// // A unit disc centred on the axis 4 m out: its nearest point (3, 0) is in the cone.
+    /// let ahead = Shape::Circle { center: V2::new(4.0, 0.0), radius: 1.0 };
+    /// assert_eq!(ahead.cone(&cone), Some(3.0));
+    /// // A box whose nearest corner (2, 0.8) is at 21.8°, outside the cone: the upper edge ray
+    /// // (at +15°) meets its bottom face y = 0.8 at t = 0.8 / sin 15° = 3.0910 m.
+    /// let beside = Shape::Rect { min: V2::new(2.0, 0.8), max: V2::new(3.0, 2.0) };
+    /// let t = beside.cone(&cone).unwrap();
+    /// assert!((t - 0.8 / 15f64.to_radians().sin()).abs() < 1e-12 && (t - 3.0910).abs() < 1e-4);
+    /// // Straight above the apex: outside the cone entirely.
+    /// let above = Shape::Circle { center: V2::new(0.0, 4.0), radius: 0.5 };
+    /// assert_eq!(above.cone(&cone), None);
+    /// ```
     pub fn cone(&self, c: &Cone) -> Option<f64> {
         self.cone_below(c, f64::INFINITY)
     }
 
-    /// [`Shape::cone`] when it is below `bound`, `None` otherwise. Cheap when the shape is
-    /// farther than `bound`: the distance to the shape's closest point is a lower bound of the
-    /// cone query, so the edge rays are skipped.
+    /// [`Shape::cone`] when it is strictly below `bound` (m), `None` otherwise (also when the
+    /// shape is out of the cone). Cheap when the shape is farther than `bound`: the distance to
+    /// the shape's closest point is a lower bound of the cone query, so the edge rays are skipped.
     pub fn cone_below(&self, c: &Cone, bound: f64) -> Option<f64> {
         let q = self.closest_point(c.apex);
         let v = q - c.apex;
@@ -148,7 +250,19 @@ impl Shape {
         c.edge_rays(|o, dir| self.ray(o, dir)).filter(|&x| x < bound)
     }
 
-    /// Distance between the shape and the segment `a`–`b`; 0 when they touch.
+    /// Distance (m) between the shape and the closed segment `a`–`b`; 0 when they touch or
+    /// overlap (including a segment wholly inside). A degenerate segment (`a == b`) is the point.
+    ///
+    /// ```
+    /// use qavoid::sim::geometry::{Shape, V2};
+    ///
+    /// let disc = Shape::Circle { center: V2::new(2.0, 1.0), radius: 0.5 };
+    /// // The x axis from 0 to 4 passes 1 m below the centre: 0.5 m below the surface.
+    /// assert_eq!(disc.segment_distance(V2::new(0.0, 0.0), V2::new(4.0, 0.0)), 0.5);
+    /// let square = Shape::Rect { min: V2::new(1.0, 1.0), max: V2::new(2.0, 2.0) };
+    /// // The diagonal through the box touches it.
+    /// assert_eq!(square.segment_distance(V2::new(0.0, 0.0), V2::new(3.0, 3.0)), 0.0);
+    /// ```
     pub fn segment_distance(&self, a: V2, b: V2) -> f64 {
         match *self {
             Shape::Circle { center, radius } => (point_segment_distance(center, a, b) - radius).max(0.0),
@@ -172,24 +286,42 @@ impl Shape {
 
 /// A cone of half-angle `half` (< π/2) around the unit direction `axis` from `apex`, with its
 /// edge directions precomputed: a sonar beam. Building one costs one sine and cosine; a query
-/// against it none.
+/// against it none. The queries ([`Shape::cone`], [`Arena::cone`]) rely on the half-angle being
+/// below π/2 (a convex cone) and on `axis` being a unit vector; neither is checked.
+///
+/// ```
+/// use qavoid::sim::geometry::{Cone, V2};
+///
+/// let c = Cone::new(V2::new(1.0, 2.0), V2::new(0.0, 1.0), std::f64::consts::FRAC_PI_4);
+/// // Facing +y with a 45° half-angle: the left edge points along −x+y, the right along +x+y.
+/// let h = 0.5f64.sqrt();
+/// assert!((c.left.x + h).abs() < 1e-15 && (c.left.y - h).abs() < 1e-15);
+/// assert!((c.right.x - h).abs() < 1e-15 && (c.right.y - h).abs() < 1e-15);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Cone {
+    /// The cone's tip (m, world frame): where a sonar transducer sits.
     pub apex: V2,
+    /// Unit direction of the cone's centre line (world frame).
     pub axis: V2,
+    /// Cosine of the half-angle: a direction `u` (unit) is inside when `u·axis ≥ cos_half`.
     pub cos_half: f64,
     /// The unit directions of the left (axis rotated by +half) and right edge rays.
     pub left: V2,
+    /// Unit direction of the right edge ray: `axis` rotated by −half (clockwise).
     pub right: V2,
 }
 
 impl Cone {
+    /// The cone from `apex` around the unit direction `axis` with half-angle `half` (rad,
+    /// expected in (0, π/2)), its trigonometry computed with `num::sin_cos`.
     pub fn new(apex: V2, axis: V2, half: f64) -> Self {
         let (sin, cos) = crate::num::sin_cos(half);
         Cone::with_trig(apex, axis, cos, sin)
     }
 
-    /// With the half-angle's cosine and sine already known.
+    /// [`Cone::new`] with the half-angle's cosine and sine already known (the sonar reuses them
+    /// across beams and steps). They are taken as given, not checked to be consistent.
     pub fn with_trig(apex: V2, axis: V2, cos_half: f64, sin_half: f64) -> Self {
         let (c, s) = (cos_half, sin_half);
         Cone {
@@ -211,7 +343,17 @@ impl Cone {
     }
 }
 
-/// Distance from `p` to the segment `a`–`b`.
+/// Distance (m) from `p` to the closed segment `a`–`b` (to `a` when the segment is degenerate).
+///
+/// ```
+/// use qavoid::sim::geometry::{point_segment_distance, V2};
+///
+/// let (a, b) = (V2::new(0.0, 0.0), V2::new(2.0, 0.0));
+/// // Above the middle: the perpendicular distance.
+/// assert_eq!(point_segment_distance(V2::new(1.0, 1.0), a, b), 1.0);
+/// // Beyond the end b: the distance to b, √(3² + 4²).
+/// assert_eq!(point_segment_distance(V2::new(5.0, 4.0), a, b), 5.0);
+/// ```
 pub fn point_segment_distance(p: V2, a: V2, b: V2) -> f64 {
     let ab = b - a;
     let l2 = ab.norm2();
@@ -219,7 +361,27 @@ pub fn point_segment_distance(p: V2, a: V2, b: V2) -> f64 {
     (p - (a + ab * t)).norm()
 }
 
-/// Ray against circle; `Some(0)` when the origin is inside.
+/// Distance `t ≥ 0` (m) along the ray `origin + t·dir` to the first point of the disc of `radius`
+/// around `center`: the smaller root of |origin + t·dir − center|² = radius². `dir` must be a
+/// unit vector (the quadratic's leading coefficient is taken as 1). `Some(0)` when the origin
+/// is inside or on the circle; `None` when the ray misses it or points away from it.
+///
+/// # Examples
+///
+/// ```
+/// use qavoid::sim::geometry::{ray_circle, V2};
+///
+/// let (centre, r) = (V2::new(6.0, 3.0), 5.0);
+/// let (origin, east) = (V2::new(0.0, 0.0), V2::new(1.0, 0.0));
+/// // Along the x axis the circle is entered where (x − 6)² + 3² = 5², at x = 6 − 4 = 2.
+/// assert_eq!(ray_circle(origin, east, centre, r), Some(2.0));
+/// // A circle of radius 2 around the same centre stays 3 m from the axis: a miss.
+/// assert_eq!(ray_circle(origin, east, centre, 2.0), None);
+/// // Pointing away (−x) misses too, although the line would meet the circle.
+/// assert_eq!(ray_circle(origin, V2::new(-1.0, 0.0), centre, r), None);
+/// // Starting inside: 0.
+/// assert_eq!(ray_circle(V2::new(6.0, 4.0), east, centre, r), Some(0.0));
+/// ```
 pub fn ray_circle(origin: V2, dir: V2, center: V2, radius: f64) -> Option<f64> {
     let m = origin - center;
     let c = m.norm2() - radius * radius;
@@ -237,7 +399,22 @@ pub fn ray_circle(origin: V2, dir: V2, center: V2, radius: f64) -> Option<f64> {
     Some(-b - disc.sqrt())
 }
 
-/// Ray against an axis-aligned box (slab method); `Some(0)` when the origin is inside.
+/// Distance `t ≥ 0` (m) along the ray `origin + t·dir` to the first point of the box
+/// `[min.x, max.x] × [min.y, max.y]` (slab method). `t` is in units of `|dir|`, so metres when
+/// `dir` is a unit vector. `Some(0)` when the origin is inside or on the box; `None` when the
+/// ray misses it (a ray parallel to a face and outside that face's slab always misses).
+///
+/// ```
+/// use qavoid::sim::geometry::{ray_rect, V2};
+///
+/// let (min, max) = (V2::new(2.0, -1.0), V2::new(4.0, 1.0));
+/// // Along +x from the origin: the left face x = 2.
+/// assert_eq!(ray_rect(V2::new(0.0, 0.0), V2::new(1.0, 0.0), min, max), Some(2.0));
+/// // Along +x at y = 2, above the box: a miss.
+/// assert_eq!(ray_rect(V2::new(0.0, 2.0), V2::new(1.0, 0.0), min, max), None);
+/// // From inside: 0.
+/// assert_eq!(ray_rect(V2::new(3.0, 0.0), V2::new(0.0, 1.0), min, max), Some(0.0));
+/// ```
 pub fn ray_rect(origin: V2, dir: V2, min: V2, max: V2) -> Option<f64> {
     let mut t0 = 0.0_f64;
     let mut t1 = f64::INFINITY;
@@ -262,20 +439,39 @@ pub fn ray_rect(origin: V2, dir: V2, min: V2, max: V2) -> Option<f64> {
     Some(t0)
 }
 
-/// The rectangular arena `[0, width] × [0, height]`, bounded by walls.
+/// The rectangular arena `[0, width] × [0, height]` (world frame, origin at the lower-left
+/// corner), bounded by walls. Unlike a [`Shape`], the solid part is everything *outside* the
+/// rectangle: queries from outside (or on the boundary) report contact, 0.
+///
+/// ```
+/// use qavoid::sim::geometry::{Arena, V2};
+///
+/// let a = Arena { width: 8.0, height: 6.0 };
+/// let p = V2::new(2.0, 3.0);
+/// // The left wall is 2 m away, the others 3, 6 and 3 m.
+/// assert_eq!(a.clearance(p), 2.0);
+/// assert_eq!(a.ray(p, V2::new(1.0, 0.0)), Some(6.0));
+/// // At 45° the top wall (3 m up) comes before the right wall: 3·√2.
+/// let d = a.ray(p, V2::from_angle(std::f64::consts::FRAC_PI_4)).unwrap();
+/// assert!((d - 3.0 * 2f64.sqrt()).abs() < 1e-12);
+/// assert_eq!(a.clearance(V2::new(-1.0, 3.0)), 0.0);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Arena {
+    /// Extent along x (m): the walls are the lines x = 0 and x = `width`.
     pub width: f64,
+    /// Extent along y (m): the walls are the lines y = 0 and y = `height`.
     pub height: f64,
 }
 
 impl Arena {
-    /// Distance from an interior point to the nearest wall; 0 on or outside the boundary.
+    /// Distance (m) from an interior point to the nearest wall; 0 on or outside the boundary.
     pub fn clearance(&self, p: V2) -> f64 {
         p.x.min(self.width - p.x).min(p.y).min(self.height - p.y).max(0.0)
     }
 
-    /// Distance along the ray from an interior point to the first wall; `Some(0)` outside.
+    /// Distance (m) along the ray `origin + t·dir` (`dir` a unit vector) from an interior point to
+    /// the first wall; `Some(0)` on or outside the boundary; `None` only for a zero `dir`.
     pub fn ray(&self, origin: V2, dir: V2) -> Option<f64> {
         if self.clearance(origin) == 0.0 {
             return Some(0.0);
@@ -294,7 +490,9 @@ impl Arena {
         best.is_finite().then_some(best)
     }
 
-    /// Nearest wall point inside a cone from an interior apex. Each wall is the half-plane
+    /// Nearest distance (m) from the cone's apex to a wall point inside the cone; `Some(0)` when
+    /// the apex is on or outside the boundary. Never `None` for finite inputs: from an interior
+    /// apex each edge ray reaches some wall. Each wall is the half-plane
     /// beyond one side (convex), so per wall the perpendicular foot is the answer when it lies in
     /// the cone, and otherwise an edge ray gives it.
     pub fn cone(&self, c: &Cone) -> Option<f64> {

@@ -81,21 +81,24 @@ pub struct GeneratorConfig {
     pub max_attempts: u32,
 }
 
-/// One generated scenario.
+/// One scenario: what [`generate`] draws, and what `Env::set_layout` installs (the comments on
+/// the fields say what holds for generated layouts; `EnvConfig::layout` also builds one from a
+/// configured environment, with whatever movers it has).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Layout {
-    /// Static obstacles, each wholly inside the arena.
+    /// Static obstacles (world frame); in generated layouts each lies wholly inside the arena.
     pub obstacles: Vec<Shape>,
     /// The robot's start pose.
     pub start: Pose,
     /// Centre of the goal disc.
     pub target: V2,
-    /// Moving obstacles, each a [`Motion::Straight`] crossing the start→target line.
+    /// Moving obstacles; in generated layouts each is a [`Motion::Straight`] crossing the
+    /// start→target line, with `phase_offset` 0.
     pub movers: Vec<Mover>,
     /// A crossing aimed at the robot's course, which comes into view during the episode
     /// (`sim::crossing`); the generator makes none.
     pub encounter: Option<super::crossing::Crossing>,
-    /// How many draws it took (1 = first draw was accepted).
+    /// How many draws it took (1 = first draw was accepted; 1 for a layout not generated).
     pub attempts: u32,
 }
 
@@ -105,7 +108,7 @@ pub struct Layout {
 pub struct GenerateError {
     /// The layout seed that failed.
     pub seed: u64,
-    /// Draws tried (the config's `max_attempts`).
+    /// Draws tried (the config's `max_attempts`; 0 when `max_attempts` is 0).
     pub attempts: u32,
 }
 
@@ -148,7 +151,27 @@ pub fn generate(cfg: &GeneratorConfig, layout_seed: u64) -> Result<Layout, Gener
 ///
 /// Conservative: clearance is 1-Lipschitz, so along the polyline joining adjacent free centres
 /// (`cell` apart) it stays above `robot_radius − cell/2`; a `true` certifies a path for a disc of
-/// that radius. A `false` may miss passages narrower than the grid resolves.
+/// that radius. A `false` may miss passages narrower than the grid resolves. Memory and time grow
+/// as (width/cell)·(height/cell).
+///
+/// ```
+/// use qavoid::sim::geometry::{Arena, Shape, V2};
+/// use qavoid::sim::layout::solvable;
+/// use qavoid::sim::world::World;
+///
+/// let (a, b) = (V2::new(1.0, 2.0), V2::new(3.0, 2.0));
+/// let split = |top: f64| World {
+///     arena: Arena { width: 4.0, height: 4.0 },
+///     obstacles: vec![Shape::Rect { min: V2::new(1.9, 0.0), max: V2::new(2.1, top) }],
+/// };
+/// // A wall from floor to ceiling between a and b: no way across.
+/// assert!(!solvable(&split(4.0), a, b, 0.15, 0.1));
+/// // A 0.5 m gap above it: the cell row at y = 3.75 has clearance 0.25 > 0.15, so a
+/// // 0.15 m disc passes...
+/// assert!(solvable(&split(3.5), a, b, 0.15, 0.1));
+/// // ...but not a 0.3 m one.
+/// assert!(!solvable(&split(3.5), a, b, 0.3, 0.1));
+/// ```
 pub fn solvable(world: &World, start: V2, target: V2, robot_radius: f64, cell: f64) -> bool {
     if !cell.is_finite() || cell <= 0.0 {
         return false;

@@ -1,5 +1,11 @@
 //! Moving obstacles: discs whose position is a closed-form function of time, so motion is exact,
 //! free of integration drift, and deterministic given the episode's start phase.
+//!
+//! The paper's dynamic obstacle (§II.A, Fig. 3; §IV, Fig. 8) is another robot "moving forward at a
+//! small speed", seen by the camera as its distance d_rd, its direction of motion relative to the
+//! robot's θ_rd and its speed v_do. [`MoverState`] is what the camera reads; [`relative_heading`]
+//! gives θ_rd. Movers do not collide with static obstacles or with each other: only the walls
+//! stop (`Straight`) or reflect (`Bounce`) them.
 
 use super::geometry::{wrap_angle, Arena, V2};
 
@@ -10,21 +16,63 @@ pub enum Motion {
     /// `start` along `heading` until its disc touches a wall, where it stops. At negative times
     /// (an episode whose phase starts before the motion) it is on the same line behind `start`,
     /// waiting at the wall behind it if it would be further back than that.
-    Straight { start: V2, heading: f64 },
-    /// Constant velocity from `start` along `heading`, reflecting off the walls.
-    Bounce { start: V2, heading: f64 },
+    Straight {
+        /// Centre of the disc at motion time 0 (m, world frame).
+        start: V2,
+        /// Direction of travel (rad, world frame, counter-clockwise from +x).
+        heading: f64,
+    },
+    /// Constant velocity from `start` along `heading`, reflecting off the walls (the disc's
+    /// surface, not its centre, bounces at the wall; each axis folds independently, like a
+    /// billiard ball).
+    Bounce {
+        /// Centre of the disc at motion time 0 (m, world frame); expected at least the radius from
+        /// every wall.
+        start: V2,
+        /// Direction of travel at motion time 0 (rad, world frame).
+        heading: f64,
+    },
     /// A closed loop through `points` (back to the first) at constant speed, from `points[0]`.
-    Waypoints { points: Vec<V2> },
+    /// Walls are ignored: the points are expected to keep the disc inside the arena.
+    Waypoints {
+        /// The loop's corners (m, world frame), visited in order; the last connects back to the
+        /// first. Must not be empty ([`Mover::state`] panics on an empty list).
+        points: Vec<V2>,
+    },
 }
 
 /// A moving disc.
+///
+/// ```
+/// use qavoid::sim::geometry::{Arena, V2};
+/// use qavoid::sim::mover::{Motion, Mover};
+///
+/// let arena = Arena { width: 10.0, height: 8.0 };
+/// // From (5, 2) northwards at 0.2 m/s, disc radius 0.15.
+/// let m = Mover {
+///     radius: 0.15,
+///     speed: 0.2,
+///     motion: Motion::Straight { start: V2::new(5.0, 2.0), heading: std::f64::consts::FRAC_PI_2 },
+///     phase_jitter: 0.0,
+///     phase_offset: 0.0,
+/// };
+/// // After 10 s it has covered 2 m.
+/// let s = m.state(&arena, 10.0);
+/// assert!((s.pos.y - 4.0).abs() < 1e-12 && s.speed == 0.2);
+/// // Its disc meets the top wall when the centre is at y = 8 − 0.15: it stops there, speed 0.
+/// let s = m.state(&arena, 100.0);
+/// assert!((s.pos.y - 7.85).abs() < 1e-12 && s.speed == 0.0);
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mover {
+    /// Radius of the disc (m): collisions with the robot and the stops at the walls use it.
     pub radius: f64,
     /// m/s along the motion.
     pub speed: f64,
+    /// The path the disc's centre follows, as a function of motion time.
     pub motion: Motion,
-    /// Each episode starts the motion at a phase drawn uniformly from [−jitter, +jitter] seconds.
+    /// Each episode starts the motion at a phase drawn uniformly from [−jitter, +jitter] seconds
+    /// (by `Env::reset`, one draw per mover).
     pub phase_jitter: f64,
     /// Added to every episode's phase (s): the motion's clock reads `phase_offset` (plus the drawn
     /// jitter) when the episode starts. 0 for the movers of an experiment file; a crossing
@@ -32,13 +80,17 @@ pub struct Mover {
     pub phase_offset: f64,
 }
 
-/// Where a mover is and how it moves at one instant: what the camera sees.
+/// Where a mover is and how it moves at one instant: what the camera sees (world frame).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct MoverState {
+    /// Centre of the disc (m, world frame).
     pub pos: V2,
-    /// Direction of motion (rad); kept after a straight mover stops.
+    /// Direction of motion (rad, world frame): a `Straight` mover reports its configured
+    /// `heading` as given (not wrapped); `Bounce` and `Waypoints` the `V2::angle` of the
+    /// velocity, in (−π, π]. Kept after a straight mover stops.
     pub heading: f64,
-    /// Current speed v_do (m/s).
+    /// Current speed v_do (m/s): the configured speed while moving, 0 once a straight mover has
+    /// stopped at a wall (or waits at the wall behind it).
     pub speed: f64,
 }
 
@@ -75,6 +127,13 @@ fn fold(lo: f64, hi: f64, start: f64, travel: f64) -> (f64, f64) {
 impl Mover {
     /// The mover's state at motion time `t` (s; may be negative, which runs the motion backward
     /// from its start for a straight or bouncing mover, and around the loop for waypoints).
+    /// The environment passes episode time plus the episode's phase.
+    ///
+    /// A `Waypoints` loop whose points all coincide stays at `points[0]` with speed 0.
+    ///
+    /// # Panics
+    ///
+    /// For `Motion::Waypoints` with no points (indexing `points[0]`).
     pub fn state(&self, arena: &Arena, t: f64) -> MoverState {
         let s = self.speed * t;
         match &self.motion {
@@ -132,7 +191,23 @@ impl Mover {
     }
 }
 
-/// θ_rd: the angle from the robot's heading to the mover's direction of motion, (−π, π].
+/// θ_rd (§II.A, Fig. 3): the angle from the robot's heading (rad, world frame) to the mover's
+/// direction of motion, wrapped to (−π, π]; positive when the mover's direction of motion is
+/// counter-clockwise of (to the left of) the robot's heading. 0: both head the same way; π:
+/// opposite ways. θ_rd says nothing about where the mover is (that is its bearing,
+/// `SeenMover::bearing` in `sim::env`).
+///
+/// ```
+/// use qavoid::sim::geometry::V2;
+/// use qavoid::sim::mover::{relative_heading, MoverState};
+/// use std::f64::consts::{FRAC_PI_2, FRAC_PI_4};
+///
+/// let north = MoverState { pos: V2::new(0.0, 0.0), heading: FRAC_PI_2, speed: 0.1 };
+/// // Robot heading 135°, mover heading 90°: the mover's course is 45° to the robot's right.
+/// assert!((relative_heading(3.0 * FRAC_PI_4, &north) + FRAC_PI_4).abs() < 1e-12);
+/// // Robot heading −135°: 90° − (−135°) = 225°, wrapped to −135°.
+/// assert!((relative_heading(-3.0 * FRAC_PI_4, &north) + 3.0 * FRAC_PI_4).abs() < 1e-12);
+/// ```
 pub fn relative_heading(robot_heading: f64, mover: &MoverState) -> f64 {
     wrap_angle(mover.heading - robot_heading)
 }

@@ -1,21 +1,47 @@
 //! The sonar ring: cones mounted on the robot's rim that report the nearest echo.
+//!
+//! The paper's robot carries six sonar transducers on its front (§II.A, Fig. 2) whose readings
+//! d_rs = {d_rs1, …, d_rs6} tell it how far the static obstacles are; they feed eq. 8 and the
+//! network's input. Here each transducer is a [`Cone`] whose reading is the distance from its
+//! apex to the nearest wall or obstacle surface inside the cone. Moving obstacles are not echoed
+//! (the camera sees those).
 
 use super::geometry::{Cone, V2};
 use super::robot::Pose;
 use super::world::World;
 
-/// Validated sonar geometry. Angles in radians, relative to the robot's heading.
+/// Sonar geometry, validated by the experiment plan (not by [`Sonar::new`]). Angles in radians,
+/// relative to the robot's heading (robot frame); distances in metres.
+///
+/// ```
+/// use qavoid::sim::geometry::{Arena, V2};
+/// use qavoid::sim::robot::Pose;
+/// use qavoid::sim::sonar::Sonar;
+/// use qavoid::sim::world::World;
+///
+/// // Two beams, straight ahead and 90° to the left, 15° half-width, 0.1–6 m, on a 0.15 m rim.
+/// let sonar = Sonar::new(vec![0.0, std::f64::consts::FRAC_PI_2], 15f64.to_radians(), 0.1, 6.0, 0.15);
+/// let world = World { arena: Arena { width: 10.0, height: 10.0 }, obstacles: vec![] };
+/// // At (5, 8) facing +x: the front transducer sits at (5.15, 8) and faces the right wall
+/// // squarely, 10 − 5.15 = 4.85 m away; the left one sits at (5, 8.15), 1.85 m below the top wall.
+/// let mut out = [0.0; 2];
+/// sonar.read(&world, Pose { pos: V2::new(5.0, 8.0), heading: 0.0 }, &mut out);
+/// assert!((out[0] - 4.85).abs() < 1e-12 && (out[1] - 1.85).abs() < 1e-12);
+/// ```
 #[derive(Clone, Debug, PartialEq)]
 pub struct Sonar {
-    /// Heading of each transducer relative to the robot (positive = left).
+    /// Heading of each transducer's beam axis relative to the robot's heading (rad, positive =
+    /// left). Readings come out in this order.
     pub headings: Vec<f64>,
-    /// Half of the beam's full opening angle.
+    /// Half of the beam's full opening angle (rad); the same for every transducer. Expected in
+    /// (0, π/2) (see [`Cone`]).
     pub half_width: f64,
-    /// Readings below this are reported as this (the transducer's blind zone).
+    /// Readings below this (m) are reported as this (the transducer's blind zone).
     pub min_range: f64,
-    /// No echo within this range reads as this.
+    /// No echo within this range (m) reads as this; nearer echoes are clamped to at most it.
     pub max_range: f64,
-    /// Distance of the transducers from the robot's centre (they sit on the rim).
+    /// Distance (m) of the transducers from the robot's centre (they sit on the rim): the beam
+    /// of heading h starts at `pos + mount_radius·(cos(θ+h), sin(θ+h))`, θ the robot's heading.
     pub mount_radius: f64,
     /// (cos, sin) of each heading and of the half width: a reading then needs one sine and
     /// cosine (of the robot's heading), not one per beam.
@@ -24,6 +50,10 @@ pub struct Sonar {
 }
 
 impl Sonar {
+    /// A sonar ring with the given transducer `headings` (rad, robot frame), beam `half_width`
+    /// (rad), `min_range` and `max_range` (m) and `mount_radius` (m); precomputes the cosine and
+    /// sine of every heading and of the half-width. Checks nothing: [`Sonar::read`] panics later
+    /// if `min_range > max_range`.
     pub fn new(
         headings: Vec<f64>,
         half_width: f64,
@@ -46,9 +76,16 @@ impl Sonar {
         }
     }
 
-    /// Writes one range per transducer into `out` (length = number of transducers): the distance
-    /// from the transducer to the nearest surface inside its cone, clamped to
-    /// [`min_range`, `max_range`]. Allocates nothing.
+    /// Writes one range per transducer into `out` (length = number of transducers, in the order
+    /// of `headings`): the distance (m) from the transducer (on the rim, see `mount_radius`) to the
+    /// nearest wall or static obstacle surface inside its cone, clamped to
+    /// `[min_range, max_range]`; `max_range` when nothing is nearer. `pose` is in the world frame.
+    /// Allocates nothing.
+    ///
+    /// # Panics
+    ///
+    /// If `min_range > max_range` or either is NaN (`f64::clamp`). A wrong `out` length is caught
+    /// only by a `debug_assert!`: in release builds the extra slots (or transducers) are skipped.
     pub fn read(&self, world: &World, pose: Pose, out: &mut [f64]) {
         debug_assert_eq!(out.len(), self.headings.len());
         let facing = V2::from_angle(pose.heading);
