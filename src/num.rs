@@ -12,8 +12,20 @@
 //!   port of musl's libm: no platform libm, whose last bits differ between glibc, musl and macOS.
 //! - `sqrt`, `+`, `−`, `×`, `÷` are IEEE 754 operations, exact to the last bit everywhere; `dot`
 //!   sums in a fixed order.
+//!
+//! ```
+//! use qavoid::num::{exp, sigmoid, tanh};
+//!
+//! // e¹ and σ(ln 3) = 3/(3 + 1) = 0.75, each to within a few ulp.
+//! assert!((exp(1.0f64) - std::f64::consts::E).abs() <= 4.0 * f64::EPSILON * std::f64::consts::E);
+//! assert!((sigmoid(3f64.ln()) - 0.75).abs() < 1e-15);
+//! assert!((tanh(2f64.ln()) - 0.6).abs() < 1e-15); // tanh(ln 2) = (4 − 1)/(4 + 1)
+//! ```
 
-/// A float type the kernels run in: f32 or f64.
+#![warn(missing_docs)]
+
+/// A float type the kernels run in: f32 or f64 (the crate implements it for those two only); the
+/// constants give [`sigmoid`] and [`tanh`] their per-type clamps.
 pub trait Float:
     Copy
     + PartialOrd
@@ -23,19 +35,33 @@ pub trait Float:
     + std::ops::Div<Output = Self>
     + std::ops::Neg<Output = Self>
 {
+    /// 0.
     const ZERO: Self;
+    /// 1.
     const ONE: Self;
+    /// 2.
     const TWO: Self;
-    /// |z| beyond which [`sigmoid`] is clamped: 1/(1 + e^CLAMP) stays a normal number.
+    /// |z| beyond which [`sigmoid`] is clamped: 1/(1 + e^CLAMP) stays a normal number (80 for
+    /// f32, 700 for f64).
     const SIGMOID_CLAMP: Self;
-    /// |z| beyond which [`tanh`] is ±1 to the last bit.
+    /// |z| beyond which [`tanh`] is ±1 to the last bit (10 for f32, 20 for f64).
     const TANH_CLAMP: Self;
     /// e^x: exact to a few ulp where the result is a normal number (f32: x in [−87, 88], f64:
-    /// [−708, 709]), 0 below that range (where it would be subnormal), and e^88 or e^709 above.
+    /// [−708, 709]), 0 below that range (where it would be subnormal), and e^88 or e^709 above
+    /// (so `exp(+∞)` is finite). NaN gives NaN.
     fn exp(x: Self) -> Self;
 }
 
-/// `x` clamped to [lo, hi] by two comparisons (vector min/max; NaN passes through).
+/// `x` clamped to [lo, hi] by two comparisons (vector min/max; NaN passes through). Unlike
+/// `f64::clamp` it never panics: with `lo > hi` the result is `hi`.
+///
+/// ```
+/// use qavoid::num::clamp;
+///
+/// assert_eq!(clamp(5.0, -1.0, 1.0), 1.0);
+/// assert_eq!(clamp(-0.5f32, -1.0, 1.0), -0.5);
+/// assert!(clamp(f64::NAN, -1.0, 1.0).is_nan());
+/// ```
 #[inline(always)]
 pub fn clamp<T: Float>(x: T, lo: T, hi: T) -> T {
     let x = if x < lo { lo } else { x };
@@ -130,28 +156,66 @@ impl Float for f64 {
     }
 }
 
-/// e^x (see [`Float::exp`]).
+/// e^x (see [`Float::exp`]): a Cody–Waite range reduction x = k·ln 2 + r, |r| ≤ ln 2 / 2, then a
+/// polynomial for e^r (Cephes' for f32, Taylor to r¹² for f64) scaled by 2^k.
+///
+/// ```
+/// use qavoid::num::exp;
+///
+/// // Against the correctly rounded e and e⁻¹⁰ = 4.5399929762484854e-5.
+/// let e = std::f64::consts::E;
+/// assert!((exp(1.0f64) - e).abs() <= 4.0 * f64::EPSILON * e);
+/// assert!((exp(-10.0f64) / 4.5399929762484854e-5 - 1.0).abs() < 2e-15);
+/// assert!((exp(1.0f32) - std::f32::consts::E).abs() <= 2e-7 * std::f32::consts::E);
+/// assert_eq!(exp(0.0f64), 1.0);
+/// // Below the normal range: 0, not a subnormal.
+/// assert_eq!(exp(-800.0f64), 0.0);
+/// ```
 #[inline(always)]
 pub fn exp<T: Float>(x: T) -> T {
     T::exp(x)
 }
 
 /// The logistic sigmoid 1 / (1 + e^−z), its argument clamped so that no intermediate is
-/// subnormal or infinite.
+/// subnormal or infinite: the activation of the Q-network's hidden layer (§III: "Sigmoid
+/// function is used in hidden layer"). The result is in (0, 1] (exactly 1 for large z, never 0);
+/// NaN gives NaN.
+///
+/// ```
+/// use qavoid::num::sigmoid;
+///
+/// assert_eq!(sigmoid(0.0f64), 0.5);
+/// // σ(ln 3) = 1 / (1 + 1/3) = 0.75.
+/// assert!((sigmoid(3f64.ln()) - 0.75).abs() < 1e-15);
+/// assert!((sigmoid(3f32.ln()) - 0.75).abs() < 1e-6);
+/// assert_eq!(sigmoid(1e6f64), 1.0);
+/// assert!(sigmoid(-1e6f64) > 0.0);
+/// ```
 #[inline(always)]
 pub fn sigmoid<T: Float>(z: T) -> T {
     let z = clamp(z, -T::SIGMOID_CLAMP, T::SIGMOID_CLAMP);
     T::ONE / (T::ONE + T::exp(-z))
 }
 
-/// tanh z = 1 − 2 / (e^{2z} + 1), its argument clamped where the result is ±1 anyway.
+/// tanh z = 1 − 2 / (e^{2z} + 1), its argument clamped where the result is ±1 anyway. Accurate
+/// to a few ulp of 1 in absolute terms; near 0 the subtraction cancels, so the relative error of
+/// tiny results is larger (`tanh(1e-10)` is off by about 1e-7 relative).
 #[inline(always)]
 pub fn tanh<T: Float>(z: T) -> T {
     let z = clamp(z, -T::TANH_CLAMP, T::TANH_CLAMP);
     T::ONE - T::TWO / (T::exp(z + z) + T::ONE)
 }
 
-/// Σ a_i·b_i in index order (the first product alone, then each next one added).
+/// Σ a_i·b_i in index order (the first product alone, then each next one added). Sums over the
+/// shorter of the two slices (no length check); 0 when either is empty.
+///
+/// ```
+/// use qavoid::num::dot;
+///
+/// assert_eq!(dot(&[2.0, 3.0], &[4.0, 5.0]), 23.0);
+/// // Left to right, (1e16 + 1) − 1e16 loses the 1.
+/// assert_eq!(dot(&[1e16, 1.0, -1e16], &[1.0, 1.0, 1.0]), 0.0);
+/// ```
 #[inline(always)]
 pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     let mut terms = a.iter().zip(b).map(|(x, y)| x * y);
@@ -159,50 +223,77 @@ pub fn dot(a: &[f64], b: &[f64]) -> f64 {
     terms.fold(first, |acc, t| acc + t)
 }
 
-/// (sin a, cos a).
+/// (sin a, cos a), `a` in radians (`libm::sincos`).
 #[inline]
 pub fn sin_cos(a: f64) -> (f64, f64) {
     libm::sincos(a)
 }
 
+/// sin a, `a` in radians (`libm::sin`).
 #[inline]
 pub fn sin(a: f64) -> f64 {
     libm::sin(a)
 }
 
+/// cos a, `a` in radians (`libm::cos`).
 #[inline]
 pub fn cos(a: f64) -> f64 {
     libm::cos(a)
 }
 
-/// The angle of (x, y), in (−π, π].
+/// The angle of (x, y), in (−π, π] (rad, counter-clockwise from +x; note the argument order
+/// `atan2(y, x)`; `libm::atan2`). Signed zeros follow C99: `y` = −0.0 with `x < 0` gives −π.
+///
+/// ```
+/// use qavoid::num::atan2;
+/// use std::f64::consts::PI;
+///
+/// assert!((atan2(1.0, -1.0) - 0.75 * PI).abs() < 1e-15);
+/// assert_eq!(atan2(0.0, -1.0), PI);
+/// assert_eq!(atan2(-0.0, -1.0), -PI);
+/// ```
 #[inline]
 pub fn atan2(y: f64, x: f64) -> f64 {
     libm::atan2(y, x)
 }
 
+/// arccos x in [0, π] (rad); NaN outside [−1, 1] (`libm::acos`).
 #[inline]
 pub fn acos(x: f64) -> f64 {
     libm::acos(x)
 }
 
-/// √(x² + y²) without overflow (slower than `sqrt(x² + y²)`; for sizes, not for hot loops).
+/// √(x² + y²) without overflow (slower than `sqrt(x² + y²)`; for sizes, not for hot loops;
+/// `libm::hypot`).
+///
+/// ```
+/// assert_eq!(qavoid::num::hypot(3.0, 4.0), 5.0);
+/// ```
 #[inline]
 pub fn hypot(x: f64, y: f64) -> f64 {
     libm::hypot(x, y)
 }
 
+/// Natural logarithm (`libm::log`): −∞ at 0, NaN below 0.
 #[inline]
 pub fn ln(x: f64) -> f64 {
     libm::log(x)
 }
 
+/// Base-10 logarithm (`libm::log10`): −∞ at 0, NaN below 0.
 #[inline]
 pub fn log10(x: f64) -> f64 {
     libm::log10(x)
 }
 
-/// x^y.
+/// x^y (`libm::pow`, with C99's special cases, e.g. `pow(x, 0) = 1` for every x, NaN included).
+///
+/// ```
+/// use qavoid::num::pow;
+///
+/// assert_eq!(pow(2.0, 10.0), 1024.0);
+/// assert_eq!(pow(f64::NAN, 0.0), 1.0);
+/// ```
 #[inline]
 pub fn pow(x: f64, y: f64) -> f64 {
     libm::pow(x, y)

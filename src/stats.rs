@@ -22,6 +22,18 @@
 //!   (debug/test builds panic); in release builds values are sorted with
 //!   [`f64::total_cmp`] (positive NaN after `+inf`) and the result is whatever
 //!   falls out, typically `NaN`.
+//!
+//! ```
+//! use qavoid::stats::{iqm, mean, median};
+//!
+//! // Eight seeds' scores: the IQM drops the lowest and highest two and averages the rest.
+//! let scores = [1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 100.0];
+//! assert_eq!(mean(&scores), 16.0); // 128 / 8
+//! assert_eq!(median(&scores), 4.5); // (4 + 5) / 2
+//! assert_eq!(iqm(&scores), 4.5); // mean of [3, 4, 5, 6]
+//! ```
+
+#![warn(missing_docs)]
 
 use serde::Serialize;
 
@@ -29,6 +41,14 @@ use serde::Serialize;
 ///
 /// Returns `NaN` for an empty slice. `+inf` values give `+inf`; mixing `+inf`
 /// and `-inf` gives `NaN`. NaN input is a caller error (`debug_assert!`).
+///
+/// ```
+/// use qavoid::stats::mean;
+///
+/// assert_eq!(mean(&[1.0, 2.0, 3.0, 4.0]), 2.5); // 10 / 4
+/// assert_eq!(mean(&[1.0, f64::INFINITY]), f64::INFINITY);
+/// assert!(mean(&[]).is_nan());
+/// ```
 pub fn mean(xs: &[f64]) -> f64 {
     debug_assert_no_nan(xs);
     if xs.is_empty() {
@@ -44,6 +64,14 @@ pub fn mean(xs: &[f64]) -> f64 {
 /// "never happened" values) sort last: `median([1, 2, inf]) = 2`,
 /// `median([1, inf, inf]) = inf`, `median([1, inf]) = inf`.
 /// Returns `NaN` for an empty slice. NaN input is a caller error (`debug_assert!`).
+///
+/// ```
+/// use qavoid::stats::median;
+///
+/// assert_eq!(median(&[3.0, 1.0, 2.0]), 2.0);
+/// assert_eq!(median(&[4.0, 1.0, 3.0, 2.0]), 2.5); // (2 + 3) / 2
+/// assert_eq!(median(&[1.0, 2.0, f64::INFINITY]), 2.0);
+/// ```
 pub fn median(xs: &[f64]) -> f64 {
     debug_assert_no_nan(xs);
     let sorted = sorted_copy(xs);
@@ -82,6 +110,19 @@ pub fn median_sorted(sorted: &[f64]) -> f64 {
 ///
 /// Returns `NaN` for an empty slice. Infinities are allowed (an untrimmed `+inf`
 /// makes the IQM `+inf`). NaN input is a caller error (`debug_assert!`).
+///
+/// ```
+/// use qavoid::stats::iqm;
+///
+/// // n = 4, k = 1: the outlier 100 and the minimum 1 are trimmed, mean of [2, 3].
+/// assert_eq!(iqm(&[100.0, 3.0, 1.0, 2.0]), 2.5);
+/// // n = 5, k = 1: mean of [2, 3, 4].
+/// assert_eq!(iqm(&[100.0, 4.0, 3.0, 2.0, 1.0]), 3.0);
+/// // n = 3, k = 0: nothing trimmed, (1 + 2 + 9) / 3.
+/// assert_eq!(iqm(&[1.0, 2.0, 9.0]), 4.0);
+/// // A censored +inf in the top quarter is trimmed away.
+/// assert_eq!(iqm(&[1.0, 2.0, 3.0, f64::INFINITY]), 2.5);
+/// ```
 pub fn iqm(xs: &[f64]) -> f64 {
     debug_assert_no_nan(xs);
     let sorted = sorted_copy(xs);
@@ -110,7 +151,16 @@ pub fn iqm_sorted(sorted: &[f64]) -> f64 {
 /// strictly between `-inf` and `+inf` gives `NaN`.
 ///
 /// Returns `NaN` for an empty slice or a NaN `q`. Unsorted or NaN-containing input
-/// is a caller error (`debug_assert!`).
+/// is a caller error (`debug_assert!`), as is a NaN `q`.
+///
+/// ```
+/// use qavoid::stats::quantile;
+///
+/// let v = [1.0, 2.0, 3.0, 4.0];
+/// assert_eq!(quantile(&v, 0.5), 2.5); // h = 1.5
+/// assert_eq!(quantile(&v, 0.25), 1.75); // h = 0.75: 1 + 0.75 · (2 − 1)
+/// assert_eq!(quantile(&v, 1.5), 4.0); // q clamped to 1
+/// ```
 pub fn quantile(sorted: &[f64], q: f64) -> f64 {
     debug_assert_sorted(sorted);
     debug_assert!(!q.is_nan(), "quantile: q is NaN");
@@ -118,6 +168,10 @@ pub fn quantile(sorted: &[f64], q: f64) -> f64 {
 }
 
 /// Fraction of `true` values (e.g. success rate over seeds). `NaN` for an empty slice.
+///
+/// ```
+/// assert_eq!(qavoid::stats::fraction(&[true, false, true, true]), 0.75);
+/// ```
 pub fn fraction(xs: &[bool]) -> f64 {
     if xs.is_empty() {
         return f64::NAN;
@@ -133,6 +187,14 @@ pub fn fraction(xs: &[bool]) -> f64 {
 /// Returns `NaN` if either slice is empty. `probability_of_improvement(x, y) +
 /// probability_of_improvement(y, x) == 1`. NaN input is a caller error
 /// (`debug_assert!`). Runs in `O((n + m) log m)`.
+///
+/// ```
+/// use qavoid::stats::probability_of_improvement;
+///
+/// // x = [1, 2], y = [1, 3]: the pairs (1,1) tie ½, (1,3) lose, (2,1) win, (2,3) lose: 1.5 / 4.
+/// assert_eq!(probability_of_improvement(&[1.0, 2.0], &[1.0, 3.0]), 0.375);
+/// assert_eq!(probability_of_improvement(&[1.0, 3.0], &[1.0, 2.0]), 0.625);
+/// ```
 pub fn probability_of_improvement(x: &[f64], y: &[f64]) -> f64 {
     debug_assert_no_nan(x);
     debug_assert_no_nan(y);
@@ -150,7 +212,20 @@ pub fn probability_of_improvement(x: &[f64], y: &[f64]) -> f64 {
     twice_u as f64 / (2.0 * x.len() as f64 * y.len() as f64)
 }
 
-/// A confidence interval around a point estimate.
+/// A confidence interval around a point estimate, with the Monte-Carlo bands of its two ends
+/// (for decisions that do not hinge on the resampling draw).
+///
+/// ```
+/// use qavoid::stats::{Ci, Decision};
+///
+/// // An interval [0.51, 0.9] whose lower end could fall anywhere in [0.49, 0.53] under another
+/// // resampling draw: "above 0.5" is then within Monte-Carlo error.
+/// let c = Ci { lo_band: (0.49, 0.53), ..Ci::exact(0.7, 0.51, 0.9, 0.95) };
+/// assert_eq!(c.above(0.5), Decision::Inconclusive);
+/// assert_eq!(c.above(0.4), Decision::Yes);
+/// assert_eq!(c.above(0.6), Decision::No);
+/// assert!(c.contains(0.7) && (c.width() - 0.39).abs() < 1e-15);
+/// ```
 #[derive(Clone, Copy, Debug, PartialEq, Serialize)]
 pub struct Ci {
     /// Statistic of the original (not resampled) data.
@@ -173,7 +248,9 @@ pub struct Ci {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Decision {
+    /// The statement holds over the whole Monte-Carlo band of the end concerned.
     Yes,
+    /// The statement fails over the whole band.
     No,
     /// The threshold lies within the end's Monte-Carlo band: another resampling draw could
     /// decide either way.
@@ -229,7 +306,10 @@ impl Ci {
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Comparison {
+    /// The first interval lies above the second (or above the reference) for every resampling
+    /// draw within Monte-Carlo error.
     Better,
+    /// The first interval lies below the second (or below the reference), robustly.
     Worse,
     /// The intervals overlap for every resampling draw within Monte-Carlo error.
     Indistinguishable,
@@ -238,7 +318,9 @@ pub enum Comparison {
 }
 
 impl Comparison {
-    /// From whether `better` and `worse` hold (each robustly decided).
+    /// From whether `better` and `worse` hold (each robustly decided): `Better` if `better` is
+    /// `Yes`, else `Worse` if `worse` is `Yes`, `Indistinguishable` if both are `No`, and
+    /// `Inconclusive` otherwise.
     pub fn of(better: Decision, worse: Decision) -> Comparison {
         match (better, worse) {
             (Decision::Yes, _) => Comparison::Better,
@@ -310,6 +392,19 @@ impl Default for BootstrapConfig {
 ///
 /// Allocations: the replicate vector and one resample buffer, none per replicate
 /// (apart from whatever `stat` itself allocates, e.g. [`median`] sorts a copy).
+///
+/// ```
+/// use qavoid::stats::{bootstrap_ci, mean, BootstrapConfig, Ci};
+/// use rand::SeedableRng;
+///
+/// let cfg = BootstrapConfig::default(); // 2000 replicates, 95 %
+/// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+/// // A constant sample: every replicate's mean is 5, so the interval is [5, 5].
+/// assert_eq!(bootstrap_ci(&[5.0; 10], mean, &cfg, &mut rng), Ci::degenerate(5.0, 0.95));
+/// // Two values: replicate means lie in [1, 3] and the point is 2.
+/// let ci = bootstrap_ci(&[1.0, 3.0], mean, &cfg, &mut rng);
+/// assert!(ci.point == 2.0 && 1.0 <= ci.lo && ci.lo < 2.0 && 2.0 < ci.hi && ci.hi <= 3.0);
+/// ```
 pub fn bootstrap_ci(
     xs: &[f64],
     stat: impl Fn(&[f64]) -> f64,
@@ -422,8 +517,19 @@ pub fn two_sample_bootstrap_ci(
 }
 
 /// Percentile interval from bootstrap replicate statistics (sorted in place with
-/// [`f64::total_cmp`]): `lo = quantile((1 - level) / 2)`, `hi = quantile((1 + level) / 2)`.
+/// [`f64::total_cmp`]): `lo = quantile((1 - level) / 2)`, `hi = quantile((1 + level) / 2)`,
+/// with each end's Monte-Carlo band from [`quantile_band`].
 /// An empty `replicates` gives a degenerate interval at `point`.
+///
+/// ```
+/// use qavoid::stats::percentile_ci;
+///
+/// // 41 replicates 0..=40 at 95 %: quantiles 0.025 and 0.975 fall at h = 1 and h = 39.
+/// let mut r: Vec<f64> = (0..=40).rev().map(f64::from).collect();
+/// let ci = percentile_ci(20.0, &mut r, 0.95);
+/// assert!((ci.lo - 1.0).abs() < 1e-12 && (ci.hi - 39.0).abs() < 1e-12);
+/// assert_eq!((ci.point, ci.level), (20.0, 0.95));
+/// ```
 pub fn percentile_ci(point: f64, replicates: &mut [f64], level: f64) -> Ci {
     debug_assert_level(level);
     if replicates.is_empty() {
@@ -444,7 +550,17 @@ pub fn percentile_ci(point: f64, replicates: &mut [f64], level: f64) -> Ci {
 /// The Monte-Carlo band of the `q` quantile of `sorted` (B replicates): the order statistics at
 /// ranks B·q ∓ 1.96·√(B·q·(1 − q)), clamped to the sample. The number of replicates below the
 /// true quantile is binomial(B, q), so another draw of replicates puts the sample quantile inside
-/// this band about 95 % of the time, whatever the distribution.
+/// this band about 95 % of the time, whatever the distribution. `(NaN, NaN)` for an empty
+/// slice; `q` is expected in [0, 1] (outside it the band collapses to `sorted[0]`).
+///
+/// ```
+/// use qavoid::stats::quantile_band;
+///
+/// // B = 2000, q = 0.025: B·q = 50 and 1.96·√(2000 · 0.025 · 0.975) = 13.69, so the band runs
+/// // from rank ⌊36.31⌋ = 36 to ⌈63.69⌉ = 64.
+/// let sorted: Vec<f64> = (0..2000).map(f64::from).collect();
+/// assert_eq!(quantile_band(&sorted, 0.025), (36.0, 64.0));
+/// ```
 pub fn quantile_band(sorted: &[f64], q: f64) -> (f64, f64) {
     let n = sorted.len();
     if n == 0 {
