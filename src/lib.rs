@@ -1,9 +1,55 @@
 //! qavoid: a deterministic reproduction suite for *Application of Reinforcement Learning Based on
 //! Neural Network to Dynamic Obstacle Avoidance*.
 //!
-//! The simulator (`sim`) and the agents (`agent`) are pure; `experiment` turns a TOML file into a
-//! validated plan and runs it through the one training/evaluation loop; `stats` computes every
-//! interval; `output` writes files. See ARCHITECTURE.md.
+//! The layers, lowest first (ARCHITECTURE.md has the map, and `tests/architecture.rs` holds them):
+//!
+//! - [`num`], [`seed`]: portable numerics, and every random stream derived from a run's seed;
+//! - [`sim`]: the pure simulator (the differential-drive robot, its sonar and camera, static and
+//!   moving obstacles, the rewards of eq. 6–8);
+//! - [`agent`]: the learners (NN-Q as in the paper, tabular Q) and hand-made controllers;
+//! - [`stats`]: every interval (bootstrap CIs, IQM, probability of improvement);
+//! - [`work`], [`atomic`]: work units, the resume cache, shards and Slurm; atomic files;
+//! - [`experiment`]: a study file validated into a plan, the one training/evaluation loop, and
+//!   the summaries of the paper's claims;
+//! - [`output`]: the files a study writes (CSV, JSON, plots, the report, Rerun recordings).
+//!
+//! The items a user of the crate needs most are re-exported here. Training one seed of fig7 on
+//! its reduced budget and reading its claims:
+//!
+//! ```no_run
+//! use qavoid::{Finished, Overrides, Study};
+//!
+//! let study = Study::load("experiments/fig7.toml".as_ref(), &Overrides { quick: true, seeds: Some(1) })?;
+//! let finished = study.finish(qavoid::work::compute_all(&study, &|| ()));
+//! if let Finished::Experiment { summary, .. } = &finished {
+//!     for claim in &summary.claims {
+//!         println!("{}: {:?} (met: {:?})", claim.id, claim.value, claim.met);
+//!     }
+//! }
+//! # Ok::<(), qavoid::SpecError>(())
+//! ```
+//!
+//! Stepping the fig7 environment by hand (the robot starts 8.49 m from the target, which lies
+//! straight ahead):
+//!
+//! ```
+//! use qavoid::{Env, Overrides, Plan};
+//!
+//! let plan: Plan = qavoid::experiment::spec::load(
+//!     concat!(env!("CARGO_MANIFEST_DIR"), "/experiments/fig7.toml").as_ref(),
+//!     &Overrides::default(),
+//! )
+//! .unwrap();
+//! let mut env = Env::new(plan.env.clone());
+//! env.reset_with_phases(&[]);
+//! let p = env.percepts();
+//! assert!((p.d_rt - 8.485).abs() < 1e-3 && p.theta_rt.abs() < 1e-9);
+//! let before = p.d_rt;
+//! env.step_turn(0.0); // straight on: one control step closer
+//! assert!(env.d_rt() < before);
+//! ```
+
+#![warn(missing_docs)]
 
 pub mod agent;
 pub mod atomic;
@@ -14,3 +60,12 @@ pub mod seed;
 pub mod sim;
 pub mod stats;
 pub mod work;
+
+pub use agent::Learner;
+pub use experiment::log::{EpisodeStats, RunLog, SeedLog};
+pub use experiment::run::{episode, lockstep_greedy, run, run_seed, train_seed};
+pub use experiment::spec::{Overrides, Plan, SpecError};
+pub use experiment::study::{Finished, Study, StudySummary};
+pub use experiment::summary::{Claim, Summary};
+pub use sim::env::{Env, EnvConfig, Outcome, Percepts, StepResult};
+pub use work::{compute_all, Work};
