@@ -8,7 +8,8 @@
 //!   moving obstacles, the rewards of eq. 6–8);
 //! - [`agent`]: the learners (NN-Q as in the paper, tabular Q) and hand-made controllers;
 //! - [`stats`]: every interval (bootstrap CIs, IQM, probability of improvement);
-//! - [`work`], [`atomic`]: work units, the resume cache, shards and Slurm; atomic files;
+//! - [`work`], [`atomic`], [`lock`]: work units, the resume cache, shards and Slurm; atomic
+//!   files; one writer per folder;
 //! - [`experiment`]: a study file validated into a plan, the one training/evaluation loop, and
 //!   the summaries of the paper's claims;
 //! - [`output`]: the files a study writes (CSV, JSON, plots, the report, Rerun recordings).
@@ -54,6 +55,7 @@
 pub mod agent;
 pub mod atomic;
 pub mod experiment;
+pub mod lock;
 pub mod num;
 pub mod output;
 pub mod seed;

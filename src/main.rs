@@ -15,9 +15,15 @@ use cli::{Cli, Command, RunOpts};
 use qavoid::agent::batch::Kernel;
 use qavoid::experiment::catalog::Catalog;
 use qavoid::experiment::study::Study;
+use qavoid::lock::FolderLock;
 use qavoid::output::{self, report};
 use qavoid::work::store::{self, merge_shards, run_shard, Reuse, Store};
 use qavoid::work::{self, slurm, Shard, Work};
+
+/// What to do when another run holds the output (or shard) folder.
+const OUT_HINT: &str = "wait for it to finish, or write to another --out";
+/// What to do when the cache is being cleared.
+const CACHE_HINT: &str = "wait for it to finish, or use another --cache";
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -67,6 +73,7 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Merge { id, shards, plan, out, threads } => {
             let study = load(&Catalog::new(&plan.experiments).path(&id)?, plan.quick, plan.seeds)?;
             let out = out.unwrap_or_else(|| work::default_out(study.id()));
+            let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
             qavoid::atomic::check_output_dir(&out)?;
             let build = build_fingerprint()?;
             // The command recorded is the unsharded one these outputs equal.
@@ -131,6 +138,7 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     if let Some(shard) = &opts.shard {
         let shard = Shard::parse(shard)?;
         let out = opts.out.clone().unwrap_or_else(|| work::default_shard_out(&id, shard));
+        let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
         let bar = progress_bar(&id);
         let start = |r: &Reuse| announce(r, "unit", &out, &bar);
         let store = Store::open(&out, build)?;
@@ -148,9 +156,11 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
         return Ok(());
     }
     let out = opts.out.clone().unwrap_or_else(|| work::default_out(&id));
-    // Refuse an unusable output folder before any work.
+    // Own the output folder, and refuse an unusable one, before any work.
+    let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
     qavoid::atomic::check_output_dir(&out)?;
     let cache = opts.cache.clone().unwrap_or_else(|| work::default_cache(&out));
+    let _cache_lock = FolderLock::shared(&cache, CACHE_HINT)?;
     let store = Store::open(&cache, build)?;
     with_threads(opts.threads, || -> Result<()> {
         let all: Vec<usize> = (0..study.units().len()).collect();

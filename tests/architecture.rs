@@ -82,6 +82,7 @@ const ALLOWED: &[(&str, &[&str])] = &[
     ("num", &[]),
     ("seed", &[]),
     ("atomic", &[]),
+    ("lock", &[]),
     ("stats", &["num"]),
     ("sim", &["num", "seed"]),
     ("agent", &["num", "seed", "sim"]),
@@ -249,6 +250,7 @@ fn the_library_reads_no_clock_environment_or_global_generator_and_prints_nothing
 /// The library files that may touch the file system, and the ones that may start a process.
 const FILE_IO: &[&str] = &[
     "src/atomic.rs",
+    "src/lock.rs",
     "src/experiment/catalog.rs",
     "src/experiment/spec.rs",
     "src/work/store.rs",

@@ -1,0 +1,156 @@
+//! One writer per folder: an advisory lock (`flock`) on a hidden sibling file of the folder,
+//! `.name.lock`. A sibling, not a file inside, because an output folder is exchanged whole with
+//! its staging folder when a run finishes; the lock stays with the name.
+//!
+//! A run holds its output folder (or its shard folder) exclusively from before its first unit
+//! until its last file is in place, and its cache shared (runs of different experiments share a
+//! cache; every unit file in it is written atomically, and two runs that compute the same unit
+//! write the same bytes). Clearing or pruning the cache takes it exclusively. A lock that is held
+//! is not waited for: the second run stops at once with one line naming the holder's pid, since
+//! two runs into one folder are a mistake the user should hear about, not a queue; waiting
+//! would hide that one run's outputs are about to be replaced by the other's.
+//!
+//! The lock file is left in place when the lock is released (removing it would let a third run
+//! lock a new file while a second still holds the old one); while held exclusively, it holds
+//! the holder's pid.
+
+use std::fs::{File, OpenOptions, TryLockError};
+use std::io::{Read, Write};
+use std::path::{Path, PathBuf};
+
+/// Why a folder could not be locked.
+#[derive(Debug, thiserror::Error)]
+pub enum LockError {
+    /// Another process holds the lock.
+    #[error("{} is in use by another qavoid run{}: {hint}", dir.display(), holder.map(|p| format!(" (pid {p})")).unwrap_or_default())]
+    Held {
+        /// The folder.
+        dir: PathBuf,
+        /// The pid of the exclusive holder, when it is one (shared holders are not named).
+        holder: Option<u32>,
+        /// What the user can do, e.g. "wait for it to finish, or write to another --out".
+        hint: &'static str,
+    },
+    /// The lock file could not be created, opened or locked.
+    #[error("locking {}", path.display())]
+    Io {
+        /// The lock file.
+        path: PathBuf,
+        /// The operating system's error.
+        #[source]
+        source: std::io::Error,
+    },
+}
+
+/// A held lock on a folder; released when dropped (or when the process ends, however it ends).
+#[derive(Debug)]
+pub struct FolderLock {
+    file: File,
+    exclusive: bool,
+}
+
+impl Drop for FolderLock {
+    /// An exclusive holder clears its pid while it still holds the lock, so that a later
+    /// refusal never names a process that is gone (only a holder killed outright leaves its pid).
+    fn drop(&mut self) {
+        if self.exclusive {
+            let _ = self.file.set_len(0);
+        }
+    }
+}
+
+/// The lock file of `dir`: its hidden sibling `.name.lock`.
+///
+/// ```
+/// use std::path::Path;
+/// assert_eq!(qavoid::lock::lock_path(Path::new("results/fig7")), Path::new("results/.fig7.lock"));
+/// ```
+pub fn lock_path(dir: &Path) -> PathBuf {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    dir.with_file_name(format!(".{name}.lock"))
+}
+
+impl FolderLock {
+    /// Locks `dir` for this process alone (creating its parent folders if needed, as writing the
+    /// folder would), and records this process's pid in the lock file.
+    pub fn exclusive(dir: &Path, hint: &'static str) -> Result<FolderLock, LockError> {
+        let (path, mut file) = open(dir)?;
+        match file.try_lock() {
+            Ok(()) => {
+                let io = |source| LockError::Io { path: path.clone(), source };
+                file.set_len(0).map_err(io)?;
+                file.write_all(std::process::id().to_string().as_bytes()).map_err(io)?;
+                Ok(FolderLock { file, exclusive: true })
+            }
+            Err(TryLockError::WouldBlock) => Err(held(dir, &mut file, hint)),
+            Err(TryLockError::Error(source)) => Err(LockError::Io { path, source }),
+        }
+    }
+
+    /// Locks `dir` shared: other shared holders may use it too, an exclusive one may not.
+    pub fn shared(dir: &Path, hint: &'static str) -> Result<FolderLock, LockError> {
+        let (path, mut file) = open(dir)?;
+        match file.try_lock_shared() {
+            Ok(()) => Ok(FolderLock { file, exclusive: false }),
+            Err(TryLockError::WouldBlock) => Err(held(dir, &mut file, hint)),
+            Err(TryLockError::Error(source)) => Err(LockError::Io { path, source }),
+        }
+    }
+}
+
+fn open(dir: &Path) -> Result<(PathBuf, File), LockError> {
+    let path = lock_path(dir);
+    if let Some(parent) = path.parent().filter(|p| !p.as_os_str().is_empty()) {
+        std::fs::create_dir_all(parent).map_err(|source| LockError::Io { path: path.clone(), source })?;
+    }
+    let file = OpenOptions::new()
+        .read(true)
+        .write(true)
+        .create(true)
+        .truncate(false)
+        .open(&path)
+        .map_err(|source| LockError::Io { path: path.clone(), source })?;
+    Ok((path, file))
+}
+
+/// The error for a lock another process holds, naming its pid when the file records one (an
+/// exclusive holder writes it; a shared holder, or a holder that has not written it yet, is
+/// unnamed).
+fn held(dir: &Path, file: &mut File, hint: &'static str) -> LockError {
+    let mut text = String::new();
+    let holder = file.read_to_string(&mut text).ok().and_then(|_| text.trim().parse().ok());
+    LockError::Held { dir: dir.to_owned(), holder, hint }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_second_exclusive_lock_is_refused_naming_the_holder_and_granted_after_release() {
+        let root = std::env::temp_dir().join(format!("qavoid-lock-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dir = root.join("out");
+        let first = FolderLock::exclusive(&dir, "wait").expect("free");
+        // flock locks belong to the open file description: a second open in this process
+        // conflicts just as another process's would.
+        let err = FolderLock::exclusive(&dir, "wait for it").expect_err("held");
+        let pid = std::process::id();
+        assert_eq!(
+            err.to_string(),
+            format!("{} is in use by another qavoid run (pid {pid}): wait for it", dir.display())
+        );
+        assert!(
+            matches!(FolderLock::shared(&dir, "x"), Err(LockError::Held { holder: Some(p), .. }) if p == pid)
+        );
+        drop(first);
+        let a = FolderLock::shared(&dir, "x").expect("free again");
+        let b = FolderLock::shared(&dir, "x").expect("shared with another reader");
+        assert!(matches!(FolderLock::exclusive(&dir, "x"), Err(LockError::Held { .. })));
+        drop((a, b));
+        FolderLock::exclusive(&dir, "x").expect("free at last");
+        assert!(!dir.exists(), "locking creates no folder, only the sibling lock file");
+        assert!(lock_path(&dir).is_file());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+}
