@@ -24,7 +24,9 @@ use crate::work::{self as units, compute_all, UnitKey, Work};
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct AblationSpec {
+    /// The ablation's id: the name of its folder under `results/`.
     pub id: String,
+    /// A one-line title for the report and the figures.
     pub title: String,
     /// The experiment every condition starts from, relative to this file.
     pub ablation_of: String,
@@ -32,6 +34,7 @@ pub struct AblationSpec {
     pub question: String,
     /// The condition the others are compared with (by name): the paper's configuration.
     pub reference: String,
+    /// The conditions compared, in output order (2 to [`MAX_CONDITIONS`], names unique).
     pub conditions: Vec<ConditionSpec>,
 }
 
@@ -39,21 +42,28 @@ pub struct AblationSpec {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ConditionSpec {
+    /// The condition's name, unique within the file.
     pub name: String,
     #[serde(default)]
+    /// Keys of the base experiment it overrides, merged over it table by table (a key here
+    /// replaces the base's; tables merge key by key); empty: the base itself.
     pub set: toml::Table,
 }
 
 /// A validated ablation.
 #[derive(Clone, Debug, PartialEq)]
 pub struct AblationPlan {
+    /// The ablation's id (its results folder).
     pub id: String,
+    /// The ablation's one-line title.
     pub title: String,
+    /// The question it answers, in a sentence.
     pub question: String,
     /// Index of the reference condition.
     pub reference: usize,
     /// Each condition's name and plan.
     pub conditions: Vec<(String, Plan)>,
+    /// The file as written (kept for the resolved `config.toml`).
     pub spec: AblationSpec,
 }
 
@@ -132,20 +142,29 @@ pub fn from_table(table: toml::Table, path: &Path, overrides: &Overrides) -> Res
 /// The resolved ablation, as `config.toml` holds it: every condition's full experiment.
 #[derive(Clone, Debug, Serialize)]
 pub struct ResolvedAblation<'a> {
+    /// The ablation's id.
     pub id: &'a str,
+    /// The ablation's title.
     pub title: &'a str,
+    /// The question it answers.
     pub question: &'a str,
+    /// The reference condition's name.
     pub reference: &'a str,
+    /// Every condition, in the plan's order.
     pub conditions: Vec<ResolvedCondition<'a>>,
 }
 
+/// One condition of a [`ResolvedAblation`]: its name and the full experiment it runs.
 #[derive(Clone, Debug, Serialize)]
 pub struct ResolvedCondition<'a> {
+    /// The condition's name.
     pub name: &'a str,
+    /// The base experiment with the condition's keys merged in and the command-line overrides applied.
     pub experiment: &'a ExperimentSpec,
 }
 
 impl AblationPlan {
+    /// The ablation as it ran, every condition spelled out in full, for `config.toml`.
     pub fn resolved(&self) -> ResolvedAblation<'_> {
         ResolvedAblation {
             id: &self.id,
@@ -204,14 +223,18 @@ impl AblationPlan {
 /// One condition's numbers.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct ConditionSummary {
+    /// The condition's name.
     pub name: String,
+    /// Whether this is the reference condition.
     pub reference: bool,
     /// Seeds whose learner diverged: left out of every number of the condition.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub diverged: Vec<u32>,
     /// Interquartile mean of the per-seed score, with a stratified-bootstrap CI.
     pub iqm: Interval,
+    /// Mean of the per-seed score (rounded to 6 decimals).
     pub mean: f64,
+    /// Median of the per-seed score (rounded to 6 decimals).
     pub median: f64,
     /// P(this condition's score > the reference's) over seed pairs, with a CI; `None` for the
     /// reference itself.
@@ -224,6 +247,7 @@ pub struct ConditionSummary {
     pub final_success: Interval,
     /// Median first evaluated epoch with a greedy success (∞ = never), with a CI.
     pub epochs_to_first_success: Interval,
+    /// Seeds with no greedy success at any evaluation.
     pub never_succeeded: usize,
     /// The final policy on held-out generated layouts, when the experiment has them.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -233,16 +257,23 @@ pub struct ConditionSummary {
 /// The ablation's summary, written as `summary.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AblationSummary {
+    /// The ablation's id.
     pub id: String,
+    /// The ablation's title.
     pub title: String,
+    /// The question it answers.
     pub question: String,
     /// What the per-seed score is.
     pub score: String,
+    /// Seeds per condition (the reference's count; every condition runs the same seeds).
     pub seeds: u32,
+    /// Confidence level of every interval (e.g. 0.95).
     pub ci_level: f64,
+    /// Bootstrap replicates behind the intervals other than the probabilities of improvement.
     pub bootstrap_reps: usize,
     /// Replicates behind the probabilities of improvement (they decide the answer).
     pub decision_reps: usize,
+    /// One summary per condition, in the plan's order.
     pub conditions: Vec<ConditionSummary>,
     /// One sentence, generated from the numbers: which conditions differ from the reference.
     pub answer: String,
@@ -271,8 +302,12 @@ pub fn late_success(log: &RunLog, epochs: u32) -> Vec<f64> {
 /// (a median over seeds that mostly never succeeded, or an unbounded upper end).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Interval {
+    /// The statistic on the observed (not resampled) data.
     pub point: Option<f64>,
+    /// The lower end: the `(1 − level)/2` quantile of the bootstrap replicates.
     pub lo: Option<f64>,
+    /// The upper end: the `(1 + level)/2` quantile (`None` when unbounded, e.g. a median epoch
+    /// of ∞).
     pub hi: Option<f64>,
 }
 

@@ -27,7 +27,9 @@ use crate::work::{self as units, compute_all, UnitKey, Work};
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct BaselinesSpec {
+    /// The comparison's id: the name of its folder under `results/`.
     pub id: String,
+    /// A one-line title for the report and the figures.
     pub title: String,
     /// The question the comparison answers.
     pub question: String,
@@ -35,6 +37,7 @@ pub struct BaselinesSpec {
     pub scenarios: Vec<String>,
     /// Evaluation episodes on a scenario's own layout (each with its own mover phases).
     pub episodes: u32,
+    /// The controllers compared, in output order (1 to [`MAX_CONTROLLERS`], names unique).
     pub controllers: Vec<ControllerSpec>,
     /// Controllers (by name) whose success on each held-out crossing encounter is drawn against
     /// the encounter's draw (`draws_<scenario>.png`), on every scenario with a crossing family.
@@ -49,47 +52,76 @@ pub enum ControllerSpec {
     /// The scenario's own learner, trained, then greedy; with `control`, the learner of the
     /// scenario's control of that name instead (on the scenarios that have one).
     Learned {
+        /// The name in the outputs, unique within the file.
         name: String,
         #[serde(default, skip_serializing_if = "Option::is_none")]
+        /// The name of a control of the scenario (`[[control]]`) whose learner runs instead.
         control: Option<String>,
     },
     /// Drives straight at the target and looks at nothing ([`Controller::Pursuit`] without
     /// offset): what a route that does not look achieves.
     GoToTarget {
+        /// The name in the outputs.
         name: String,
     },
+    /// An artificial potential field on the sonar readings ([`PotentialField`]).
     PotentialField {
+        /// The name in the outputs.
         name: String,
+        /// k_att: the attractive force's magnitude (> 0).
         attract: f64,
+        /// k_rep: the repulsive gain (m, > 0).
         repulse: f64,
+        /// ρ0: the distance of influence (m, > 0); obstacles farther away do not repel.
         influence: f64,
+        /// Command the force's direction (clamped to the largest turn) instead of the nearest basic
+        /// action.
         continuous: bool,
     },
+    /// The vector field histogram on the sonar readings ([`Vfh`]).
     Vfh {
+        /// The name in the outputs.
         name: String,
+        /// Distance (m, > 0) at which a reading stops counting as an obstacle.
         window: f64,
+        /// τ in (0, 1): sectors whose obstacle density is below it are free.
         threshold: f64,
+        /// s_max ≥ 1: valleys of at least this many free sectors are wide.
         wide_valley: usize,
     },
+    /// The dynamic window approach: rolls each candidate turn forward and scores it ([`Dwa`]).
     Dwa {
+        /// The name in the outputs.
         name: String,
+        /// How far ahead each arc is rolled (s, > 0).
         horizon: f64,
+        /// The rollout's time step (s, > 0).
         rollout_step: f64,
+        /// Candidates over the window in continuous mode, in [2, 1000].
         samples: usize,
+        /// Weight of the target-heading term (> 0).
         heading_weight: f64,
+        /// Weight of the clearance term (> 0).
         clearance_weight: f64,
+        /// Clearances beyond this (m, > 0) score as this.
         clearance_cap: f64,
+        /// Candidates whose clearance is not above this (m, ≥ 0) are inadmissible.
         safety: f64,
+        /// Sample the window evenly and command the chosen turn itself, instead of choosing among the
+        /// basic actions.
         continuous: bool,
     },
     /// The paper's basic behaviours under a fixed arbitration.
     Behaviours {
+        /// The name in the outputs.
         name: String,
+        /// Obstacle Avoidance takes over when a sonar reading is below this (m, > 0).
         avoid_range: f64,
     },
 }
 
 impl ControllerSpec {
+    /// The controller's name as written (`name = …`), whatever its kind.
     pub fn name(&self) -> &str {
         match self {
             ControllerSpec::Learned { name, .. }
@@ -106,7 +138,12 @@ impl ControllerSpec {
 /// hand-made one.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Contender {
-    Learned { control: Option<String> },
+    /// A learner trained through the one loop, then run greedily.
+    Learned {
+        /// `None`: the scenario's own learner; `Some(name)`: the learner of its control `name`.
+        control: Option<String>,
+    },
+    /// A hand-made controller: needs no training, never diverges.
     Fixed(Controller),
 }
 
@@ -134,13 +171,19 @@ impl Contender {
 /// A validated baselines file.
 #[derive(Clone, Debug, PartialEq)]
 pub struct BaselinesPlan {
+    /// The comparison's id (its results folder).
     pub id: String,
+    /// The comparison's one-line title.
     pub title: String,
+    /// The question it answers.
     pub question: String,
+    /// Evaluation episodes on a scenario's own layout, in [1, 100 000].
     pub episodes: u32,
     /// Each scenario's file stem and plan.
     pub scenarios: Vec<(String, Plan)>,
+    /// Each controller's name and validated form, in the file's order.
     pub controllers: Vec<(String, Contender)>,
+    /// The file as written.
     pub spec: BaselinesSpec,
 }
 
@@ -316,8 +359,12 @@ fn play(
 pub struct Outcomes {
     /// The controller's index in the plan.
     pub controller: usize,
+    /// Per unit, its evaluation episodes in order: every episode for a trained seed, one for a
+    /// hand-made controller.
     pub units: Vec<Vec<EpisodeStats>>,
+    /// The first unit's first episode, step by step (empty when every seed diverged).
     pub first_trace: Trace,
+    /// Indices of the learned contender's seeds that diverged (empty for a planner).
     pub diverged: Vec<u32>,
 }
 
@@ -325,8 +372,11 @@ pub struct Outcomes {
 /// episodes and the trace of its first. A seed whose learner diverged has none.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnedSeed {
+    /// The epoch at which the learner diverged (as [`SeedLog::diverged`]); `None` if it did not.
     pub diverged: Option<u32>,
+    /// The greedy policy's evaluation episodes, in order (empty when diverged).
     pub stats: Vec<EpisodeStats>,
+    /// The first evaluation episode, step by step (empty when diverged).
     pub first: Trace,
 }
 
@@ -453,7 +503,9 @@ pub fn run_all(plan: &BaselinesPlan, progress: &(dyn Fn() + Sync)) -> Vec<Vec<Ou
 /// One controller's numbers on one scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Row {
+    /// The scenario's file stem.
     pub scenario: String,
+    /// The controller's name.
     pub controller: String,
     /// What a unit is: "seed" (a trained seed's mean over the episodes) or "episode".
     pub unit: String,
@@ -462,21 +514,29 @@ pub struct Row {
     /// The learned contender's seeds whose learner diverged (none for a planner).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub diverged: Vec<u32>,
+    /// Each metric's mean over the units with a bootstrap CI: success first, then success on the
+    /// episodes that demand a reaction, then the rest of the episode metrics.
     pub metrics: Vec<HeldoutMetric>,
 }
 
 /// The comparison, written as `summary.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct BaselinesSummary {
+    /// The comparison's id.
     pub id: String,
+    /// The comparison's title.
     pub title: String,
+    /// The question it answers.
     pub question: String,
+    /// Confidence level of every interval (the first scenario's).
     pub ci_level: f64,
+    /// Bootstrap replicates behind the intervals other than success's.
     pub bootstrap_reps: usize,
     /// Replicates behind the success intervals (they decide the answers).
     pub decision_reps: usize,
     /// Each scenario: its id and what its evaluation episodes are.
     pub scenarios: Vec<(String, String)>,
+    /// One row per (scenario, controller that runs on it), scenario by scenario.
     pub rows: Vec<Row>,
     /// One sentence per scenario, generated from the numbers.
     pub answers: Vec<String>,
@@ -489,7 +549,9 @@ pub struct BaselinesSummary {
 /// One controller's success on each held-out crossing encounter of a scenario.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct DrawScores {
+    /// The scenario's file stem.
     pub scenario: String,
+    /// The controller's name.
     pub controller: String,
     /// Per encounter, in the plan's order: when the obstacle comes into view (s, or for a
     /// straight aim the fraction of the way), its arrival offset as a fraction of the collision

@@ -16,15 +16,20 @@ use crate::stats::{bootstrap_ci, mean, BootstrapConfig, Ci};
 /// One metric over seeds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct HeldoutMetric {
+    /// The metric's key in the outputs: `success`, `collision`, `timeout`, `time_to_goal_s`,
+    /// `path_length_m`, `min_clearance_m` (and `success_must_react` in a baselines row).
     pub name: String,
     /// What a seed's value is.
     pub measure: String,
     /// Units (seeds, or a controller's episodes) with a value: one without a successful episode
     /// has no time to goal.
     pub seeds: usize,
-    /// Mean over those units, with a percentile-bootstrap CI; `None` without any seed.
+    /// Mean over those units (rounded to 6 decimals), the point of a percentile-bootstrap CI;
+    /// `None` without any unit.
     pub mean: Option<f64>,
+    /// Lower end of the CI (rounded to 6 decimals); `None` without any unit.
     pub ci_lo: Option<f64>,
+    /// Upper end of the CI (rounded to 6 decimals); `None` without any unit.
     pub ci_hi: Option<f64>,
     /// The interval unrounded, with its ends' Monte-Carlo bands, for decisions made when it is
     /// computed (not written out).
@@ -37,13 +42,16 @@ pub struct HeldoutMetric {
 pub struct HeldoutSummary {
     /// What the held-out episodes are: "generated layouts" or "crossing encounters".
     pub kind: String,
-    /// "fixed" (trained on the experiment's own layout) or "generated".
+    /// "fixed" (trained on the experiment's own layout) or "generated" for generated layouts;
+    /// "a fresh encounter every episode" for crossing encounters.
     pub train: String,
     /// Training layout seeds `0 .. train_layouts` (0 when training on the own layout).
     pub train_layouts: usize,
     /// Held-out layout seeds `first_seed .. first_seed + layouts`.
     pub first_seed: u64,
+    /// Number of held-out layouts (or crossing encounters), each evaluated once per seed.
     pub layouts: usize,
+    /// The episode metrics of [`episode_metrics`], in its order.
     pub metrics: Vec<HeldoutMetric>,
 }
 

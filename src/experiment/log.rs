@@ -13,9 +13,11 @@ use crate::sim::robot::Pose;
 /// What one episode came to.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EpisodeStats {
+    /// Control steps taken before the episode ended (each `robot.control_step` s of simulated time).
     pub steps: u32,
     /// Undiscounted sum of rewards.
     pub ret: f64,
+    /// How it ended: goal reached, collision (both terminate), or timeout (truncated).
     pub outcome: Outcome,
     /// What the robot hit, when `outcome` is a collision.
     pub collided_with: Option<Body>,
@@ -44,6 +46,7 @@ pub struct StepRecord {
     /// The basic action executed (equal to `choice` without behaviours; for a controller's
     /// continuous turn, the basic action nearest to it).
     pub action: usize,
+    /// The step's reward split into its terms (eq. 6–8 and the goal bonus); their sum is the reward.
     pub terms: RewardTerms,
     /// The pose after the step.
     pub pose: Pose,
@@ -56,11 +59,13 @@ pub struct StepRecord {
 /// A fully recorded episode.
 #[derive(Clone, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
 pub struct Trace {
+    /// The robot's pose at reset, before the first step.
     pub start: Pose,
     /// Each mover's position at the start.
     pub start_movers: Vec<V2>,
     /// Each mover's phase in this episode (s).
     pub phases: Vec<f64>,
+    /// Every control step, in order; the last one ends the episode.
     pub steps: Vec<StepRecord>,
 }
 
@@ -85,7 +90,9 @@ impl Trace {
 /// Whether an episode learned (Boltzmann) or was a greedy evaluation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum EpisodeKind {
+    /// A training episode: Boltzmann exploration, the learner updated after every step.
     Train,
+    /// A greedy evaluation (eq. 2): no exploration, no learning.
     Eval,
 }
 
@@ -93,31 +100,43 @@ pub enum EpisodeKind {
 /// training episode, and the number of training epochs completed for an evaluation.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct TracedEpisode {
+    /// Training or evaluation.
     pub kind: EpisodeKind,
+    /// Training epoch (1-based) for a training episode; epochs completed (0 = before training) for an
+    /// evaluation.
     pub epoch: u32,
+    /// What the episode came to.
     pub stats: EpisodeStats,
+    /// The episode step by step.
     pub trace: Trace,
 }
 
 /// A greedy evaluation after `epoch` training epochs.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct EvalRecord {
+    /// Training epochs completed when it ran (0 = the untrained network).
     pub epoch: u32,
+    /// What the greedy episode came to.
     pub stats: EpisodeStats,
 }
 
 /// Everything one seed produced.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct SeedLog {
+    /// The seed's index in the run (0-based); its random streams are keyed on it.
     pub index: u32,
     /// One per training epoch, in order (epoch = position + 1).
     pub train: Vec<EpisodeStats>,
+    /// The greedy evaluations on the plan's cadence, in epoch order (epoch 0 first).
     pub eval: Vec<EvalRecord>,
+    /// The episodes recorded step by step (see [`is_traced`](super::run::is_traced)), in the
+    /// order they ran.
     pub traces: Vec<TracedEpisode>,
     /// With generalisation: the greedy policy after the last epoch on each held-out layout, in
     /// the plan's order.
     pub heldout: Vec<EpisodeStats>,
-    /// Seed 0's held-out episodes, step by step, for the first `HELDOUT_TRACED` layouts.
+    /// Seed 0's held-out episodes, step by step, for the first
+    /// [`HELDOUT_TRACED`](super::run::HELDOUT_TRACED) layouts.
     pub heldout_traces: Vec<Trace>,
     /// With a crossing family and a learner that sees the mover: the final greedy policy again on
     /// every held-out draw, with its view of the mover replaced (see [`Counterfactual`]).
@@ -136,6 +155,7 @@ impl SeedLog {
     pub fn eval_at(&self, epoch: u32) -> Option<&EvalRecord> {
         self.eval.iter().find(|e| e.epoch == epoch)
     }
+    /// The episode of `kind` at `epoch` recorded step by step, if it was traced.
     pub fn trace(&self, kind: EpisodeKind, epoch: u32) -> Option<&TracedEpisode> {
         self.traces.iter().find(|t| t.kind == kind && t.epoch == epoch)
     }
@@ -153,6 +173,7 @@ pub enum Counterfactual {
 }
 
 impl Counterfactual {
+    /// Both counterfactuals, in the order the run evaluates and the outputs list them.
     pub const ALL: [Counterfactual; 2] = [Counterfactual::Frozen, Counterfactual::OtherDraw];
 
     /// The name used in the outputs.
@@ -178,7 +199,9 @@ impl Counterfactual {
 /// The final greedy policy on every held-out draw under one counterfactual, in the plan's order.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CounterfactualRun {
+    /// Which view of the mover the policy was given.
     pub kind: Counterfactual,
+    /// One episode per held-out draw, in the plan's order (the same draws as [`SeedLog::heldout`]).
     pub heldout: Vec<EpisodeStats>,
 }
 
@@ -186,7 +209,10 @@ pub struct CounterfactualRun {
 /// (its confirmation run and controls, in the plan's order).
 #[derive(Clone, Debug, PartialEq, Default)]
 pub struct RunLog {
+    /// One log per seed, in seed order (index = position).
     pub seeds: Vec<SeedLog>,
+    /// One run log per variant (confirmation run or control), in the plan's order; their own
+    /// `variants` are empty.
     pub variants: Vec<RunLog>,
 }
 
@@ -212,6 +238,7 @@ impl RunLog {
 /// A learner's Q-values stopped being finite during an episode (at control step `step`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Diverged {
+    /// Control steps completed in the episode when a Q-value was first not finite.
     pub step: u32,
 }
 
@@ -221,7 +248,9 @@ pub struct Diverged {
 pub struct QMap {
     /// Heading (rad).
     pub heading: f64,
+    /// Cells across the arena's width (x).
     pub nx: usize,
+    /// Cells across the arena's height (y).
     pub ny: usize,
     /// The greedy choice's index (as f64, NaN when masked). Stored in a unit file as one byte a
     /// cell, which halves seed 0's unit.

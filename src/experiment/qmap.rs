@@ -19,7 +19,9 @@ pub const HEADINGS_DEG: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
 /// Where the movers are frozen in the maps: the episode phases and the time (s).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct Frozen<'a> {
+    /// Each mover's phase (s), as in the episode the moment comes from.
     pub phases: &'a [f64],
+    /// Simulated time into that episode (s); a mover stands where it is at `time + phase`.
     pub time: f64,
 }
 

@@ -315,9 +315,19 @@ pub fn heldout_episode(
 pub enum Mode<'a> {
     /// Explore with `exploration` at the schedule's epoch, drawing from `rng`, and learn from
     /// every transition.
-    Train { exploration: &'a Exploration, schedule_epoch: u32, rng: &'a mut ChaCha8Rng },
+    Train {
+        /// The exploration rule: Boltzmann (eq. 1) or ε-greedy, each with its schedule.
+        exploration: &'a Exploration,
+        /// The epoch the schedule is evaluated at (0-based: training epoch − 1).
+        schedule_epoch: u32,
+        /// The agent stream: action sampling, Wander's draws and the learner's own randomness.
+        rng: &'a mut ChaCha8Rng,
+    },
     /// eq. 2, no learning; a behaviour that draws (Wander) draws from `rng`.
-    Greedy { rng: &'a mut ChaCha8Rng },
+    Greedy {
+        /// The stream Wander draws from (untouched without behaviours).
+        rng: &'a mut ChaCha8Rng,
+    },
 }
 
 impl Mode<'_> {
@@ -334,7 +344,14 @@ impl Mode<'_> {
 pub enum Policy<'a> {
     /// A learner: an action, or with `behaviours` a behaviour that picks the action, chosen on
     /// its Q-values as `mode` says.
-    Learner { agent: &'a mut Learner, behaviours: Option<&'a BehaviourSet>, mode: Mode<'a> },
+    Learner {
+        /// The Q-learner (network or table); updated in place when training.
+        agent: &'a mut Learner,
+        /// The basic behaviours its choices select among; `None`: it chooses basic actions.
+        behaviours: Option<&'a BehaviourSet>,
+        /// Training (explore and learn) or greedy.
+        mode: Mode<'a>,
+    },
     /// A hand-made controller; learns nothing.
     Controller(&'a Controller),
 }

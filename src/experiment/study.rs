@@ -1,7 +1,7 @@
 //! A study: one file of `experiments/`, of any kind (an experiment, an ablation, the baselines),
 //! behind one type. It is read and parsed once and tells its kind from the file; it gives its id,
 //! its title and its work units; and its finished units summarise into one [`Finished`], which
-//! `output::write` writes whatever the kind.
+//! [`output::write`](crate::output::write) writes whatever the kind.
 
 use std::path::Path;
 

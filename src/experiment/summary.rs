@@ -21,40 +21,55 @@ pub const LATE_WINDOW: u32 = 50;
 /// One measured claim. Non-finite values (a median of seeds that never succeeded) are `None`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Claim {
+    /// A stable key for the claim (e.g. `final_greedy_success`, `plateau_epoch`), used by the
+    /// report and the regression tests.
     pub id: String,
     /// What the paper says, in its words.
     pub paper: String,
     /// What we measure for it, and over what.
     pub measure: String,
+    /// The statistic on the observed seeds (rounded to 6 decimals).
     pub value: Option<f64>,
+    /// Lower end of its bootstrap CI (rounded to 6 decimals).
     pub ci_lo: Option<f64>,
+    /// Upper end of its bootstrap CI (rounded to 6 decimals; `None` when unbounded).
     pub ci_hi: Option<f64>,
     /// Number of seeds.
     pub n: u32,
     /// The pass criterion, when the claim has one.
     pub criterion: Option<String>,
+    /// Whether the criterion holds, decided on the CI; `None` without a criterion.
     pub met: Option<bool>,
     /// The criterion falls on a CI end within its Monte-Carlo error (another resampling draw
     /// could decide either way): `met` is then false, and the report says "inconclusive".
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub inconclusive: bool,
+    /// Further numbers behind the claim, in words, when it has any.
     pub detail: Option<String>,
 }
 
 /// A point of a curve over seeds: mean with its CI.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct CurvePoint {
+    /// The epoch the point stands for: training epochs completed at a greedy evaluation, the
+    /// (1-based) training epoch on a training curve, a tenth's last epoch by tenth.
     pub epoch: u32,
+    /// The mean over seeds (a fraction, for the success and collision curves).
     pub mean: f64,
+    /// Lower end of the percentile-bootstrap CI over seeds.
     pub lo: f64,
+    /// Upper end of the percentile-bootstrap CI over seeds.
     pub hi: f64,
 }
 
 /// The run's summary, written as `summary.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Summary {
+    /// The experiment's id: the name of its folder under `results/`.
     pub id: String,
+    /// The experiment's one-line title.
     pub title: String,
+    /// The run's master seed: every stream of the run derives from it.
     pub master_seed: u64,
     /// The seeds the statistics are over: every seed run but those that diverged.
     pub seeds: u32,
@@ -62,13 +77,19 @@ pub struct Summary {
     /// and they are left out of every statistic.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub diverged: Vec<u32>,
+    /// Training epochs per seed (one episode each).
     pub epochs: u32,
+    /// Greedy evaluations ran after every `eval_every` epochs (and after the last).
     pub eval_every: u32,
+    /// How the intervals are computed, in words ("percentile bootstrap over seeds").
     pub ci_method: String,
+    /// Confidence level of every interval (e.g. 0.95).
     pub ci_level: f64,
+    /// Bootstrap replicates behind the intervals that decide no criterion.
     pub bootstrap_reps: usize,
     /// Replicates behind the statistics that decide a criterion.
     pub decision_reps: usize,
+    /// The paper's claims as measured on this run, in report order.
     pub claims: Vec<Claim>,
     /// Greedy success rate over seeds at each evaluated epoch.
     pub greedy_success_curve: Vec<CurvePoint>,
@@ -93,7 +114,7 @@ pub struct Summary {
     pub q_map_movers: Vec<V2>,
 }
 
-/// Per training epoch, the fraction of the trailing `TRAIN_WINDOW` training episodes that end
+/// Per training epoch, the fraction of the trailing [`TRAIN_WINDOW`] training episodes that end
 /// each way, mean over seeds with CIs.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TrainingCurves {
@@ -108,16 +129,24 @@ pub struct TrainingCurves {
 /// The claims of one variant of the experiment (its confirmation run, or a control).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct VariantSummary {
+    /// The variant's name in the experiment file.
     pub name: String,
+    /// A confirmation run (a master seed never used while choosing parameters) or a control
+    /// (the experiment changed so that its claims should fail).
     pub kind: VariantKind,
     /// What it is for.
     pub why: String,
+    /// The variant's own master seed.
     pub master_seed: u64,
+    /// The seeds its statistics are over (those that did not diverge).
     pub seeds: u32,
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    /// Its seeds whose learner diverged, left out of its numbers.
     pub diverged: Vec<u32>,
+    /// The same claims as the experiment's, measured on the variant.
     pub claims: Vec<Claim>,
     #[serde(default, skip_serializing_if = "Option::is_none")]
+    /// Its final policy on the held-out layouts, when the experiment has them.
     pub heldout: Option<HeldoutSummary>,
 }
 
@@ -201,7 +230,7 @@ pub fn greedy_curve(
         .collect()
 }
 
-/// Per training epoch, the fraction of training episodes in the trailing `TRAIN_WINDOW` epochs
+/// Per training epoch, the fraction of training episodes in the trailing [`TRAIN_WINDOW`] epochs
 /// that satisfy `pred`, averaged over seeds, with CIs over seeds.
 /// The point of epoch `e` draws on stream `stat(e)`.
 pub fn training_curve(
@@ -227,8 +256,8 @@ pub const PLATEAU_WINDOW: usize = 5;
 pub const PLATEAU_TOLERANCE: f64 = 0.1;
 
 /// The level of a learning curve over its last fifth, and the first epoch from which every
-/// `PLATEAU_WINDOW`-point moving average falls no more than `PLATEAU_TOLERANCE` below it (`None` if the
-/// curve is too short or never settles).
+/// [`PLATEAU_WINDOW`]-point moving average falls no more than [`PLATEAU_TOLERANCE`] below it
+/// (`None` if the curve is too short or never settles).
 pub fn plateau(curve: &[CurvePoint]) -> (f64, Option<u32>) {
     let n = curve.len();
     let tail = (n / 5).max(1);
@@ -524,7 +553,7 @@ fn measure(plan: &Plan, run: &RunLog, st: &Streams) -> Summary {
 pub const LEVEL_WINDOW: usize = 5;
 
 /// The first evaluated epoch at which the mean greedy success over `log`'s seeds, averaged over
-/// that evaluation and the `LEVEL_WINDOW − 1` before it, reaches `level` (∞ if it never does),
+/// that evaluation and the [`LEVEL_WINDOW`] − 1 before it, reaches `level` (∞ if it never does),
 /// with a bootstrap CI over seeds.
 fn epochs_to_level(plan: &Plan, s: &Streams, log: &RunLog, level: f64) -> Ci {
     let epochs = plan.eval_epochs();
