@@ -63,6 +63,13 @@ impl FileError {
 /// the process id keeps two processes that write the same file (two runs sharing a seed cache)
 /// off each other's temporary. The extension is kept last because some writers (plotters'
 /// bitmap backend) pick the format from it.
+///
+/// ```
+/// use std::path::Path;
+/// let tmp = qavoid::atomic::tmp_path(Path::new("results/fig7/summary.json"));
+/// let pid = std::process::id();
+/// assert_eq!(tmp, Path::new(&format!("results/fig7/.summary.tmp-{pid}.json")));
+/// ```
 pub fn tmp_path(path: &Path) -> PathBuf {
     let stem = path.file_stem().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let pid = std::process::id();
@@ -81,7 +88,21 @@ pub fn commit(tmp: &Path, path: &Path) -> Result<(), FileError> {
     })
 }
 
-/// Writes `bytes` to `path` atomically (temporary file, fsync, rename).
+/// Writes `bytes` to `path` atomically (temporary file, fsync, rename): afterwards `path` holds
+/// exactly `bytes` and no temporary is left beside it; on error the temporary is removed and
+/// `path` is untouched.
+///
+/// ```
+/// use std::fs;
+/// let dir = std::env::temp_dir().join(format!("qavoid-doc-atomic-{}", std::process::id()));
+/// fs::create_dir_all(&dir).unwrap();
+/// let path = dir.join("out.csv");
+/// qavoid::atomic::write(&path, b"a,b\n1,2\n").unwrap();
+/// assert_eq!(fs::read(&path).unwrap(), b"a,b\n1,2\n");
+/// let names: Vec<_> = fs::read_dir(&dir).unwrap().map(|e| e.unwrap().file_name()).collect();
+/// assert_eq!(names, ["out.csv"], "no temporary file is left");
+/// fs::remove_dir_all(&dir).unwrap();
+/// ```
 pub fn write(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     let tmp = tmp_path(path);
     let result = (|| -> Result<(), FileError> {
@@ -118,7 +139,8 @@ fn sibling(dir: &Path, what: &str) -> PathBuf {
     dir.with_file_name(format!(".{name}.{what}"))
 }
 
-/// The folder a run's outputs are assembled in before `replace_dir` puts it in place of `dir`.
+/// The folder a run's outputs are assembled in before [`replace_dir`] puts it in place of `dir`:
+/// its hidden sibling `.name.staging`.
 pub fn staging_dir(dir: &Path) -> PathBuf {
     sibling(dir, "staging")
 }

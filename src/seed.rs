@@ -11,9 +11,12 @@ use rand_chacha::ChaCha8Rng;
 pub enum Purpose {
     /// Per-episode randomness of the environment (start phases, moving obstacles, generators).
     Env = 1,
-    /// The agent: initial weights and exploration draws.
+    /// The agent in training: initial weights, exploration draws, replay minibatches and
+    /// Wander's draws.
     Agent = 2,
-    /// Evaluation episodes (tie-breaking, randomised evaluation layouts).
+    /// Evaluation episodes' environment randomness: the mover phases and crossing encounter of
+    /// the evaluations on the cadence, and (as stream 0 of the layout seed) of each held-out
+    /// episode. The greedy choice itself draws nothing.
     Eval = 3,
     /// Bootstrap resampling of the statistics over seeds.
     Bootstrap = 4,
@@ -35,7 +38,8 @@ fn splitmix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The 64-bit key of seed `index` under `master`.
+/// The 64-bit key of seed `index` under `master`: SplitMix64(SplitMix64(master) ⊕ index). For
+/// one master, distinct indices give distinct keys (the mix is a bijection).
 pub fn seed_key(master: u64, index: u64) -> u64 {
     splitmix64(splitmix64(master) ^ index)
 }
@@ -248,7 +252,20 @@ impl Streams {
     }
 }
 
-/// The stream for (`master`, `index`, `purpose`).
+/// The stream for (`master`, `index`, `purpose`): ChaCha8 seeded with [`seed_key`]`(master,
+/// index)`, on ChaCha stream number `purpose as u64`. The same triple always gives the same
+/// draws, on every platform; another purpose of the same seed is an independent stream.
+///
+/// ```
+/// use qavoid::seed::{stream, Purpose};
+/// use rand::Rng;
+/// let draws = |purpose| -> Vec<u64> {
+///     let mut rng = stream(42, 3, purpose);
+///     (0..4).map(|_| rng.random()).collect()
+/// };
+/// assert_eq!(draws(Purpose::Agent), draws(Purpose::Agent));
+/// assert_ne!(draws(Purpose::Agent), draws(Purpose::Env));
+/// ```
 pub fn stream(master: u64, index: u64, purpose: Purpose) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed_key(master, index));
     rng.set_stream(purpose as u64);

@@ -1,5 +1,8 @@
-//! From a run to its plots: the learning curve (greedy success and training collisions over
-//! epochs) and the trajectory map in the manner of the paper's Fig. 7.
+//! From a study's data and summary to its plots, each as a PNG and an SVG: an experiment's
+//! learning curve (greedy success and training collisions over epochs), trajectory map in the
+//! manner of the paper's Fig. 7–9, Q maps and held-out paths; the baselines' paths, draws and
+//! success intervals; an ablation's learning curves and IQM intervals. These functions only lay
+//! out what the summaries and logs hold (no statistics here); `plot` draws.
 
 use std::path::Path;
 
@@ -34,7 +37,10 @@ fn band(label: &str, points: &[CurvePoint]) -> Band {
     }
 }
 
-/// `learning_curve.png` / `.svg`.
+/// `learning_curve.png` / `.svg`: greedy success and collision over evaluated epochs (top), and
+/// the trailing-window fractions of training episodes that reach the target or collide (and,
+/// with a moving obstacle, collide with it) (bottom),
+/// each a mean over seeds with its bootstrap CI band.
 pub fn learning_curve(plan: &Plan, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
     let level = (plan.bootstrap.level * 100.0).round();
     let training = &summary.training;

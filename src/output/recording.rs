@@ -24,11 +24,11 @@
 //! `RecordingStream`: it stamps wall-clock row ids (the `SetStoreInfo` messages' too), gives the
 //! blueprint a random store id, random view ids and a wall-clock `log_time` column, and cuts chunks
 //! on a timer. The messages are built here instead and written with the SDK's own encoder:
-//! - every row id and chunk id is a TUID from one counter ([`Ids`]), in logging order;
+//! - every row id and chunk id is a TUID from one counter (`Ids`), in logging order;
 //! - the store ids are `qavoid`/`<recording_id>` and `qavoid`/`<recording_id>-blueprint`, with the
 //!   store info the SDK's builder makes for them (there is no time in it);
 //! - view and container ids are UUIDs from the recording id and the node's place in the layout;
-//! - each entity's rows go into chunks of at most [`MAX_CHUNK_ROWS`], entities in logging order;
+//! - each entity's rows go into chunks of at most `MAX_CHUNK_ROWS` (1024), entities in logging order;
 //! - the footer, which the encoder fills in `HashMap` order, is put in a canonical order.
 
 use std::collections::HashMap;

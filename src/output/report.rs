@@ -20,6 +20,8 @@ pub fn num(x: Option<f64>) -> String {
     }
 }
 
+/// A claim's CI as `[lo, hi]` (each end as [`num`] formats it; an unbounded upper end `∞`), or
+/// `—` when it has none.
 pub fn ci(c: &Claim) -> String {
     match (c.ci_lo, c.ci_hi) {
         (None, None) => "—".into(),

@@ -17,7 +17,16 @@ use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
-/// FNV-1a 64-bit: a stable, dependency-free fingerprint of bytes.
+/// FNV-1a 64-bit: a stable, dependency-free fingerprint of bytes (offset basis
+/// `0xcbf29ce484222325`, prime `0x100000001b3`). Unlike `std`'s hasher it is the same on every
+/// platform and Rust version, which is what a unit's file name needs.
+///
+/// ```
+/// use qavoid::work::fnv1a64;
+/// // The empty input is the offset basis; "a" is the published FNV-1a test vector.
+/// assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
+/// assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
+/// ```
 pub fn fnv1a64(bytes: &[u8]) -> u64 {
     bytes
         .iter()
@@ -35,7 +44,14 @@ pub struct UnitKey {
 }
 
 impl UnitKey {
-    /// The unit's file name in a store.
+    /// The unit's file name in a store: the fingerprint in 16 hex digits, the seed in 5 decimal
+    /// ones.
+    ///
+    /// ```
+    /// use qavoid::work::UnitKey;
+    /// let key = UnitKey { fingerprint: 0xbeef, seed: 7 };
+    /// assert_eq!(key.file_name(), "000000000000beef-00007.unit");
+    /// ```
     pub fn file_name(&self) -> String {
         format!("{:016x}-{:05}.unit", self.fingerprint, self.seed)
     }
@@ -61,6 +77,17 @@ pub trait Work: Sync {
 
 /// Where unit `u` lies when units are plans' seeds laid end to end: (the plan's position, the
 /// seed), for plans with `seeds` seeds each, in order.
+///
+/// # Panics
+/// If `u` is not below the total number of seeds.
+///
+/// ```
+/// use qavoid::work::locate;
+/// // Three plans with 3, 0 and 2 seeds: units 0–2 are the first's, 3–4 the third's.
+/// assert_eq!(locate([3, 0, 2], 2), (0, 2));
+/// assert_eq!(locate([3, 0, 2], 3), (2, 0));
+/// assert_eq!(locate([3, 0, 2], 4), (2, 1));
+/// ```
 pub fn locate(seeds: impl IntoIterator<Item = u32>, mut u: usize) -> (usize, u32) {
     for (k, n) in seeds.into_iter().enumerate() {
         if u < n as usize {
@@ -94,7 +121,17 @@ pub struct Shard {
 pub struct ShardSyntax(pub String);
 
 impl Shard {
-    /// Parses `K/N` (0 ≤ K < N).
+    /// Parses `K/N` (0 ≤ K < N; spaces around either number are allowed).
+    ///
+    /// ```
+    /// use qavoid::work::Shard;
+    /// let shard = Shard::parse("2/7").unwrap();
+    /// assert_eq!((shard.index, shard.count), (2, 7));
+    /// // Of 20 units it takes every seventh, from position 2.
+    /// assert_eq!(shard.positions(20), vec![2, 9, 16]);
+    /// assert_eq!(Shard::owner(16, 7), 2);
+    /// assert!(Shard::parse("7/7").is_err());
+    /// ```
     pub fn parse(text: &str) -> Result<Shard, ShardSyntax> {
         let bad = || ShardSyntax(text.to_owned());
         let (k, n) = text.split_once('/').ok_or_else(bad)?;

@@ -63,10 +63,20 @@ pub enum PlotError {
     /// The input cannot be laid out (e.g. no panels, an invalid arena size or x range, heat values
     /// that do not fit their grid); found before any file is written, and `file` is the PNG.
     #[error("drawing {file}: {message}")]
-    Layout { file: PathBuf, message: String },
+    Layout {
+        /// The PNG that was to be drawn.
+        file: PathBuf,
+        /// What does not fit.
+        message: String,
+    },
     /// plotters failed while drawing `file` (its temporary sibling is removed).
     #[error("drawing {file}: {message}")]
-    Draw { file: PathBuf, message: String },
+    Draw {
+        /// The PNG or SVG being drawn.
+        file: PathBuf,
+        /// plotters' error, as text.
+        message: String,
+    },
     /// The drawn file could not be put in place: renaming its temporary sibling onto `file` failed
     /// (`source` says why).
     #[error(transparent)]

@@ -16,6 +16,7 @@ use super::{
 /// One panel of [`draw_scatter_grid`]: points coloured by a value in [0, 1].
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScatterPanel {
+    /// The panel's title, above it.
     pub title: String,
     /// `(x, y, value)`; non-finite points are skipped, values are clamped to [0, 1].
     pub points: Vec<(f64, f64, f64)>,
@@ -24,11 +25,15 @@ pub struct ScatterPanel {
 /// Panels side by side over shared axes, each point coloured on one [0, 1] scale (viridis).
 #[derive(Clone, Debug, PartialEq)]
 pub struct ScatterGrid {
+    /// The figure's title, above the panels.
     pub title: String,
+    /// The x axis label (the same on every panel).
     pub x_label: String,
+    /// The y axis label (the same on every panel).
     pub y_label: String,
     /// What the colour shows (the colour bar's label).
     pub value_label: String,
+    /// The panels, left to right.
     pub panels: Vec<ScatterPanel>,
 }
 
