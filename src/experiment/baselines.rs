@@ -372,7 +372,8 @@ pub struct Outcomes {
 /// episodes and the trace of its first. A seed whose learner diverged has none.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LearnedSeed {
-    /// The epoch at which the learner diverged (as [`SeedLog::diverged`]); `None` if it did not.
+    /// The epoch at which the learner diverged (as
+    /// [`SeedLog::diverged`](super::log::SeedLog::diverged)); `None` if it did not.
     pub diverged: Option<u32>,
     /// The greedy policy's evaluation episodes, in order (empty when diverged).
     pub stats: Vec<EpisodeStats>,
@@ -685,8 +686,10 @@ fn success(r: &Row) -> (f64, Ci) {
     (m.mean.unwrap_or(f64::NAN), m.ci.unwrap_or_else(|| Ci::nan(0.95)))
 }
 
-/// "On <scenario>, <best> succeeds most (…); the learned policy is better than / worse than /
-/// indistinguishable from each planner": CIs that do not overlap count as a difference.
+/// The generated answer for one scenario: "On `scenario`, the learned policy (success …) beats
+/// …; is beaten by …; cannot be told apart from …; is too close to call against …", comparing its
+/// success interval with each other row's: intervals that do not overlap count as a difference,
+/// and an interval end within Monte-Carlo error of the other's decides nothing.
 pub fn answer(scenario: &str, rows: &[Row]) -> String {
     let Some(learned) = rows.iter().find(|r| r.unit == "seed") else {
         return format!("On {scenario} no learned policy was run.");

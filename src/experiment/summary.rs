@@ -548,7 +548,7 @@ fn measure(plan: &Plan, run: &RunLog, st: &Streams) -> Summary {
     }
 }
 
-/// Evaluations averaged by [`epochs_to_level`]: one greedy episode per seed and evaluation is a
+/// Evaluations averaged by `epochs_to_level`: one greedy episode per seed and evaluation is a
 /// noisy bit, and a level crossed by one lucky evaluation is not a level reached.
 pub const LEVEL_WINDOW: usize = 5;
 
