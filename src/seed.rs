@@ -112,21 +112,28 @@ pub const MAX_HELDOUT_METRICS: u32 = 8;
 /// An experiment's scalar claims.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ClaimStat {
-    /// Median epochs to the first greedy success.
+    /// `epochs_to_first_greedy_success`: the median over seeds of the first evaluated epoch
+    /// with a greedy success.
     FirstSuccess,
-    /// Collisions in the first training episodes.
+    /// `early_training_collisions`: the mean fraction of the first `TRAIN_WINDOW` training
+    /// episodes that collide.
     EarlyCollisions,
-    /// Late greedy success.
+    /// `late_greedy_success`: greedy success over the last
+    /// [`LATE_WINDOW`](crate::experiment::summary::LATE_WINDOW) epochs.
     LateSuccess,
-    /// The trend of collisions with the mover over tenths of training.
+    /// `moving_collisions_fall`: the mean per-seed least-squares slope of collisions with the
+    /// mover over tenths of training.
     MovingTrend,
-    /// The closest approach to the mover.
+    /// `closest_approach`: the median smallest gap to the mover over the final greedy episodes
+    /// that reach the target.
     ClosestApproach,
-    /// Meets, avoids, arrives.
+    /// `meets_avoids_arrives`: the fraction of seeds whose final greedy episode comes within
+    /// eq. 7's sensing range of the mover, passes it and reaches the target.
     MeetsAvoidsArrives,
-    /// Epochs until the mean greedy success reaches the target level.
+    /// `epochs_to_success_target`: epochs until the mean greedy success reaches the target
+    /// level.
     EpochsToLevel,
-    /// Success on the crossing draws that demand a reaction.
+    /// `avoids_then_arrives`: success on the crossing draws that demand a reaction.
     AvoidsThenArrives,
     /// The drop in `AvoidsThenArrives` under counterfactual view `k` (< [`MAX_COUNTERFACTUALS`]).
     CounterfactualDrop(u32),
@@ -141,7 +148,7 @@ pub enum CurveStat {
     GreedyCollision,
     /// Training collisions per epoch (the learning curve's lower panel).
     TrainCollisions,
-    /// Training goals per epoch.
+    /// Training episodes that reach the target, per epoch (trailing window).
     TrainGoals,
     /// Training collisions with the mover per epoch.
     TrainMoving,

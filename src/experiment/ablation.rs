@@ -78,7 +78,11 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecErro
 }
 
 /// Validates an ablation file already parsed into `table` (read from `path`).
-pub fn from_table(table: toml::Table, path: &Path, overrides: &Overrides) -> Result<AblationPlan, SpecError> {
+pub(crate) fn from_table(
+    table: toml::Table,
+    path: &Path,
+    overrides: &Overrides,
+) -> Result<AblationPlan, SpecError> {
     let key_error =
         |key: &str, message: String| SpecError::Key { file: path.to_owned(), key: key.into(), message };
     let a: AblationSpec = spec::deserialize(table, path)?;
@@ -287,7 +291,7 @@ pub struct AblationSummary {
 
 /// The per-seed score: the fraction of greedy evaluations in the last `LATE_WINDOW` epochs that
 /// reach the target.
-pub fn late_success(log: &RunLog, epochs: u32) -> Vec<f64> {
+pub(crate) fn late_success(log: &RunLog, epochs: u32) -> Vec<f64> {
     let from = epochs.saturating_sub(LATE_WINDOW);
     log.seeds
         .iter()
@@ -445,7 +449,7 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
 /// The generated one-sentence answer: the conditions whose probability of improvement over the
 /// reference has a CI that excludes ½, better or worse, and those too close to call (a CI end
 /// within Monte-Carlo error of ½), so that no word depends on the resampling draw.
-pub fn answer(conditions: &[ConditionSummary]) -> String {
+pub(crate) fn answer(conditions: &[ConditionSummary]) -> String {
     let reference = conditions.iter().find(|c| c.reference).map_or("the reference", |c| c.name.as_str());
     let named = |want: Comparison| -> Vec<&str> {
         conditions.iter().filter(|c| c.vs_reference == Some(want)).map(|c| c.name.as_str()).collect()

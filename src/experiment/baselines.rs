@@ -163,7 +163,7 @@ impl Contender {
     }
 
     /// Whether the contender runs on `scenario`: a control's learner only where it exists.
-    pub fn runs_on(&self, scenario: &Plan) -> bool {
+    pub(crate) fn runs_on(&self, scenario: &Plan) -> bool {
         matches!(self, Contender::Fixed(_)) || self.plan(scenario).is_some()
     }
 }
@@ -198,7 +198,7 @@ pub fn load(path: &Path, overrides: &Overrides) -> Result<BaselinesPlan, SpecErr
 }
 
 /// Validates a baselines file already parsed into `table` (read from `path`).
-pub fn from_table(
+pub(crate) fn from_table(
     table: toml::Table,
     path: &Path,
     overrides: &Overrides,
@@ -383,7 +383,12 @@ pub struct LearnedSeed {
 
 /// Trains seed `seed` of `plan` through the one loop, then runs its greedy policy on the
 /// scenario's evaluation episodes.
-pub fn learned_seed(plan: &Plan, episodes: u32, seed: u32, progress: &(dyn Fn() + Sync)) -> LearnedSeed {
+pub(crate) fn learned_seed(
+    plan: &Plan,
+    episodes: u32,
+    seed: u32,
+    progress: &(dyn Fn() + Sync),
+) -> LearnedSeed {
     let (log, mut agent) = train_seed(plan, seed, progress);
     let diverged = |at| LearnedSeed { diverged: Some(at), stats: Vec::new(), first: Trace::default() };
     if let Some(at) = log.diverged {
@@ -405,7 +410,7 @@ pub fn learned_seed(plan: &Plan, episodes: u32, seed: u32, progress: &(dyn Fn() 
 }
 
 /// Runs a controller that needs no training on one scenario's evaluation episodes.
-pub fn evaluate_fixed(plan: &Plan, episodes: u32, controller: &Controller) -> Outcomes {
+pub(crate) fn evaluate_fixed(plan: &Plan, episodes: u32, controller: &Controller) -> Outcomes {
     evaluate_fixed_as(plan, episodes, controller, 0)
 }
 
@@ -425,7 +430,7 @@ fn evaluate_fixed_as(plan: &Plan, episodes: u32, controller: &Controller, index:
 }
 
 /// A learned contender's outcomes from its trained seeds, in seed order.
-pub fn learned_outcomes(controller: usize, seeds: &[LearnedSeed]) -> Outcomes {
+pub(crate) fn learned_outcomes(controller: usize, seeds: &[LearnedSeed]) -> Outcomes {
     let healthy = || seeds.iter().filter(|s| s.diverged.is_none());
     Outcomes {
         controller,
@@ -472,7 +477,7 @@ impl BaselinesPlan {
 
     /// Every controller's outcomes on every scenario it runs on (in controller order), from the
     /// learned units (in unit order); the controllers that need no training run here.
-    pub fn assemble(&self, learned: &[LearnedSeed]) -> Vec<Vec<Outcomes>> {
+    pub(crate) fn assemble(&self, learned: &[LearnedSeed]) -> Vec<Vec<Outcomes>> {
         let mut next = 0;
         self.scenarios
             .iter()
@@ -690,7 +695,7 @@ fn success(r: &Row) -> (f64, Ci) {
 /// …; is beaten by …; cannot be told apart from …; is too close to call against …", comparing its
 /// success interval with each other row's: intervals that do not overlap count as a difference,
 /// and an interval end within Monte-Carlo error of the other's decides nothing.
-pub fn answer(scenario: &str, rows: &[Row]) -> String {
+pub(crate) fn answer(scenario: &str, rows: &[Row]) -> String {
     let Some(learned) = rows.iter().find(|r| r.unit == "seed") else {
         return format!("On {scenario} no learned policy was run.");
     };

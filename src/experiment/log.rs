@@ -79,7 +79,7 @@ impl Trace {
     }
 
     /// Mover `i`'s centre over the episode, the start included.
-    pub fn mover_path(&self, i: usize) -> Vec<(f64, f64)> {
+    pub(crate) fn mover_path(&self, i: usize) -> Vec<(f64, f64)> {
         std::iter::once(self.start_movers[i])
             .chain(self.steps.iter().map(|s| s.movers[i]))
             .map(|p| (p.x, p.y))

@@ -12,7 +12,7 @@ use crate::sim::geometry::V2;
 use crate::sim::robot::Pose;
 
 /// Cells along the arena's longer side; the other side gets as many square cells as fit.
-pub const CELLS: usize = 256;
+pub(crate) const CELLS: usize = 256;
 /// Headings drawn, relative to the start heading (degrees).
 pub const HEADINGS_DEG: [f64; 4] = [0.0, 90.0, 180.0, 270.0];
 
@@ -42,7 +42,7 @@ pub fn frozen_moment(plan: &Plan, log: &SeedLog) -> (Vec<f64>, f64) {
 
 /// Where each mover is at [`frozen_moment`] of seed 0's log (world frame, m): what the Q-map
 /// figure draws over the maps.
-pub fn frozen_movers(plan: &Plan, seed0: &SeedLog) -> Vec<V2> {
+pub(crate) fn frozen_movers(plan: &Plan, seed0: &SeedLog) -> Vec<V2> {
     let env = &plan.env;
     let (phases, time) = frozen_moment(plan, seed0);
     env.movers.iter().zip(&phases).map(|(m, phase)| m.state(&env.world.arena, time + phase).pos).collect()

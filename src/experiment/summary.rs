@@ -161,7 +161,7 @@ fn finite(x: f64) -> Option<f64> {
 
 /// The bootstrap streams of a summary of `plan`: one per statistic ([`Stat`]), so adding a
 /// statistic never shifts another's interval.
-pub fn streams(plan: &Plan) -> Streams {
+pub(crate) fn streams(plan: &Plan) -> Streams {
     Streams::new(plan.master_seed, plan.bootstrap.resampling)
 }
 
@@ -202,13 +202,13 @@ fn final_stats(s: &SeedLog, last: u32) -> Option<EpisodeStats> {
 }
 
 /// The first evaluated epoch whose greedy episode reached the target (∞ if none did).
-pub fn first_success_epoch(seed: &SeedLog) -> f64 {
+pub(crate) fn first_success_epoch(seed: &SeedLog) -> f64 {
     seed.eval.iter().find(|e| is_goal(&e.stats)).map_or(f64::INFINITY, |e| f64::from(e.epoch))
 }
 
 /// Per evaluated epoch, the fraction of seeds whose greedy episode satisfies `pred`, with CIs.
 /// Point `i` draws on stream `stat(i)`.
-pub fn greedy_curve(
+pub(crate) fn greedy_curve(
     plan: &Plan,
     s: &Streams,
     log: &RunLog,
@@ -233,7 +233,7 @@ pub fn greedy_curve(
 /// Per training epoch, the fraction of training episodes in the trailing [`TRAIN_WINDOW`] epochs
 /// that satisfy `pred`, averaged over seeds, with CIs over seeds.
 /// The point of epoch `e` draws on stream `stat(e)`.
-pub fn training_curve(
+pub(crate) fn training_curve(
     plan: &Plan,
     s: &Streams,
     log: &RunLog,
@@ -258,7 +258,7 @@ pub const PLATEAU_TOLERANCE: f64 = 0.1;
 /// The level of a learning curve over its last fifth, and the first epoch from which every
 /// [`PLATEAU_WINDOW`]-point moving average falls no more than [`PLATEAU_TOLERANCE`] below it
 /// (`None` if the curve is too short or never settles).
-pub fn plateau(curve: &[CurvePoint]) -> (f64, Option<u32>) {
+pub(crate) fn plateau(curve: &[CurvePoint]) -> (f64, Option<u32>) {
     let n = curve.len();
     let tail = (n / 5).max(1);
     let level = curve[n - tail..].iter().map(|p| p.mean).sum::<f64>() / tail as f64;

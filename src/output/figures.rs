@@ -265,7 +265,7 @@ pub fn q_maps(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Pa
 }
 
 /// `heldout.png` / `.svg`: seed 0's final greedy policy on the first held-out layouts.
-pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
     let Some(g) = &plan.generalisation else { return Ok(()) };
     let what = if plan.crossing.is_some() { "encounter" } else { "layout" };
     let Some(seed0) = log.seeds.first() else { return Ok(()) };
@@ -283,7 +283,7 @@ pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Resul
 }
 
 /// `paths_<scenario>.png` / `.svg`: every controller on the scenario's first evaluation episode.
-pub fn baselines_paths(
+pub(crate) fn baselines_paths(
     plan: &BaselinesPlan,
     scenario: &Plan,
     id: &str,
@@ -317,7 +317,12 @@ pub fn baselines_paths(
 
 /// `draws_<scenario>.png` / `.svg`: each listed controller's success on every held-out crossing
 /// encounter of `scenario`, against when the obstacle comes into view and its arrival offset.
-pub fn baselines_draws(summary: &BaselinesSummary, scenario: &str, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn baselines_draws(
+    summary: &BaselinesSummary,
+    scenario: &str,
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
     let panels = summary
         .draws
         .iter()
@@ -335,7 +340,7 @@ pub fn baselines_draws(summary: &BaselinesSummary, scenario: &str, png: &Path, s
 }
 
 /// `success.png` / `.svg`: every (scenario, controller)'s success with its CI.
-pub fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -> Result<()> {
     let rows = summary
         .rows
         .iter()
@@ -439,7 +444,12 @@ fn slot_radii(movers: &[Mover], encounter: Option<Crossing>) -> Vec<f64> {
 
 /// An ablation's `learning_curve.png` / `.svg`: each condition's greedy success (top) and
 /// training collisions (bottom).
-pub fn ablation_curves(plan: &AblationPlan, summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn ablation_curves(
+    plan: &AblationPlan,
+    summary: &AblationSummary,
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
     let level = (summary.ci_level * 100.0).round();
     let top = plan.conditions.iter().zip(&summary.curves).map(|((name, _), c)| band(name, c)).collect();
     let bottom = plan
@@ -463,7 +473,7 @@ pub fn ablation_curves(plan: &AblationPlan, summary: &AblationSummary, png: &Pat
 }
 
 /// An ablation's `intervals.png` / `.svg`: each condition's IQM with its CI.
-pub fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
     let rows = summary
         .conditions
         .iter()

@@ -129,7 +129,7 @@ fn pt(v: V2) -> [f32; 2] {
 }
 
 /// The episodes a recording holds, with their entity names.
-pub fn recorded_episodes<'a>(plan: &Plan, log: &'a RunLog) -> Vec<(String, &'a TracedEpisode)> {
+pub(crate) fn recorded_episodes<'a>(plan: &Plan, log: &'a RunLog) -> Vec<(String, &'a TracedEpisode)> {
     let last = plan.epochs;
     let mut out = Vec::new();
     if let Some(s0) = log.seeds.first() {

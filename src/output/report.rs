@@ -12,7 +12,7 @@ use crate::experiment::summary::{Claim, Summary, VariantSummary};
 /// Formats an optional number for a table: whole numbers above 1 (epochs) as integers, others
 /// (fractions) with three decimals; `—` for a value that does not exist (a median of seeds that
 /// never succeeded).
-pub fn num(x: Option<f64>) -> String {
+pub(crate) fn num(x: Option<f64>) -> String {
     match x {
         Some(v) if v.fract() == 0.0 && v.abs() > 1.0 && v.abs() < 1e9 => format!("{v:.0}"),
         Some(v) => format!("{v:.3}"),
@@ -22,7 +22,7 @@ pub fn num(x: Option<f64>) -> String {
 
 /// A claim's CI as `[lo, hi]` (each end as [`num`] formats it; an unbounded upper end `∞`), or
 /// `—` when it has none.
-pub fn ci(c: &Claim) -> String {
+pub(crate) fn ci(c: &Claim) -> String {
     match (c.ci_lo, c.ci_hi) {
         (None, None) => "—".into(),
         (lo, hi) => format!("[{}, {}]", num(lo), hi.map_or("∞".into(), |h| num(Some(h)))),
@@ -30,7 +30,7 @@ pub fn ci(c: &Claim) -> String {
 }
 
 /// One claim as a line of terminal output: `id: value [lo, hi] (detail)`.
-pub fn claim_line(c: &Claim) -> String {
+pub(crate) fn claim_line(c: &Claim) -> String {
     let detail = c.detail.as_ref().map_or(String::new(), |d| format!(" ({d})"));
     let interval = match (c.ci_lo, c.ci_hi) {
         (None, None) => String::new(),
@@ -40,7 +40,7 @@ pub fn claim_line(c: &Claim) -> String {
 }
 
 /// The claims table of one summary.
-pub fn claims_table(s: &Summary) -> String {
+pub(crate) fn claims_table(s: &Summary) -> String {
     let mut out = format!(
         "`{}`: {} seeds × {} epochs, {:.0} % {} ({} resamples; {} for a statistic that decides a criterion on a CI end).\n\n",
         s.id,
@@ -99,7 +99,7 @@ fn cell(c: &Claim) -> String {
 /// The claims measured again on the confirmation run and on each control, beside the run's own:
 /// whether each claim held on fresh seeds, and whether each control fails it (a claim that a
 /// control also meets cannot tell the two apart).
-pub fn variants_table(s: &Summary) -> String {
+pub(crate) fn variants_table(s: &Summary) -> String {
     if s.variants.is_empty() {
         return String::new();
     }
@@ -151,7 +151,7 @@ The same claims on ",
 
 /// For a confirmation: whether the claim's verdict held on it; for a control: whether the
 /// control fails a claim the run meets.
-pub fn variant_verdict(kind: VariantKind, run: &Claim, other: &Claim) -> &'static str {
+pub(crate) fn variant_verdict(kind: VariantKind, run: &Claim, other: &Claim) -> &'static str {
     match (kind, run.met, other.met) {
         (VariantKind::Confirmation, Some(a), Some(b)) if a == b => "yes",
         (VariantKind::Confirmation, Some(_), Some(_)) => "**no**",
@@ -163,7 +163,7 @@ pub fn variant_verdict(kind: VariantKind, run: &Claim, other: &Claim) -> &'stati
 }
 
 /// A variant's claim `id`, if it measured one.
-pub fn variant_claim<'a>(v: &'a VariantSummary, id: &str) -> Option<&'a Claim> {
+pub(crate) fn variant_claim<'a>(v: &'a VariantSummary, id: &str) -> Option<&'a Claim> {
     v.claims.iter().find(|c| c.id == id)
 }
 
@@ -173,7 +173,7 @@ pub fn markers(id: &str) -> (String, String) {
 }
 
 /// Replaces the generated block for `id` in `doc` with `table`; `None` if the markers are absent.
-pub fn splice(doc: &str, id: &str, table: &str) -> Option<String> {
+pub(crate) fn splice(doc: &str, id: &str, table: &str) -> Option<String> {
     let (begin, end) = markers(id);
     let b = doc.find(&begin)? + begin.len();
     let e = b + doc[b..].find(&end)?;
@@ -212,7 +212,7 @@ fn interval(i: &Interval) -> String {
 }
 
 /// The table of an ablation: one row per condition, and the generated answer.
-pub fn ablation_table(s: &AblationSummary) -> String {
+pub(crate) fn ablation_table(s: &AblationSummary) -> String {
     let mut out = format!(
         "`{}`: {} seeds per condition, {:.0} % bootstrap CIs ({} resamples; {} for the probabilities of improvement, which decide the answer). Score: {}.\n\n",
         s.id,
@@ -249,7 +249,7 @@ pub fn ablation_table(s: &AblationSummary) -> String {
 
 /// One row per run (named; an empty name shows how it trained), one column per held-out metric.
 /// A metric that some seeds lack (time to goal without a success) shows how many seeds it covers.
-pub fn heldout_table(rows: &[(&str, &HeldoutSummary)]) -> String {
+pub(crate) fn heldout_table(rows: &[(&str, &HeldoutSummary)]) -> String {
     let Some((_, first)) = rows.first() else { return String::new() };
     let mut out = String::from("| trained on |");
     for m in &first.metrics {
@@ -283,7 +283,7 @@ pub fn heldout_table(rows: &[(&str, &HeldoutSummary)]) -> String {
 }
 
 /// `report.md` for an ablation.
-pub fn ablation_report(s: &AblationSummary, command: &str) -> String {
+pub(crate) fn ablation_report(s: &AblationSummary, command: &str) -> String {
     format!(
         "# {title}\n\n{question}\n\nProduced by `{command}`.\n\n{table}\n![learning curves](learning_curve.png)\n\n![final performance](intervals.png)\n",
         title = s.title,
@@ -293,7 +293,7 @@ pub fn ablation_report(s: &AblationSummary, command: &str) -> String {
 }
 
 /// The baselines' tables: one per scenario, a row per controller, and the generated answers.
-pub fn baselines_table(s: &BaselinesSummary) -> String {
+pub(crate) fn baselines_table(s: &BaselinesSummary) -> String {
     let mut out = format!(
         "`{}`: {:.0} % bootstrap CIs ({} resamples; {} for success, which decides the answers). For the learned policy a unit is a trained seed \
          (its mean over the evaluation episodes; the CI is over seeds); a planner needs no training, \
@@ -333,7 +333,7 @@ pub fn baselines_table(s: &BaselinesSummary) -> String {
 }
 
 /// `report.md` for the baselines.
-pub fn baselines_report(s: &BaselinesSummary, command: &str) -> String {
+pub(crate) fn baselines_report(s: &BaselinesSummary, command: &str) -> String {
     let paths: String = s
         .scenarios
         .iter()
@@ -607,7 +607,7 @@ fn planning_verdict(b: &BaselinesSummary) -> (&'static str, String) {
 /// REPRODUCTION.md with every generated block replaced: each committed summary's table (`jsons`:
 /// each results folder's id and `summary.json` text) and the verdict. Returns the text and the
 /// ids of the blocks it replaced.
-pub fn regenerate(doc: &str, jsons: &[(String, String)]) -> Result<(String, Vec<String>), BadSummary> {
+pub(crate) fn regenerate(doc: &str, jsons: &[(String, String)]) -> Result<(String, Vec<String>), BadSummary> {
     let mut text = doc.to_owned();
     let mut updated = Vec::new();
     let mut runs = std::collections::BTreeMap::new();
@@ -635,7 +635,7 @@ pub fn regenerate(doc: &str, jsons: &[(String, String)]) -> Result<(String, Vec<
 }
 
 /// One line of terminal output for a variant: how its verdicts compare with the run's.
-pub fn variant_line(claims: &[Claim], v: &VariantSummary) -> String {
+pub(crate) fn variant_line(claims: &[Claim], v: &VariantSummary) -> String {
     let pairs: Vec<(&Claim, &Claim)> = claims
         .iter()
         .filter(|c| c.met.is_some())

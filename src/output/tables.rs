@@ -53,13 +53,13 @@ pub fn episodes_csv(log: &RunLog) -> Result<Vec<u8>> {
 }
 
 /// The columns of `eval.csv`.
-pub fn eval_header() -> Vec<&'static str> {
+pub(crate) fn eval_header() -> Vec<&'static str> {
     header(&["seed", "epoch", "success", "collision"])
 }
 
 /// One `eval.csv` row per (seed, evaluated epoch); a seed whose learner diverged ends with a
 /// row at the epoch it diverged in, whose outcome is `diverged` and whose other columns are empty.
-pub fn eval_rows(log: &RunLog) -> impl Iterator<Item = Vec<String>> + '_ {
+pub(crate) fn eval_rows(log: &RunLog) -> impl Iterator<Item = Vec<String>> + '_ {
     log.seeds.iter().flat_map(|s| {
         let evaluated = s.eval.iter().map(move |r| {
             let e = &r.stats;
@@ -89,7 +89,7 @@ pub fn eval_csv(log: &RunLog) -> Result<Vec<u8>> {
 }
 
 /// An ablation's `long.csv`: `eval.csv` of every condition, with the condition first.
-pub fn long_csv(conditions: &[(&str, &RunLog)]) -> Result<Vec<u8>> {
+pub(crate) fn long_csv(conditions: &[(&str, &RunLog)]) -> Result<Vec<u8>> {
     let head: Vec<&str> = std::iter::once("condition").chain(eval_header()).collect();
     let rows = conditions.iter().flat_map(|&(name, log)| {
         eval_rows(log).map(move |r| std::iter::once(name.to_owned()).chain(r).collect::<Vec<String>>())
@@ -99,7 +99,7 @@ pub fn long_csv(conditions: &[(&str, &RunLog)]) -> Result<Vec<u8>> {
 
 /// `heldout.csv` (an ablation's has the condition first): one row per (seed, held-out layout)
 /// for the final greedy policy, then the episode columns.
-pub fn heldout_csv(
+pub(crate) fn heldout_csv(
     plan_layouts: &[u64],
     conditions: &[(&str, &RunLog)],
     with_condition: bool,
@@ -121,7 +121,7 @@ pub fn heldout_csv(
 
 /// `counterfactuals.csv`: one row per (view, seed, held-out layout) for the final greedy policy
 /// with its view of the mover replaced (`frozen`, `other_draw`), then the episode columns.
-pub fn counterfactuals_csv(plan_layouts: &[u64], log: &RunLog) -> Result<Vec<u8>> {
+pub(crate) fn counterfactuals_csv(plan_layouts: &[u64], log: &RunLog) -> Result<Vec<u8>> {
     let rows = log.seeds.iter().flat_map(|s| {
         s.counterfactuals.iter().flat_map(move |c| {
             c.heldout.iter().zip(plan_layouts).map(move |(e, k)| {
@@ -136,7 +136,7 @@ pub fn counterfactuals_csv(plan_layouts: &[u64], log: &RunLog) -> Result<Vec<u8>
 
 /// `reproduce baselines`' `episodes.csv`: one row per (scenario, controller, unit, evaluation
 /// episode); a unit is a trained seed for the learned policy and the episode itself otherwise.
-pub fn baselines_csv(
+pub(crate) fn baselines_csv(
     plan: &crate::experiment::baselines::BaselinesPlan,
     outcomes: &[Vec<crate::experiment::baselines::Outcomes>],
 ) -> Result<Vec<u8>> {
