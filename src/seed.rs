@@ -11,9 +11,12 @@ use rand_chacha::ChaCha8Rng;
 pub enum Purpose {
     /// Per-episode randomness of the environment (start phases, moving obstacles, generators).
     Env = 1,
-    /// The agent: initial weights and exploration draws.
+    /// The agent in training: initial weights, exploration draws, replay minibatches and
+    /// Wander's draws.
     Agent = 2,
-    /// Evaluation episodes (tie-breaking, randomised evaluation layouts).
+    /// Evaluation episodes' environment randomness: the mover phases and crossing encounter of
+    /// the evaluations on the cadence, and (as stream 0 of the layout seed) of each held-out
+    /// episode. The greedy choice itself draws nothing.
     Eval = 3,
     /// Bootstrap resampling of the statistics over seeds.
     Bootstrap = 4,
@@ -35,7 +38,8 @@ fn splitmix64(mut z: u64) -> u64 {
     z ^ (z >> 31)
 }
 
-/// The 64-bit key of seed `index` under `master`.
+/// The 64-bit key of seed `index` under `master`: SplitMix64(SplitMix64(master) ⊕ index). For
+/// one master, distinct indices give distinct keys (the mix is a bijection).
 pub fn seed_key(master: u64, index: u64) -> u64 {
     splitmix64(splitmix64(master) ^ index)
 }
@@ -108,21 +112,28 @@ pub const MAX_HELDOUT_METRICS: u32 = 8;
 /// An experiment's scalar claims.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
 pub enum ClaimStat {
-    /// Median epochs to the first greedy success.
+    /// `epochs_to_first_greedy_success`: the median over seeds of the first evaluated epoch
+    /// with a greedy success.
     FirstSuccess,
-    /// Collisions in the first training episodes.
+    /// `early_training_collisions`: the mean fraction of the first `TRAIN_WINDOW` training
+    /// episodes that collide.
     EarlyCollisions,
-    /// Late greedy success.
+    /// `late_greedy_success`: greedy success over the last
+    /// [`LATE_WINDOW`](crate::experiment::summary::LATE_WINDOW) epochs.
     LateSuccess,
-    /// The trend of collisions with the mover over tenths of training.
+    /// `moving_collisions_fall`: the mean per-seed least-squares slope of collisions with the
+    /// mover over tenths of training.
     MovingTrend,
-    /// The closest approach to the mover.
+    /// `closest_approach`: the median smallest gap to the mover over the final greedy episodes
+    /// that reach the target.
     ClosestApproach,
-    /// Meets, avoids, arrives.
+    /// `meets_avoids_arrives`: the fraction of seeds whose final greedy episode comes within
+    /// eq. 7's sensing range of the mover, passes it and reaches the target.
     MeetsAvoidsArrives,
-    /// Epochs until the mean greedy success reaches the target level.
+    /// `epochs_to_success_target`: epochs until the mean greedy success reaches the target
+    /// level.
     EpochsToLevel,
-    /// Success on the crossing draws that demand a reaction.
+    /// `avoids_then_arrives`: success on the crossing draws that demand a reaction.
     AvoidsThenArrives,
     /// The drop in `AvoidsThenArrives` under counterfactual view `k` (< [`MAX_COUNTERFACTUALS`]).
     CounterfactualDrop(u32),
@@ -137,7 +148,7 @@ pub enum CurveStat {
     GreedyCollision,
     /// Training collisions per epoch (the learning curve's lower panel).
     TrainCollisions,
-    /// Training goals per epoch.
+    /// Training episodes that reach the target, per epoch (trailing window).
     TrainGoals,
     /// Training collisions with the mover per epoch.
     TrainMoving,
@@ -248,7 +259,20 @@ impl Streams {
     }
 }
 
-/// The stream for (`master`, `index`, `purpose`).
+/// The stream for (`master`, `index`, `purpose`): ChaCha8 seeded with [`seed_key`]`(master,
+/// index)`, on ChaCha stream number `purpose as u64`. The same triple always gives the same
+/// draws, on every platform; another purpose of the same seed is an independent stream.
+///
+/// ```
+/// use qavoid::seed::{stream, Purpose};
+/// use rand::Rng;
+/// let draws = |purpose| -> Vec<u64> {
+///     let mut rng = stream(42, 3, purpose);
+///     (0..4).map(|_| rng.random()).collect()
+/// };
+/// assert_eq!(draws(Purpose::Agent), draws(Purpose::Agent));
+/// assert_ne!(draws(Purpose::Agent), draws(Purpose::Env));
+/// ```
 pub fn stream(master: u64, index: u64, purpose: Purpose) -> ChaCha8Rng {
     let mut rng = ChaCha8Rng::seed_from_u64(seed_key(master, index));
     rng.set_stream(purpose as u64);

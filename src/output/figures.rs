@@ -1,5 +1,8 @@
-//! From a run to its plots: the learning curve (greedy success and training collisions over
-//! epochs) and the trajectory map in the manner of the paper's Fig. 7.
+//! From a study's data and summary to its plots, each as a PNG and an SVG: an experiment's
+//! learning curve (greedy success and training collisions over epochs), trajectory map in the
+//! manner of the paper's Fig. 7–9, Q maps and held-out paths; the baselines' paths, draws and
+//! success intervals; an ablation's learning curves and IQM intervals. These functions only lay
+//! out what the summaries and logs hold (no statistics here); `plot` draws.
 
 use std::path::Path;
 
@@ -34,7 +37,10 @@ fn band(label: &str, points: &[CurvePoint]) -> Band {
     }
 }
 
-/// `learning_curve.png` / `.svg`.
+/// `learning_curve.png` / `.svg`: greedy success and collision over evaluated epochs (top), and
+/// the trailing-window fractions of training episodes that reach the target or collide (and,
+/// with a moving obstacle, collide with it) (bottom),
+/// each a mean over seeds with its bootstrap CI band.
 pub fn learning_curve(plan: &Plan, summary: &Summary, png: &Path, svg: &Path) -> Result<()> {
     let level = (plan.bootstrap.level * 100.0).round();
     let training = &summary.training;
@@ -259,7 +265,7 @@ pub fn q_maps(plan: &Plan, log: &RunLog, summary: &Summary, png: &Path, svg: &Pa
 }
 
 /// `heldout.png` / `.svg`: seed 0's final greedy policy on the first held-out layouts.
-pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Result<()> {
     let Some(g) = &plan.generalisation else { return Ok(()) };
     let what = if plan.crossing.is_some() { "encounter" } else { "layout" };
     let Some(seed0) = log.seeds.first() else { return Ok(()) };
@@ -277,7 +283,7 @@ pub fn heldout_paths(plan: &Plan, log: &RunLog, png: &Path, svg: &Path) -> Resul
 }
 
 /// `paths_<scenario>.png` / `.svg`: every controller on the scenario's first evaluation episode.
-pub fn baselines_paths(
+pub(crate) fn baselines_paths(
     plan: &BaselinesPlan,
     scenario: &Plan,
     id: &str,
@@ -311,7 +317,12 @@ pub fn baselines_paths(
 
 /// `draws_<scenario>.png` / `.svg`: each listed controller's success on every held-out crossing
 /// encounter of `scenario`, against when the obstacle comes into view and its arrival offset.
-pub fn baselines_draws(summary: &BaselinesSummary, scenario: &str, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn baselines_draws(
+    summary: &BaselinesSummary,
+    scenario: &str,
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
     let panels = summary
         .draws
         .iter()
@@ -329,7 +340,7 @@ pub fn baselines_draws(summary: &BaselinesSummary, scenario: &str, png: &Path, s
 }
 
 /// `success.png` / `.svg`: every (scenario, controller)'s success with its CI.
-pub fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn baselines_intervals(summary: &BaselinesSummary, png: &Path, svg: &Path) -> Result<()> {
     let rows = summary
         .rows
         .iter()
@@ -433,7 +444,12 @@ fn slot_radii(movers: &[Mover], encounter: Option<Crossing>) -> Vec<f64> {
 
 /// An ablation's `learning_curve.png` / `.svg`: each condition's greedy success (top) and
 /// training collisions (bottom).
-pub fn ablation_curves(plan: &AblationPlan, summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn ablation_curves(
+    plan: &AblationPlan,
+    summary: &AblationSummary,
+    png: &Path,
+    svg: &Path,
+) -> Result<()> {
     let level = (summary.ci_level * 100.0).round();
     let top = plan.conditions.iter().zip(&summary.curves).map(|((name, _), c)| band(name, c)).collect();
     let bottom = plan
@@ -457,7 +473,7 @@ pub fn ablation_curves(plan: &AblationPlan, summary: &AblationSummary, png: &Pat
 }
 
 /// An ablation's `intervals.png` / `.svg`: each condition's IQM with its CI.
-pub fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
+pub(crate) fn ablation_intervals(summary: &AblationSummary, png: &Path, svg: &Path) -> Result<()> {
     let rows = summary
         .conditions
         .iter()
