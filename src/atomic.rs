@@ -139,15 +139,43 @@ fn sibling(dir: &Path, what: &str) -> PathBuf {
     dir.with_file_name(format!(".{name}.{what}"))
 }
 
-/// The folder a run's outputs are assembled in before [`replace_dir`] puts it in place of `dir`:
-/// its hidden sibling `.name.staging`.
+/// The folder this run's outputs are assembled in before [`replace_dir`] puts it in place of
+/// `dir`: its hidden sibling `.name.staging-PID`, this process's own, so that no other run's
+/// cleanup can remove it.
+///
+/// ```
+/// use std::path::Path;
+/// let staging = qavoid::atomic::staging_dir(Path::new("results/fig7"));
+/// assert_eq!(staging, Path::new(&format!("results/.fig7.staging-{}", std::process::id())));
+/// ```
 pub fn staging_dir(dir: &Path) -> PathBuf {
-    sibling(dir, "staging")
+    sibling(dir, &format!("staging-{}", std::process::id()))
+}
+
+/// Removes the staging siblings of `dir` that runs killed before they finished left behind
+/// (`.name.staging-PID`). Only for the holder of `dir`'s lock ([`crate::lock`]): no other run is
+/// then writing them. (A set-aside `.name.old-PID`, which only the fallback without an atomic
+/// exchange makes, may hold the previous outputs, and is left for the user.)
+fn remove_leftovers(dir: &Path) {
+    let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
+    let prefixes = [format!(".{name}.staging-")];
+    let parent = match dir.parent() {
+        Some(p) if !p.as_os_str().is_empty() => p,
+        _ => Path::new("."),
+    };
+    let Ok(entries) = fs::read_dir(parent) else { return };
+    for entry in entries.flatten() {
+        let file_name = entry.file_name().to_string_lossy().into_owned();
+        if prefixes.iter().any(|p| file_name.starts_with(p.as_str())) {
+            let _ = fs::remove_dir_all(entry.path());
+        }
+    }
 }
 
 /// Checks, before any work, that a run's outputs can go to `dir`: it does not exist, or it is a
 /// folder that is empty or holds a previous run's outputs (a `manifest.json`), which it will
-/// replace; and its staging sibling can be created. Leaves nothing behind.
+/// replace; and its staging sibling can be created. Removes what killed runs left beside it,
+/// and leaves nothing behind. Call it holding `dir`'s lock ([`crate::lock::FolderLock`]).
 pub fn check_output_dir(dir: &Path) -> Result<(), FileError> {
     if dir.exists() {
         if !dir.is_dir() {
@@ -158,8 +186,8 @@ pub fn check_output_dir(dir: &Path) -> Result<(), FileError> {
             return Err(FileError::Foreign(dir.to_owned()));
         }
     }
+    remove_leftovers(dir);
     let staging = staging_dir(dir);
-    let _ = fs::remove_dir_all(&staging);
     fs::create_dir_all(&staging).map_err(|source| FileError::Unwritable {
         dir: dir.to_owned(),
         staging: staging.clone(),
@@ -180,7 +208,7 @@ pub fn replace_dir(staging: &Path, dir: &Path) -> Result<(), FileError> {
         // `staging` now holds the previous outputs.
         return fs::remove_dir_all(staging).map_err(FileError::io("removing", staging));
     }
-    let old = sibling(dir, "old");
+    let old = sibling(dir, &format!("old-{}", std::process::id()));
     let _ = fs::remove_dir_all(&old);
     commit(dir, &old)?;
     commit(staging, dir)?;

@@ -69,6 +69,16 @@ pub enum Command {
         #[arg(long, default_value = "experiments")]
         experiments: PathBuf,
     },
+    /// Show what the seed cache holds (units of this build, which runs reuse, and files this
+    /// build can never read), or clear it. Every run prunes the unreadable ones when it ends.
+    Cache {
+        /// The cache folder.
+        #[arg(long, default_value = "results/.qavoid-cache")]
+        cache: PathBuf,
+        /// Remove every file of the cache (later runs compute their seeds again).
+        #[arg(long)]
+        clear: bool,
+    },
     /// Regenerate the claim tables in REPRODUCTION.md from results/<id>/summary.json.
     Report {
         #[arg(long, default_value = "results")]

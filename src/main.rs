@@ -112,6 +112,25 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             Ok(())
         }
+        Command::Cache { cache, clear } => {
+            if !cache.is_dir() {
+                println!("{} holds no cache", cache.display());
+                return Ok(());
+            }
+            let _lock = FolderLock::exclusive(&cache, CACHE_HINT)?;
+            let store = Store::open(&cache, build_fingerprint()?)?;
+            let usage = store.usage()?;
+            let line = |what: &str, p: store::Part| println!("  {what}: {} files, {}", p.files, mb(p.bytes));
+            println!("{}:", cache.display());
+            line("units of this build (reused by its runs)", usage.this_build);
+            line("units of other builds (never read by this one)", usage.other_builds);
+            line("other files (temporaries of killed runs, damaged files)", usage.other);
+            if clear {
+                let removed = store.clear()?;
+                println!("cleared {} files, {}", removed.files, mb(removed.bytes));
+            }
+            Ok(())
+        }
         Command::Report { results, doc } => {
             let updated = output::regenerate_doc(&results, &doc)?;
             let what = if updated.is_empty() { "nothing".into() } else { updated.join(", ") };
@@ -169,7 +188,26 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
         let units = store::gather(&study, &all, &store, opts.fresh, &start, &|| bar.inc(1))?;
         bar.finish_and_clear();
         finish(&study, units, &out, command)
-    })?
+    })??;
+    // Prune what this build can never read, if no other run is using the cache right now.
+    drop(_cache_lock);
+    if let Ok(_exclusive) = FolderLock::exclusive(&cache, CACHE_HINT) {
+        let pruned = store.prune()?;
+        if pruned.files > 0 {
+            println!(
+                "  pruned {} files of other builds from {} ({})",
+                pruned.files,
+                cache.display(),
+                mb(pruned.bytes)
+            );
+        }
+    }
+    Ok(())
+}
+
+/// A size in megabytes, for the terminal.
+fn mb(bytes: u64) -> String {
+    format!("{:.1} MB", bytes as f64 / 1e6)
 }
 
 /// Summarises the units, writes the outputs and prints what they say.

@@ -106,3 +106,60 @@ fn zero_seeds_is_refused() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("--seeds"));
 }
+
+/// The cache stays bounded: a run prunes what its build can never read (units of other builds,
+/// temporaries of killed runs) and keeps what it reuses; `qavoid cache` shows it and `--clear`
+/// empties it.
+#[test]
+fn a_run_prunes_the_cache_of_other_builds_and_cache_shows_and_clears_it() {
+    let dir = common::scratch("cli-cache");
+    let (out, cache) = (dir.join("out"), dir.join("cache"));
+    std::fs::create_dir_all(&cache).unwrap();
+    // A unit of another build (the magic, then a build fingerprint no build has), and a
+    // killed run's temporary.
+    let mut other = b"QAVOIDU1".to_vec();
+    other.extend_from_slice(&0x0123_4567_89ab_cdef_u64.to_le_bytes());
+    other.extend_from_slice(&[0; 64]);
+    std::fs::write(cache.join("00000000000000aa-00000.unit"), &other).unwrap();
+    std::fs::write(cache.join(".00000000000000aa-00001.tmp-99.unit"), b"half").unwrap();
+    let run = || {
+        qavoid()
+            .args(["reproduce", "fig7", "--quick", "--seeds", "2", "--out"])
+            .arg(&out)
+            .arg("--cache")
+            .arg(&cache)
+            .output()
+            .unwrap()
+    };
+    let o = run();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(stdout.contains("pruned 2 files of other builds"), "{stdout}");
+    let names: Vec<String> = common::files(&cache).into_iter().map(|(n, _)| n).collect();
+    assert!(
+        !names.is_empty() && names.iter().all(|n| n.ends_with(".unit") && !n.starts_with("00000000000000aa")),
+        "{names:?}"
+    );
+    // The rerun reuses every unit: nothing was pruned that this build reads.
+    let o = run();
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains(&format!("reused {0} of {0} finished seeds", names.len()))
+            && !stdout.contains("pruned"),
+        "{stdout}"
+    );
+    let show = qavoid().args(["cache", "--cache"]).arg(&cache).output().unwrap();
+    let text = String::from_utf8_lossy(&show.stdout);
+    assert!(show.status.success(), "{}", String::from_utf8_lossy(&show.stderr));
+    assert!(
+        text.contains(&format!("units of this build (reused by its runs): {} files", names.len())),
+        "{text}"
+    );
+    assert!(text.contains("units of other builds (never read by this one): 0 files"), "{text}");
+    let clear = qavoid().args(["cache", "--clear", "--cache"]).arg(&cache).output().unwrap();
+    assert!(
+        clear.status.success()
+            && String::from_utf8_lossy(&clear.stdout).contains(&format!("cleared {} files", names.len()))
+    );
+    assert!(common::files(&cache).is_empty());
+}

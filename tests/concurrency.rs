@@ -6,7 +6,7 @@
 mod common;
 
 use std::path::Path;
-use std::process::{Command, Output};
+use std::process::{Command, Output, Stdio};
 
 use qavoid::lock::FolderLock;
 
@@ -47,8 +47,16 @@ fn runs_started_at_once_into_one_folder_leave_one_whole_run() {
     let (out, cache) = (dir.join("out"), dir.join("cache"));
     for round in 0..2 {
         let seeds = [3, 4, 5];
-        let children: Vec<_> =
-            seeds.iter().map(|&n| reproduce(&out, &cache, n).spawn().expect("starts")).collect();
+        let children: Vec<_> = seeds
+            .iter()
+            .map(|&n| {
+                reproduce(&out, &cache, n)
+                    .stdout(Stdio::piped())
+                    .stderr(Stdio::piped())
+                    .spawn()
+                    .expect("starts")
+            })
+            .collect();
         let outputs: Vec<Output> = children.into_iter().map(|c| c.wait_with_output().unwrap()).collect();
         let mut winners = Vec::new();
         for (n, o) in seeds.iter().zip(&outputs) {

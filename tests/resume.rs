@@ -63,7 +63,7 @@ fn assert_clean_parent(parent: &Path) {
     for e in std::fs::read_dir(parent).unwrap() {
         let name = e.unwrap().file_name().to_string_lossy().into_owned();
         assert!(
-            !name.contains(".tmp") && !name.ends_with(".staging"),
+            !name.contains(".tmp") && !name.contains(".staging") && !name.contains(".old-"),
             "leftover {name} in {}",
             parent.display()
         );

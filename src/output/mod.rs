@@ -145,6 +145,18 @@ struct Folder {
     dir: PathBuf,
     staging: PathBuf,
     written: Vec<String>,
+    /// Put in place: nothing is left to clean up.
+    placed: bool,
+}
+
+impl Drop for Folder {
+    /// A write that failed midway (a full disk, a file too large) leaves no staging folder: the
+    /// previous outputs stay as they were, and nothing else remains.
+    fn drop(&mut self) {
+        if !self.placed {
+            let _ = std::fs::remove_dir_all(&self.staging);
+        }
+    }
 }
 
 impl Folder {
@@ -152,7 +164,7 @@ impl Folder {
         atomic::check_output_dir(dir)?;
         let staging = atomic::staging_dir(dir);
         std::fs::create_dir_all(&staging).map_err(FileError::io("creating", &staging))?;
-        Ok(Folder { dir: dir.to_owned(), staging, written: Vec::new() })
+        Ok(Folder { dir: dir.to_owned(), staging, written: Vec::new(), placed: false })
     }
 
     fn put(&mut self, name: &str, bytes: &[u8]) -> Result<()> {
@@ -171,6 +183,7 @@ impl Folder {
             self.written.iter().cloned().chain(std::iter::once("manifest.json".to_owned())).collect();
         self.put("manifest.json", &json(&manifest)?)?;
         atomic::replace_dir(&self.staging, &self.dir)?;
+        self.placed = true;
         Ok(self.written.iter().map(|n| self.dir.join(n)).collect())
     }
 }

@@ -148,6 +148,110 @@ impl Store {
     pub fn save<T: Serialize>(&self, key: &UnitKey, unit: &T) -> Result<(), StoreError> {
         Ok(atomic::write(&self.path(key), &encode(self.build, key, unit)?)?)
     }
+
+    /// What the folder holds: unit files of this build, of other builds (which this build never
+    /// reads: it computes their units again), and other files (temporaries of killed runs,
+    /// damaged units).
+    pub fn usage(&self) -> Result<Usage, StoreError> {
+        let mut usage = Usage::default();
+        for (path, size) in self.files()? {
+            let part = match self.kind_of(&path) {
+                FileKind::ThisBuild => &mut usage.this_build,
+                FileKind::OtherBuild => &mut usage.other_builds,
+                FileKind::Other => &mut usage.other,
+            };
+            part.files += 1;
+            part.bytes += size;
+        }
+        Ok(usage)
+    }
+
+    /// Removes every file this build can never read: unit files of other builds, temporaries
+    /// of killed runs and damaged files. Never a unit file of this build. Only for the holder of
+    /// the folder's exclusive lock ([`crate::lock`] is the binary's to take): no run is then
+    /// writing in it. Returns what was removed.
+    pub fn prune(&self) -> Result<Part, StoreError> {
+        self.remove(|kind| kind != FileKind::ThisBuild)
+    }
+
+    /// Removes every file of the folder (under its exclusive lock, as [`Store::prune`]).
+    pub fn clear(&self) -> Result<Part, StoreError> {
+        self.remove(|_| true)
+    }
+
+    fn remove(&self, what: impl Fn(FileKind) -> bool) -> Result<Part, StoreError> {
+        let mut removed = Part::default();
+        for (path, size) in self.files()? {
+            if what(self.kind_of(&path)) {
+                std::fs::remove_file(&path).map_err(FileError::io("removing", &path))?;
+                removed.files += 1;
+                removed.bytes += size;
+            }
+        }
+        Ok(removed)
+    }
+
+    /// Every file of the folder and its size, sorted by name.
+    fn files(&self) -> Result<Vec<(PathBuf, u64)>, StoreError> {
+        let mut files = Vec::new();
+        for entry in std::fs::read_dir(&self.dir).map_err(FileError::io("reading", &self.dir))? {
+            let entry = entry.map_err(FileError::io("reading", &self.dir))?;
+            let meta = entry.metadata().map_err(FileError::io("reading", &entry.path()))?;
+            if meta.is_file() {
+                files.push((entry.path(), meta.len()));
+            }
+        }
+        files.sort();
+        Ok(files)
+    }
+
+    /// A unit file is named `<key>.unit` and starts with the magic and its build's fingerprint.
+    fn kind_of(&self, path: &Path) -> FileKind {
+        let named = path.file_name().is_some_and(|n| {
+            let n = n.to_string_lossy();
+            n.ends_with(".unit") && !n.starts_with('.')
+        });
+        let mut head = [0u8; 16];
+        let read = named
+            && std::fs::File::open(path)
+                .and_then(|mut f| std::io::Read::read_exact(&mut f, &mut head))
+                .is_ok();
+        if !read || &head[..8] != MAGIC {
+            return FileKind::Other;
+        }
+        if u64::from_le_bytes(head[8..16].try_into().expect("8 bytes")) == self.build {
+            FileKind::ThisBuild
+        } else {
+            FileKind::OtherBuild
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum FileKind {
+    ThisBuild,
+    OtherBuild,
+    Other,
+}
+
+/// A count of files and their bytes.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Part {
+    /// How many files.
+    pub files: usize,
+    /// Their total size (bytes).
+    pub bytes: u64,
+}
+
+/// What a store's folder holds ([`Store::usage`]).
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Usage {
+    /// Unit files of the caller's build: reused by its runs.
+    pub this_build: Part,
+    /// Unit files of other builds: never read by this one.
+    pub other_builds: Part,
+    /// Anything else: temporaries of killed runs, damaged or foreign files.
+    pub other: Part,
 }
 
 impl Reuse {
@@ -420,5 +524,31 @@ mod tests {
         flipped[40] ^= 1;
         assert!(matches!(decode::<Vec<f64>>(&flipped, 9, &key), Err(Unusable::Corrupt(_))));
         assert!(matches!(decode::<Vec<f64>>(&bytes[..bytes.len() - 3], 9, &key), Err(Unusable::Corrupt(_))));
+    }
+
+    #[test]
+    fn pruning_removes_only_what_this_build_can_never_read() {
+        let dir = std::env::temp_dir().join(format!("qavoid-prune-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        let (ours, theirs) = (Store::open(&dir, 9).unwrap(), Store::open(&dir, 8).unwrap());
+        let unit = vec![1.5_f64; 100];
+        ours.save(&UnitKey { fingerprint: 1, seed: 0 }, &unit).unwrap();
+        ours.save(&UnitKey { fingerprint: 1, seed: 1 }, &unit).unwrap();
+        theirs.save(&UnitKey { fingerprint: 2, seed: 0 }, &unit).unwrap();
+        // A killed run's temporary, and a stray file.
+        std::fs::write(dir.join(".0000000000000001-00002.tmp-77.unit"), b"half").unwrap();
+        std::fs::write(dir.join("notes.txt"), b"x").unwrap();
+        let size = std::fs::metadata(ours.path(&UnitKey { fingerprint: 1, seed: 0 })).unwrap().len();
+        let usage = ours.usage().unwrap();
+        assert_eq!(usage.this_build, Part { files: 2, bytes: 2 * size });
+        assert_eq!(usage.other_builds, Part { files: 1, bytes: size });
+        assert_eq!(usage.other, Part { files: 2, bytes: 5 });
+        assert_eq!(ours.prune().unwrap(), Part { files: 3, bytes: size + 5 });
+        assert_eq!(ours.usage().unwrap(), Usage { this_build: usage.this_build, ..Usage::default() });
+        // What this build reuses is still there and still reads.
+        assert_eq!(ours.load::<Vec<f64>>(&UnitKey { fingerprint: 1, seed: 1 }).unwrap(), Some(unit));
+        assert_eq!(ours.clear().unwrap().files, 2);
+        assert_eq!(ours.usage().unwrap(), Usage::default());
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
