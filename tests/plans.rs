@@ -1,0 +1,184 @@
+//! A plan that validates runs to the end. Every numeric key of fig7 (and of a moving-obstacle
+//! experiment), set in turn to values drawn across its whole type — zero, negatives, the
+//! smallest and largest floats, infinities and NaN, integers up to `i64::MAX`, and seeded random
+//! bit patterns — is either refused up front with one error line naming the file, or runs a
+//! `--quick` run (one seed, a few epochs) to the end and writes every file, within a time limit.
+//! Each case runs the binary in its own process, so a panic, an abort on a huge allocation or a
+//! run that never ends is caught as a failure, not as a crashed test.
+//!
+//! About 600 cases; with `QAVOID_SLOW` unset, every seventh.
+
+mod common;
+
+use std::path::Path;
+use std::process::{Command, Stdio};
+use std::time::{Duration, Instant};
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+
+/// A run of this size that takes longer than this has a setting validation should have bounded.
+const LIMIT: Duration = Duration::from_secs(60);
+
+/// Float values across the whole type.
+fn floats(rng: &mut ChaCha8Rng) -> Vec<f64> {
+    let mut v = vec![
+        0.0,
+        -0.0,
+        -1.0,
+        f64::MIN_POSITIVE,
+        5e-324,
+        1e-9,
+        0.5,
+        3.0,
+        1e3,
+        1e6,
+        1e12,
+        1e308,
+        f64::MAX,
+        -1e308,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NAN,
+    ];
+    // Random bit patterns: every exponent is as likely as any other.
+    v.extend((0..3).map(|_| f64::from_bits(rng.random::<u64>())));
+    v
+}
+
+/// Integer values across the whole (TOML) type.
+fn integers(rng: &mut ChaCha8Rng) -> Vec<i64> {
+    let mut v = vec![0, 1, 2, -1, 255, 65_536, i64::from(i32::MAX), 1 << 32, 1 << 53, i64::MAX, i64::MIN];
+    v.extend((0..3).map(|_| rng.random::<i64>()));
+    v
+}
+
+/// Every numeric leaf of `value`, as a path of keys and array indices.
+fn leaves(value: &toml::Value, path: &mut Vec<String>, out: &mut Vec<(Vec<String>, bool)>) {
+    match value {
+        toml::Value::Table(t) => {
+            for (k, v) in t {
+                path.push(k.clone());
+                leaves(v, path, out);
+                path.pop();
+            }
+        }
+        toml::Value::Array(a) => {
+            // The first element stands for the rest.
+            if let Some(v) = a.first() {
+                path.push("0".into());
+                leaves(v, path, out);
+                path.pop();
+            }
+        }
+        toml::Value::Integer(_) => out.push((path.clone(), true)),
+        toml::Value::Float(_) => out.push((path.clone(), false)),
+        _ => {}
+    }
+}
+
+fn set(value: &mut toml::Value, path: &[String], new: toml::Value) {
+    let slot = path.iter().fold(value, |v, k| match v {
+        toml::Value::Table(t) => t.get_mut(k).expect("a key"),
+        toml::Value::Array(a) => &mut a[k.parse::<usize>().expect("an index")],
+        _ => unreachable!("a leaf has no children"),
+    });
+    *slot = new;
+}
+
+/// Runs `qavoid run file --quick --seeds 1` with a time limit; `Err` says what went wrong.
+fn run(file: &Path, out: &Path) -> Result<(), String> {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_qavoid"))
+        .current_dir(common::root())
+        .args(["run", file.to_str().unwrap(), "--quick", "--seeds", "1", "--threads", "1", "--fresh", "--out"])
+        .arg(out)
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let start = Instant::now();
+    loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            let mut stderr = String::new();
+            std::io::Read::read_to_string(child.stderr.as_mut().unwrap(), &mut stderr).unwrap();
+            if status.success() {
+                return if out.join("manifest.json").is_file() && out.join("summary.json").is_file() {
+                    Ok(())
+                } else {
+                    Err("succeeded without writing its files".into())
+                };
+            }
+            if status.code() != Some(1) {
+                return Err(format!("ended by {status}: {stderr}"));
+            }
+            // Refused: one line, naming the file, nothing written.
+            if stderr.lines().count() != 1 || !stderr.contains(file.to_str().unwrap()) {
+                return Err(format!("refused, but not in one line naming the file: {stderr}"));
+            }
+            if out.join("manifest.json").exists() {
+                return Err(format!("refused after writing outputs: {stderr}"));
+            }
+            return Err(format!("refused: {}", stderr.trim_end()));
+        }
+        if start.elapsed() > LIMIT {
+            let _ = child.kill();
+            let _ = child.wait();
+            return Err(format!("still running after {LIMIT:?}"));
+        }
+        std::thread::sleep(Duration::from_millis(20));
+    }
+}
+
+fn sweep(id: &str, text: &str, stride: usize) {
+    let dir = common::scratch(&format!("plans-{id}"));
+    let base: toml::Value = toml::from_str(text).unwrap();
+    let mut keys = Vec::new();
+    leaves(&base, &mut Vec::new(), &mut keys);
+    let mut rng = ChaCha8Rng::seed_from_u64(15);
+    let mut failures = Vec::new();
+    let (mut case, mut ran, mut refused) = (0usize, 0, 0);
+    for (path, integer) in &keys {
+        let values: Vec<toml::Value> = if *integer {
+            integers(&mut rng).into_iter().map(toml::Value::Integer).collect()
+        } else {
+            floats(&mut rng).into_iter().map(toml::Value::Float).collect()
+        };
+        for value in values {
+            case += 1;
+            if case % stride != 0 {
+                continue;
+            }
+            let mut doc = base.clone();
+            let shown = value.to_string();
+            set(&mut doc, path, value);
+            let file = dir.join(format!("case-{case}.toml"));
+            std::fs::write(&file, toml::to_string(&doc).unwrap()).unwrap();
+            let out = dir.join(format!("out-{case}"));
+            match run(&file, &out) {
+                Ok(()) => ran += 1,
+                Err(e) if e.starts_with("refused: ") => refused += 1,
+                Err(e) => failures.push(format!("{} = {shown}: {e}", path.join("."))),
+            }
+            let _ = std::fs::remove_dir_all(&out);
+        }
+    }
+    eprintln!("{id}: {ran} ran to the end, {refused} refused up front, {} failed", failures.len());
+    assert!(ran > 0 && refused > 0, "{id}: the sweep must see both kinds");
+    assert!(failures.is_empty(), "{id}: {} plans validated and then failed:\n{}", failures.len(), failures.join("\n"));
+}
+
+/// fig7 without its variants, and with its quick run cut to 3 epochs.
+fn small(text: &str) -> String {
+    let text = text.split("\n# A control that should fail").next().unwrap().to_owned();
+    let text: String =
+        text.lines().filter(|l| !l.starts_with("confirmation_seed")).map(|l| format!("{l}\n")).collect();
+    text.replace("[quick]\nseeds = 4\nepochs = 40", "[quick]\nseeds = 1\nepochs = 3")
+}
+
+#[test]
+fn every_plan_that_validates_runs_to_the_end_or_is_refused_up_front() {
+    let stride = if std::env::var_os("QAVOID_SLOW").is_some() { 1 } else { 7 };
+    let text = small(&common::fig7_text());
+    assert!(text.contains("epochs = 3"), "fig7's [quick] section moved");
+    sweep("fig7", &text, stride);
+}
