@@ -49,7 +49,7 @@ fn env_step(c: &mut Criterion) {
 fn network(c: &mut Criterion) {
     let plan = fig7();
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let mut agent = NnQ::new(7, 7, &plan.learner, &mut rng);
+    let mut agent = NnQ::new(7, 7, plan.learner.nn().expect("fig7's learner is a network"), &mut rng);
     let s = [0.2, 0.4, 1.0, 1.0, 0.6, 0.3, -0.25];
     let s2 = [0.1, 0.4, 1.0, 1.0, 0.6, 0.3, -0.2];
     let mut g = c.benchmark_group("nnq_7_18_7");

@@ -22,7 +22,7 @@ fn the_shipped_file_validates_as_the_paper_describes() {
     assert!(plan.seeds >= 30);
     assert_eq!(plan.env.actions.len(), 7);
     assert_eq!(plan.env.sonar.headings.len(), 6);
-    assert_eq!(plan.learner.hidden, 18);
+    assert_eq!(plan.learner.nn().map(|n| n.hidden), Some(18));
     assert_eq!(plan.env.robot.wheel_base, 0.2);
     assert_eq!(plan.eval_epochs().first(), Some(&0));
     assert_eq!(plan.eval_epochs().last(), Some(&300));

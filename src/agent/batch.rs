@@ -22,7 +22,9 @@ use crate::num::{self, Float};
 
 /// A float type the batch path runs in: f32 or f64.
 pub trait Real: faer::traits::RealField + Float + Default + std::fmt::Debug + 'static {
+    /// `x` rounded to this type (exact for f64).
     fn from_f64(x: f64) -> Self;
+    /// The value as an f64 (exact).
     fn to_f64(self) -> f64;
 }
 
@@ -290,6 +292,8 @@ pub struct BatchMlp<T: Real> {
 }
 
 impl<T: Real> BatchMlp<T> {
+    /// A batched copy of `m`, its weights rounded to `T`, running the kernel detected for this
+    /// CPU (`Kernel::current`).
     pub fn from_mlp(m: &Mlp) -> Self {
         let c = T::from_f64;
         let (ni, nh, no) = (m.inputs, m.hidden, m.outputs);
@@ -382,12 +386,15 @@ impl<T: Real> BatchMlp<T> {
         }
     }
 
+    /// Input width.
     pub fn inputs(&self) -> usize {
         self.w1.ncols
     }
+    /// Hidden units.
     pub fn hidden(&self) -> usize {
         self.w1.nrows
     }
+    /// Outputs (Q-values per state).
     pub fn outputs(&self) -> usize {
         self.w2.nrows
     }

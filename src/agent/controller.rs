@@ -10,17 +10,20 @@ use crate::sim::env::Percepts;
 /// A controller that needs no training.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Controller {
+    /// A classic local planner.
     Planner(Planner),
     /// Keeps the target at a fixed bearing: each step the basic action whose turn is nearest
     /// θ_rt − `offset` (rad). With `offset` 0 it drives straight at the target (the paper's Move
     /// To Target alone); with an offset it follows a fixed detour that curves in toward the
     /// target. Blind to every obstacle: a route that does not look.
     Pursuit {
+        /// The bearing kept to the target (rad, positive = target to the left).
         offset: f64,
     },
     /// Obstacle Avoidance when something is near, Move To Target otherwise
     /// ([`fixed_arbitration`]), with Obstacle Avoidance's range (m).
     FixedBehaviours {
+        /// Obstacle Avoidance acts when a beam reads less than this (m).
         avoid_range: f64,
     },
 }

@@ -6,23 +6,36 @@ use rand::Rng;
 /// A value that changes with the training epoch (a temperature T or an ε).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Schedule {
+    /// The same value at every epoch.
     Constant(f64),
     /// `start` at epoch 0, straight down to `end` at epoch `epochs`, then `end`.
     Linear {
+        /// The value at epoch 0.
         start: f64,
+        /// The value from epoch `epochs` on.
         end: f64,
+        /// Epochs from `start` to `end`.
         epochs: u32,
     },
     /// `start · (end/start)^(e/epochs)`: geometric from `start` to `end` over `epochs`, then `end`.
     Exponential {
+        /// The value at epoch 0.
         start: f64,
+        /// The value from epoch `epochs` on.
         end: f64,
+        /// Epochs from `start` to `end`.
         epochs: u32,
     },
 }
 
 impl Schedule {
     /// The value at training epoch `epoch` (0-based).
+    ///
+    /// ```
+    /// use qavoid::agent::explore::Schedule;
+    /// let t = Schedule::Linear { start: 1.0, end: 0.5, epochs: 10 };
+    /// assert_eq!((t.at(0), t.at(5), t.at(10), t.at(99)), (1.0, 0.75, 0.5, 0.5));
+    /// ```
     pub fn at(&self, epoch: u32) -> f64 {
         match *self {
             Schedule::Constant(v) => v,
@@ -73,7 +86,19 @@ impl Exploration {
 /// eq. 1, P(a_i|s) = e^{Q(s,a_i)/T} / Σ_a e^{Q(s,a)/T}, computed as
 /// exp((Q_i − max_j Q_j)/T) / Σ exp(…): the exponents are ≤ 0 and the largest is exactly 0, so the
 /// result is finite and sums to 1 for any finite Q and any T > 0 (a difference that overflows to
-/// −∞ gives probability 0).
+/// −∞ gives probability 0). Writes one probability per entry of `q` into `probs`.
+///
+/// With Q = (0, ln 3) and T = 1 the weights are 1 and 3, so the probabilities are ¼ and ¾:
+///
+/// ```
+/// use qavoid::agent::explore::boltzmann;
+/// let mut p = [0.0; 2];
+/// boltzmann(&[0.0, 3f64.ln()], 1.0, &mut p);
+/// assert!((p[0] - 0.25).abs() < 1e-12 && (p[1] - 0.75).abs() < 1e-12);
+/// // Halving T squares the ratio: 1 : 9.
+/// boltzmann(&[0.0, 3f64.ln()], 0.5, &mut p);
+/// assert!((p[0] - 0.1).abs() < 1e-12 && (p[1] - 0.9).abs() < 1e-12);
+/// ```
 pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
     debug_assert!(temperature > 0.0);
     debug_assert!(q.iter().all(|v| v.is_finite()), "non-finite Q: {q:?}");
@@ -90,6 +115,10 @@ pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
 }
 
 /// eq. 2, argmax_b Q(s, b); ties go to the lowest index.
+///
+/// ```
+/// assert_eq!(qavoid::agent::explore::greedy(&[1.0, 3.0, 3.0, -1.0]), 1);
+/// ```
 pub fn greedy(q: &[f64]) -> usize {
     let mut best = 0;
     for (i, &v) in q.iter().enumerate() {

@@ -2,18 +2,25 @@
 //! output per action, with per-sample forward and back-propagation.
 
 use rand::Rng;
+use serde::{Deserialize, Serialize};
 
 use crate::num::dot;
 
-/// Hidden-layer activation. The paper uses the sigmoid.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// Hidden-layer activation, written in experiment files as `"sigmoid"`, `"tanh"` or `"relu"`.
+/// The paper uses the sigmoid.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize, Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Activation {
+    /// σ(z) = 1 / (1 + e^{−z}), in (0, 1): the paper's.
     Sigmoid,
+    /// tanh z, in (−1, 1).
     Tanh,
+    /// max(z, 0).
     Relu,
 }
 
 impl Activation {
+    /// The activation of a hidden unit's net input `z` (through the portable `num` functions).
     #[inline]
     pub fn apply(self, z: f64) -> f64 {
         match self {
@@ -43,13 +50,21 @@ impl Activation {
 /// unit `j`, `w2[k * hidden + j]` from hidden unit `j` to output `k`.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Mlp {
+    /// Input width (the observation's length).
     pub inputs: usize,
+    /// Hidden units.
     pub hidden: usize,
+    /// Outputs: one Q-value per action (or behaviour).
     pub outputs: usize,
+    /// The hidden layer's activation; the outputs are linear.
     pub activation: Activation,
+    /// Input → hidden weights, `hidden × inputs`, row-major.
     pub w1: Vec<f64>,
+    /// Hidden biases.
     pub b1: Vec<f64>,
+    /// Hidden → output weights, `outputs × hidden`, row-major.
     pub w2: Vec<f64>,
+    /// Output biases.
     pub b2: Vec<f64>,
 }
 

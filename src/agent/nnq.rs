@@ -1,40 +1,76 @@
 //! The paper's learner: Q-learning with an MLP as the Q-function, trained online by
-//! back-propagating the TD error of each transition toward the target of eq. 5.
+//! back-propagating the TD error of each transition toward the target of eq. 5. Experience
+//! replay, a target network and double Q are optional parts of the same learner (off in the
+//! paper), each present or absent as a whole.
+
+use std::num::{NonZeroU32, NonZeroUsize};
 
 use rand::Rng;
 
 use super::batch::BatchMlp;
 use super::mlp::{Activation, Mlp};
 
-/// The learner's knobs (all named in the experiment file).
+/// The learner's knobs (all named in the experiment file's `[learner]`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct NnQConfig {
+    /// Hidden units (18 in the paper).
     pub hidden: usize,
+    /// The hidden layer's activation (the sigmoid in the paper).
     pub activation: Activation,
-    /// Step size of the gradient step on the squared TD error (the α of eq. 4).
+    /// Step size α of the gradient step on the squared TD error (eq. 4).
     pub learning_rate: f64,
-    /// Discount γ of eq. 3–5.
+    /// Discount γ of eq. 3–5, in (0, 1).
     pub gamma: f64,
-    /// Initial weights are uniform in [−init_range, init_range].
+    /// Initial weights and biases are uniform in [−init_range, init_range].
     pub init_range: f64,
     /// Experience replay (not in the paper): each step stores its transition and learns from a
     /// minibatch drawn uniformly from the buffer. `None` = the paper's online update.
     pub replay: Option<Replay>,
-    /// A target network (not in the paper), copied from the online network every this many
-    /// updates, supplies the bootstrap of eq. 5. `None` = bootstrap from the online network.
-    pub target_sync: Option<u32>,
-    /// Double Q (not in the paper): the online network picks the next action, the target network
-    /// values it. Needs `target_sync`.
-    pub double: bool,
+    /// A target network (not in the paper) supplies the bootstrap of eq. 5. `None` = bootstrap
+    /// from the online network, as in the paper.
+    pub target: Option<TargetNet>,
 }
 
 /// Experience replay's knobs.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Replay {
     /// Transitions kept (the oldest are overwritten).
-    pub capacity: usize,
+    pub capacity: NonZeroUsize,
     /// Transitions learned from per step, each as its own gradient step.
-    pub batch: usize,
+    pub batch: NonZeroUsize,
+}
+
+/// The target network's knobs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct TargetNet {
+    /// The target network is copied from the online network every `sync` updates.
+    pub sync: NonZeroU32,
+    /// Double Q: the online network picks the next action, the target network values it.
+    pub double: bool,
+}
+
+/// eq. 5, the TD target of one transition: Q_target(s_t, a_t) = r_{t+1} + γ · max_{a'}
+/// Q(s_{t+1}, a'), where `max_next_q` gives max_{a'} Q(s_{t+1}, a') (however the learner
+/// bootstraps). A terminal s_{t+1} (goal or collision) does not bootstrap: the target is
+/// r_{t+1} alone, and `max_next_q` is not called. A truncated episode is not terminal.
+///
+/// The one place eq. 5 is written: NN-Q's online and minibatch updates and the tabular update
+/// all call it.
+///
+/// ```
+/// use qavoid::agent::nnq::td_target;
+/// // r = −1, γ = 0.5, max Q(s', ·) = 3: −1 + 0.5·3 = 0.5.
+/// assert_eq!(td_target(-1.0, 0.5, false, || 3.0), 0.5);
+/// // Terminal: r alone, no bootstrap.
+/// assert_eq!(td_target(-1.0, 0.5, true, || unreachable!()), -1.0);
+/// ```
+#[inline]
+pub fn td_target(reward: f64, gamma: f64, terminated: bool, max_next_q: impl FnOnce() -> f64) -> f64 {
+    if terminated {
+        reward
+    } else {
+        reward + gamma * max_next_q()
+    }
 }
 
 /// A ring buffer of transitions with states stored flat, allocated once.
@@ -92,9 +128,13 @@ impl ReplayBuffer {
 /// One transition (s_t, a_t, r_{t+1}, s_{t+1}) and whether s_{t+1} is terminal.
 #[derive(Clone, Copy, Debug)]
 pub struct Transition<'a> {
+    /// s_t, the observation the action was chosen on.
     pub state: &'a [f64],
+    /// a_t, an index into the learner's outputs.
     pub action: usize,
+    /// r_{t+1}, the reward of eq. 6–8.
     pub reward: f64,
+    /// s_{t+1}, the observation after the step.
     pub next_state: &'a [f64],
     /// Goal or collision: the target does not bootstrap. A truncated episode is not terminal.
     pub terminated: bool,
@@ -104,8 +144,12 @@ pub struct Transition<'a> {
 /// variants on, a replay buffer and a target network.
 #[derive(Clone, Debug)]
 pub struct NnQ {
+    /// The online network: Q(s, ·).
     pub net: Mlp,
-    cfg: NnQConfig,
+    /// α of eq. 4.
+    learning_rate: f64,
+    /// γ of eq. 5.
+    gamma: f64,
     h: Vec<f64>,
     q: Vec<f64>,
     /// The state `h` and `q` were last computed for by `q_values`, while the weights have not
@@ -115,19 +159,33 @@ pub struct NnQ {
     /// Scratch for forward passes of next states, which must not disturb `h` and `q`.
     h2: Vec<f64>,
     q2: Vec<f64>,
-    target: Option<Mlp>,
-    replay: Option<ReplayBuffer>,
-    /// With replay: the batched network(s) the minibatch's targets come from, and its buffers.
-    minibatch: Option<Minibatch>,
+    target: Option<Target>,
+    replay: Option<Experience>,
     updates: u64,
 }
 
-/// The minibatch path: the online network (and the target network, if any) as batched faer
-/// networks, reloaded with the current weights at each update, and the minibatch's buffers.
+/// The target network and its knobs.
+#[derive(Clone, Debug)]
+struct Target {
+    net: Mlp,
+    sync: NonZeroU32,
+    double: bool,
+}
+
+/// Experience replay: the buffer, and the minibatch's batched networks and buffers.
+#[derive(Clone, Debug)]
+struct Experience {
+    buffer: ReplayBuffer,
+    minibatch: Minibatch,
+}
+
+/// The minibatch path: the online and target networks as batched networks, reloaded with the
+/// current weights at each update (`target` only with a target network), and the minibatch's
+/// buffers.
 #[derive(Clone, Debug)]
 struct Minibatch {
     net: BatchMlp<f64>,
-    target: Option<BatchMlp<f64>>,
+    target: BatchMlp<f64>,
     index: Vec<usize>,
     next_states: Vec<f64>,
     best: Vec<usize>,
@@ -142,33 +200,39 @@ impl NnQ {
     pub fn new(inputs: usize, actions: usize, cfg: &NnQConfig, rng: &mut impl Rng) -> Self {
         let net = Mlp::new(inputs, cfg.hidden, actions, cfg.activation, cfg.init_range, rng);
         NnQ {
+            learning_rate: cfg.learning_rate,
+            gamma: cfg.gamma,
             h: vec![0.0; cfg.hidden],
             q: vec![0.0; actions],
             cached: vec![0.0; inputs],
             cache_valid: false,
             h2: vec![0.0; cfg.hidden],
             q2: vec![0.0; actions],
-            target: cfg.target_sync.map(|_| net.clone()),
-            replay: cfg.replay.map(|r| ReplayBuffer::new(inputs, r.capacity)),
-            minibatch: cfg.replay.map(|r| Minibatch {
-                net: BatchMlp::from_mlp(&net),
-                target: cfg.target_sync.map(|_| BatchMlp::from_mlp(&net)),
-                index: vec![0; r.batch],
-                next_states: vec![0.0; r.batch * inputs],
-                best: vec![0; r.batch],
-                max_q: vec![0.0; r.batch],
-                q: vec![0.0; r.batch * actions],
-                targets: vec![0.0; r.batch],
+            target: cfg.target.map(|t| Target { net: net.clone(), sync: t.sync, double: t.double }),
+            replay: cfg.replay.map(|r| {
+                let batch = r.batch.get();
+                Experience {
+                    buffer: ReplayBuffer::new(inputs, r.capacity.get()),
+                    minibatch: Minibatch {
+                        net: BatchMlp::from_mlp(&net),
+                        target: BatchMlp::from_mlp(&net),
+                        index: vec![0; batch],
+                        next_states: vec![0.0; batch * inputs],
+                        best: vec![0; batch],
+                        max_q: vec![0.0; batch],
+                        q: vec![0.0; batch * actions],
+                        targets: vec![0.0; batch],
+                    },
+                }
             }),
             updates: 0,
             net,
-            cfg: cfg.clone(),
         }
     }
 
     /// Whether the target network, if any, is finite.
     pub fn target_is_finite(&self) -> bool {
-        self.target.as_ref().is_none_or(Mlp::is_finite)
+        self.target.as_ref().is_none_or(|t| t.net.is_finite())
     }
 
     /// Q(s, ·) for every action.
@@ -186,31 +250,31 @@ impl NnQ {
         (a, q[a])
     }
 
-    /// eq. 5's target for one transition. The paper bootstraps from the network itself; with a
-    /// target network the bootstrap comes from it, and with double Q the online network picks
-    /// the action that the target network values.
-    fn td_target(&mut self, reward: f64, next_state: &[f64], terminated: bool) -> f64 {
-        if terminated {
-            // No bootstrap from a terminal state (goal or collision).
-            return reward;
-        }
+    /// The bootstrap max_{a'} Q(s_{t+1}, a') of eq. 5 at `next_state`. The paper bootstraps
+    /// from the network itself; with a target network the bootstrap comes from it, and with
+    /// double Q the online network picks the action that the target network values.
+    fn bootstrap(&mut self, next_state: &[f64]) -> f64 {
         let (h, q) = (&mut self.h2, &mut self.q2);
-        let bootstrap = match (&self.target, self.cfg.double) {
-            (None, _) => Self::best_of(&self.net, next_state, h, q).1,
-            (Some(target), false) => Self::best_of(target, next_state, h, q).1,
-            (Some(target), true) => {
+        match &self.target {
+            None => Self::best_of(&self.net, next_state, h, q).1,
+            Some(target) if !target.double => Self::best_of(&target.net, next_state, h, q).1,
+            Some(target) => {
                 let (best, _) = Self::best_of(&self.net, next_state, h, q);
-                target.forward(next_state, h, q);
+                target.net.forward(next_state, h, q);
                 q[best]
             }
-        };
-        // eq. 5: Q_target(s_t, a_t) = r_{t+1} + γ · max_{a'} Q(s_{t+1}, a').
-        reward + self.cfg.gamma * bootstrap
+        }
     }
 
-    /// One gradient step of Q(s_t, a_t) toward its eq. 5 target; returns the TD error before it.
+    /// eq. 5's target for one transition, bootstrapped by `bootstrap`.
+    fn td_target(&mut self, t: &Transition) -> f64 {
+        td_target(t.reward, self.gamma, t.terminated, || self.bootstrap(t.next_state))
+    }
+
+    /// One online step, the paper's: eq. 5's target, then eq. 4's step toward it; returns the
+    /// TD error before the step.
     fn learn(&mut self, t: &Transition) -> f64 {
-        let target = self.td_target(t.reward, t.next_state, t.terminated);
+        let target = self.td_target(t);
         self.step_toward(t, target)
     }
 
@@ -225,80 +289,80 @@ impl NnQ {
         // eq. 4 as a gradient step: Q(s_t, a_t) ← Q(s_t, a_t) + α·(target − Q(s_t, a_t)),
         // back-propagated through the network.
         let error = target - self.q[t.action];
-        self.net.backprop_output(t.state, &self.h, t.action, error, self.cfg.learning_rate);
+        self.net.backprop_output(t.state, &self.h, t.action, error, self.learning_rate);
         error
     }
 
     /// eq. 5's target for every transition of the minibatch, from one batched forward pass of
     /// the next states through the bootstrap network(s), before any of the minibatch's steps.
-    fn minibatch_targets(&self, buffer: &ReplayBuffer, mb: &mut Minibatch) {
+    fn minibatch_targets(&self, replay: &mut Experience) {
+        let Experience { buffer, minibatch: mb } = replay;
         let (n, d) = (mb.index.len(), buffer.dim);
         for (k, &i) in mb.index.iter().enumerate() {
             mb.next_states[k * d..(k + 1) * d].copy_from_slice(buffer.get(i).next_state);
         }
         let next = &mb.next_states[..];
-        let boot: &[f64] = match (&self.target, self.cfg.double, &mut mb.target) {
-            (None, _, _) => {
+        // max_{a'} Q(s_{t+1}, a') of each sample into `max_q`, as `bootstrap` computes it.
+        match &self.target {
+            None => {
                 mb.net.load(&self.net);
                 mb.net.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
-                &mb.max_q
             }
-            (Some(target), false, Some(bt)) => {
-                bt.load(target);
-                bt.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
-                &mb.max_q
+            Some(target) if !target.double => {
+                mb.target.load(&target.net);
+                mb.target.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
             }
-            (Some(target), true, Some(bt)) => {
+            Some(target) => {
                 // Double Q: the online network picks, the target network values.
                 mb.net.load(&self.net);
                 mb.net.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
-                bt.load(target);
-                bt.q_values(next, n, &mut mb.q);
+                mb.target.load(&target.net);
+                mb.target.q_values(next, n, &mut mb.q);
                 let na = self.q.len();
                 for (k, m) in mb.max_q.iter_mut().enumerate() {
                     *m = mb.q[k * na + mb.best[k]];
                 }
-                &mb.max_q
             }
-            _ => unreachable!("a target network has its batched copy"),
-        };
+        }
         for (k, &i) in mb.index.iter().enumerate() {
             let t = buffer.get(i);
-            // eq. 5; no bootstrap from a terminal state.
-            mb.targets[k] = if t.terminated { t.reward } else { t.reward + self.cfg.gamma * boot[k] };
+            mb.targets[k] = td_target(t.reward, self.gamma, t.terminated, || mb.max_q[k]);
         }
     }
 
+    /// The replayed update: store `t`, draw a minibatch from `rng`, compute all its eq. 5
+    /// targets with one batched forward pass, then take one eq. 4 step on each. Returns the TD
+    /// error of `t` itself before the update.
+    fn replay_update(&mut self, replay: &mut Experience, t: &Transition, rng: &mut impl Rng) -> f64 {
+        replay.buffer.push(t);
+        let error = self.td_target(t) - self.q_values(t.state)[t.action];
+        for k in 0..replay.minibatch.index.len() {
+            replay.minibatch.index[k] = rng.random_range(0..replay.buffer.len);
+        }
+        self.minibatch_targets(replay);
+        for k in 0..replay.minibatch.index.len() {
+            self.step_toward(&replay.buffer.get(replay.minibatch.index[k]), replay.minibatch.targets[k]);
+        }
+        error
+    }
+
     /// Step 4 of the paper's algorithm for one transition; returns the TD error of that
-    /// transition before the update. Online (the paper): one step on it. With replay: store it,
-    /// draw a minibatch from `rng`, compute all its eq. 5 targets with one batched forward pass,
-    /// then take one step on each. The target network, if any, is
-    /// synchronised every `target_sync` updates. Draws from `rng` only with replay on.
+    /// transition before the update. Online (the paper): eq. 5's target, then one eq. 4 step on
+    /// it. With replay: `replay_update`. The target network, if any, is synchronised every
+    /// `sync` updates. Draws from `rng` only with replay on.
     pub fn update(&mut self, t: &Transition, rng: &mut impl Rng) -> f64 {
-        let error = match self.cfg.replay {
+        let error = match self.replay.take() {
             None => self.learn(t),
-            Some(r) => {
-                let mut buffer = self.replay.take().expect("replay buffer exists when replay is on");
-                buffer.push(t);
-                let error =
-                    self.td_target(t.reward, t.next_state, t.terminated) - self.q_values(t.state)[t.action];
-                let mut mb = self.minibatch.take().expect("minibatch buffers exist when replay is on");
-                for k in 0..r.batch {
-                    mb.index[k] = rng.random_range(0..buffer.len);
-                }
-                self.minibatch_targets(&buffer, &mut mb);
-                for k in 0..r.batch {
-                    self.step_toward(&buffer.get(mb.index[k]), mb.targets[k]);
-                }
-                self.minibatch = Some(mb);
-                self.replay = Some(buffer);
+            Some(mut replay) => {
+                let error = self.replay_update(&mut replay, t, rng);
+                self.replay = Some(replay);
                 error
             }
         };
         self.updates += 1;
-        if let Some(k) = self.cfg.target_sync {
-            if self.updates.is_multiple_of(u64::from(k)) {
-                self.target = Some(self.net.clone());
+        if let Some(target) = &mut self.target {
+            if self.updates.is_multiple_of(u64::from(target.sync.get())) {
+                target.net = self.net.clone();
             }
         }
         error
@@ -319,9 +383,12 @@ mod tests {
             gamma: 0.9,
             init_range: 0.5,
             replay: None,
-            target_sync: None,
-            double: false,
+            target: None,
         }
+    }
+
+    fn nz(n: usize) -> NonZeroUsize {
+        NonZeroUsize::new(n).unwrap()
     }
 
     /// The batched minibatch targets are eq. 5 computed per sample with the same weights, for
@@ -329,8 +396,8 @@ mod tests {
     #[test]
     fn minibatch_targets_are_eq5_per_sample() {
         for (target_sync, double) in [(None, false), (Some(1000), false), (Some(1000), true)] {
-            let cfg =
-                NnQConfig { replay: Some(Replay { capacity: 16, batch: 4 }), target_sync, double, ..cfg() };
+            let target = target_sync.map(|s| TargetNet { sync: NonZeroU32::new(s).unwrap(), double });
+            let cfg = NnQConfig { replay: Some(Replay { capacity: nz(16), batch: nz(4) }), target, ..cfg() };
             let mut rng = ChaCha8Rng::seed_from_u64(5);
             let mut agent = NnQ::new(7, 7, &cfg, &mut rng);
             let states: Vec<Vec<f64>> =
@@ -346,14 +413,15 @@ mod tests {
                 agent.update(&t, &mut rng);
             }
             // Make the target network differ from the online one.
-            agent.target = agent.target.as_ref().map(|_| NnQ::new(7, 7, &cfg, &mut rng).net);
-            let buffer = agent.replay.take().unwrap();
-            let mut mb = agent.minibatch.take().unwrap();
-            mb.index.copy_from_slice(&[0, 3, 4, 9]);
-            agent.minibatch_targets(&buffer, &mut mb);
+            if let Some(t) = agent.target.as_mut() {
+                t.net = NnQ::new(7, 7, &cfg, &mut rng).net;
+            }
+            let mut replay = agent.replay.take().unwrap();
+            replay.minibatch.index.copy_from_slice(&[0, 3, 4, 9]);
+            agent.minibatch_targets(&mut replay);
+            let (buffer, mb) = (&replay.buffer, &replay.minibatch);
             for (k, &i) in mb.index.iter().enumerate() {
-                let t = buffer.get(i);
-                let want = agent.td_target(t.reward, t.next_state, t.terminated);
+                let want = agent.td_target(&buffer.get(i));
                 assert!(
                     (mb.targets[k] - want).abs() < 1e-12,
                     "{target_sync:?} {double}: {} vs {want}",
@@ -404,6 +472,10 @@ mod variant_tests {
     use rand::SeedableRng;
     use rand_chacha::ChaCha8Rng;
 
+    fn nz(n: usize) -> NonZeroUsize {
+        NonZeroUsize::new(n).unwrap()
+    }
+
     fn cfg(replay: Option<Replay>, target_sync: Option<u32>, double: bool) -> NnQConfig {
         NnQConfig {
             hidden: 10,
@@ -412,8 +484,7 @@ mod variant_tests {
             gamma: 0.9,
             init_range: 0.5,
             replay,
-            target_sync,
-            double,
+            target: target_sync.map(|s| TargetNet { sync: NonZeroU32::new(s).unwrap(), double }),
         }
     }
 
@@ -431,11 +502,11 @@ mod variant_tests {
         let expected = 0.3 + 0.9 * q.iter().copied().fold(f64::MIN, f64::max);
         agent.update(&t, &mut rng);
         agent.update(&t, &mut rng);
-        assert_eq!(agent.td_target(0.3, &s2, false), expected);
-        assert_eq!(agent.target.as_ref(), Some(&frozen));
+        assert_eq!(agent.td_target(&t), expected);
+        assert_eq!(agent.target.as_ref().map(|t| &t.net), Some(&frozen));
         // The third update syncs the copy.
         agent.update(&t, &mut rng);
-        assert_eq!(agent.target.as_ref(), Some(&agent.net));
+        assert_eq!(agent.target.as_ref().map(|t| &t.net), Some(&agent.net));
     }
 
     #[test]
@@ -451,8 +522,9 @@ mod variant_tests {
         let online = agent.q_values(&s2).to_vec();
         let best = crate::agent::explore::greedy(&online);
         let (mut h, mut q) = (vec![0.0; 10], vec![0.0; 3]);
-        agent.target.as_ref().unwrap().forward(&s2, &mut h, &mut q);
-        assert_eq!(agent.td_target(0.0, &s2, false), 0.9 * q[best]);
+        agent.target.as_ref().unwrap().net.forward(&s2, &mut h, &mut q);
+        let t = Transition { state: &s2, action: 0, reward: 0.0, next_state: &s2, terminated: false };
+        assert_eq!(agent.td_target(&t), 0.9 * q[best]);
         assert_ne!(q[best], online[best]);
     }
 
@@ -461,7 +533,8 @@ mod variant_tests {
         let s = [0.5, -0.5, 0.1];
         let t = Transition { state: &s, action: 0, reward: 0.8, next_state: &s, terminated: true };
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        let mut agent = NnQ::new(3, 3, &cfg(Some(Replay { capacity: 4, batch: 8 }), None, false), &mut rng);
+        let mut agent =
+            NnQ::new(3, 3, &cfg(Some(Replay { capacity: nz(4), batch: nz(8) }), None, false), &mut rng);
         for _ in 0..100 {
             agent.update(&t, &mut rng);
         }

@@ -29,8 +29,11 @@ pub enum Command {
 /// A classic planner and its parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub enum Planner {
+    /// Artificial potential field (Khatib 1986).
     PotentialField(PotentialField),
+    /// Vector Field Histogram (Borenstein & Koren 1991).
     Vfh(Vfh),
+    /// Dynamic Window Approach (Fox, Burgard & Thrun 1997).
     Dwa(Dwa),
 }
 

@@ -1,16 +1,16 @@
 //! A tabular Q-learner on a discretised state: each input of the observation is cut into equal
 //! cells over its range, and Q is a table over (cell tuple, action), updated by eq. 4 as written.
 
-use super::nnq::Transition;
+use super::nnq::{td_target, Transition};
 
 /// The tabular learner's knobs.
 #[derive(Clone, Debug, PartialEq)]
 pub struct TabularConfig {
-    /// Cells per input dimension.
+    /// Cells per input dimension (each normalised input's range cut into equal cells), ≥ 2.
     pub bins: usize,
     /// α of eq. 4.
     pub learning_rate: f64,
-    /// γ of eq. 4.
+    /// γ of eq. 5, in (0, 1).
     pub gamma: f64,
 }
 
@@ -56,15 +56,15 @@ impl TabularQ {
         &self.table[i..i + self.actions]
     }
 
-    /// eq. 4: Q(s_t, a_t) ← Q(s_t, a_t) + α·(r + γ·max_b Q(s_{t+1}, b) − Q(s_t, a_t)), with no
-    /// bootstrap from a terminal state. Returns the TD error before the update.
+    /// eq. 4 on the table: Q(s_t, a_t) ← Q(s_t, a_t) + α·(target − Q(s_t, a_t)), toward eq. 5's
+    /// target r + γ·max_b Q(s_{t+1}, b) ([`td_target`]), with no bootstrap from a terminal state.
+    /// Returns the TD error before the update.
     pub fn update(&mut self, t: &Transition) -> f64 {
-        let next = if t.terminated {
-            0.0
-        } else {
+        // eq. 5.
+        let target = td_target(t.reward, self.cfg.gamma, t.terminated, || {
             self.q_values(t.next_state).iter().copied().fold(f64::NEG_INFINITY, f64::max)
-        };
-        let target = t.reward + self.cfg.gamma * next;
+        });
+        // eq. 4.
         let k = self.index(t.state) * self.actions + t.action;
         let error = target - self.table[k];
         self.table[k] += self.cfg.learning_rate * error;

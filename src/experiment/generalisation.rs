@@ -171,7 +171,7 @@ pub fn summarize(plan: &Plan, log: &RunLog, key_base: u64) -> Option<HeldoutSumm
     let g = plan.generalisation.as_ref()?;
     let units: Vec<&[EpisodeStats]> = log.seeds.iter().map(|s| &s.heldout[..]).collect();
     let (kind, train) = match (&plan.spec.generalisation, &plan.crossing) {
-        (Some(s), _) => ("generated layouts", s.train.clone()),
+        (Some(s), _) => ("generated layouts", s.train.as_str().to_owned()),
         (None, _) => ("crossing encounters", "a fresh encounter every episode".to_owned()),
     };
     Some(HeldoutSummary {

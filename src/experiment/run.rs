@@ -14,9 +14,8 @@ use crate::agent::behaviour::{nearest_turn, BehaviourSet};
 use crate::agent::controller::Controller;
 use crate::agent::explore::{greedy, sample, Exploration};
 use crate::agent::mlp::Mlp;
-use crate::agent::nnq::{NnQ, Transition};
+use crate::agent::nnq::Transition;
 use crate::agent::planners::Command;
-use crate::agent::tabular::TabularQ;
 use crate::agent::Learner;
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Body, Env, Outcome, Perception, RewardTerms};
@@ -313,10 +312,7 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     let mut env = Env::new(plan.env.clone());
     // Step 1: initialise the network at random.
     let n_choices = plan.n_choices();
-    let mut agent = match &plan.tabular {
-        Some(cfg) => Learner::Tabular(TabularQ::new(env.obs_ranges(), n_choices, cfg)),
-        None => Learner::Nn(Box::new(NnQ::new(env.obs_dim(), n_choices, &plan.learner, &mut agent_rng))),
-    };
+    let mut agent = Learner::new(&plan.learner, &env, n_choices, &mut agent_rng);
     let behaviours = plan.behaviours.as_ref();
     let eval_epochs = plan.eval_epochs();
     let mut log = SeedLog {

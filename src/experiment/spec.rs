@@ -1,7 +1,29 @@
 //! Experiment files: the TOML as written (`ExperimentSpec`, unknown keys denied), and its
 //! validation into a `Plan` whose values can no longer be wrong. Every error names the file and
 //! the key.
+//!
+//! Two stages, as ripgrep's arguments: serde parses the file into the `*Spec` structs, whose
+//! choices (learner kind, activation, inputs, exploration and schedule, mover motion) are enums,
+//! so that a misspelt choice is refused with the valid ones listed; then `validate` checks
+//! every value, one function per section, and builds the [`Plan`] the run loop executes.
+//!
+//! ```
+//! use std::path::Path;
+//! use qavoid::experiment::spec::{parse_table, deserialize, LearnerSpec, LearnerKind};
+//! let table = parse_table(
+//!     "kind = \"nn\"\ninputs = [\"sonar\", \"theta_rt\"]\nhidden = 18\nactivation = \"sigmoid\"\n\
+//!      learning_rate = 0.1\ngamma = 0.7\ninit_range = 0.5\n",
+//!     Path::new("learner.toml"),
+//! )
+//! .unwrap();
+//! let learner: LearnerSpec = deserialize(table, Path::new("learner.toml")).unwrap();
+//! assert_eq!(learner.kind, LearnerKind::Nn);
+//! assert_eq!((learner.hidden, learner.gamma), (18, 0.7));
+//! assert_eq!(learner.replay_capacity, None, "no replay: the paper's online update");
+//! ```
+#![warn(missing_docs)]
 
+use std::num::{NonZeroU32, NonZeroUsize};
 use std::path::{Path, PathBuf};
 
 use rayon::prelude::*;
@@ -10,8 +32,9 @@ use serde::{Deserialize, Serialize};
 use crate::agent::behaviour::{Behaviour, BehaviourSet};
 use crate::agent::explore::{Exploration, Schedule};
 use crate::agent::mlp::Activation;
-use crate::agent::nnq::{NnQConfig, Replay};
+use crate::agent::nnq::{NnQConfig, Replay, TargetNet};
 use crate::agent::tabular::TabularConfig;
+use crate::agent::LearnerConfig;
 use crate::seed::{stream, Purpose};
 use crate::sim::crossing::{self, Aim, Crossing, CrossingConfig, StraightDrive};
 use crate::sim::env::{action_name, EnvConfig, Input, Perception, RewardConfig, RobotConfig};
@@ -26,12 +49,36 @@ use crate::stats::BootstrapConfig;
 /// A spec or plan error: which file, which key, what is wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
+    /// The file could not be read.
     #[error("{file}: cannot read: {message}")]
-    Io { file: PathBuf, message: String },
+    Io {
+        /// The file.
+        file: PathBuf,
+        /// The operating system's reason.
+        message: String,
+    },
+    /// The file is not TOML.
     #[error("{file}:{line}:{column}: {message}")]
-    Syntax { file: PathBuf, line: usize, column: usize, message: String },
+    Syntax {
+        /// The file.
+        file: PathBuf,
+        /// 1-based line of the error (0 when the parser gives no position).
+        line: usize,
+        /// 1-based column of the error (0 when the parser gives no position).
+        column: usize,
+        /// The parser's message, on one line.
+        message: String,
+    },
+    /// A key is unknown, missing, mistyped or has a value that would break the run.
     #[error("{file}: key `{key}`: {message}")]
-    Key { file: PathBuf, key: String, message: String },
+    Key {
+        /// The file.
+        file: PathBuf,
+        /// The key's path, e.g. `learner.inputs[1]` or `controls[0] (blind): learner.kind`.
+        key: String,
+        /// What is wrong, on one line.
+        message: String,
+    },
 }
 
 /// The whole experiment file as written.
@@ -40,25 +87,39 @@ pub enum SpecError {
 pub struct ExperimentSpec {
     /// Short id; `reproduce <id>` finds `experiments/<id>.toml`.
     pub id: String,
+    /// A human title for reports and plots.
     pub title: String,
+    /// Seeds, epochs and the evaluation cadence.
     pub run: RunSpec,
     /// Overrides applied by `--quick`.
     pub quick: QuickSpec,
+    /// The arena's size.
     pub arena: ArenaSpec,
+    /// Static obstacles (`[[obstacles]]`).
     #[serde(default)]
     pub obstacles: Vec<ObstacleSpec>,
     /// Moving obstacles (none in fig7).
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub movers: Vec<MoverSpec>,
+    /// The robot's start pose.
     pub start: StartSpec,
+    /// The target and its goal radius.
     pub target: TargetSpec,
+    /// The robot's body and control step.
     pub robot: RobotSpec,
+    /// The sonar ring.
     pub sonar: SonarSpec,
+    /// The basic actions.
     pub actions: ActionsSpec,
+    /// The reward of eq. 6–8.
     pub reward: RewardSpec,
+    /// The learner.
     pub learner: LearnerSpec,
+    /// Exploration during training (eq. 1 or ε-greedy).
     pub exploration: ExplorationSpec,
+    /// The statistics over seeds.
     pub stats: StatsSpec,
+    /// The paper's claim the experiment measures.
     pub claim: ClaimSpec,
     /// How the trajectory plot is drawn.
     #[serde(default)]
@@ -86,9 +147,11 @@ pub struct ExperimentSpec {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ControlSpec {
+    /// The control's name (unique, not "confirmation").
     pub name: String,
     /// What the control lacks, and which claim it should therefore fail.
     pub why: String,
+    /// The keys it changes: a partial experiment file merged onto the experiment's.
     #[serde(default)]
     pub set: toml::Table,
 }
@@ -133,7 +196,9 @@ pub struct CrossingSpec {
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
 #[serde(rename_all = "lowercase")]
 pub enum AimKind {
+    /// `"straight"`: at the straight start→target line.
     Straight,
+    /// `"course"`: at the robot's own course when the mover comes into view.
     Course,
 }
 
@@ -143,25 +208,58 @@ pub enum AimKind {
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct GeneralisationSpec {
-    /// "fixed": train on the experiment's own layout (the paper); "generated": each training
-    /// episode on a layout drawn uniformly from the training seeds.
-    pub train: String,
+    /// What training runs on: the experiment's own layout, or generated ones.
+    pub train: TrainLayouts,
+    /// Training layout seeds `0 .. train_layouts` (used with `train = "generated"`).
     pub train_layouts: u32,
+    /// The first held-out layout seed; ≥ `train_layouts`.
     pub heldout_first: u64,
+    /// Held-out layouts the final policy is evaluated on.
     pub heldout_layouts: u32,
     /// Inclusive range of the number of static obstacles.
     pub static_count: [u32; 2],
+    /// The chance that a static obstacle is a box rather than a disc, in [0, 1].
     pub rect_fraction: f64,
+    /// A disc obstacle's radius (m): [low, high].
     pub circle_radius: [f64; 2],
+    /// A box obstacle's side (m): [low, high].
     pub rect_side: [f64; 2],
+    /// The least start–target distance (m).
     pub min_start_target: f64,
+    /// Clearance kept around the start and the target (m).
     pub margin: f64,
+    /// Moving obstacles per layout (at most 8).
     pub movers: u32,
+    /// A moving obstacle's radius (m).
     pub mover_radius: f64,
+    /// A moving obstacle's speed (m/s).
     pub mover_speed: f64,
+    /// A moving obstacle's start-phase jitter (s), as `movers[].phase_jitter`.
     pub mover_phase_jitter: f64,
+    /// The reachability check's grid cell (m), at most 1.
     pub grid_cell: f64,
+    /// Draws per layout seed before the generator gives up.
     pub max_attempts: u32,
+}
+
+/// What a run with `[generalisation]` trains on (`generalisation.train`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum TrainLayouts {
+    /// `"fixed"`: the experiment's own layout (the paper).
+    Fixed,
+    /// `"generated"`: each training episode on a layout drawn uniformly from the training seeds.
+    Generated,
+}
+
+impl TrainLayouts {
+    /// The name in experiment files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            TrainLayouts::Fixed => "fixed",
+            TrainLayouts::Generated => "generated",
+        }
+    }
 }
 
 /// The held-out evaluation of a plan: generated layouts (`[generalisation]`) or crossing
@@ -179,6 +277,7 @@ pub struct Generalisation {
 /// A plan's crossing family: every episode's moving obstacle is drawn (`sim::crossing`).
 #[derive(Clone, Debug, PartialEq)]
 pub struct CrossingFamily {
+    /// The family's ranges (radians, m/s, s).
     pub config: CrossingConfig,
     /// The straight drive the crossings are timed against: the plan's start, target, robot.
     pub drive: StraightDrive,
@@ -253,11 +352,14 @@ pub struct PlotSpec {
     pub snapshots: Snapshots,
 }
 
+/// Where the trajectory plot's snapshots are taken (`plot.snapshots`).
 #[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "lowercase")]
 pub enum Snapshots {
+    /// Around the closest approach (Fig. 8).
     #[default]
     Encounter,
+    /// From the closest approach to the target (Fig. 9).
     Arrival,
 }
 
@@ -276,11 +378,13 @@ pub struct ClaimSpec {
     pub paper_epochs: Option<u32>,
 }
 
+/// `[run]`: seeds, epochs and the evaluation cadence.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RunSpec {
     /// Seed index i of the run uses the streams of (master_seed, i).
     pub master_seed: u64,
+    /// Independent training runs (seeds), 1 ..= 100 000.
     pub seeds: u32,
     /// Training episodes per seed (one epoch = one episode).
     pub epochs: u32,
@@ -292,37 +396,56 @@ pub struct RunSpec {
     pub confirmation_seed: Option<u64>,
 }
 
+/// `[quick]`: the smaller run `--quick` makes.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct QuickSpec {
+    /// Seeds with `--quick`.
     pub seeds: u32,
+    /// Training epochs with `--quick`.
     pub epochs: u32,
 }
 
+/// `[arena]`: a walled rectangle from (0, 0) to (width, height).
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ArenaSpec {
+    /// Extent along x (m).
     pub width: f64,
+    /// Extent along y (m).
     pub height: f64,
 }
 
+/// A static obstacle (`[[obstacles]]`, tagged by `shape`).
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields, tag = "shape", rename_all = "lowercase")]
 pub enum ObstacleSpec {
-    Circle { center: [f64; 2], radius: f64 },
-    Rect { min: [f64; 2], max: [f64; 2] },
+    /// `shape = "circle"`: a disc.
+    Circle {
+        /// Centre (m), inside the arena.
+        center: [f64; 2],
+        /// Radius (m).
+        radius: f64,
+    },
+    /// `shape = "rect"`: an axis-aligned box.
+    Rect {
+        /// Lower-left corner (m).
+        min: [f64; 2],
+        /// Upper-right corner (m), above `min` in both coordinates.
+        max: [f64; 2],
+    },
 }
 
 /// A moving obstacle: a disc with one of three motions.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct MoverSpec {
+    /// The disc's radius (m).
     pub radius: f64,
-    /// m/s.
+    /// Speed along its path (m/s).
     pub speed: f64,
-    /// "straight" (forward until a wall, then stop), "bounce" (reflects off walls) or
-    /// "waypoints" (a closed loop).
-    pub motion: String,
+    /// How it moves.
+    pub motion: MotionKind,
     /// Start position for "straight" and "bounce".
     #[serde(default)]
     pub start: Option<[f64; 2]>,
@@ -337,41 +460,83 @@ pub struct MoverSpec {
     pub phase_jitter: f64,
 }
 
+/// How a moving obstacle moves (`movers[].motion`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum MotionKind {
+    /// `"straight"`: forward from `start` along `heading_deg` until a wall, then stop.
+    Straight,
+    /// `"bounce"`: from `start` along `heading_deg`, reflecting off the walls.
+    Bounce,
+    /// `"waypoints"`: a closed loop through `waypoints`.
+    Waypoints,
+}
+
+impl MotionKind {
+    /// The name in experiment files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            MotionKind::Straight => "straight",
+            MotionKind::Bounce => "bounce",
+            MotionKind::Waypoints => "waypoints",
+        }
+    }
+}
+
+/// `[start]`: the robot's pose at the start of every episode.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StartSpec {
+    /// Position of the robot's centre (m), inside the arena and clear of every obstacle.
     pub position: [f64; 2],
+    /// Heading (degrees, counter-clockwise from +x).
     pub heading_deg: f64,
 }
 
+/// `[target]`: where the robot is to go.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct TargetSpec {
+    /// The target's position (m).
     pub position: [f64; 2],
     /// Reached when the robot's centre is this close (m).
     pub radius: f64,
 }
 
+/// `[robot]`: the differential-drive body (`sim::env::RobotConfig`) and the episode length.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RobotSpec {
+    /// Radius of the robot's disc (m).
     pub radius: f64,
+    /// Distance between the drive wheels (m); 0.2 in the paper.
     pub wheel_base: f64,
+    /// Forward speed of the centre (m/s).
     pub speed: f64,
+    /// Duration of one control step (s).
     pub control_step: f64,
+    /// Collision and goal checks per control step; enough that the robot moves at most its
+    /// radius between two.
     pub substeps: u32,
+    /// Control steps before an episode is truncated.
     pub max_steps: u32,
 }
 
+/// `[sonar]`: the ring of sonar cones on the robot's rim.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct SonarSpec {
+    /// Each transducer's heading relative to the robot (degrees, positive = left).
     pub headings_deg: Vec<f64>,
+    /// A cone's full opening angle (degrees), below 180.
     pub beam_width_deg: f64,
+    /// Readings below this read as this (m).
     pub min_range: f64,
+    /// No echo within this reads as this (m).
     pub max_range: f64,
 }
 
+/// `[actions]`: the basic actions.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ActionsSpec {
@@ -379,86 +544,169 @@ pub struct ActionsSpec {
     pub turns_deg: Vec<f64>,
 }
 
+/// `[reward]`: the terms of eq. 6 (target), eq. 7 (moving obstacle) and eq. 8 (static
+/// obstacles), as `sim::env::RewardConfig` documents them.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct RewardSpec {
+    /// eq. 6: closer to the target (+0.3 in the paper).
     pub target_closer: f64,
+    /// eq. 6: farther from the target (−0.3).
     pub target_farther: f64,
+    /// A change of the target distance within ± this (m) earns 0.
     pub target_dead_band: f64,
+    /// eq. 7: closer to the moving obstacle (−0.5).
     pub dynamic_closer: f64,
+    /// eq. 7: farther from the moving obstacle (+0.5).
     pub dynamic_farther: f64,
+    /// eq. 7: collision with the moving obstacle (−1.0).
     pub dynamic_collision: f64,
+    /// d_rd is clamped to this (m) before it is compared.
     pub dynamic_sense_range: f64,
+    /// A change of d_rd within ± this (m) earns 0.
     pub dynamic_dead_band: f64,
+    /// eq. 8: closer to a static obstacle (−0.6).
     pub static_closer: f64,
+    /// eq. 8: farther from a static obstacle (+0.6).
     pub static_farther: f64,
+    /// eq. 8: collision with a static obstacle or a wall (−1.2).
     pub static_collision: f64,
+    /// The nearest sonar reading is clamped to this (m) before it is compared.
     pub static_sense_range: f64,
+    /// A change of the obstacle distance within ± this (m) earns 0.
     pub static_dead_band: f64,
+    /// Added on reaching the target (0 in the paper).
     pub goal: f64,
 }
 
+/// `[learner]`: the Q-learner and its inputs.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct LearnerSpec {
-    /// Only "nn" for now.
-    pub kind: String,
+    /// The paper's network or the tabular baseline.
+    pub kind: LearnerKind,
     /// Observation features in order: "sonar", "theta_rt", "d_rt", "d_rd", "theta_rd", "v_do",
     /// and two not in the paper: "bearing_rd" (where the obstacle is) and "velocity_rd" (its
     /// velocity in the robot's frame).
-    pub inputs: Vec<String>,
+    pub inputs: Vec<Input>,
+    /// Hidden units, 1 ..= 4096 (18 in the paper).
     pub hidden: usize,
-    /// "sigmoid", "tanh" or "relu".
-    pub activation: String,
+    /// The hidden layer's activation: "sigmoid" (the paper), "tanh" or "relu".
+    pub activation: Activation,
+    /// α of eq. 4, in (0, 10].
     pub learning_rate: f64,
+    /// γ of eq. 5, in (0, 1).
     pub gamma: f64,
+    /// Initial weights are uniform in [−init_range, init_range], (0, 100].
     pub init_range: f64,
-    /// Cells per input for `kind = "tabular"` (ignored by "nn").
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub bins: usize,
-    /// Experience replay buffer size; 0 (the default) = the paper's online update.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub replay_capacity: usize,
-    /// Transitions learned from per step with replay on.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub replay_batch: usize,
-    /// Target network copied every this many updates; 0 (the default) = none, as in the paper.
-    #[serde(default, skip_serializing_if = "is_zero")]
-    pub target_sync: u32,
+    /// Cells per input for `kind = "tabular"`, 2 ..= 64 (required there; ignored by "nn").
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bins: Option<usize>,
+    /// Experience replay buffer size; absent (the default) = the paper's online update.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay_capacity: Option<usize>,
+    /// Transitions learned from per step with replay on; given with `replay_capacity`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub replay_batch: Option<usize>,
+    /// Target network copied every this many updates; absent (the default) = none, as in the
+    /// paper.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub target_sync: Option<u32>,
     /// Double Q (needs `target_sync`); false by default, as in the paper.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub double: bool,
-    /// What the learner's inputs show of the moving obstacle: "seen" (the default, the paper)
-    /// or "constant" (the values they take without any mover: a blind control with the same
-    /// inputs and network), in training and in evaluation.
-    #[serde(default, skip_serializing_if = "is_seen")]
-    pub obstacle_percepts: String,
+    /// What the learner's inputs show of the moving obstacle, in training and in evaluation.
+    #[serde(default, skip_serializing_if = "ObstaclePercepts::is_seen")]
+    pub obstacle_percepts: ObstaclePercepts,
 }
 
-fn is_seen(s: &str) -> bool {
-    s.is_empty() || s == "seen"
+/// Which learner (`learner.kind`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum LearnerKind {
+    /// `"nn"`: the paper's NN-Q.
+    Nn,
+    /// `"tabular"`: Q-learning on a table of `bins` cells per input.
+    Tabular,
 }
 
+/// What the learner's inputs show of the moving obstacle (`learner.obstacle_percepts`).
+#[derive(Clone, Copy, Debug, Default, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ObstaclePercepts {
+    /// `"seen"` (the default, the paper): as it is.
+    #[default]
+    Seen,
+    /// `"constant"`: the values the inputs take without any mover, a blind control with the same
+    /// inputs and network.
+    Constant,
+}
+
+impl ObstaclePercepts {
+    fn is_seen(&self) -> bool {
+        *self == ObstaclePercepts::Seen
+    }
+}
+
+/// `[exploration]`: how training episodes pick actions, and the schedule of T or ε.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct ExplorationSpec {
-    /// "boltzmann" (T) or "epsilon_greedy" (ε).
-    pub kind: String,
-    /// "constant", "linear" or "exponential".
-    pub schedule: String,
+    /// Boltzmann (T) or ε-greedy (ε).
+    pub kind: ExplorationKind,
+    /// How T or ε changes over the epochs.
+    pub schedule: ScheduleKind,
+    /// T or ε at epoch 0 (> 0; ε ≤ 1).
     pub start: f64,
-    /// Ignored for "constant".
+    /// The value from `decay_epochs` on; required by "linear" and "exponential", ignored for
+    /// "constant".
     #[serde(default)]
     pub end: Option<f64>,
-    /// Epochs over which the schedule goes from `start` to `end`.
+    /// Epochs over which the schedule goes from `start` to `end` (≥ 1).
     #[serde(default)]
     pub decay_epochs: Option<u32>,
 }
 
+/// The exploration rule (`exploration.kind`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ExplorationKind {
+    /// `"boltzmann"`: eq. 1 at temperature T.
+    Boltzmann,
+    /// `"epsilon_greedy"`: a uniform action with probability ε, else greedy.
+    EpsilonGreedy,
+}
+
+/// The schedule's shape (`exploration.schedule`; `agent::explore::Schedule`).
+#[derive(Clone, Copy, Debug, Deserialize, Serialize, PartialEq, Eq)]
+#[serde(rename_all = "snake_case")]
+pub enum ScheduleKind {
+    /// `"constant"`: `start` throughout.
+    Constant,
+    /// `"linear"`: straight from `start` to `end`.
+    Linear,
+    /// `"exponential"`: geometric from `start` to `end`.
+    Exponential,
+}
+
+impl ScheduleKind {
+    /// The name in experiment files.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            ScheduleKind::Constant => "constant",
+            ScheduleKind::Linear => "linear",
+            ScheduleKind::Exponential => "exponential",
+        }
+    }
+}
+
+/// `[stats]`: the bootstrap over seeds.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
 #[serde(deny_unknown_fields)]
 pub struct StatsSpec {
+    /// Bootstrap replicates behind a reported interval, 100 ..= 1 000 000.
     pub bootstrap_reps: usize,
+    /// The intervals' confidence level, in (0, 1).
     pub ci_level: f64,
     /// Replicates behind the statistics that decide something (criteria on CI ends, the
     /// ablations' and baselines' comparisons).
@@ -476,32 +724,42 @@ fn is_zero<T: Default + PartialEq>(v: &T) -> bool {
 /// Overrides from the command line.
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct Overrides {
+    /// `--quick`: the seeds and epochs of `[quick]`.
     pub quick: bool,
+    /// `--seeds N`: this many seeds (after `--quick`).
     pub seeds: Option<u32>,
 }
 
 /// A validated experiment: everything the run loop and the writers need.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Plan {
+    /// The experiment's id.
     pub id: String,
+    /// The experiment's title.
     pub title: String,
     /// The spec after overrides, as written to `config.toml`.
     pub spec: ExperimentSpec,
+    /// Seed index i uses the streams of (master_seed, i).
     pub master_seed: u64,
+    /// Seeds to train (after overrides), ≥ 1.
     pub seeds: u32,
+    /// Training epochs (episodes) per seed (after overrides), ≥ 1.
     pub epochs: u32,
+    /// A greedy evaluation every this many epochs (and after the last), ≥ 1.
     pub eval_every: u32,
+    /// The environment: world, movers, robot, sonar, reward, actions, observation.
     pub env: EnvConfig,
-    pub learner: NnQConfig,
-    /// `Some` when `learner.kind = "tabular"`: the tabular baseline replaces the network.
-    pub tabular: Option<TabularConfig>,
+    /// The learner: the paper's NN-Q or the tabular baseline, with its knobs.
+    pub learner: LearnerConfig,
     /// `Some` when the learner selects behaviours instead of actions.
     pub behaviours: Option<BehaviourSet>,
     /// `Some` when the run is also evaluated on held-out layouts (generated, or crossings).
     pub generalisation: Option<Generalisation>,
     /// `Some` when every episode's moving obstacle is a drawn crossing.
     pub crossing: Option<CrossingFamily>,
+    /// Exploration during training (eq. 1 or ε-greedy) with its schedule over epochs.
     pub exploration: Exploration,
+    /// The bootstrap over seeds.
     pub bootstrap: BootstrapConfig,
     /// The confirmation run and the controls, each a plan of its own (without variants).
     pub variants: Vec<Variant>,
@@ -520,9 +778,13 @@ pub enum VariantKind {
 /// The confirmation run or a control of an experiment.
 #[derive(Clone, Debug, PartialEq)]
 pub struct Variant {
+    /// Confirmation run or control.
     pub kind: VariantKind,
+    /// "confirmation", or the control's name.
     pub name: String,
+    /// Why it is run: what it should show.
     pub why: String,
+    /// The variant's own plan (without variants).
     pub plan: Plan,
 }
 
@@ -720,17 +982,6 @@ fn syntax_error(text: &str, file: &Path, e: &toml::de::Error) -> SpecError {
     SpecError::Syntax { file: file.to_owned(), line, column, message: one_line(e.message()) }
 }
 
-const INPUT_NAMES: [&str; 8] = [
-    "\"sonar\"",
-    "\"theta_rt\"",
-    "\"d_rt\"",
-    "\"d_rd\"",
-    "\"theta_rd\"",
-    "\"v_do\"",
-    "\"bearing_rd\"",
-    "\"velocity_rd\"",
-];
-
 /// Collects the first validation failure with its key.
 struct Check<'a> {
     file: &'a Path,
@@ -774,6 +1025,11 @@ impl Check<'_> {
         } else {
             Err(self.fail(key, format!("must lie in {lo}..={hi} (got {v})")))
         }
+    }
+    /// `v` in 1 ..= `hi`, as the non-zero type a plan holds.
+    fn count(&self, key: &str, v: usize, hi: u64) -> Result<NonZeroUsize, SpecError> {
+        let v = self.range_u(key, v as u64, 1, hi)? as usize;
+        NonZeroUsize::new(v).ok_or_else(|| self.fail(key, "must be ≥ 1".into()))
     }
     fn at_least(&self, key: &str, v: u32, min: u32) -> Result<u32, SpecError> {
         if v >= min {
@@ -821,90 +1077,110 @@ fn validate_movers(
         let phase_jitter =
             c.within(&key("phase_jitter"), c.non_negative(&key("phase_jitter"), m.phase_jitter)?, 1e6)?;
         no_tunnelling(c, &key("speed"), robot, speed, radius)?;
-        let inside = |k: &str, p: [f64; 2]| -> Result<V2, SpecError> {
-            let v = c.point(k, p, arena)?;
-            if arena.clearance(v) < radius {
-                return Err(c.fail(k, format!("the disc at [{}, {}] overlaps a wall", p[0], p[1])));
-            }
-            Ok(v)
-        };
-        let line = |kind: &str| -> Result<(V2, f64), SpecError> {
-            if m.waypoints.is_some() {
-                return Err(c.fail(&key("waypoints"), format!("only for motion \"waypoints\", not {kind:?}")));
-            }
-            let p = m.start.ok_or_else(|| c.fail(&key("start"), format!("required by motion {kind:?}")))?;
-            let h = m
-                .heading_deg
-                .ok_or_else(|| c.fail(&key("heading_deg"), format!("required by motion {kind:?}")))?;
-            Ok((inside(&key("start"), p)?, c.finite(&key("heading_deg"), h)?.to_radians()))
-        };
-        let motion = match m.motion.as_str() {
-            "straight" => {
-                let (start, heading) = line("straight")?;
-                Motion::Straight { start, heading }
-            }
-            "bounce" => {
-                let (start, heading) = line("bounce")?;
-                Motion::Bounce { start, heading }
-            }
-            "waypoints" => {
-                if m.start.is_some() || m.heading_deg.is_some() {
-                    return Err(c.fail(
-                        &key("start"),
-                        "motion \"waypoints\" starts at its first waypoint; remove `start` and `heading_deg`"
-                            .into(),
-                    ));
-                }
-                let pts = m
-                    .waypoints
-                    .as_ref()
-                    .ok_or_else(|| c.fail(&key("waypoints"), "required by motion \"waypoints\"".into()))?;
-                if pts.len() < 2 {
-                    return Err(
-                        c.fail(&key("waypoints"), format!("needs at least two points (got {})", pts.len()))
-                    );
-                }
-                let mut points = Vec::new();
-                for (j, &p) in pts.iter().enumerate() {
-                    points.push(inside(&format!("movers[{i}].waypoints[{j}]"), p)?);
-                }
-                Motion::Waypoints { points }
-            }
-            other => {
-                return Err(c.fail(
-                    &key("motion"),
-                    format!("unknown motion {other:?} (known: \"straight\", \"bounce\", \"waypoints\")"),
-                ))
-            }
-        };
+        let motion = validate_motion(c, i, m, arena, radius)?;
         let mover = Mover { radius, speed, motion, phase_jitter, phase_offset: 0.0 };
-        // Sample the motion every 0.05 s over every time an episode can reach.
-        let horizon = f64::from(max_steps) * robot.control_step + phase_jitter;
-        let samples = ((horizon + phase_jitter) / 0.05).ceil() as u64 + 1;
-        for k in 0..samples {
-            let t = -phase_jitter + k as f64 * 0.05;
-            let p = mover.state(&arena, t).pos;
-            if let Some(j) = world.obstacles.iter().position(|o| o.distance(p) < radius) {
-                return Err(c.fail(
-                    &key("motion"),
-                    format!(
-                        "its path runs into obstacles[{j}] at t = {t:.2} s (movers pass through nothing)"
-                    ),
-                ));
-            }
-        }
-        let steps = (2.0 * phase_jitter / 0.05).ceil() as u64 + 1;
-        for k in 0..steps {
-            let phase = -phase_jitter + k as f64 * 0.05;
-            if (mover.state(&arena, phase).pos - start.pos).norm() <= radius + robot.radius {
-                return Err(
-                    c.fail(&key("motion"), format!("the disc starts on the robot (phase {phase:.2} s)"))
-                );
-            }
-        }
+        check_mover_path(c, i, &mover, world, start, robot, max_steps)?;
         movers.push(mover);
     }
     Ok(movers)
+}
+
+/// Mover `i`'s motion: the keys its kind needs (and no others), each point inside the arena with
+/// the disc clear of the walls.
+fn validate_motion(
+    c: &Check,
+    i: usize,
+    m: &MoverSpec,
+    arena: Arena,
+    radius: f64,
+) -> Result<Motion, SpecError> {
+    let key = |k: &str| format!("movers[{i}].{k}");
+    let inside = |k: &str, p: [f64; 2]| -> Result<V2, SpecError> {
+        let v = c.point(k, p, arena)?;
+        if arena.clearance(v) < radius {
+            return Err(c.fail(k, format!("the disc at [{}, {}] overlaps a wall", p[0], p[1])));
+        }
+        Ok(v)
+    };
+    let kind = m.motion.as_str();
+    let line = || -> Result<(V2, f64), SpecError> {
+        if m.waypoints.is_some() {
+            return Err(c.fail(&key("waypoints"), format!("only for motion \"waypoints\", not {kind:?}")));
+        }
+        let p = m.start.ok_or_else(|| c.fail(&key("start"), format!("required by motion {kind:?}")))?;
+        let h = m
+            .heading_deg
+            .ok_or_else(|| c.fail(&key("heading_deg"), format!("required by motion {kind:?}")))?;
+        Ok((inside(&key("start"), p)?, c.finite(&key("heading_deg"), h)?.to_radians()))
+    };
+    Ok(match m.motion {
+        MotionKind::Straight => {
+            let (start, heading) = line()?;
+            Motion::Straight { start, heading }
+        }
+        MotionKind::Bounce => {
+            let (start, heading) = line()?;
+            Motion::Bounce { start, heading }
+        }
+        MotionKind::Waypoints => {
+            if m.start.is_some() || m.heading_deg.is_some() {
+                return Err(c.fail(
+                    &key("start"),
+                    "motion \"waypoints\" starts at its first waypoint; remove `start` and `heading_deg`"
+                        .into(),
+                ));
+            }
+            let pts = m
+                .waypoints
+                .as_ref()
+                .ok_or_else(|| c.fail(&key("waypoints"), "required by motion \"waypoints\"".into()))?;
+            if pts.len() < 2 {
+                return Err(
+                    c.fail(&key("waypoints"), format!("needs at least two points (got {})", pts.len()))
+                );
+            }
+            let mut points = Vec::new();
+            for (j, &p) in pts.iter().enumerate() {
+                points.push(inside(&format!("movers[{i}].waypoints[{j}]"), p)?);
+            }
+            Motion::Waypoints { points }
+        }
+    })
+}
+
+/// Mover `i`'s path, sampled every 0.05 s over every time an episode can reach, runs into no
+/// static obstacle, and at no start phase does the disc lie on the robot.
+fn check_mover_path(
+    c: &Check,
+    i: usize,
+    mover: &Mover,
+    world: &World,
+    start: Pose,
+    robot: &RobotConfig,
+    max_steps: u32,
+) -> Result<(), SpecError> {
+    let (arena, radius, phase_jitter) = (world.arena, mover.radius, mover.phase_jitter);
+    let key = format!("movers[{i}].motion");
+    let horizon = f64::from(max_steps) * robot.control_step + phase_jitter;
+    let samples = ((horizon + phase_jitter) / 0.05).ceil() as u64 + 1;
+    for k in 0..samples {
+        let t = -phase_jitter + k as f64 * 0.05;
+        let p = mover.state(&arena, t).pos;
+        if let Some(j) = world.obstacles.iter().position(|o| o.distance(p) < radius) {
+            return Err(c.fail(
+                &key,
+                format!("its path runs into obstacles[{j}] at t = {t:.2} s (movers pass through nothing)"),
+            ));
+        }
+    }
+    let steps = (2.0 * phase_jitter / 0.05).ceil() as u64 + 1;
+    for k in 0..steps {
+        let phase = -phase_jitter + k as f64 * 0.05;
+        if (mover.state(&arena, phase).pos - start.pos).norm() <= radius + robot.radius {
+            return Err(c.fail(&key, format!("the disc starts on the robot (phase {phase:.2} s)")));
+        }
+    }
+    Ok(())
 }
 
 /// A mover and the robot must not pass through each other between two collision checks.
@@ -922,6 +1198,8 @@ fn no_tunnelling(
     Ok(())
 }
 
+/// `[generalisation]`: the seed ranges, the generator's parameters, and the layouts themselves
+/// (generated in parallel; each a pure function of its seed).
 fn validate_generalisation(
     c: &Check,
     g: &GeneralisationSpec,
@@ -929,16 +1207,7 @@ fn validate_generalisation(
     robot: &RobotConfig,
     goal_radius: f64,
 ) -> Result<Generalisation, SpecError> {
-    let generated = match g.train.as_str() {
-        "fixed" => false,
-        "generated" => true,
-        other => {
-            return Err(c.fail(
-                "generalisation.train",
-                format!("unknown training layout {other:?} (known: \"fixed\", \"generated\")"),
-            ))
-        }
-    };
+    let generated = g.train == TrainLayouts::Generated;
     if generated {
         c.range_u("generalisation.train_layouts", u64::from(g.train_layouts), 1, 100_000)?;
     }
@@ -955,6 +1224,32 @@ fn validate_generalisation(
     if g.heldout_first.checked_add(u64::from(g.heldout_layouts)).is_none() {
         return Err(c.fail("generalisation.heldout_first", "too large".into()));
     }
+    let generator = generator_config(c, g, arena, robot, goal_radius)?;
+    let make = |seeds: Vec<u64>| -> Result<Vec<(u64, Layout)>, SpecError> {
+        seeds
+            .into_par_iter()
+            .map(|k| generate(&generator, k).map(|l| (k, l)))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|e| c.fail("generalisation", e.to_string()))
+    };
+    let train = if generated {
+        make((0..u64::from(g.train_layouts)).collect())?.into_iter().map(|(_, l)| l).collect()
+    } else {
+        Vec::new()
+    };
+    let first = g.heldout_first;
+    let heldout = make((first..first + u64::from(g.heldout_layouts)).collect())?;
+    Ok(Generalisation { train, heldout, draws: Vec::new() })
+}
+
+/// The layout generator's parameters of `[generalisation]`.
+fn generator_config(
+    c: &Check,
+    g: &GeneralisationSpec,
+    arena: Arena,
+    robot: &RobotConfig,
+    goal_radius: f64,
+) -> Result<GeneratorConfig, SpecError> {
     let pair = |key: &str, v: [f64; 2]| -> Result<(f64, f64), SpecError> {
         let lo = c.positive(&format!("{key}[0]"), v[0])?;
         let hi = c.positive(&format!("{key}[1]"), v[1])?;
@@ -973,7 +1268,7 @@ fn validate_generalisation(
     let mover_speed = c.positive("generalisation.mover_speed", g.mover_speed)?;
     let mover_radius = c.positive("generalisation.mover_radius", g.mover_radius)?;
     no_tunnelling(c, "generalisation.mover_speed", robot, mover_speed, mover_radius)?;
-    let generator = GeneratorConfig {
+    Ok(GeneratorConfig {
         arena,
         robot_radius: robot.radius,
         static_count: (n_lo, n_hi),
@@ -998,26 +1293,106 @@ fn validate_generalisation(
             1.0,
         )?,
         max_attempts: c.range_u("generalisation.max_attempts", u64::from(g.max_attempts), 1, 100_000)? as u32,
-    };
-    let make = |seeds: Vec<u64>| -> Result<Vec<(u64, Layout)>, SpecError> {
-        seeds
-            .into_par_iter()
-            .map(|k| generate(&generator, k).map(|l| (k, l)))
-            .collect::<Result<Vec<_>, _>>()
-            .map_err(|e| c.fail("generalisation", e.to_string()))
-    };
-    let train = if generated {
-        make((0..u64::from(g.train_layouts)).collect())?.into_iter().map(|(_, l)| l).collect()
-    } else {
-        Vec::new()
-    };
-    let first = g.heldout_first;
-    let heldout = make((first..first + u64::from(g.heldout_layouts)).collect())?;
-    Ok(Generalisation { train, heldout, draws: Vec::new() })
+    })
 }
 
+/// Validates a parsed experiment into a plan (without its variants), section by section, after
+/// the command line's overrides.
 fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan, SpecError> {
     let c = Check { file };
+    let (seeds, epochs, eval_every) = validate_run(&c, &mut spec, o)?;
+    let world = validate_world(&c, &spec)?;
+    let (robot, max_steps) = validate_robot(&c, &spec.robot)?;
+    let (start, target, goal_radius) = validate_start_target(&c, &spec, &world, &robot)?;
+    let sonar = validate_sonar(&c, &spec.sonar, robot.radius)?;
+    let actions = validate_actions(&c, &spec.actions)?;
+    let reward = validate_reward(&c, &spec.reward)?;
+    let inputs = validate_inputs(&c, &spec.learner)?;
+    let learner = validate_learner(&c, &spec.learner, &inputs, sonar.headings.len())?;
+    let exploration = validate_exploration(&c, &spec.exploration)?;
+    let bootstrap = validate_stats(&c, &spec)?;
+    let behaviours = match &spec.behaviours {
+        None => None,
+        Some(b) => Some(validate_behaviours(&c, b, sonar.max_range)?),
+    };
+    let perception = match spec.learner.obstacle_percepts {
+        ObstaclePercepts::Seen => Perception::Seen,
+        ObstaclePercepts::Constant => Perception::Constant,
+    };
+    let mut movers = validate_movers(&c, &spec.movers, &world, start, &robot, max_steps)?;
+    let crossing = match &spec.crossing {
+        None => None,
+        Some(x) => {
+            if !movers.is_empty() {
+                return Err(c.fail("crossing", "replaces [[movers]]: give one or the other".into()));
+            }
+            if spec.generalisation.is_some() {
+                return Err(c.fail(
+                    "crossing",
+                    "defines its own held-out draws: it cannot be combined with [generalisation]".into(),
+                ));
+            }
+            let family = validate_crossing(&c, x, &world, start, target, &robot, goal_radius)?;
+            movers.push(family.nominal_mover(&world).ok_or_else(|| {
+                c.fail("crossing", "the nominal crossing cannot be aimed at the straight way: its point lies in a wall or an obstacle".into())
+            })?);
+            Some(family)
+        }
+    };
+    if movers.is_empty() {
+        if let Some(i) =
+            inputs.iter().position(|i| matches!(i, Input::DistanceRd | Input::ThetaRd | Input::SpeedDo))
+        {
+            return Err(c.fail(
+                &format!("learner.inputs[{i}]"),
+                format!("{:?} needs a moving obstacle ([[movers]])", inputs[i].as_str()),
+            ));
+        }
+    }
+
+    let generalisation = match (&spec.generalisation, spec.crossing.as_ref().zip(crossing.as_ref())) {
+        (Some(g), _) => Some(validate_generalisation(&c, g, world.arena, &robot, goal_radius)?),
+        (None, Some((x, family))) => Some(crossing_heldout(x, family, &world, start, target)),
+        (None, None) => None,
+    };
+
+    let env = EnvConfig {
+        world,
+        movers,
+        start,
+        target,
+        goal_radius,
+        robot,
+        sonar,
+        reward,
+        actions,
+        max_steps,
+        inputs,
+        perception,
+        encounter: None,
+    };
+    Ok(Plan {
+        id: spec.id.clone(),
+        title: spec.title.clone(),
+        master_seed: spec.run.master_seed,
+        seeds,
+        epochs,
+        eval_every,
+        env,
+        learner,
+        behaviours,
+        generalisation,
+        crossing,
+        exploration,
+        bootstrap,
+        spec,
+        variants: Vec::new(),
+    })
+}
+
+/// `id`, `[quick]` and `[run]`, after applying the overrides to `spec` (so that the resolved
+/// config records them): (seeds, epochs, eval_every).
+fn validate_run(c: &Check, spec: &mut ExperimentSpec, o: &Overrides) -> Result<(u32, u32, u32), SpecError> {
     if spec.id.is_empty() || !spec.id.chars().all(|ch| ch.is_ascii_alphanumeric() || ch == '_' || ch == '-') {
         return Err(c.fail(
             "id",
@@ -1037,7 +1412,11 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     let seeds = c.range_u("run.seeds", spec.run.seeds.into(), 1, 100_000)? as u32;
     let epochs = c.range_u("run.epochs", spec.run.epochs.into(), 1, 10_000_000)? as u32;
     let eval_every = c.at_least("run.eval_every", spec.run.eval_every, 1)?;
+    Ok((seeds, epochs, eval_every))
+}
 
+/// `[arena]` and `[[obstacles]]`: each obstacle inside the arena.
+fn validate_world(c: &Check, spec: &ExperimentSpec) -> Result<World, SpecError> {
     let arena = Arena {
         width: c.positive("arena.width", spec.arena.width)?,
         height: c.positive("arena.height", spec.arena.height)?,
@@ -1074,9 +1453,11 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
             }
         });
     }
-    let world = World { arena, obstacles };
+    Ok(World { arena, obstacles })
+}
 
-    let r = &spec.robot;
+/// `[robot]`: the body, and enough substeps that it cannot tunnel: (robot, max_steps).
+fn validate_robot(c: &Check, r: &RobotSpec) -> Result<(RobotConfig, u32), SpecError> {
     let robot = RobotConfig {
         radius: c.positive("robot.radius", r.radius)?,
         wheel_base: c.positive("robot.wheel_base", r.wheel_base)?,
@@ -1097,7 +1478,18 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
             ),
         ));
     }
+    Ok((robot, max_steps))
+}
 
+/// `[start]` and `[target]`: a start clear of everything, a reachable target outside the start's
+/// goal radius: (start, target, goal radius).
+fn validate_start_target(
+    c: &Check,
+    spec: &ExperimentSpec,
+    world: &World,
+    robot: &RobotConfig,
+) -> Result<(Pose, V2, f64), SpecError> {
+    let arena = world.arena;
     let start = Pose {
         pos: c.point("start.position", spec.start.position, arena)?,
         heading: crate::sim::geometry::wrap_angle(
@@ -1121,8 +1513,11 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     if world.clearance(target) + goal_radius <= robot.radius {
         return Err(c.fail("target.position", "lies inside or against an obstacle: unreachable".into()));
     }
+    Ok((start, target, goal_radius))
+}
 
-    let s = &spec.sonar;
+/// `[sonar]`: at least one transducer, a cone below 180°, min_range < max_range.
+fn validate_sonar(c: &Check, s: &SonarSpec, robot_radius: f64) -> Result<Sonar, SpecError> {
     if s.headings_deg.is_empty() {
         return Err(c.fail("sonar.headings_deg", "needs at least one transducer".into()));
     }
@@ -1141,13 +1536,16 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     for (i, &h) in s.headings_deg.iter().enumerate() {
         headings.push(c.finite(&format!("sonar.headings_deg[{i}]"), h)?.to_radians());
     }
-    let sonar = Sonar::new(headings, (beam / 2.0).to_radians(), min_range, max_range, robot.radius);
+    Ok(Sonar::new(headings, (beam / 2.0).to_radians(), min_range, max_range, robot_radius))
+}
 
-    if spec.actions.turns_deg.len() < 2 {
+/// `[actions]`: at least two turns, each in (−180°, 180°); returned in radians.
+fn validate_actions(c: &Check, a: &ActionsSpec) -> Result<Vec<f64>, SpecError> {
+    if a.turns_deg.len() < 2 {
         return Err(c.fail("actions.turns_deg", "needs at least two actions".into()));
     }
     let mut actions = Vec::new();
-    for (i, &t) in spec.actions.turns_deg.iter().enumerate() {
+    for (i, &t) in a.turns_deg.iter().enumerate() {
         let t = c.finite(&format!("actions.turns_deg[{i}]"), t)?;
         if t.abs() >= 180.0 {
             return Err(
@@ -1156,9 +1554,12 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         }
         actions.push(t.to_radians());
     }
+    Ok(actions)
+}
 
-    let w = &spec.reward;
-    let reward = RewardConfig {
+/// `[reward]`: finite terms, non-negative dead bands, positive sensing ranges.
+fn validate_reward(c: &Check, w: &RewardSpec) -> Result<RewardConfig, SpecError> {
+    Ok(RewardConfig {
         target_closer: c.finite("reward.target_closer", w.target_closer)?,
         target_farther: c.finite("reward.target_farther", w.target_farther)?,
         target_dead_band: c.non_negative("reward.target_dead_band", w.target_dead_band)?,
@@ -1173,291 +1574,188 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         static_sense_range: c.positive("reward.static_sense_range", w.static_sense_range)?,
         static_dead_band: c.non_negative("reward.static_dead_band", w.static_dead_band)?,
         goal: c.finite("reward.goal", w.goal)?,
-    };
+    })
+}
 
-    let l = &spec.learner;
-    if l.kind != "nn" && l.kind != "tabular" {
-        return Err(
-            c.fail("learner.kind", format!("unknown learner {:?} (known: \"nn\", \"tabular\")", l.kind))
-        );
-    }
+/// `learner.inputs`: at least one, none twice.
+fn validate_inputs(c: &Check, l: &LearnerSpec) -> Result<Vec<Input>, SpecError> {
     if l.inputs.is_empty() {
         return Err(c.fail("learner.inputs", "needs at least one input".into()));
     }
-    let mut inputs = Vec::new();
-    for (i, name) in l.inputs.iter().enumerate() {
-        let input = match name.as_str() {
-            "sonar" => Input::Sonar,
-            "theta_rt" => Input::ThetaRt,
-            "d_rt" => Input::DistanceRt,
-            "d_rd" => Input::DistanceRd,
-            "theta_rd" => Input::ThetaRd,
-            "v_do" => Input::SpeedDo,
-            "bearing_rd" => Input::BearingRd,
-            "velocity_rd" => Input::VelocityRd,
-            other => {
-                return Err(c.fail(
-                    &format!("learner.inputs[{i}]"),
-                    format!("unknown input {other:?} (known: {})", INPUT_NAMES.join(", ")),
-                ))
-            }
-        };
-        if inputs.contains(&input) {
-            return Err(c.fail(&format!("learner.inputs[{i}]"), format!("{name:?} is listed twice")));
+    for (i, input) in l.inputs.iter().enumerate() {
+        if l.inputs[..i].contains(input) {
+            return Err(
+                c.fail(&format!("learner.inputs[{i}]"), format!("{:?} is listed twice", input.as_str()))
+            );
         }
-        inputs.push(input);
     }
-    let activation = match l.activation.as_str() {
-        "sigmoid" => Activation::Sigmoid,
-        "tanh" => Activation::Tanh,
-        "relu" => Activation::Relu,
-        other => {
-            return Err(c.fail(
-                "learner.activation",
-                format!("unknown activation {other:?} (known: \"sigmoid\", \"tanh\", \"relu\")"),
-            ))
-        }
-    };
+    Ok(l.inputs.clone())
+}
+
+/// `[learner]`: the network's (or table's) knobs, replay (capacity and batch together), the
+/// target network (double Q only with one), and for a table a state space that fits in memory.
+/// `sonar_beams` sizes the sonar input.
+fn validate_learner(
+    c: &Check,
+    l: &LearnerSpec,
+    inputs: &[Input],
+    sonar_beams: usize,
+) -> Result<LearnerConfig, SpecError> {
     c.range_u("learner.hidden", l.hidden as u64, 1, 4096)?;
-    let learner = NnQConfig {
-        hidden: l.hidden,
-        activation,
-        learning_rate: c.within(
-            "learner.learning_rate",
-            c.positive("learner.learning_rate", l.learning_rate)?,
-            10.0,
-        )?,
-        gamma: c.open_unit("learner.gamma", l.gamma)?,
-        init_range: c.within("learner.init_range", c.positive("learner.init_range", l.init_range)?, 100.0)?,
-        replay: match (l.replay_capacity, l.replay_batch) {
-            (0, 0) => None,
-            (0, _) => {
-                return Err(
-                    c.fail("learner.replay_capacity", "must be ≥ 1 when learner.replay_batch is set".into())
-                )
-            }
-            (_, 0) => {
-                return Err(
-                    c.fail("learner.replay_batch", "must be ≥ 1 when learner.replay_capacity is set".into())
-                )
-            }
-            (cap, batch) => Some(Replay {
-                capacity: c.range_u("learner.replay_capacity", cap as u64, 1, 10_000_000)? as usize,
-                batch: c.range_u("learner.replay_batch", batch as u64, 1, 4096)? as usize,
-            }),
-        },
-        target_sync: (l.target_sync > 0).then_some(l.target_sync),
-        double: l.double,
-    };
-    let tabular = if l.kind == "tabular" {
-        let bins = c.range_u("learner.bins", l.bins as u64, 2, 64)? as usize;
-        let states =
-            (bins as f64).powi(inputs.iter().map(|i| i.width(sonar.headings.len()) as i32).sum::<i32>());
-        if states > 5e7 {
-            return Err(c.fail(
-                "learner.bins",
-                format!("{bins} cells per input make {states:.0} states: too many for a table"),
-            ));
+    let learning_rate =
+        c.within("learner.learning_rate", c.positive("learner.learning_rate", l.learning_rate)?, 10.0)?;
+    let gamma = c.open_unit("learner.gamma", l.gamma)?;
+    let init_range =
+        c.within("learner.init_range", c.positive("learner.init_range", l.init_range)?, 100.0)?;
+    let replay = match (l.replay_capacity, l.replay_batch) {
+        (None, None) => None,
+        (None, Some(_)) => {
+            return Err(c.fail("learner.replay_capacity", "required when learner.replay_batch is set".into()))
         }
-        Some(TabularConfig { bins, learning_rate: learner.learning_rate, gamma: learner.gamma })
-    } else {
-        None
+        (Some(_), None) => {
+            return Err(c.fail("learner.replay_batch", "required when learner.replay_capacity is set".into()))
+        }
+        (Some(capacity), Some(batch)) => Some(Replay {
+            capacity: c.count("learner.replay_capacity", capacity, 10_000_000)?,
+            batch: c.count("learner.replay_batch", batch, 4096)?,
+        }),
     };
-    if learner.double && learner.target_sync.is_none() {
+    let sync = match l.target_sync {
+        None => None,
+        Some(k) => Some(NonZeroU32::new(k).ok_or_else(|| {
+            c.fail("learner.target_sync", "must be ≥ 1 (leave it out for no target network)".into())
+        })?),
+    };
+    let tabular = match l.kind {
+        LearnerKind::Nn => None,
+        LearnerKind::Tabular => {
+            let bins =
+                l.bins.ok_or_else(|| c.fail("learner.bins", "required by kind = \"tabular\"".into()))?;
+            let bins = c.range_u("learner.bins", bins as u64, 2, 64)? as usize;
+            let states = (bins as f64).powi(inputs.iter().map(|i| i.width(sonar_beams) as i32).sum::<i32>());
+            if states > 5e7 {
+                return Err(c.fail(
+                    "learner.bins",
+                    format!("{bins} cells per input make {states:.0} states: too many for a table"),
+                ));
+            }
+            Some(TabularConfig { bins, learning_rate, gamma })
+        }
+    };
+    if l.double && sync.is_none() {
         return Err(c.fail("learner.double", "needs a target network (learner.target_sync ≥ 1)".into()));
     }
+    Ok(match tabular {
+        Some(t) => LearnerConfig::Tabular(t),
+        None => LearnerConfig::Nn(NnQConfig {
+            hidden: l.hidden,
+            activation: l.activation,
+            learning_rate,
+            gamma,
+            init_range,
+            replay,
+            target: sync.map(|sync| TargetNet { sync, double: l.double }),
+        }),
+    })
+}
 
-    let x = &spec.exploration;
-    let start_v = c.positive("exploration.start", x.start)?;
-    let schedule = match x.schedule.as_str() {
-        "constant" => Schedule::Constant(start_v),
-        kind @ ("linear" | "exponential") => {
-            let end = c.positive(
-                "exploration.end",
-                x.end.ok_or_else(|| c.fail("exploration.end", format!("required by schedule {kind:?}")))?,
-            )?;
-            let epochs = c.at_least(
-                "exploration.decay_epochs",
-                x.decay_epochs.ok_or_else(|| {
-                    c.fail("exploration.decay_epochs", format!("required by schedule {kind:?}"))
-                })?,
-                1,
-            )?;
-            if kind == "linear" {
-                Schedule::Linear { start: start_v, end, epochs }
-            } else {
-                Schedule::Exponential { start: start_v, end, epochs }
-            }
+/// `[exploration]`: a positive start, `end` and `decay_epochs` for a decaying schedule, and
+/// ε ≤ 1 throughout.
+fn validate_exploration(c: &Check, x: &ExplorationSpec) -> Result<Exploration, SpecError> {
+    let start = c.positive("exploration.start", x.start)?;
+    let decay = |kind: ScheduleKind| -> Result<(f64, u32), SpecError> {
+        let required = |key: &str| c.fail(key, format!("required by schedule {:?}", kind.as_str()));
+        let end = c.positive("exploration.end", x.end.ok_or_else(|| required("exploration.end"))?)?;
+        let epochs = x.decay_epochs.ok_or_else(|| required("exploration.decay_epochs"))?;
+        Ok((end, c.at_least("exploration.decay_epochs", epochs, 1)?))
+    };
+    let schedule = match x.schedule {
+        ScheduleKind::Constant => Schedule::Constant(start),
+        ScheduleKind::Linear => {
+            let (end, epochs) = decay(x.schedule)?;
+            Schedule::Linear { start, end, epochs }
         }
-        other => {
-            return Err(c.fail(
-                "exploration.schedule",
-                format!("unknown schedule {other:?} (known: \"constant\", \"linear\", \"exponential\")"),
-            ))
+        ScheduleKind::Exponential => {
+            let (end, epochs) = decay(x.schedule)?;
+            Schedule::Exponential { start, end, epochs }
         }
     };
-    let exploration = match x.kind.as_str() {
-        "boltzmann" => Exploration::Boltzmann(schedule),
-        "epsilon_greedy" => {
+    Ok(match x.kind {
+        ExplorationKind::Boltzmann => Exploration::Boltzmann(schedule),
+        ExplorationKind::EpsilonGreedy => {
             let hi = schedule.at(0).max(schedule.at(u32::MAX));
             if hi > 1.0 {
                 return Err(c.fail("exploration.start", format!("ε must be ≤ 1 (got {hi})")));
             }
             Exploration::EpsilonGreedy(schedule)
         }
-        other => {
-            return Err(c.fail(
-                "exploration.kind",
-                format!("unknown exploration {other:?} (known: \"boltzmann\", \"epsilon_greedy\")"),
-            ))
-        }
-    };
+    })
+}
 
+/// `[claim]` (a success target in [0, 1]) and `[stats]` (replicates and level).
+fn validate_stats(c: &Check, spec: &ExperimentSpec) -> Result<BootstrapConfig, SpecError> {
     let t = spec.claim.success_target;
     if !(0.0..=1.0).contains(&t) {
         return Err(c.fail("claim.success_target", format!("must lie in [0, 1] (got {t})")));
     }
     let st = &spec.stats;
-    let bootstrap = BootstrapConfig {
+    Ok(BootstrapConfig {
         resampling: st.resampling,
         decision_reps: c.range_u("stats.decision_reps", st.decision_reps as u64, 100, 1_000_000)? as usize,
         reps: c.range_u("stats.bootstrap_reps", st.bootstrap_reps as u64, 100, 1_000_000)? as usize,
         level: c.open_unit("stats.ci_level", st.ci_level)?,
-    };
-
-    let behaviours = match &spec.behaviours {
-        None => None,
-        Some(b) => {
-            if b.choices.is_empty() {
-                return Err(c.fail("behaviours.choices", "needs at least one behaviour".into()));
-            }
-            let mut choices = Vec::new();
-            for (i, name) in b.choices.iter().enumerate() {
-                let key = format!("behaviours.choices[{i}]");
-                let known = || Behaviour::ALL.map(|b| format!("{:?}", b.as_str())).join(", ");
-                let beh = Behaviour::from_name(name).ok_or_else(|| {
-                    c.fail(&key, format!("unknown behaviour {name:?} (known: {})", known()))
-                })?;
-                if choices.contains(&beh) {
-                    return Err(c.fail(&key, format!("{name:?} is listed twice")));
-                }
-                choices.push(beh);
-            }
-            let avoid_range = c.within(
-                "behaviours.avoid_range",
-                c.positive("behaviours.avoid_range", b.avoid_range)?,
-                max_range,
-            )?;
-            let p = c.within(
-                "behaviours.wander_turn_probability",
-                c.non_negative("behaviours.wander_turn_probability", b.wander_turn_probability)?,
-                1.0,
-            )?;
-            Some(BehaviourSet { choices, avoid_range, wander_turn_probability: p })
-        }
-    };
-
-    let perception = match l.obstacle_percepts.as_str() {
-        "" | "seen" => Perception::Seen,
-        "constant" => Perception::Constant,
-        other => {
-            return Err(c.fail(
-                "learner.obstacle_percepts",
-                format!("unknown value {other:?} (known: \"seen\", \"constant\")"),
-            ))
-        }
-    };
-    let mut movers = validate_movers(&c, &spec.movers, &world, start, &robot, max_steps)?;
-    let crossing = match &spec.crossing {
-        None => None,
-        Some(x) => {
-            if !movers.is_empty() {
-                return Err(c.fail("crossing", "replaces [[movers]]: give one or the other".into()));
-            }
-            if spec.generalisation.is_some() {
-                return Err(c.fail(
-                    "crossing",
-                    "defines its own held-out draws: it cannot be combined with [generalisation]".into(),
-                ));
-            }
-            let family = validate_crossing(&c, x, &world, start, target, &robot, goal_radius)?;
-            movers.push(family.nominal_mover(&world).ok_or_else(|| {
-                c.fail("crossing", "the nominal crossing cannot be aimed at the straight way: its point lies in a wall or an obstacle".into())
-            })?);
-            Some(family)
-        }
-    };
-    if movers.is_empty() {
-        if let Some(i) =
-            inputs.iter().position(|i| matches!(i, Input::DistanceRd | Input::ThetaRd | Input::SpeedDo))
-        {
-            return Err(c.fail(
-                &format!("learner.inputs[{i}]"),
-                format!("{:?} needs a moving obstacle ([[movers]])", l.inputs[i]),
-            ));
-        }
-    }
-
-    let generalisation = match (&spec.generalisation, &crossing) {
-        (Some(g), _) => Some(validate_generalisation(&c, g, world.arena, &robot, goal_radius)?),
-        (None, Some(family)) => {
-            let x = spec.crossing.as_ref().expect("a family comes from its section");
-            let seeds = x.heldout_first..x.heldout_first + u64::from(x.heldout_draws);
-            let draws: Vec<Crossing> =
-                seeds.clone().map(|k| family.draw(&mut stream(k, 0, Purpose::Crossing))).collect();
-            let heldout = seeds
-                .zip(&draws)
-                .map(|(k, &c)| {
-                    let (movers, encounter) = family.episode(c);
-                    let layout = Layout {
-                        obstacles: world.obstacles.clone(),
-                        start,
-                        target,
-                        movers,
-                        encounter,
-                        attempts: 1,
-                    };
-                    (k, layout)
-                })
-                .collect();
-            Some(Generalisation { train: Vec::new(), heldout, draws })
-        }
-        (None, None) => None,
-    };
-
-    let env = EnvConfig {
-        world,
-        movers,
-        start,
-        target,
-        goal_radius,
-        robot,
-        sonar,
-        reward,
-        actions,
-        max_steps,
-        inputs,
-        perception,
-        encounter: None,
-    };
-    Ok(Plan {
-        id: spec.id.clone(),
-        title: spec.title.clone(),
-        master_seed: spec.run.master_seed,
-        seeds,
-        epochs,
-        eval_every,
-        env,
-        learner,
-        tabular,
-        behaviours,
-        generalisation,
-        crossing,
-        exploration,
-        bootstrap,
-        spec,
-        variants: Vec::new(),
     })
+}
+
+/// `[behaviours]`: known behaviours, none twice, Obstacle Avoidance's range within the sonar's
+/// (`max_range`, m), Wander's probability in [0, 1].
+fn validate_behaviours(c: &Check, b: &BehavioursSpec, max_range: f64) -> Result<BehaviourSet, SpecError> {
+    if b.choices.is_empty() {
+        return Err(c.fail("behaviours.choices", "needs at least one behaviour".into()));
+    }
+    let mut choices = Vec::new();
+    for (i, name) in b.choices.iter().enumerate() {
+        let key = format!("behaviours.choices[{i}]");
+        let known = || Behaviour::ALL.map(|b| format!("{:?}", b.as_str())).join(", ");
+        let beh = Behaviour::from_name(name)
+            .ok_or_else(|| c.fail(&key, format!("unknown behaviour {name:?} (known: {})", known())))?;
+        if choices.contains(&beh) {
+            return Err(c.fail(&key, format!("{name:?} is listed twice")));
+        }
+        choices.push(beh);
+    }
+    let avoid_range =
+        c.within("behaviours.avoid_range", c.positive("behaviours.avoid_range", b.avoid_range)?, max_range)?;
+    let p = c.within(
+        "behaviours.wander_turn_probability",
+        c.non_negative("behaviours.wander_turn_probability", b.wander_turn_probability)?,
+        1.0,
+    )?;
+    Ok(BehaviourSet { choices, avoid_range, wander_turn_probability: p })
+}
+
+/// A crossing family's held-out evaluation: draw `k` of `heldout_first ..` from its own stream,
+/// each as a layout of the plan's own obstacles, start and target.
+fn crossing_heldout(
+    x: &CrossingSpec,
+    family: &CrossingFamily,
+    world: &World,
+    start: Pose,
+    target: V2,
+) -> Generalisation {
+    let seeds = x.heldout_first..x.heldout_first + u64::from(x.heldout_draws);
+    let draws: Vec<Crossing> =
+        seeds.clone().map(|k| family.draw(&mut stream(k, 0, Purpose::Crossing))).collect();
+    let heldout = seeds
+        .zip(&draws)
+        .map(|(k, &c)| {
+            let (movers, encounter) = family.episode(c);
+            let layout =
+                Layout { obstacles: world.obstacles.clone(), start, target, movers, encounter, attempts: 1 };
+            (k, layout)
+        })
+        .collect();
+    Generalisation { train: Vec::new(), heldout, draws }
 }
 
 /// Validates the crossing family: its ranges, a start that faces the target (the straight drive

@@ -62,20 +62,25 @@ pub struct RewardConfig {
     pub goal: f64,
 }
 
-/// One feature of the learner's input vector, each normalised to about [−1, 1].
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+/// One feature of the learner's input vector, each normalised to about [−1, 1]. Experiment files
+/// name it as [`Input::as_str`] gives.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Deserialize, serde::Serialize)]
+#[serde(rename_all = "snake_case")]
 pub enum Input {
     /// Every sonar range divided by the sonar's maximum range: [0, 1] each.
     Sonar,
     /// θ_rt / π: (−1, 1].
     ThetaRt,
     /// d_rt divided by the arena's diagonal: [0, 1].
+    #[serde(rename = "d_rt")]
     DistanceRt,
     /// d_rd divided by the sonar's maximum range, capped at 1: the same scale as the sonar.
+    #[serde(rename = "d_rd")]
     DistanceRd,
     /// θ_rd / π: (−1, 1].
     ThetaRd,
     /// v_do divided by the robot's own speed.
+    #[serde(rename = "v_do")]
     SpeedDo,
     /// Not in the paper: the bearing of the moving obstacle's centre from the robot's heading,
     /// signed like θ_rt (positive = to the left), divided by π: (−1, 1]. 0 without a mover.
@@ -87,6 +92,21 @@ pub enum Input {
 }
 
 impl Input {
+    /// The name experiment files use: "sonar", "theta_rt", "d_rt", "d_rd", "theta_rd", "v_do",
+    /// "bearing_rd", "velocity_rd".
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Input::Sonar => "sonar",
+            Input::ThetaRt => "theta_rt",
+            Input::DistanceRt => "d_rt",
+            Input::DistanceRd => "d_rd",
+            Input::ThetaRd => "theta_rd",
+            Input::SpeedDo => "v_do",
+            Input::BearingRd => "bearing_rd",
+            Input::VelocityRd => "velocity_rd",
+        }
+    }
+
     /// How many numbers the input adds to the observation (`sonar` beams for the sonar).
     pub fn width(self, sonar_beams: usize) -> usize {
         match self {
