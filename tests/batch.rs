@@ -30,8 +30,10 @@ fn lockstep_evaluation_equals_one_by_one() {
         })
         .collect();
     let Learner::Nn(q) = &agent else { panic!("fig7's learner is a network") };
-    let lockstep =
-        lockstep_greedy(&mut heldout_envs(&env, &g.heldout, &|_| qavoid::sim::env::Perception::Seen), &q.net);
+    let lockstep = lockstep_greedy(
+        &mut heldout_envs(&env, &g.heldout, &|_| qavoid::sim::env::Perception::Seen),
+        q.net(),
+    );
     assert_eq!(lockstep.len(), 100);
     assert_eq!(lockstep, one_by_one);
 }

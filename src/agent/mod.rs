@@ -74,7 +74,7 @@ impl Learner {
     /// Q-values mean nothing, and the run loop stops training it.
     pub fn is_finite(&self) -> bool {
         match self {
-            Learner::Nn(q) => q.net.is_finite() && q.target_is_finite(),
+            Learner::Nn(q) => q.net().is_finite() && q.target_is_finite(),
             Learner::Tabular(q) => q.is_finite(),
         }
     }

@@ -142,10 +142,14 @@ pub struct Transition<'a> {
 
 /// NN-Q: the MLP and scratch buffers, so that acting and learning allocate nothing; with the
 /// variants on, a replay buffer and a target network.
+///
+/// The fields are private: the scratch buffers are sized to the network, the cache is valid
+/// only while the weights are unchanged, and the optional parts are built together from one
+/// [`NnQConfig`]. Read the network through [`NnQ::net`].
 #[derive(Clone, Debug)]
 pub struct NnQ {
     /// The online network: Q(s, ·).
-    pub net: Mlp,
+    net: Mlp,
     /// α of eq. 4.
     learning_rate: f64,
     /// γ of eq. 5.
@@ -159,17 +163,61 @@ pub struct NnQ {
     /// Scratch for forward passes of next states, which must not disturb `h` and `q`.
     h2: Vec<f64>,
     q2: Vec<f64>,
-    target: Option<Target>,
+    /// Where eq. 5's bootstrap comes from: the online network, or a target network.
+    bootstrap: Bootstrap,
+    /// Experience replay: its buffer and minibatch, all present or all absent.
     replay: Option<Experience>,
     updates: u64,
 }
 
-/// The target network and its knobs.
+/// Where the bootstrap max_{a'} Q(s_{t+1}, a') of eq. 5 comes from. A target network exists
+/// exactly when the learner has one, and double Q only with it.
+#[derive(Clone, Debug)]
+enum Bootstrap {
+    /// The online network itself, as in the paper.
+    Online,
+    /// A target network values (and picks) a'.
+    Target(Target),
+    /// Double Q: the online network picks a', the target network values it.
+    Double(Target),
+}
+
+/// A target network: a copy of the online network, refreshed every `sync` updates.
 #[derive(Clone, Debug)]
 struct Target {
     net: Mlp,
     sync: NonZeroU32,
-    double: bool,
+}
+
+impl Bootstrap {
+    fn new(cfg: Option<TargetNet>, net: &Mlp) -> Self {
+        match cfg {
+            None => Bootstrap::Online,
+            Some(t) => {
+                let target = Target { net: net.clone(), sync: t.sync };
+                if t.double {
+                    Bootstrap::Double(target)
+                } else {
+                    Bootstrap::Target(target)
+                }
+            }
+        }
+    }
+
+    /// The target network, if any.
+    fn target(&self) -> Option<&Target> {
+        match self {
+            Bootstrap::Online => None,
+            Bootstrap::Target(t) | Bootstrap::Double(t) => Some(t),
+        }
+    }
+
+    fn target_mut(&mut self) -> Option<&mut Target> {
+        match self {
+            Bootstrap::Online => None,
+            Bootstrap::Target(t) | Bootstrap::Double(t) => Some(t),
+        }
+    }
 }
 
 /// Experience replay: the buffer, and the minibatch's batched networks and buffers.
@@ -208,7 +256,7 @@ impl NnQ {
             cache_valid: false,
             h2: vec![0.0; cfg.hidden],
             q2: vec![0.0; actions],
-            target: cfg.target.map(|t| Target { net: net.clone(), sync: t.sync, double: t.double }),
+            bootstrap: Bootstrap::new(cfg.target, &net),
             replay: cfg.replay.map(|r| {
                 let batch = r.batch.get();
                 Experience {
@@ -230,9 +278,14 @@ impl NnQ {
         }
     }
 
+    /// The online network, Q(s, ·).
+    pub fn net(&self) -> &Mlp {
+        &self.net
+    }
+
     /// Whether the target network, if any, is finite.
     pub fn target_is_finite(&self) -> bool {
-        self.target.as_ref().is_none_or(|t| t.net.is_finite())
+        self.bootstrap.target().is_none_or(|t| t.net.is_finite())
     }
 
     /// Q(s, ·) for every action.
@@ -253,12 +306,12 @@ impl NnQ {
     /// The bootstrap max_{a'} Q(s_{t+1}, a') of eq. 5 at `next_state`. The paper bootstraps
     /// from the network itself; with a target network the bootstrap comes from it, and with
     /// double Q the online network picks the action that the target network values.
-    fn bootstrap(&mut self, next_state: &[f64]) -> f64 {
+    fn max_next_q(&mut self, next_state: &[f64]) -> f64 {
         let (h, q) = (&mut self.h2, &mut self.q2);
-        match &self.target {
-            None => Self::best_of(&self.net, next_state, h, q).1,
-            Some(target) if !target.double => Self::best_of(&target.net, next_state, h, q).1,
-            Some(target) => {
+        match &self.bootstrap {
+            Bootstrap::Online => Self::best_of(&self.net, next_state, h, q).1,
+            Bootstrap::Target(target) => Self::best_of(&target.net, next_state, h, q).1,
+            Bootstrap::Double(target) => {
                 let (best, _) = Self::best_of(&self.net, next_state, h, q);
                 target.net.forward(next_state, h, q);
                 q[best]
@@ -266,9 +319,9 @@ impl NnQ {
         }
     }
 
-    /// eq. 5's target for one transition, bootstrapped by `bootstrap`.
+    /// eq. 5's target for one transition ([`td_target`]), bootstrapped by `max_next_q`.
     fn td_target(&mut self, t: &Transition) -> f64 {
-        td_target(t.reward, self.gamma, t.terminated, || self.bootstrap(t.next_state))
+        td_target(t.reward, self.gamma, t.terminated, || self.max_next_q(t.next_state))
     }
 
     /// One online step, the paper's: eq. 5's target, then eq. 4's step toward it; returns the
@@ -302,17 +355,17 @@ impl NnQ {
             mb.next_states[k * d..(k + 1) * d].copy_from_slice(buffer.get(i).next_state);
         }
         let next = &mb.next_states[..];
-        // max_{a'} Q(s_{t+1}, a') of each sample into `max_q`, as `bootstrap` computes it.
-        match &self.target {
-            None => {
+        // max_{a'} Q(s_{t+1}, a') of each sample into `max_q`, as `max_next_q` computes it.
+        match &self.bootstrap {
+            Bootstrap::Online => {
                 mb.net.load(&self.net);
                 mb.net.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
             }
-            Some(target) if !target.double => {
+            Bootstrap::Target(target) => {
                 mb.target.load(&target.net);
                 mb.target.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
             }
-            Some(target) => {
+            Bootstrap::Double(target) => {
                 // Double Q: the online network picks, the target network values.
                 mb.net.load(&self.net);
                 mb.net.greedy_and_max(next, n, &mut mb.best, &mut mb.max_q);
@@ -360,7 +413,7 @@ impl NnQ {
             }
         };
         self.updates += 1;
-        if let Some(target) = &mut self.target {
+        if let Some(target) = self.bootstrap.target_mut() {
             if self.updates.is_multiple_of(u64::from(target.sync.get())) {
                 target.net = self.net.clone();
             }
@@ -413,7 +466,7 @@ mod tests {
                 agent.update(&t, &mut rng);
             }
             // Make the target network differ from the online one.
-            if let Some(t) = agent.target.as_mut() {
+            if let Some(t) = agent.bootstrap.target_mut() {
                 t.net = NnQ::new(7, 7, &cfg, &mut rng).net;
             }
             let mut replay = agent.replay.take().unwrap();
@@ -503,10 +556,10 @@ mod variant_tests {
         agent.update(&t, &mut rng);
         agent.update(&t, &mut rng);
         assert_eq!(agent.td_target(&t), expected);
-        assert_eq!(agent.target.as_ref().map(|t| &t.net), Some(&frozen));
+        assert_eq!(agent.bootstrap.target().map(|t| &t.net), Some(&frozen));
         // The third update syncs the copy.
         agent.update(&t, &mut rng);
-        assert_eq!(agent.target.as_ref().map(|t| &t.net), Some(&agent.net));
+        assert_eq!(agent.bootstrap.target().map(|t| &t.net), Some(&agent.net));
     }
 
     #[test]
@@ -522,7 +575,7 @@ mod variant_tests {
         let online = agent.q_values(&s2).to_vec();
         let best = crate::agent::explore::greedy(&online);
         let (mut h, mut q) = (vec![0.0; 10], vec![0.0; 3]);
-        agent.target.as_ref().unwrap().net.forward(&s2, &mut h, &mut q);
+        agent.bootstrap.target().unwrap().net.forward(&s2, &mut h, &mut q);
         let t = Transition { state: &s2, action: 0, reward: 0.0, next_state: &s2, terminated: false };
         assert_eq!(agent.td_target(&t), 0.9 * q[best]);
         assert_ne!(q[best], online[best]);

@@ -56,7 +56,7 @@ pub fn compute(plan: &Plan, agent: &mut Learner, frozen: Frozen) -> Vec<QMap> {
     let dim = env.obs_dim();
     let radius = plan.env.robot.radius;
     let mut batch = match agent {
-        Learner::Nn(q) => Some(BatchMlp::<f64>::from_mlp(&q.net)),
+        Learner::Nn(q) => Some(BatchMlp::<f64>::from_mlp(q.net())),
         Learner::Tabular(_) => None,
     };
     HEADINGS_DEG

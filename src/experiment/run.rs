@@ -267,7 +267,7 @@ fn heldout_all(
     if let Learner::Nn(q) = &*agent {
         if lockstep {
             let mut envs = heldout_envs(template, &layouts[sequential..], &|k| view(sequential + k));
-            stats.extend(lockstep_greedy(&mut envs, &q.net));
+            stats.extend(lockstep_greedy(&mut envs, q.net()));
         }
     }
     Ok((stats, traces))

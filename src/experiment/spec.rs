@@ -49,13 +49,15 @@ use crate::stats::BootstrapConfig;
 /// A spec or plan error: which file, which key, what is wrong.
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
-    /// The file could not be read.
-    #[error("{file}: cannot read: {message}")]
+    /// The file could not be read. The reason is the error's source, so that the command
+    /// line's one-line chain reads "<file>: cannot read: <reason>".
+    #[error("{file}: cannot read")]
     Io {
         /// The file.
         file: PathBuf,
         /// The operating system's reason.
-        message: String,
+        #[source]
+        source: std::io::Error,
     },
     /// The file is not TOML.
     #[error("{file}:{line}:{column}: {message}")]
@@ -834,8 +836,8 @@ pub fn parse(text: &str, file: &Path, overrides: &Overrides) -> Result<Plan, Spe
 
 /// Reads a TOML file into a table, its `base` (if any) merged in.
 pub fn read_table(path: &Path) -> Result<toml::Table, SpecError> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| SpecError::Io { file: path.to_owned(), message: e.to_string() })?;
+    let text =
+        std::fs::read_to_string(path).map_err(|source| SpecError::Io { file: path.to_owned(), source })?;
     parse_table(&text, path)
 }
 
@@ -1304,6 +1306,7 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
     let world = validate_world(&c, &spec)?;
     let (robot, max_steps) = validate_robot(&c, &spec.robot)?;
     let (start, target, goal_radius) = validate_start_target(&c, &spec, &world, &robot)?;
+    let scene = Scene { world: &world, start, target, robot: &robot, goal_radius, max_steps };
     let sonar = validate_sonar(&c, &spec.sonar, robot.radius)?;
     let actions = validate_actions(&c, &spec.actions)?;
     let reward = validate_reward(&c, &spec.reward)?;
@@ -1319,43 +1322,9 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         ObstaclePercepts::Seen => Perception::Seen,
         ObstaclePercepts::Constant => Perception::Constant,
     };
-    let mut movers = validate_movers(&c, &spec.movers, &world, start, &robot, max_steps)?;
-    let crossing = match &spec.crossing {
-        None => None,
-        Some(x) => {
-            if !movers.is_empty() {
-                return Err(c.fail("crossing", "replaces [[movers]]: give one or the other".into()));
-            }
-            if spec.generalisation.is_some() {
-                return Err(c.fail(
-                    "crossing",
-                    "defines its own held-out draws: it cannot be combined with [generalisation]".into(),
-                ));
-            }
-            let family = validate_crossing(&c, x, &world, start, target, &robot, goal_radius)?;
-            movers.push(family.nominal_mover(&world).ok_or_else(|| {
-                c.fail("crossing", "the nominal crossing cannot be aimed at the straight way: its point lies in a wall or an obstacle".into())
-            })?);
-            Some(family)
-        }
-    };
-    if movers.is_empty() {
-        if let Some(i) =
-            inputs.iter().position(|i| matches!(i, Input::DistanceRd | Input::ThetaRd | Input::SpeedDo))
-        {
-            return Err(c.fail(
-                &format!("learner.inputs[{i}]"),
-                format!("{:?} needs a moving obstacle ([[movers]])", inputs[i].as_str()),
-            ));
-        }
-    }
-
-    let generalisation = match (&spec.generalisation, spec.crossing.as_ref().zip(crossing.as_ref())) {
-        (Some(g), _) => Some(validate_generalisation(&c, g, world.arena, &robot, goal_radius)?),
-        (None, Some((x, family))) => Some(crossing_heldout(x, family, &world, start, target)),
-        (None, None) => None,
-    };
-
+    let (movers, crossing) = validate_dynamic(&c, &spec, &scene)?;
+    inputs_need_movers(&c, &inputs, &movers)?;
+    let generalisation = validate_heldout(&c, &spec, crossing.as_ref(), &scene)?;
     let env = EnvConfig {
         world,
         movers,
@@ -1387,6 +1356,71 @@ fn validate(mut spec: ExperimentSpec, file: &Path, o: &Overrides) -> Result<Plan
         bootstrap,
         spec,
         variants: Vec::new(),
+    })
+}
+
+/// What the moving obstacles and the held-out evaluation are validated against: the validated
+/// world, start, target and robot.
+struct Scene<'a> {
+    world: &'a World,
+    start: Pose,
+    target: V2,
+    robot: &'a RobotConfig,
+    goal_radius: f64,
+    max_steps: u32,
+}
+
+/// `[[movers]]` or `[crossing]` (one or the other, and a crossing not with `[generalisation]`):
+/// the plan's movers (a crossing family contributes its nominal mover) and the family, if any.
+fn validate_dynamic(
+    c: &Check,
+    spec: &ExperimentSpec,
+    s: &Scene,
+) -> Result<(Vec<Mover>, Option<CrossingFamily>), SpecError> {
+    let mut movers = validate_movers(c, &spec.movers, s.world, s.start, s.robot, s.max_steps)?;
+    let Some(x) = &spec.crossing else { return Ok((movers, None)) };
+    if !movers.is_empty() {
+        return Err(c.fail("crossing", "replaces [[movers]]: give one or the other".into()));
+    }
+    if spec.generalisation.is_some() {
+        return Err(c.fail(
+            "crossing",
+            "defines its own held-out draws: it cannot be combined with [generalisation]".into(),
+        ));
+    }
+    let family = validate_crossing(c, x, s.world, s.start, s.target, s.robot, s.goal_radius)?;
+    movers.push(family.nominal_mover(s.world).ok_or_else(|| {
+        c.fail("crossing", "the nominal crossing cannot be aimed at the straight way: its point lies in a wall or an obstacle".into())
+    })?);
+    Ok((movers, Some(family)))
+}
+
+/// The inputs that describe the moving obstacle (d_rd, θ_rd, v_do) need one.
+fn inputs_need_movers(c: &Check, inputs: &[Input], movers: &[Mover]) -> Result<(), SpecError> {
+    if !movers.is_empty() {
+        return Ok(());
+    }
+    match inputs.iter().position(|i| matches!(i, Input::DistanceRd | Input::ThetaRd | Input::SpeedDo)) {
+        None => Ok(()),
+        Some(i) => Err(c.fail(
+            &format!("learner.inputs[{i}]"),
+            format!("{:?} needs a moving obstacle ([[movers]])", inputs[i].as_str()),
+        )),
+    }
+}
+
+/// The held-out evaluation: generated layouts (`[generalisation]`), a crossing family's
+/// held-out draws, or none.
+fn validate_heldout(
+    c: &Check,
+    spec: &ExperimentSpec,
+    crossing: Option<&CrossingFamily>,
+    s: &Scene,
+) -> Result<Option<Generalisation>, SpecError> {
+    Ok(match (&spec.generalisation, spec.crossing.as_ref().zip(crossing)) {
+        (Some(g), _) => Some(validate_generalisation(c, g, s.world.arena, s.robot, s.goal_radius)?),
+        (None, Some((x, family))) => Some(crossing_heldout(x, family, s.world, s.start, s.target)),
+        (None, None) => None,
     })
 }
 
