@@ -281,3 +281,51 @@ fn variants_are_declared_by_each_file_and_not_inherited() {
     .unwrap();
     assert!(g.variants.is_empty());
 }
+
+#[test]
+fn an_unknown_choice_names_its_key_and_the_known_ones() {
+    let cases: [(&str, &str, &str, &str); 4] = [
+        ("kind = \"nn\"", "kind = \"nm\"", "`learner.kind`", "tabular"),
+        ("[\"sonar\", \"theta_rt\"]", "[\"sonar\", \"theta\"]", "`learner.inputs[1]`", "theta_rt"),
+        ("schedule = \"exponential\"", "schedule = \"geometric\"", "`exploration.schedule`", "linear"),
+        ("kind = \"boltzmann\"", "kind = \"softmax\"", "`exploration.kind`", "epsilon_greedy"),
+    ];
+    for (from, to, key, known) in cases {
+        let msg = error_for(|t| t.replacen(from, to, 1));
+        assert!(msg.contains(key) && msg.contains(known), "{to}: {msg}");
+    }
+}
+
+#[test]
+fn the_learners_optional_parts_are_all_or_nothing() {
+    let learner = |extra: &str| {
+        move |t: String| t.replacen("init_range = 0.5\n", &format!("init_range = 0.5\n{extra}\n"), 1)
+    };
+    let msg = error_for(learner("replay_capacity = 100"));
+    assert!(msg.contains("`learner.replay_batch`") && msg.contains("required"), "{msg}");
+    let msg = error_for(learner("replay_batch = 4"));
+    assert!(msg.contains("`learner.replay_capacity`") && msg.contains("required"), "{msg}");
+    let msg = error_for(learner("replay_capacity = 0\nreplay_batch = 4"));
+    assert!(msg.contains("`learner.replay_capacity`") && msg.contains("1..="), "{msg}");
+    let msg = error_for(learner("target_sync = 0"));
+    assert!(msg.contains("`learner.target_sync`") && msg.contains("leave it out"), "{msg}");
+    let msg = error_for(learner("double = true"));
+    assert!(msg.contains("`learner.double`") && msg.contains("target network"), "{msg}");
+    let text = learner("replay_capacity = 100\nreplay_batch = 4\ntarget_sync = 50\ndouble = true")(
+        common::fig7_text(),
+    );
+    let plan = parse(&text, Path::new("experiments/fig7.toml"), &Overrides::default()).unwrap();
+    let nn = plan.learner.nn().expect("a network");
+    assert_eq!(nn.replay.map(|r| (r.capacity.get(), r.batch.get())), Some((100, 4)));
+    assert_eq!(nn.target.map(|t| (t.sync.get(), t.double)), Some((50, true)));
+}
+
+#[test]
+fn an_unreadable_file_keeps_the_reason_as_its_source() {
+    let err =
+        qavoid::experiment::spec::load(Path::new("experiments/no_such_file.toml"), &Overrides::default())
+            .expect_err("must fail");
+    assert_eq!(err.to_string(), "experiments/no_such_file.toml: cannot read");
+    let source = std::error::Error::source(&err).expect("the io::Error");
+    assert!(source.downcast_ref::<std::io::Error>().is_some(), "{source}");
+}
