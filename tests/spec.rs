@@ -298,7 +298,7 @@ fn an_unknown_choice_names_its_key_and_the_known_ones() {
 
 #[test]
 fn the_learners_optional_parts_are_all_or_nothing() {
-    let learner = |extra: &str| {
+    let learner = |extra: &'static str| {
         move |t: String| t.replacen("init_range = 0.5\n", &format!("init_range = 0.5\n{extra}\n"), 1)
     };
     let msg = error_for(learner("replay_capacity = 100"));
