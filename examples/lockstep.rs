@@ -26,7 +26,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let plan = spec::load(&path, &Overrides { quick: true, seeds: Some(1) })?;
     let (_, learner) = train_seed(&plan, 0, &|| ());
     let Learner::Nn(nnq) = learner else { return Err("combined trains a network".into()) };
-    let net = &nnq.net;
+    let net = nnq.net();
 
     // 256 environments, each reset with its own draw of mover phases from one evaluation stream.
     let mut rng = stream(plan.master_seed, 0, Purpose::Eval);

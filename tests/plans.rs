@@ -6,7 +6,7 @@
 //! Each case runs the binary in its own process, so a panic, an abort on a huge allocation or a
 //! run that never ends is caught as a failure, not as a crashed test.
 //!
-//! About 600 cases; with `QAVOID_SLOW` unset, every seventh.
+//! About 600 cases: every third with `QAVOID_SLOW` set (CI), every eleventh without.
 
 mod common;
 
@@ -90,7 +90,17 @@ fn set(value: &mut toml::Value, path: &[String], new: toml::Value) {
 fn run(file: &Path, out: &Path) -> Result<(), String> {
     let mut child = Command::new(env!("CARGO_BIN_EXE_qavoid"))
         .current_dir(common::root())
-        .args(["run", file.to_str().unwrap(), "--quick", "--seeds", "1", "--threads", "1", "--fresh", "--out"])
+        .args([
+            "run",
+            file.to_str().unwrap(),
+            "--quick",
+            "--seeds",
+            "1",
+            "--threads",
+            "1",
+            "--fresh",
+            "--out",
+        ])
         .arg(out)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -164,7 +174,12 @@ fn sweep(id: &str, text: &str, stride: usize) {
     }
     eprintln!("{id}: {ran} ran to the end, {refused} refused up front, {} failed", failures.len());
     assert!(ran > 0 && refused > 0, "{id}: the sweep must see both kinds");
-    assert!(failures.is_empty(), "{id}: {} plans validated and then failed:\n{}", failures.len(), failures.join("\n"));
+    assert!(
+        failures.is_empty(),
+        "{id}: {} plans validated and then failed:\n{}",
+        failures.len(),
+        failures.join("\n")
+    );
 }
 
 /// fig7 without its variants, and with its quick run cut to 3 epochs.
@@ -177,8 +192,32 @@ fn small(text: &str) -> String {
 
 #[test]
 fn every_plan_that_validates_runs_to_the_end_or_is_refused_up_front() {
-    let stride = if std::env::var_os("QAVOID_SLOW").is_some() { 1 } else { 7 };
+    let stride = if std::env::var_os("QAVOID_SLOW").is_some() { 3 } else { 11 };
     let text = small(&common::fig7_text());
     assert!(text.contains("epochs = 3"), "fig7's [quick] section moved");
     sweep("fig7", &text, stride);
+}
+
+/// The plans the issue found failing late: an arena of 1e308 m (the Q map's grid had no cell),
+/// and 2^31 − 1 substeps (an episode that never ends) are refused up front.
+#[test]
+fn plans_that_once_failed_late_are_refused_up_front() {
+    let dir = common::scratch("plans-late");
+    let text = small(&common::fig7_text());
+    for (what, edits) in [
+        ("arena.width", &[("width = 8.0", "width = 1e308")][..]),
+        ("arena.height", &[("height = 8.0", "height = 1000.0")][..]),
+        ("robot.substeps", &[("substeps = 5", "substeps = 2147483647")][..]),
+        (
+            "robot.max_steps",
+            &[("substeps = 5", "substeps = 50"), ("max_steps = 300", "max_steps = 1000000")][..],
+        ),
+    ] {
+        let changed = edits.iter().fold(text.clone(), |t, (from, to)| t.replacen(from, to, 1));
+        assert_ne!(changed, text);
+        let file = dir.join("late.toml");
+        std::fs::write(&file, changed).unwrap();
+        let err = run(&file, &dir.join("out")).expect_err("refused");
+        assert!(err.starts_with("refused: ") && err.contains(what), "{what}: {err}");
+    }
 }

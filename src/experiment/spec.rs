@@ -1451,10 +1451,27 @@ fn validate_run(c: &Check, spec: &mut ExperimentSpec, o: &Overrides) -> Result<(
 
 /// `[arena]` and `[[obstacles]]`: each obstacle inside the arena.
 fn validate_world(c: &Check, spec: &ExperimentSpec) -> Result<World, SpecError> {
-    let arena = Arena {
-        width: c.positive("arena.width", spec.arena.width)?,
-        height: c.positive("arena.height", spec.arena.height)?,
+    let side = |key: &str, v: f64| -> Result<f64, SpecError> {
+        let v = c.positive(key, v)?;
+        if v > MAX_ARENA_SIDE {
+            return Err(c.fail(key, format!("must be at most {MAX_ARENA_SIDE} m (got {v})")));
+        }
+        Ok(v)
     };
+    let arena = Arena {
+        width: side("arena.width", spec.arena.width)?,
+        height: side("arena.height", spec.arena.height)?,
+    };
+    let aspect = arena.width.max(arena.height) / arena.width.min(arena.height);
+    if aspect > MAX_ARENA_ASPECT {
+        return Err(c.fail(
+            "arena.height",
+            format!(
+                "the arena {} × {} is {aspect:.0} times longer than wide; at most {MAX_ARENA_ASPECT} (the plots and Q maps need cells across both sides)",
+                arena.width, arena.height
+            ),
+        ));
+    }
     let mut obstacles = Vec::with_capacity(spec.obstacles.len());
     for (i, o) in spec.obstacles.iter().enumerate() {
         let key = |k: &str| format!("obstacles[{i}].{k}");
@@ -1490,6 +1507,18 @@ fn validate_world(c: &Check, spec: &ExperimentSpec) -> Result<World, SpecError> 
     Ok(World { arena, obstacles })
 }
 
+/// The longest arena side (m): far beyond any room a differential-drive robot with sonar works
+/// in, and small enough that every distance, plot scale and grid stays well inside f64.
+pub const MAX_ARENA_SIDE: f64 = 10_000.0;
+/// The most one arena side may exceed the other: every plot and Q map draws square cells, and
+/// the shorter side must still get cells.
+pub const MAX_ARENA_ASPECT: f64 = 64.0;
+/// Collision checks per control step: far more than any tunnelling bound needs.
+pub const MAX_SUBSTEPS: u32 = 1_000;
+/// Collision checks in one episode (`max_steps × substeps`), so that an episode's cost is
+/// bounded by what the file says and no plan that validates runs without end.
+pub const MAX_EPISODE_SUBSTEPS: u64 = 10_000_000;
+
 /// `[robot]`: the body, and enough substeps that it cannot tunnel: (robot, max_steps).
 fn validate_robot(c: &Check, r: &RobotSpec) -> Result<(RobotConfig, u32), SpecError> {
     let robot = RobotConfig {
@@ -1497,9 +1526,19 @@ fn validate_robot(c: &Check, r: &RobotSpec) -> Result<(RobotConfig, u32), SpecEr
         wheel_base: c.positive("robot.wheel_base", r.wheel_base)?,
         speed: c.positive("robot.speed", r.speed)?,
         control_step: c.positive("robot.control_step", r.control_step)?,
-        substeps: c.at_least("robot.substeps", r.substeps, 1)?,
+        substeps: c.range_u("robot.substeps", r.substeps.into(), 1, u64::from(MAX_SUBSTEPS))? as u32,
     };
     let max_steps = c.range_u("robot.max_steps", r.max_steps.into(), 1, 1_000_000)? as u32;
+    let checks = u64::from(max_steps) * u64::from(robot.substeps);
+    if checks > MAX_EPISODE_SUBSTEPS {
+        return Err(c.fail(
+            "robot.max_steps",
+            format!(
+                "an episode of {max_steps} steps × {} substeps makes {checks} collision checks; at most {MAX_EPISODE_SUBSTEPS}",
+                robot.substeps
+            ),
+        ));
+    }
     // No tunnelling: between two collision checks the robot moves at most its own radius.
     let per_substep = robot.speed * robot.control_step / f64::from(robot.substeps);
     if per_substep > robot.radius {
