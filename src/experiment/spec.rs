@@ -113,8 +113,8 @@ pub struct ExperimentSpec {
     pub sonar: SonarSpec,
     /// The basic actions.
     pub actions: ActionsSpec,
-    /// The reward of eq. 6–8.
-    pub reward: RewardSpec,
+    /// `[reward]`: the terms of eq. 6–8, as the simulator takes them (validated, not changed).
+    pub reward: RewardConfig,
     /// The learner.
     pub learner: LearnerSpec,
     /// Exploration during training (eq. 1 or ε-greedy).
@@ -544,41 +544,6 @@ pub struct SonarSpec {
 pub struct ActionsSpec {
     /// One action per entry: the turn in degrees over one control step, positive = left.
     pub turns_deg: Vec<f64>,
-}
-
-/// `[reward]`: the terms of eq. 6 (target), eq. 7 (moving obstacle) and eq. 8 (static
-/// obstacles), as `sim::env::RewardConfig` documents them.
-#[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
-#[serde(deny_unknown_fields)]
-pub struct RewardSpec {
-    /// eq. 6: closer to the target (+0.3 in the paper).
-    pub target_closer: f64,
-    /// eq. 6: farther from the target (−0.3).
-    pub target_farther: f64,
-    /// A change of the target distance within ± this (m) earns 0.
-    pub target_dead_band: f64,
-    /// eq. 7: closer to the moving obstacle (−0.5).
-    pub dynamic_closer: f64,
-    /// eq. 7: farther from the moving obstacle (+0.5).
-    pub dynamic_farther: f64,
-    /// eq. 7: collision with the moving obstacle (−1.0).
-    pub dynamic_collision: f64,
-    /// d_rd is clamped to this (m) before it is compared.
-    pub dynamic_sense_range: f64,
-    /// A change of d_rd within ± this (m) earns 0.
-    pub dynamic_dead_band: f64,
-    /// eq. 8: closer to a static obstacle (−0.6).
-    pub static_closer: f64,
-    /// eq. 8: farther from a static obstacle (+0.6).
-    pub static_farther: f64,
-    /// eq. 8: collision with a static obstacle or a wall (−1.2).
-    pub static_collision: f64,
-    /// The nearest sonar reading is clamped to this (m) before it is compared.
-    pub static_sense_range: f64,
-    /// A change of the obstacle distance within ± this (m) earns 0.
-    pub static_dead_band: f64,
-    /// Added on reaching the target (0 in the paper).
-    pub goal: f64,
 }
 
 /// `[learner]`: the Q-learner and its inputs.
@@ -1631,7 +1596,7 @@ fn validate_actions(c: &Check, a: &ActionsSpec) -> Result<Vec<f64>, SpecError> {
 }
 
 /// `[reward]`: finite terms, non-negative dead bands, positive sensing ranges.
-fn validate_reward(c: &Check, w: &RewardSpec) -> Result<RewardConfig, SpecError> {
+fn validate_reward(c: &Check, w: &RewardConfig) -> Result<RewardConfig, SpecError> {
     Ok(RewardConfig {
         target_closer: c.finite("reward.target_closer", w.target_closer)?,
         target_farther: c.finite("reward.target_farther", w.target_farther)?,

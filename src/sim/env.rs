@@ -34,8 +34,10 @@ pub struct RobotConfig {
 ///
 /// Each equation compares a distance before and after one control step: a fall by more than its
 /// dead band is "closer", a rise by more is "farther", anything within ± the dead band is
-/// "otherwise" (0). The values in the field docs are the paper's (§III, Step 3).
-#[derive(Clone, Debug, PartialEq)]
+/// "otherwise" (0). The values in the field docs are the paper's (§III, Step 3). An experiment
+/// file's `[reward]` table is this struct, key for key.
+#[derive(Clone, Debug, PartialEq, serde::Deserialize, serde::Serialize)]
+#[serde(deny_unknown_fields)]
 pub struct RewardConfig {
     /// eq. 6: closer to the target (+0.3).
     pub target_closer: f64,
