@@ -6,7 +6,8 @@
 //! Each case runs the binary in its own process, so a panic, an abort on a huge allocation or a
 //! run that never ends is caught as a failure, not as a crashed test.
 //!
-//! About 600 cases: every third with `QAVOID_SLOW` set (CI), every eleventh without.
+//! About 600 cases per experiment: of fig7's every third with `QAVOID_SLOW` set (CI), every
+//! eleventh without, and half as many of fig8's.
 
 mod common;
 
@@ -182,20 +183,34 @@ fn sweep(id: &str, text: &str, stride: usize) {
     );
 }
 
-/// fig7 without its variants, and with its quick run cut to 3 epochs.
+/// An experiment without its variants, and with its quick run cut to one seed and 3 epochs.
 fn small(text: &str) -> String {
     let text = text.split("\n# A control that should fail").next().unwrap().to_owned();
-    let text: String =
-        text.lines().filter(|l| !l.starts_with("confirmation_seed")).map(|l| format!("{l}\n")).collect();
-    text.replace("[quick]\nseeds = 4\nepochs = 40", "[quick]\nseeds = 1\nepochs = 3")
+    let mut in_quick = false;
+    let mut out = String::new();
+    for line in text.lines().filter(|l| !l.starts_with("confirmation_seed")) {
+        if line.starts_with('[') {
+            in_quick = line == "[quick]";
+        }
+        let line = match (in_quick, line.split(" = ").next()) {
+            (true, Some("seeds")) => "seeds = 1",
+            (true, Some("epochs")) => "epochs = 3",
+            _ => line,
+        };
+        out.push_str(line);
+        out.push('\n');
+    }
+    assert!(out.contains("[quick]\nseeds = 1\nepochs = 3\n"), "the [quick] section moved");
+    out
 }
 
 #[test]
 fn every_plan_that_validates_runs_to_the_end_or_is_refused_up_front() {
     let stride = if std::env::var_os("QAVOID_SLOW").is_some() { 3 } else { 11 };
-    let text = small(&common::fig7_text());
-    assert!(text.contains("epochs = 3"), "fig7's [quick] section moved");
-    sweep("fig7", &text, stride);
+    sweep("fig7", &small(&common::fig7_text()), stride);
+    // A moving obstacle: its speed, radius, track and phases, and the dynamic reward.
+    let fig8 = std::fs::read_to_string(common::root().join("experiments/fig8.toml")).unwrap();
+    sweep("fig8", &small(&fig8), stride * 2);
 }
 
 /// The plans the issue found failing late: an arena of 1e308 m (the Q map's grid had no cell),
