@@ -119,15 +119,9 @@ fn dispatch(cli: Cli) -> Result<()> {
             }
             let _lock = FolderLock::exclusive(&cache, CACHE_HINT)?;
             let store = Store::open(&cache, build_fingerprint()?)?;
-            let usage = store.usage()?;
-            let line = |what: &str, p: store::Part| println!("  {what}: {} files, {}", p.files, mb(p.bytes));
-            println!("{}:", cache.display());
-            line("units of this build (reused by its runs)", usage.this_build);
-            line("units of other builds (never read by this one)", usage.other_builds);
-            line("other files (temporaries of killed runs, damaged files)", usage.other);
+            store.usage()?.lines(&cache).iter().for_each(|l| println!("{l}"));
             if clear {
-                let removed = store.clear()?;
-                println!("cleared {} files, {}", removed.files, mb(removed.bytes));
+                println!("cleared {}", store.clear()?);
             }
             Ok(())
         }
@@ -194,20 +188,10 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     if let Ok(_exclusive) = FolderLock::exclusive(&cache, CACHE_HINT) {
         let pruned = store.prune()?;
         if pruned.files > 0 {
-            println!(
-                "  pruned {} files of other builds from {} ({})",
-                pruned.files,
-                cache.display(),
-                mb(pruned.bytes)
-            );
+            println!("  pruned {pruned} from {} (units of other builds, temporaries)", cache.display());
         }
     }
     Ok(())
-}
-
-/// A size in megabytes, for the terminal.
-fn mb(bytes: u64) -> String {
-    format!("{:.1} MB", bytes as f64 / 1e6)
 }
 
 /// Summarises the units, writes the outputs and prints what they say.

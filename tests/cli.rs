@@ -134,7 +134,7 @@ fn a_run_prunes_the_cache_of_other_builds_and_cache_shows_and_clears_it() {
     let o = run();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let stdout = String::from_utf8_lossy(&o.stdout);
-    assert!(stdout.contains("pruned 2 files of other builds"), "{stdout}");
+    assert!(stdout.contains("pruned 2 files, "), "{stdout}");
     let names: Vec<String> = common::files(&cache).into_iter().map(|(n, _)| n).collect();
     assert!(
         !names.is_empty() && names.iter().all(|n| n.ends_with(".unit") && !n.starts_with("00000000000000aa")),

@@ -243,6 +243,25 @@ pub struct Part {
     pub bytes: u64,
 }
 
+impl std::fmt::Display for Part {
+    /// "3 files, 2.5 MB".
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} files, {:.1} MB", self.files, self.bytes as f64 / 1e6)
+    }
+}
+
+impl Usage {
+    /// What the cache at `dir` holds, as lines for the terminal.
+    pub fn lines(&self, dir: &Path) -> Vec<String> {
+        vec![
+            format!("{}:", dir.display()),
+            format!("  units of this build (reused by its runs): {}", self.this_build),
+            format!("  units of other builds (never read by this one): {}", self.other_builds),
+            format!("  other files (temporaries of killed runs, damaged files): {}", self.other),
+        ]
+    }
+}
+
 /// What a store's folder holds ([`Store::usage`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Usage {
