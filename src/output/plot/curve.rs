@@ -8,8 +8,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{
-    bold_font, finite, finite_extent, finite_runs, font, format_tick, render_both, Figure, PlotError,
-    GRID_BOLD, GRID_LIGHT, PALETTE,
+    bold_font, finite, finite_extent, finite_runs, font, format_tick, house_axes, render_both, Figure,
+    PlotError, PALETTE,
 };
 
 /// One curve with a shaded band: `mean[i]` at `x[i]`, band between `lo[i]` and `hi[i]`.
@@ -123,22 +123,20 @@ fn draw_panel<DB: DrawingBackend>(
         .y_label_area_size(78)
         .build_cartesian_2d(x_range.0..x_range.1, y_range.0..y_range.1)
         .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc(x_label)
-        .y_desc(y_label)
-        .x_labels(10)
-        .y_labels(6)
-        .x_label_formatter(&|v| format_tick(*v))
-        .y_label_formatter(&|v| format!("{v:.1}"))
-        .label_style(font(16.0))
-        .axis_desc_style(font(19.0))
-        .max_light_lines(1)
-        .light_line_style(GRID_LIGHT)
-        .bold_line_style(GRID_BOLD)
-        .axis_style(BLACK.stroke_width(1))
-        .draw()
-        .map_err(e)?;
+    house_axes(
+        chart
+            .configure_mesh()
+            .x_desc(x_label)
+            .y_desc(y_label)
+            .x_labels(10)
+            .y_labels(6)
+            .x_label_formatter(&|v| format_tick(*v))
+            .y_label_formatter(&|v| format!("{v:.1}")),
+        16.0,
+        19.0,
+    )
+    .draw()
+    .map_err(e)?;
 
     let mut legend = Vec::new();
     for (i, band) in bands.iter().enumerate() {

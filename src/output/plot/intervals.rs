@@ -9,8 +9,8 @@ use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
 use super::{
-    bold_font, ensure_font, finite_extent, fit_label, font, format_tick, render_both, white_with_title,
-    Figure, PlotError, GRID_BOLD, GRID_LIGHT, PALETTE, TIMEOUT_GREY,
+    bold_font, ensure_font, finite_extent, fit_label, font, format_tick, house_axes, render_both,
+    white_with_title, Figure, PlotError, PALETTE, TIMEOUT_GREY,
 };
 
 /// One condition's interval in an [`IntervalPlot`]: a point estimate and its interval.
@@ -190,21 +190,19 @@ fn render_intervals<DB: DrawingBackend>(
         .y_label_area_size(layout.label_area)
         .build_cartesian_2d(x0..x1, -pad..y_top)
         .map_err(e)?;
-    chart
-        .configure_mesh()
-        .disable_y_mesh()
-        .disable_y_axis()
-        .x_desc(plot.x_label.as_str())
-        .x_labels(10)
-        .x_label_formatter(&|v| format_tick(*v))
-        .label_style(font(16.0))
-        .axis_desc_style(font(19.0))
-        .max_light_lines(1)
-        .light_line_style(GRID_LIGHT)
-        .bold_line_style(GRID_BOLD)
-        .axis_style(BLACK.stroke_width(1))
-        .draw()
-        .map_err(e)?;
+    house_axes(
+        chart
+            .configure_mesh()
+            .disable_y_mesh()
+            .disable_y_axis()
+            .x_desc(plot.x_label.as_str())
+            .x_labels(10)
+            .x_label_formatter(&|v| format_tick(*v)),
+        16.0,
+        19.0,
+    )
+    .draw()
+    .map_err(e)?;
 
     let (xr, yr) = chart.plotting_area().get_pixel_range();
     let (left, right) = (xr.start, xr.end - 1);

@@ -13,8 +13,8 @@ use super::heat::HeatRect;
 use super::labels::place_map_labels;
 use super::legend::{Glyph, LegendLayout};
 use super::{
-    ensure_font, font, format_tick, render_both, white_with_title, Figure, PlotError, COLLISION_RED,
-    EARLY_COLOURS, FAINT_GREY, GOAL_GREEN, GRID_BOLD, GRID_LIGHT, LEARNED_BLUE, LINK_GREY, MAP_LABEL_FONT,
+    ensure_font, font, format_tick, house_axes, render_both, white_with_title, Figure, PlotError,
+    COLLISION_RED, EARLY_COLOURS, FAINT_GREY, GOAL_GREEN, LEARNED_BLUE, LINK_GREY, MAP_LABEL_FONT,
     MOVER_FILL_ALPHA, MOVER_PURPLE, OBSTACLE_GREY, TIMEOUT_GREY,
 };
 
@@ -432,22 +432,20 @@ pub(super) fn draw_map_chart<DB: DrawingBackend>(
         .y_label_area_size(style.y_label_area)
         .build_cartesian_2d(0.0..w, 0.0..h)
         .map_err(e)?;
-    chart
-        .configure_mesh()
-        .x_desc("x [m]")
-        .y_desc("y [m]")
-        .x_labels(tick_count(layout.plot_px.0))
-        .y_labels(tick_count(layout.plot_px.1))
-        .x_label_formatter(&|v| format_tick(*v))
-        .y_label_formatter(&|v| format_tick(*v))
-        .label_style(font(style.tick_font))
-        .axis_desc_style(font(style.axis_font))
-        .max_light_lines(1)
-        .light_line_style(GRID_LIGHT)
-        .bold_line_style(GRID_BOLD)
-        .axis_style(BLACK.stroke_width(1))
-        .draw()
-        .map_err(e)?;
+    house_axes(
+        chart
+            .configure_mesh()
+            .x_desc("x [m]")
+            .y_desc("y [m]")
+            .x_labels(tick_count(layout.plot_px.0))
+            .y_labels(tick_count(layout.plot_px.1))
+            .x_label_formatter(&|v| format_tick(*v))
+            .y_label_formatter(&|v| format_tick(*v)),
+        style.tick_font,
+        style.axis_font,
+    )
+    .draw()
+    .map_err(e)?;
 
     // Heat raster, under the obstacles and paths.
     chart.draw_series(heat.iter().map(|r| Rectangle::new([r.from, r.to], r.colour.filled()))).map_err(e)?;

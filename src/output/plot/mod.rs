@@ -26,6 +26,8 @@
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
+use plotters::chart::MeshStyle;
+use plotters::coord::ranged1d::Ranged;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
@@ -148,6 +150,26 @@ fn ensure_font() -> Result<(), PlotError> {
     } else {
         Err(PlotError::Font)
     }
+}
+
+/// The house style of every chart's axes and grid: tick labels at `tick` px and axis
+/// descriptions at `axis` px, one light grid line between bold ones, a thin black axis.
+fn house_axes<'m, 'a, 'b, X, Y, DB>(
+    mesh: &'m mut MeshStyle<'a, 'b, X, Y, DB>,
+    tick: f64,
+    axis: f64,
+) -> &'m mut MeshStyle<'a, 'b, X, Y, DB>
+where
+    X: Ranged,
+    Y: Ranged,
+    DB: DrawingBackend,
+{
+    mesh.label_style(font(tick))
+        .axis_desc_style(font(axis))
+        .max_light_lines(1)
+        .light_line_style(GRID_LIGHT)
+        .bold_line_style(GRID_BOLD)
+        .axis_style(BLACK.stroke_width(1))
 }
 
 fn font(size: f64) -> FontDesc<'static> {
