@@ -50,7 +50,7 @@ use crate::stats::BootstrapConfig;
 #[derive(Debug, thiserror::Error)]
 pub enum SpecError {
     /// The file could not be read. The reason is the error's source, so that the command
-    /// line's one-line chain reads "<file>: cannot read: <reason>".
+    /// line's one-line chain reads "`<file>: cannot read: <reason>`".
     #[error("{file}: cannot read")]
     Io {
         /// The file.
