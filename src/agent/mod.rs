@@ -18,7 +18,6 @@ pub mod tabular;
 
 use rand::Rng;
 
-use crate::sim::env::Env;
 use nnq::{NnQ, NnQConfig, Transition};
 use tabular::{TabularConfig, TabularQ};
 
@@ -52,13 +51,14 @@ pub enum Learner {
 }
 
 impl Learner {
-    /// Step 1 of the paper's algorithm: a fresh learner for `env`'s observations with `outputs`
+    /// Step 1 of the paper's algorithm: a fresh learner for observations whose entries lie in
+    /// `obs_ranges` (one (lo, hi) per input, as `Env::obs_ranges` gives them) with `outputs`
     /// outputs (one per action or behaviour). A network's initial weights are drawn from `rng`;
     /// a table starts at zero and draws nothing.
-    pub fn new(cfg: &LearnerConfig, env: &Env, outputs: usize, rng: &mut impl Rng) -> Self {
+    pub fn new(cfg: &LearnerConfig, obs_ranges: Vec<(f64, f64)>, outputs: usize, rng: &mut impl Rng) -> Self {
         match cfg {
-            LearnerConfig::Nn(c) => Learner::Nn(Box::new(NnQ::new(env.obs_dim(), outputs, c, rng))),
-            LearnerConfig::Tabular(c) => Learner::Tabular(TabularQ::new(env.obs_ranges(), outputs, c)),
+            LearnerConfig::Nn(c) => Learner::Nn(Box::new(NnQ::new(obs_ranges.len(), outputs, c, rng))),
+            LearnerConfig::Tabular(c) => Learner::Tabular(TabularQ::new(obs_ranges, outputs, c)),
         }
     }
 

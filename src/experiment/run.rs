@@ -117,7 +117,7 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     let mut env = Env::new(plan.env.clone());
     // Step 1: initialise the network at random.
     let n_choices = plan.n_choices();
-    let mut agent = Learner::new(&plan.learner, &env, n_choices, &mut agent_rng);
+    let mut agent = Learner::new(&plan.learner, env.obs_ranges(), n_choices, &mut agent_rng);
     let behaviours = plan.behaviours.as_ref();
     let eval_epochs = plan.eval_epochs();
     let mut log = SeedLog {
