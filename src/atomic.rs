@@ -156,7 +156,7 @@ pub fn staging_dir(dir: &Path) -> PathBuf {
 /// (`.name.staging-PID`). Only for the holder of `dir`'s lock ([`crate::lock`]): no other run is
 /// then writing them. (A set-aside `.name.old-PID`, which only the fallback without an atomic
 /// exchange makes, may hold the previous outputs, and is left for the user.)
-fn remove_leftovers(dir: &Path) {
+pub fn remove_leftovers(dir: &Path) {
     let name = dir.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_else(|| "out".into());
     let prefixes = [format!(".{name}.staging-")];
     let parent = match dir.parent() {
@@ -174,8 +174,8 @@ fn remove_leftovers(dir: &Path) {
 
 /// Checks, before any work, that a run's outputs can go to `dir`: it does not exist, or it is a
 /// folder that is empty or holds a previous run's outputs (a `manifest.json`), which it will
-/// replace; and its staging sibling can be created. Removes what killed runs left beside it,
-/// and leaves nothing behind. Call it holding `dir`'s lock ([`crate::lock::FolderLock`]).
+/// replace; and its staging sibling can be created. Leaves nothing behind, and touches no
+/// other run's files.
 pub fn check_output_dir(dir: &Path) -> Result<(), FileError> {
     if dir.exists() {
         if !dir.is_dir() {
@@ -186,7 +186,6 @@ pub fn check_output_dir(dir: &Path) -> Result<(), FileError> {
             return Err(FileError::Foreign(dir.to_owned()));
         }
     }
-    remove_leftovers(dir);
     let staging = staging_dir(dir);
     fs::create_dir_all(&staging).map_err(|source| FileError::Unwritable {
         dir: dir.to_owned(),

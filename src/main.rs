@@ -73,8 +73,8 @@ fn dispatch(cli: Cli) -> Result<()> {
         Command::Merge { id, shards, plan, out, threads } => {
             let study = load(&Catalog::new(&plan.experiments).path(&id)?, plan.quick, plan.seeds)?;
             let out = out.unwrap_or_else(|| work::default_out(study.id()));
-            let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
             qavoid::atomic::check_output_dir(&out)?;
+            let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
             let build = build_fingerprint()?;
             // The command recorded is the unsharded one these outputs equal.
             let command = cli::reproduce_command(&id, plan.quick, plan.seeds);
@@ -169,9 +169,9 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
         return Ok(());
     }
     let out = opts.out.clone().unwrap_or_else(|| work::default_out(&id));
-    // Own the output folder, and refuse an unusable one, before any work.
-    let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
+    // Refuse an unusable output folder, then own it, before any work.
     qavoid::atomic::check_output_dir(&out)?;
+    let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
     let cache = opts.cache.clone().unwrap_or_else(|| work::default_cache(&out));
     let _cache_lock = FolderLock::shared(&cache, CACHE_HINT)?;
     let store = Store::open(&cache, build)?;

@@ -194,7 +194,10 @@ fn the_cache_is_reused_only_for_the_same_configuration_and_fresh_ignores_it() {
     .output()
     .unwrap());
     assert!(!stdout.contains("reused"), "{stdout}");
-    assert_eq!(units_in(&cache), 18);
+    // And this build prunes the 9 units the other build wrote (it can never read them): the
+    // cache holds this configuration's 9 units only.
+    assert!(stdout.contains("pruned 9 files, "), "{stdout}");
+    assert_eq!(units_in(&cache), 9);
 }
 
 #[test]

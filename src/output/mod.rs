@@ -162,6 +162,9 @@ impl Drop for Folder {
 impl Folder {
     fn create(dir: &Path) -> Result<Self> {
         atomic::check_output_dir(dir)?;
+        // The writer of `dir` holds its lock (the binary takes it): what other staging folders
+        // lie beside it are those of killed runs.
+        atomic::remove_leftovers(dir);
         let staging = atomic::staging_dir(dir);
         std::fs::create_dir_all(&staging).map_err(FileError::io("creating", &staging))?;
         Ok(Folder { dir: dir.to_owned(), staging, written: Vec::new(), placed: false })
