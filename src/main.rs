@@ -173,7 +173,7 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     qavoid::atomic::check_output_dir(&out)?;
     let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
     let cache = opts.cache.clone().unwrap_or_else(|| work::default_cache(&out));
-    let _cache_lock = FolderLock::shared(&cache, CACHE_HINT)?;
+    let cache_lock = FolderLock::shared(&cache, CACHE_HINT)?;
     let store = Store::open(&cache, build)?;
     with_threads(opts.threads, || -> Result<()> {
         let all: Vec<usize> = (0..study.units().len()).collect();
@@ -184,7 +184,7 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
         finish(&study, units, &out, command)
     })??;
     // Prune what this build can never read, if no other run is using the cache right now.
-    drop(_cache_lock);
+    drop(cache_lock);
     if let Ok(_exclusive) = FolderLock::exclusive(&cache, CACHE_HINT) {
         let pruned = store.prune()?;
         if pruned.files > 0 {
