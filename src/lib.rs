@@ -55,6 +55,7 @@
 pub mod agent;
 pub mod atomic;
 pub mod experiment;
+pub mod lane;
 pub mod lock;
 pub mod num;
 pub mod output;

@@ -12,9 +12,9 @@ use clap::Parser;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use cli::{Cli, Command, RunOpts};
-use qavoid::agent::batch::Kernel;
 use qavoid::experiment::catalog::Catalog;
 use qavoid::experiment::study::Study;
+use qavoid::lane::Kernel;
 use qavoid::lock::FolderLock;
 use qavoid::output::{self, report};
 use qavoid::work::store::{self, merge_shards, run_shard, Reuse, Store};

@@ -80,16 +80,17 @@ fn imports(code: &str) -> BTreeSet<String> {
 /// The layers, lowest first, and what each may import. A layer imports only layers below it.
 const ALLOWED: &[(&str, &[&str])] = &[
     ("num", &[]),
+    ("lane", &[]),
     ("seed", &[]),
     ("atomic", &[]),
     ("lock", &[]),
     ("stats", &["num"]),
-    ("sim", &["num", "seed"]),
-    ("agent", &["num", "seed", "sim"]),
+    ("sim", &["num", "lane", "seed"]),
+    ("agent", &["num", "lane", "seed", "sim"]),
     ("work", &["atomic"]),
-    ("experiment", &["num", "seed", "sim", "agent", "stats", "work"]),
+    ("experiment", &["num", "lane", "seed", "sim", "agent", "stats", "work"]),
     // output writes what summaries hold: it computes no statistic (no `stats`), runs nothing.
-    ("output", &["num", "seed", "sim", "agent", "experiment", "work", "atomic"]),
+    ("output", &["num", "lane", "seed", "sim", "agent", "experiment", "work", "atomic"]),
 ];
 
 #[test]

@@ -12,8 +12,6 @@
 //! time, so the crate needs no `target-cpu` flag; none fuses a multiply-add, so all three give
 //! the same bits ([`Kernel`], and `QAVOID_KERNEL` in the CLI to force one).
 
-use std::sync::atomic::{AtomicU8, Ordering};
-
 use faer::linalg::matmul::matmul;
 use faer::{Accum, MatMut, MatRef, Par};
 
@@ -50,87 +48,7 @@ impl Real for f64 {
     }
 }
 
-/// Which compiled copy of the vectorised loops runs.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Kernel {
-    /// The target's baseline (SSE2 on x86-64), always available.
-    Baseline,
-    /// AVX2 with fused multiply-add.
-    Avx2,
-    /// AVX-512F (512-bit vectors, with FMA).
-    Avx512,
-}
-
-/// The kernel level forced for this process (0: none; else 1 + the kernel's index).
-static FORCED: AtomicU8 = AtomicU8::new(0);
-
-impl Kernel {
-    /// The kernel the batch loops run with: the one forced by [`Kernel::force`], else the
-    /// widest this CPU runs. Every kernel gives the same bits; only the speed differs.
-    pub fn current() -> Kernel {
-        match FORCED.load(Ordering::Relaxed) {
-            1 => Kernel::Baseline,
-            2 => Kernel::Avx2,
-            3 => Kernel::Avx512,
-            _ => Kernel::detect(),
-        }
-    }
-
-    /// Runs every batch loop of this process with `kernel` (the CLI's `QAVOID_KERNEL`; the
-    /// tests compare every output byte across kernels). Fails if the CPU lacks it.
-    pub fn force(kernel: Kernel) -> Result<(), String> {
-        if kernel > Kernel::detect() {
-            return Err(format!(
-                "the {kernel:?} kernel is not supported by this CPU (best: {:?})",
-                Kernel::detect()
-            ));
-        }
-        FORCED.store(1 + kernel as u8, Ordering::Relaxed);
-        Ok(())
-    }
-
-    /// Parses a kernel name: `baseline`, `avx2` or `avx512`.
-    pub fn parse(name: &str) -> Result<Kernel, String> {
-        match name {
-            "baseline" => Ok(Kernel::Baseline),
-            "avx2" => Ok(Kernel::Avx2),
-            "avx512" => Ok(Kernel::Avx512),
-            other => Err(format!("unknown kernel {other:?} (known: baseline, avx2, avx512)")),
-        }
-    }
-
-    /// The widest kernel this CPU runs.
-    pub fn detect() -> Kernel {
-        #[cfg(target_arch = "x86_64")]
-        {
-            if std::arch::is_x86_feature_detected!("avx512f") {
-                return Kernel::Avx512;
-            }
-            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
-                return Kernel::Avx2;
-            }
-        }
-        Kernel::Baseline
-    }
-
-    /// Every kernel this CPU runs, narrowest first.
-    pub fn available() -> Vec<Kernel> {
-        let best = Kernel::detect();
-        [Kernel::Baseline, Kernel::Avx2, Kernel::Avx512].into_iter().filter(|&k| k <= best).collect()
-    }
-}
-
-impl PartialOrd for Kernel {
-    fn partial_cmp(&self, other: &Self) -> Option<std::cmp::Ordering> {
-        Some(self.cmp(other))
-    }
-}
-
-impl Ord for Kernel {
-    fn cmp(&self, other: &Self) -> std::cmp::Ordering {
-        (*self as u8).cmp(&(*other as u8))
-    }
-}
+pub use crate::lane::Kernel;
 
 /// z ← act(z + bias) over a slice; `bias` is one value for the whole slice.
 #[inline(always)]
@@ -163,45 +81,13 @@ fn scale_body<T: Real>(acc: &mut [T], w: T, x: &[T]) {
     acc.iter_mut().zip(x).for_each(|(a, &v)| *a = w * v);
 }
 
-/// The loops, each compiled for AVX-512, for AVX2 and for the baseline, as one dispatching
-/// function per loop.
-macro_rules! kernels {
-    ($($name:ident($($arg:ident: $ty:ty),*) => $body:ident;)*) => {
-        $(
-            fn $name<T: Real>(kernel: Kernel, $($arg: $ty),*) {
-                #[cfg(target_arch = "x86_64")]
-                #[target_feature(enable = "avx512f")]
-                fn avx512<T: Real>($($arg: $ty),*) {
-                    $body::<T>($($arg),*)
-                }
-                #[cfg(target_arch = "x86_64")]
-                #[target_feature(enable = "avx2")]
-                fn avx2<T: Real>($($arg: $ty),*) {
-                    $body::<T>($($arg),*)
-                }
-                assert_available(kernel);
-                match kernel {
-                    // SAFETY: assert_available checked that the CPU has the target features.
-                    #[cfg(target_arch = "x86_64")]
-                    Kernel::Avx512 => unsafe { avx512::<T>($($arg),*) },
-                    #[cfg(target_arch = "x86_64")]
-                    Kernel::Avx2 => unsafe { avx2::<T>($($arg),*) },
-                    _ => $body::<T>($($arg),*),
-                }
-            }
-        )*
-    };
-}
-
-kernels! {
-    map_with(act: Activation, z: &mut [T], bias: T) => map_body;
-    exp_with(z: &mut [T]) => exp_body;
-    axpy_with(acc: &mut [T], w: T, x: &[T]) => axpy_body;
-    scale_with(acc: &mut [T], w: T, x: &[T]) => scale_body;
-}
-
-fn assert_available(kernel: Kernel) {
-    assert!(kernel <= Kernel::detect(), "{kernel:?} kernel is not supported by this CPU");
+// The loops, each compiled for AVX-512, for AVX2 and for the baseline, as one dispatching
+// function per loop.
+crate::lane::dispatch_kernels! {
+    fn map_with<T: Real>(act: Activation, z: &mut [T], bias: T) => map_body;
+    fn exp_with<T: Real>(z: &mut [T]) => exp_body;
+    fn axpy_with<T: Real>(acc: &mut [T], w: T, x: &[T]) => axpy_body;
+    fn scale_with<T: Real>(acc: &mut [T], w: T, x: &[T]) => scale_body;
 }
 
 /// z ← act(z + bias) in place with the given kernel. Panics if the CPU lacks `kernel`.
@@ -402,7 +288,7 @@ impl<T: Real> BatchMlp<T> {
     /// Runs the activation loops with `kernel` instead of the detected one (tests, benches).
     /// Panics if the CPU lacks it.
     pub fn set_kernel(&mut self, kernel: Kernel) {
-        assert_available(kernel);
+        kernel.assert_available();
         self.kernel = kernel;
     }
 

@@ -531,6 +531,8 @@ pub struct Env {
     /// With `Perception::Ghost`: the movers the observation shows instead.
     ghost: Movers,
     sonar: Vec<f64>,
+    /// Scratch: each static obstacle's distance from where the current step started.
+    step_start_distances: Vec<f64>,
     path_length: f64,
     min_clearance: f64,
     min_moving_gap: f64,
@@ -600,6 +602,7 @@ impl Env {
             steps: 0,
             time: 0.0,
             sonar: vec![0.0; n],
+            step_start_distances: Vec::new(),
             path_length: 0.0,
             min_clearance: f64::INFINITY,
             min_moving_gap: f64::INFINITY,
@@ -965,6 +968,10 @@ impl Env {
         let mut reached = false;
         let arc = ArcStep::new(vl, vr, robot.wheel_base, h);
         let mut facing = V2::from_angle(self.pose.heading);
+        // The obstacles' distances from the step's start: each substep skips those that cannot
+        // be nearest (`World::clearance_from`).
+        let start = self.pose.pos;
+        self.cfg.world.distances(start, &mut self.step_start_distances);
         for _ in 0..robot.substeps {
             let (next, next_facing) = arc.advance(self.pose, facing);
             facing = next_facing;
@@ -972,7 +979,9 @@ impl Env {
             self.pose = next;
             self.time += h;
             self.launch_if_due();
-            let gap = self.surface_clearance();
+            let moved = (self.pose.pos - start).norm();
+            let clearance = self.cfg.world.clearance_from(self.pose.pos, moved, &self.step_start_distances);
+            let gap = clearance - robot.radius;
             self.min_clearance = self.min_clearance.min(gap.max(0.0));
             let moving_gap = self.track_moving_gap();
             if gap <= 0.0 {

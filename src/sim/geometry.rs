@@ -1,7 +1,14 @@
 //! Plane geometry for the simulator: vectors, circles, axis-aligned boxes and the arena walls, with
 //! closed-form ray and cone queries. A miss is `None`, never an error.
+//!
+//! The ray and cone queries are written once over [`Lane`]: with `f64` they are the scalar
+//! queries of the public API, with [`crate::lane::F64x8`] the sonar asks them for up to eight
+//! beams at once (`sim::sonar`), each lane rounding exactly as the scalar query does. A lane's
+//! answer is a [`Hit`]: a mask (the scalar `Some`) and a distance.
 
 use std::ops::{Add, Mul, Neg, Sub};
+
+use crate::lane::{Lane, Mask};
 
 /// A point or vector in the plane (m), in the world frame unless an item says otherwise.
 /// `Default` is the origin. Supports `+`, `−` (binary and unary) and scaling by an `f64` on the
@@ -21,19 +28,51 @@ use std::ops::{Add, Mul, Neg, Sub};
 /// assert_eq!(v - V2::new(1.0, 1.0), V2::new(2.0, 3.0));
 /// assert_eq!(-v * 2.0, V2::new(-6.0, -8.0));
 /// ```
+///
+/// `V2<L>` with another [`Lane`] type holds one vector per lane (the sonar's beams).
 #[derive(Clone, Copy, Debug, PartialEq, Default, serde::Serialize, serde::Deserialize)]
-pub struct V2 {
+pub struct V2<L = f64> {
     /// Abscissa (m): along the arena's width in the world frame.
-    pub x: f64,
+    pub x: L,
     /// Ordinate (m): along the arena's height in the world frame.
-    pub y: f64,
+    pub y: L,
+}
+
+impl<L: Lane> V2<L> {
+    /// The point or vector `(x, y)`; usable in `const` items.
+    pub const fn new(x: L, y: L) -> Self {
+        V2 { x, y }
+    }
+    /// `v` in every lane.
+    #[inline(always)]
+    pub fn splat(v: V2) -> Self {
+        V2::new(L::splat(v.x), L::splat(v.y))
+    }
+    /// Dot product `self.x·o.x + self.y·o.y`.
+    #[inline(always)]
+    pub fn dot(self, o: Self) -> L {
+        self.x * o.x + self.y * o.y
+    }
+    /// The z-component of the 3-D cross product, `self.x·o.y − self.y·o.x`: positive when `o`
+    /// points counter-clockwise (to the left) of `self`, negative clockwise, 0 when parallel.
+    #[inline(always)]
+    pub fn cross(self, o: Self) -> L {
+        self.x * o.y - self.y * o.x
+    }
+    /// Euclidean length. `sqrt(x² + y²)` rather than `hypot`: glibc's `hypot` guards against
+    /// overflow at ten times the cost, and arena coordinates are far from overflowing.
+    #[inline(always)]
+    pub fn norm(self) -> L {
+        (self.x * self.x + self.y * self.y).sqrt()
+    }
+    /// Squared Euclidean length `x² + y²` (m²): no square root, for comparisons.
+    #[inline(always)]
+    pub fn norm2(self) -> L {
+        self.dot(self)
+    }
 }
 
 impl V2 {
-    /// The point or vector `(x, y)`; usable in `const` items.
-    pub const fn new(x: f64, y: f64) -> Self {
-        V2 { x, y }
-    }
     /// The unit vector at angle `a` (radians, counter-clockwise from +x): `(cos a, sin a)`,
     /// computed with the portable `num::sin_cos`.
     ///
@@ -47,24 +86,6 @@ impl V2 {
         let (s, c) = crate::num::sin_cos(a);
         V2 { x: c, y: s }
     }
-    /// Dot product `self.x·o.x + self.y·o.y`.
-    pub fn dot(self, o: V2) -> f64 {
-        self.x * o.x + self.y * o.y
-    }
-    /// The z-component of the 3-D cross product, `self.x·o.y − self.y·o.x`: positive when `o`
-    /// points counter-clockwise (to the left) of `self`, negative clockwise, 0 when parallel.
-    pub fn cross(self, o: V2) -> f64 {
-        self.x * o.y - self.y * o.x
-    }
-    /// Euclidean length. `sqrt(x² + y²)` rather than `hypot`: glibc's `hypot` guards against
-    /// overflow at ten times the cost, and arena coordinates are far from overflowing.
-    pub fn norm(self) -> f64 {
-        (self.x * self.x + self.y * self.y).sqrt()
-    }
-    /// Squared Euclidean length `x² + y²` (m²): no square root, for comparisons.
-    pub fn norm2(self) -> f64 {
-        self.dot(self)
-    }
     /// Angle of the vector, radians in (−π, π], counter-clockwise from +x (`atan2(y, x)` from
     /// `num::atan2`; the zero vector gives 0). One exception from IEEE signed zeros: a `y` of
     /// −0.0 with `x < 0` (or `x` = −0.0) gives −π, not π; `wrap_angle` maps it to π.
@@ -73,29 +94,77 @@ impl V2 {
     }
 }
 
-impl Add for V2 {
-    type Output = V2;
-    fn add(self, o: V2) -> V2 {
+impl<L: Lane> Add for V2<L> {
+    type Output = V2<L>;
+    #[inline(always)]
+    fn add(self, o: V2<L>) -> V2<L> {
         V2::new(self.x + o.x, self.y + o.y)
     }
 }
-impl Sub for V2 {
-    type Output = V2;
-    fn sub(self, o: V2) -> V2 {
+impl<L: Lane> Sub for V2<L> {
+    type Output = V2<L>;
+    #[inline(always)]
+    fn sub(self, o: V2<L>) -> V2<L> {
         V2::new(self.x - o.x, self.y - o.y)
     }
 }
-impl Mul<f64> for V2 {
-    type Output = V2;
-    fn mul(self, k: f64) -> V2 {
+impl<L: Lane> Mul<L> for V2<L> {
+    type Output = V2<L>;
+    #[inline(always)]
+    fn mul(self, k: L) -> V2<L> {
         V2::new(self.x * k, self.y * k)
     }
 }
-impl Neg for V2 {
-    type Output = V2;
-    fn neg(self) -> V2 {
+impl<L: Lane> Neg for V2<L> {
+    type Output = V2<L>;
+    #[inline(always)]
+    fn neg(self) -> V2<L> {
         V2::new(-self.x, -self.y)
     }
+}
+
+/// A query's answer per lane: `hit` where the scalar query gives `Some(t)`, and the distance
+/// `t` (meaningless where `hit` is false).
+#[derive(Clone, Copy, Debug)]
+pub struct Hit<L: Lane> {
+    /// Per lane: whether there is an answer.
+    pub hit: L::Mask,
+    /// Per lane: the answer where `hit` holds.
+    pub t: L,
+}
+
+impl<L: Lane> Hit<L> {
+    /// `Some(t)` where `hit`, else `None`.
+    #[inline(always)]
+    fn when(hit: L::Mask, t: L) -> Self {
+        Hit { hit, t }
+    }
+    /// The nearer of two answers: `self.t.min(o.t)` where both hit, the one that hits otherwise
+    /// (the scalar `match (a, b) { (Some(x), Some(y)) => Some(x.min(y)), … }`, in that order).
+    #[inline(always)]
+    fn or_min(self, o: Self) -> Self {
+        let t = L::select(self.hit & o.hit, self.t.min(o.t), L::select(self.hit, self.t, o.t));
+        Hit { hit: self.hit | o.hit, t }
+    }
+    /// This answer where it hits below `bound`, none elsewhere (`Option::filter(|&t| t < bound)`).
+    #[inline(always)]
+    fn below(self, bound: L) -> Self {
+        Hit { hit: self.hit & self.t.lt(bound), t: self.t }
+    }
+}
+
+impl Hit<f64> {
+    /// The scalar answer.
+    #[inline(always)]
+    fn option(self) -> Option<f64> {
+        self.hit.then_some(self.t)
+    }
+}
+
+/// Per lane `x.clamp(lo, hi)` for `lo ≤ hi` (`f64::clamp`'s two comparisons, without its panic).
+#[inline(always)]
+fn clamp<L: Lane>(x: L, lo: L, hi: L) -> L {
+    L::select(x.lt(lo), lo, L::select(x.gt(hi), hi, x))
 }
 
 /// Wraps an angle (rad) to (−π, π]: the result differs from `a` by a whole number of turns.
@@ -116,7 +185,18 @@ impl Neg for V2 {
 /// ```
 pub fn wrap_angle(a: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
-    let mut w = a.rem_euclid(TAU); // [0, 2π)
+    // [0, 2π) first, as `rem_euclid` gives it. Within one turn of 0 (every heading the
+    // simulator makes: a wrapped heading plus one step's turn) `a % TAU` is `a` exactly, so
+    // `rem_euclid` is one conditional addition: the same bits without the `fmod` call.
+    let mut w = if a.abs() < TAU {
+        if a < 0.0 {
+            a + TAU
+        } else {
+            a
+        }
+    } else {
+        a.rem_euclid(TAU)
+    };
     if w > PI {
         w -= TAU;
     }
@@ -164,17 +244,29 @@ pub enum Shape {
 impl Shape {
     /// The point of the shape nearest to `p` (`p` itself when inside or on the boundary).
     pub fn closest_point(&self, p: V2) -> V2 {
+        if let Shape::Rect { min, max } = *self {
+            // `f64::clamp` panics on a box with min > max; the lanes' clamp would not.
+            assert!(min.x <= max.x && min.y <= max.y, "a box needs min ≤ max: {min:?}, {max:?}");
+        }
+        self.closest_point_in(p)
+    }
+
+    /// [`Shape::closest_point`] per lane.
+    #[inline(always)]
+    fn closest_point_in<L: Lane>(&self, p: V2<L>) -> V2<L> {
         match *self {
             Shape::Circle { center, radius } => {
+                let (center, radius) = (V2::splat(center), L::splat(radius));
                 let d = p - center;
                 let n = d.norm();
-                if n <= radius {
-                    p
-                } else {
-                    center + d * (radius / n)
-                }
+                let outside = center + d * (radius / n);
+                let inside = n.le(radius);
+                V2::new(L::select(inside, p.x, outside.x), L::select(inside, p.y, outside.y))
             }
-            Shape::Rect { min, max } => V2::new(p.x.clamp(min.x, max.x), p.y.clamp(min.y, max.y)),
+            Shape::Rect { min, max } => V2::new(
+                clamp(p.x, L::splat(min.x), L::splat(max.x)),
+                clamp(p.y, L::splat(min.y), L::splat(max.y)),
+            ),
         }
     }
 
@@ -198,9 +290,17 @@ impl Shape {
     /// assert_eq!(disc.ray(V2::new(0.0, 0.0), V2::new(0.0, 1.0)), None);
     /// ```
     pub fn ray(&self, origin: V2, dir: V2) -> Option<f64> {
+        self.ray_in(origin, dir).option()
+    }
+
+    /// [`Shape::ray`] per lane.
+    #[inline(always)]
+    fn ray_in<L: Lane>(&self, origin: V2<L>, dir: V2<L>) -> Hit<L> {
         match *self {
-            Shape::Circle { center, radius } => ray_circle(origin, dir, center, radius),
-            Shape::Rect { min, max } => ray_rect(origin, dir, min, max),
+            Shape::Circle { center, radius } => {
+                ray_circle_in(origin, dir, V2::splat(center), L::splat(radius))
+            }
+            Shape::Rect { min, max } => ray_rect_in(origin, dir, V2::splat(min), V2::splat(max)),
         }
     }
 
@@ -235,19 +335,23 @@ impl Shape {
     /// shape is out of the cone). Cheap when the shape is farther than `bound`: the distance to
     /// the shape's closest point is a lower bound of the cone query, so the edge rays are skipped.
     pub fn cone_below(&self, c: &Cone, bound: f64) -> Option<f64> {
-        let q = self.closest_point(c.apex);
+        self.cone_below_in(c, bound).option()
+    }
+
+    /// [`Shape::cone_below`] per lane: every branch computed, each lane keeping the one the
+    /// scalar query takes (far → none, apex inside → 0, closest point in the cone → its
+    /// distance, else the nearer edge ray below `bound`).
+    #[inline(always)]
+    pub(crate) fn cone_below_in<L: Lane>(&self, c: &Cone<L>, bound: L) -> Hit<L> {
+        let q = self.closest_point_in(c.apex);
         let v = q - c.apex;
         let d = v.norm();
-        if d >= bound {
-            return None;
-        }
-        if d == 0.0 {
-            return Some(0.0);
-        }
-        if v.dot(c.axis) >= d * c.cos_half {
-            return Some(d);
-        }
-        c.edge_rays(|o, dir| self.ray(o, dir)).filter(|&x| x < bound)
+        let far = d.ge(bound);
+        let zero = d.eq(L::splat(0.0));
+        let direct = v.dot(c.axis).ge(d * c.cos_half);
+        let edge = c.edge_rays(|o, dir| self.ray_in(o, dir)).below(bound);
+        let t = L::select(zero, L::splat(0.0), L::select(direct, d, edge.t));
+        Hit::when(!far & (zero | direct | edge.hit), t)
     }
 
     /// Distance (m) between the shape and the closed segment `a`–`b`; 0 when they touch or
@@ -298,18 +402,20 @@ impl Shape {
 /// assert!((c.left.x + h).abs() < 1e-15 && (c.left.y - h).abs() < 1e-15);
 /// assert!((c.right.x - h).abs() < 1e-15 && (c.right.y - h).abs() < 1e-15);
 /// ```
+///
+/// `Cone<L>` with another [`Lane`] type holds one cone per lane (the sonar's beams).
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Cone {
+pub struct Cone<L = f64> {
     /// The cone's tip (m, world frame): where a sonar transducer sits.
-    pub apex: V2,
+    pub apex: V2<L>,
     /// Unit direction of the cone's centre line (world frame).
-    pub axis: V2,
+    pub axis: V2<L>,
     /// Cosine of the half-angle: a direction `u` (unit) is inside when `u·axis ≥ cos_half`.
-    pub cos_half: f64,
+    pub cos_half: L,
     /// The unit directions of the left (axis rotated by +half) and right edge rays.
-    pub left: V2,
+    pub left: V2<L>,
     /// Unit direction of the right edge ray: `axis` rotated by −half (clockwise).
-    pub right: V2,
+    pub right: V2<L>,
 }
 
 impl Cone {
@@ -319,10 +425,13 @@ impl Cone {
         let (sin, cos) = crate::num::sin_cos(half);
         Cone::with_trig(apex, axis, cos, sin)
     }
+}
 
+impl<L: Lane> Cone<L> {
     /// [`Cone::new`] with the half-angle's cosine and sine already known (the sonar reuses them
     /// across beams and steps). They are taken as given, not checked to be consistent.
-    pub fn with_trig(apex: V2, axis: V2, cos_half: f64, sin_half: f64) -> Self {
+    #[inline(always)]
+    pub fn with_trig(apex: V2<L>, axis: V2<L>, cos_half: L, sin_half: L) -> Self {
         let (c, s) = (cos_half, sin_half);
         Cone {
             apex,
@@ -333,13 +442,10 @@ impl Cone {
         }
     }
 
-    /// Minimum of `cast` over the two edge rays.
-    fn edge_rays(&self, cast: impl Fn(V2, V2) -> Option<f64>) -> Option<f64> {
-        match (cast(self.apex, self.left), cast(self.apex, self.right)) {
-            (Some(x), Some(y)) => Some(x.min(y)),
-            (x, None) => x,
-            (None, y) => y,
-        }
+    /// Minimum of `cast` over the two edge rays (left first).
+    #[inline(always)]
+    fn edge_rays(&self, cast: impl Fn(V2<L>, V2<L>) -> Hit<L>) -> Hit<L> {
+        cast(self.apex, self.left).or_min(cast(self.apex, self.right))
     }
 }
 
@@ -383,20 +489,21 @@ pub fn point_segment_distance(p: V2, a: V2, b: V2) -> f64 {
 /// assert_eq!(ray_circle(V2::new(6.0, 4.0), east, centre, r), Some(0.0));
 /// ```
 pub fn ray_circle(origin: V2, dir: V2, center: V2, radius: f64) -> Option<f64> {
+    ray_circle_in(origin, dir, center, radius).option()
+}
+
+/// [`ray_circle`] per lane.
+#[inline(always)]
+fn ray_circle_in<L: Lane>(origin: V2<L>, dir: V2<L>, center: V2<L>, radius: L) -> Hit<L> {
+    let zero = L::splat(0.0);
     let m = origin - center;
     let c = m.norm2() - radius * radius;
-    if c <= 0.0 {
-        return Some(0.0);
-    }
+    let inside = c.le(zero);
     let b = m.dot(dir);
-    if b > 0.0 {
-        return None; // outside and pointing away
-    }
+    let away = b.gt(zero); // outside and pointing away
     let disc = b * b - c;
-    if disc < 0.0 {
-        return None;
-    }
-    Some(-b - disc.sqrt())
+    let t = -b - disc.sqrt();
+    Hit::when(inside | !(away | disc.lt(zero)), L::select(inside, zero, t))
 }
 
 /// Distance `t ≥ 0` (m) along the ray `origin + t·dir` to the first point of the box
@@ -416,27 +523,28 @@ pub fn ray_circle(origin: V2, dir: V2, center: V2, radius: f64) -> Option<f64> {
 /// assert_eq!(ray_rect(V2::new(3.0, 0.0), V2::new(0.0, 1.0), min, max), Some(0.0));
 /// ```
 pub fn ray_rect(origin: V2, dir: V2, min: V2, max: V2) -> Option<f64> {
-    let mut t0 = 0.0_f64;
-    let mut t1 = f64::INFINITY;
+    ray_rect_in(origin, dir, min, max).option()
+}
+
+/// [`ray_rect`] per lane. A lane that misses on the first axis goes on through the second; its
+/// `t` is then meaningless, as its mask says.
+#[inline(always)]
+fn ray_rect_in<L: Lane>(origin: V2<L>, dir: V2<L>, min: V2<L>, max: V2<L>) -> Hit<L> {
+    let mut t0 = L::splat(0.0);
+    let mut t1 = L::splat(f64::INFINITY);
+    let mut miss = L::Mask::splat(false);
     for (o, d, lo, hi) in [(origin.x, dir.x, min.x, max.x), (origin.y, dir.y, min.y, max.y)] {
-        if d == 0.0 {
-            if o < lo || o > hi {
-                return None;
-            }
-        } else {
-            let inv = 1.0 / d;
-            let (mut a, mut b) = ((lo - o) * inv, (hi - o) * inv);
-            if a > b {
-                std::mem::swap(&mut a, &mut b);
-            }
-            t0 = t0.max(a);
-            t1 = t1.min(b);
-            if t0 > t1 {
-                return None;
-            }
-        }
+        let parallel = d.eq(L::splat(0.0));
+        let inv = L::splat(1.0) / d;
+        let (a, b) = ((lo - o) * inv, (hi - o) * inv);
+        let swap = a.gt(b);
+        let (a, b) = (L::select(swap, b, a), L::select(swap, a, b));
+        let (n0, n1) = (t0.max(a), t1.min(b));
+        miss = miss | (parallel & (o.lt(lo) | o.gt(hi))) | (!parallel & n0.gt(n1));
+        t0 = L::select(parallel, t0, n0);
+        t1 = L::select(parallel, t1, n1);
     }
-    Some(t0)
+    Hit::when(!miss, t0)
 }
 
 /// The rectangular arena `[0, width] × [0, height]` (world frame, origin at the lower-left
@@ -467,7 +575,14 @@ pub struct Arena {
 impl Arena {
     /// Distance (m) from an interior point to the nearest wall; 0 on or outside the boundary.
     pub fn clearance(&self, p: V2) -> f64 {
-        p.x.min(self.width - p.x).min(p.y).min(self.height - p.y).max(0.0)
+        self.clearance_in(p)
+    }
+
+    /// [`Arena::clearance`] per lane.
+    #[inline(always)]
+    fn clearance_in<L: Lane>(&self, p: V2<L>) -> L {
+        let (w, h) = (L::splat(self.width), L::splat(self.height));
+        p.x.min(w - p.x).min(p.y).min(h - p.y).max(L::splat(0.0))
     }
 
     /// Distance (m) along the ray `origin + t·dir` (`dir` a unit vector) from an interior point to
@@ -496,31 +611,34 @@ impl Arena {
     /// beyond one side (convex), so per wall the perpendicular foot is the answer when it lies in
     /// the cone, and otherwise an edge ray gives it.
     pub fn cone(&self, c: &Cone) -> Option<f64> {
+        self.cone_in(c).option()
+    }
+
+    /// [`Arena::cone`] per lane.
+    #[inline(always)]
+    pub(crate) fn cone_in<L: Lane>(&self, c: &Cone<L>) -> Hit<L> {
+        let zero = L::splat(0.0);
         let apex = c.apex;
-        if self.clearance(apex) == 0.0 {
-            return Some(0.0);
-        }
+        let (w, h) = (L::splat(self.width), L::splat(self.height));
         let walls = [
-            (V2::new(1.0, 0.0), self.width - apex.x),
+            (V2::new(1.0, 0.0), w - apex.x),
             (V2::new(-1.0, 0.0), apex.x),
-            (V2::new(0.0, 1.0), self.height - apex.y),
+            (V2::new(0.0, 1.0), h - apex.y),
             (V2::new(0.0, -1.0), apex.y),
         ];
-        let mut best: Option<f64> = None;
+        let mut best = Hit::when(L::Mask::splat(false), zero);
         for (normal, dist) in walls {
-            let hit = if c.axis.dot(normal) >= c.cos_half {
-                Some(dist)
-            } else {
-                c.edge_rays(|_, dir| {
-                    let along = dir.dot(normal);
-                    (along > 0.0).then(|| dist / along)
-                })
-            };
-            if let Some(h) = hit {
-                best = Some(best.map_or(h, |b: f64| b.min(h)));
-            }
+            let normal = V2::splat(normal);
+            let direct = c.axis.dot(normal).ge(c.cos_half);
+            let edge = c.edge_rays(|_, dir| {
+                let along = dir.dot(normal);
+                Hit::when(along.gt(zero), dist / along)
+            });
+            let hit = Hit::when(direct | edge.hit, L::select(direct, dist, edge.t));
+            best = best.or_min(hit);
         }
-        best
+        let on_wall = self.clearance_in(apex).eq(zero);
+        Hit::when(on_wall | best.hit, L::select(on_wall, zero, best.t))
     }
 }
 
@@ -531,6 +649,38 @@ mod tests {
 
     fn close(a: f64, b: f64) {
         assert!((a - b).abs() < 1e-9, "{a} != {b}");
+    }
+
+    #[test]
+    fn wrap_angle_without_fmod_gives_rem_euclids_bits() {
+        // The reference: the definition through `rem_euclid`, for angles inside and outside one
+        // turn, both signed zeros, the interval's ends and their neighbours.
+        let reference = |a: f64| {
+            let w = a.rem_euclid(std::f64::consts::TAU);
+            if w > PI {
+                w - std::f64::consts::TAU
+            } else {
+                w
+            }
+        };
+        let tau = std::f64::consts::TAU;
+        let mut cases = vec![0.0, -0.0, PI, -PI, tau, -tau, 1e-300, -1e-300, 7.5, -7.5, 1e6, -1e6];
+        cases.extend(
+            [PI, -PI, tau, -tau]
+                .iter()
+                .flat_map(|&x: &f64| [f64::from_bits(x.to_bits() + 1), f64::from_bits(x.to_bits() - 1)]),
+        );
+        let mut x = 0x9e37_79b9_7f4a_7c15u64;
+        for _ in 0..10_000 {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            cases.push((x >> 11) as f64 / (1u64 << 53) as f64 * 30.0 - 15.0);
+        }
+        for a in cases {
+            assert_eq!(wrap_angle(a).to_bits(), reference(a).to_bits(), "{a:e}");
+        }
+        assert!(wrap_angle(f64::NAN).is_nan() && wrap_angle(f64::INFINITY).is_nan());
     }
 
     #[test]

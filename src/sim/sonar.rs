@@ -9,6 +9,7 @@
 use super::geometry::{Cone, V2};
 use super::robot::Pose;
 use super::world::World;
+use crate::lane::{F64x8, Kernel, Lane, WIDTH};
 
 /// Sonar geometry, validated by the experiment plan (not by [`Sonar::new`]). Angles in radians,
 /// relative to the robot's heading (robot frame); distances in metres.
@@ -88,15 +89,39 @@ impl Sonar {
     /// only by a `debug_assert!`: in release builds the extra slots (or transducers) are skipped.
     pub fn read(&self, world: &World, pose: Pose, out: &mut [f64]) {
         debug_assert_eq!(out.len(), self.headings.len());
-        let facing = V2::from_angle(pose.heading);
-        let (cos_half, sin_half) = self.half_trig;
-        for (r, &(c, s)) in out.iter_mut().zip(&self.trig) {
-            // The beam's axis: the robot's heading rotated by the transducer's heading.
-            let axis = V2::new(facing.x * c - facing.y * s, facing.x * s + facing.y * c);
-            let apex = pose.pos + axis * self.mount_radius;
-            let cone = Cone::with_trig(apex, axis, cos_half, sin_half);
-            let hit = world.cone_below(&cone, self.max_range).unwrap_or(self.max_range);
-            *r = hit.clamp(self.min_range, self.max_range);
+        read_with(Kernel::current(), self, world, pose, out);
+    }
+}
+
+// The reading compiled for AVX-512, AVX2 and the baseline: the same bits from each.
+crate::lane::dispatch_kernels! {
+    fn read_with(sonar: &Sonar, world: &World, pose: Pose, out: &mut [f64]) => read_lanes;
+}
+
+/// [`Sonar::read`] up to eight beams at a time, one per lane of an [`F64x8`] (a ring of six
+/// fills six lanes; the spare lanes repeat the first beam and are dropped). Each lane computes
+/// what a one-beam scalar query would: the beam's axis, its apex on the rim, the cone, and the
+/// world's nearest echo below the maximum range.
+#[inline(always)]
+fn read_lanes(sonar: &Sonar, world: &World, pose: Pose, out: &mut [f64]) {
+    let facing = V2::from_angle(pose.heading);
+    let (fx, fy) = (F64x8::splat(facing.x), F64x8::splat(facing.y));
+    let (cos_half, sin_half) = (F64x8::splat(sonar.half_trig.0), F64x8::splat(sonar.half_trig.1));
+    let max_range = F64x8::splat(sonar.max_range);
+    for (out, trig) in out.chunks_mut(WIDTH).zip(sonar.trig.chunks(WIDTH)) {
+        let (mut c, mut s) = ([trig[0].0; WIDTH], [trig[0].1; WIDTH]);
+        for (k, &(ck, sk)) in trig.iter().enumerate() {
+            (c[k], s[k]) = (ck, sk);
+        }
+        let (c, s) = (F64x8::from_array(c), F64x8::from_array(s));
+        // The beam's axis: the robot's heading rotated by the transducer's heading.
+        let axis = V2::new(fx * c - fy * s, fx * s + fy * c);
+        let apex = V2::splat(pose.pos) + axis * F64x8::splat(sonar.mount_radius);
+        let cone = Cone::with_trig(apex, axis, cos_half, sin_half);
+        let hit = world.cone_below_in(&cone, max_range);
+        let ranges = F64x8::select(hit.hit, hit.t, max_range).to_array();
+        for (r, hit) in out.iter_mut().zip(ranges) {
+            *r = hit.clamp(sonar.min_range, sonar.max_range);
         }
     }
 }
@@ -138,6 +163,58 @@ mod tests {
         // outside the cone, so along the 65° edge: 4.8851 / sin 65° = 5.390 > 5 → max range.
         assert_eq!(out[0], 5.0);
         assert_eq!(out[5], 5.0);
+    }
+
+    /// The lanes' reading equals the scalar query beam by beam, bit for bit, at every kernel
+    /// level: random rings (1 to 11 beams, so one or two lane chunks), boxes and discs, and
+    /// poses anywhere in the arena, touching walls and inside obstacles included.
+    #[test]
+    fn lanes_read_what_the_scalar_query_reads_at_every_kernel() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
+        for case in 0..400 {
+            let n = rng.random_range(1..12);
+            let headings = (0..n).map(|_| rng.random_range(-3.2..3.2)).collect();
+            let sonar =
+                Sonar::new(headings, rng.random_range(0.05..1.5), 0.1, rng.random_range(0.5..8.0), 0.15);
+            let (w, h) = (rng.random_range(2.0..20.0), rng.random_range(2.0..20.0));
+            let mut obstacles = Vec::new();
+            for _ in 0..rng.random_range(0..6) {
+                let c = V2::new(rng.random_range(0.0..w), rng.random_range(0.0..h));
+                obstacles.push(if rng.random_bool(0.5) {
+                    Shape::Circle { center: c, radius: rng.random_range(0.05..2.0) }
+                } else {
+                    let e = V2::new(rng.random_range(0.0..2.0), rng.random_range(0.0..2.0));
+                    Shape::Rect { min: c, max: c + e }
+                });
+            }
+            let world = World { arena: Arena { width: w, height: h }, obstacles };
+            // Some poses on or just outside the walls.
+            let pos = V2::new(rng.random_range(-0.2..w + 0.2), rng.random_range(-0.2..h + 0.2));
+            let pose = Pose { pos, heading: rng.random_range(-3.2..3.2) };
+            let facing = V2::from_angle(pose.heading);
+            let scalar: Vec<f64> = sonar
+                .trig
+                .iter()
+                .map(|&(c, s)| {
+                    let axis = V2::new(facing.x * c - facing.y * s, facing.x * s + facing.y * c);
+                    let cone = Cone::with_trig(
+                        pos + axis * sonar.mount_radius,
+                        axis,
+                        sonar.half_trig.0,
+                        sonar.half_trig.1,
+                    );
+                    let hit = world.cone_below(&cone, sonar.max_range).unwrap_or(sonar.max_range);
+                    hit.clamp(sonar.min_range, sonar.max_range)
+                })
+                .collect();
+            for kernel in Kernel::available() {
+                let mut lanes = vec![0.0; n];
+                read_with(kernel, &sonar, &world, pose, &mut lanes);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&lanes), bits(&scalar), "case {case}, {kernel:?}: {lanes:?} vs {scalar:?}");
+            }
+        }
     }
 
     #[test]

@@ -1,0 +1,459 @@
+//! Lanes: one piece of arithmetic written once, run on a single f64 or on eight at a time.
+//!
+//! A [`Lane`] is a number type whose operations act lane by lane: `f64` is the one-lane case,
+//! [`F64x8`] holds eight. Code written over `L: Lane` (the sonar's six beams in `sim::geometry`)
+//! runs as scalar code with `L = f64` and as vector code with `L = F64x8`, and each lane of the
+//! vector rounds exactly as the scalar code does: every operation is an IEEE 754 `+ − × ÷ √` or
+//! `f64::min`/`max` per lane, and nothing fuses a multiply-add (Rust never contracts `a * b + c`).
+//! Branches become masks: both sides are computed and [`Lane::select`] keeps one, so a lane's
+//! value is the one the scalar branch would have produced.
+//!
+//! [`Kernel`] says which compiled copy of a vectorised loop runs (AVX-512, AVX2 or the
+//! baseline); all give the same bits. `QAVOID_KERNEL` in the CLI forces one.
+//!
+//! ```
+//! use qavoid::lane::{F64x8, Lane};
+//!
+//! // √(x² + 1) on eight values at once equals the scalar expression lane by lane, bit for bit.
+//! let xs = [0.5, 1.0, 2.0, 3.0, 1e-3, 7.25, 1e150, -4.0];
+//! let v = F64x8::from_array(xs);
+//! let r = (v * v + F64x8::splat(1.0)).sqrt().to_array();
+//! for (x, r) in xs.iter().zip(r) {
+//!     assert_eq!(r.to_bits(), (x * x + 1.0).sqrt().to_bits());
+//! }
+//! // A branch is a mask and a select: |x| lane by lane.
+//! let abs = F64x8::select(v.lt(F64x8::splat(0.0)), -v, v).to_array();
+//! assert_eq!(abs[7], 4.0);
+//! ```
+
+use std::ops::{Add, BitAnd, BitOr, Div, Mul, Neg, Not, Sub};
+use std::sync::atomic::{AtomicU8, Ordering};
+
+/// The lanes' comparison result: one bool per lane.
+pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
+    /// Every lane `b`.
+    fn splat(b: bool) -> Self;
+}
+
+/// A number type whose operations act lane by lane (see the module documentation).
+pub trait Lane:
+    Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Div<Output = Self> + Neg<Output = Self>
+{
+    /// One bool per lane.
+    type Mask: Mask;
+    /// `x` in every lane.
+    fn splat(x: f64) -> Self;
+    /// √ per lane (IEEE, correctly rounded).
+    fn sqrt(self) -> Self;
+    /// `f64::min` per lane (a NaN operand gives the other).
+    fn min(self, o: Self) -> Self;
+    /// `f64::max` per lane (a NaN operand gives the other).
+    fn max(self, o: Self) -> Self;
+    /// `self < o` per lane.
+    fn lt(self, o: Self) -> Self::Mask;
+    /// `self <= o` per lane.
+    fn le(self, o: Self) -> Self::Mask;
+    /// `self > o` per lane.
+    fn gt(self, o: Self) -> Self::Mask;
+    /// `self >= o` per lane.
+    fn ge(self, o: Self) -> Self::Mask;
+    /// `self == o` per lane.
+    fn eq(self, o: Self) -> Self::Mask;
+    /// Per lane: `a` where `m` holds, else `b`.
+    fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+}
+
+impl Mask for bool {
+    #[inline(always)]
+    fn splat(b: bool) -> Self {
+        b
+    }
+}
+
+impl Lane for f64 {
+    type Mask = bool;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        x
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        f64::sqrt(self)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        f64::min(self, o)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        f64::max(self, o)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> bool {
+        self < o
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> bool {
+        self <= o
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> bool {
+        self > o
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> bool {
+        self >= o
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> bool {
+        self == o
+    }
+    #[inline(always)]
+    fn select(m: bool, a: Self, b: Self) -> Self {
+        if m {
+            a
+        } else {
+            b
+        }
+    }
+}
+
+/// Lanes in one [`F64x8`]: one AVX-512 register of f64.
+pub const WIDTH: usize = 8;
+
+/// Eight f64 lanes (one AVX-512 register; two AVX2 or four SSE2 registers). Plain arrays,
+/// element by element, so that the compiler emits vector instructions for whatever the
+/// enclosing function is compiled for (see [`Kernel`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct F64x8([f64; WIDTH]);
+
+/// The comparison result of [`F64x8`]: one bool per lane.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct M8([bool; WIDTH]);
+
+impl F64x8 {
+    /// The lanes `a`.
+    #[inline(always)]
+    pub fn from_array(a: [f64; WIDTH]) -> Self {
+        F64x8(a)
+    }
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [f64; WIDTH] {
+        self.0
+    }
+    #[inline(always)]
+    fn map(self, f: impl Fn(f64) -> f64) -> Self {
+        let mut r = [0.0; WIDTH];
+        for i in 0..WIDTH {
+            r[i] = f(self.0[i]);
+        }
+        F64x8(r)
+    }
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
+        let mut r = [0.0; WIDTH];
+        for i in 0..WIDTH {
+            r[i] = f(self.0[i], o.0[i]);
+        }
+        F64x8(r)
+    }
+    #[inline(always)]
+    fn cmp(self, o: Self, f: impl Fn(f64, f64) -> bool) -> M8 {
+        let mut r = [false; WIDTH];
+        for i in 0..WIDTH {
+            r[i] = f(self.0[i], o.0[i]);
+        }
+        M8(r)
+    }
+}
+
+impl M8 {
+    /// The lanes as an array.
+    #[inline(always)]
+    pub fn to_array(self) -> [bool; WIDTH] {
+        self.0
+    }
+    #[inline(always)]
+    fn zip(self, o: Self, f: impl Fn(bool, bool) -> bool) -> Self {
+        let mut r = [false; WIDTH];
+        for i in 0..WIDTH {
+            r[i] = f(self.0[i], o.0[i]);
+        }
+        M8(r)
+    }
+}
+
+impl BitAnd for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn bitand(self, o: M8) -> M8 {
+        self.zip(o, |a, b| a & b)
+    }
+}
+impl BitOr for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn bitor(self, o: M8) -> M8 {
+        self.zip(o, |a, b| a | b)
+    }
+}
+impl Not for M8 {
+    type Output = M8;
+    #[inline(always)]
+    fn not(self) -> M8 {
+        self.zip(self, |a, _| !a)
+    }
+}
+impl Mask for M8 {
+    #[inline(always)]
+    fn splat(b: bool) -> Self {
+        M8([b; WIDTH])
+    }
+}
+
+impl Add for F64x8 {
+    type Output = F64x8;
+    #[inline(always)]
+    fn add(self, o: F64x8) -> F64x8 {
+        self.zip(o, |a, b| a + b)
+    }
+}
+impl Sub for F64x8 {
+    type Output = F64x8;
+    #[inline(always)]
+    fn sub(self, o: F64x8) -> F64x8 {
+        self.zip(o, |a, b| a - b)
+    }
+}
+impl Mul for F64x8 {
+    type Output = F64x8;
+    #[inline(always)]
+    fn mul(self, o: F64x8) -> F64x8 {
+        self.zip(o, |a, b| a * b)
+    }
+}
+impl Div for F64x8 {
+    type Output = F64x8;
+    #[inline(always)]
+    fn div(self, o: F64x8) -> F64x8 {
+        self.zip(o, |a, b| a / b)
+    }
+}
+impl Neg for F64x8 {
+    type Output = F64x8;
+    #[inline(always)]
+    fn neg(self) -> F64x8 {
+        self.map(|a| -a)
+    }
+}
+
+impl Lane for F64x8 {
+    type Mask = M8;
+    #[inline(always)]
+    fn splat(x: f64) -> Self {
+        F64x8([x; WIDTH])
+    }
+    #[inline(always)]
+    fn sqrt(self) -> Self {
+        self.map(f64::sqrt)
+    }
+    #[inline(always)]
+    fn min(self, o: Self) -> Self {
+        self.zip(o, f64::min)
+    }
+    #[inline(always)]
+    fn max(self, o: Self) -> Self {
+        self.zip(o, f64::max)
+    }
+    #[inline(always)]
+    fn lt(self, o: Self) -> M8 {
+        self.cmp(o, |a, b| a < b)
+    }
+    #[inline(always)]
+    fn le(self, o: Self) -> M8 {
+        self.cmp(o, |a, b| a <= b)
+    }
+    #[inline(always)]
+    fn gt(self, o: Self) -> M8 {
+        self.cmp(o, |a, b| a > b)
+    }
+    #[inline(always)]
+    fn ge(self, o: Self) -> M8 {
+        self.cmp(o, |a, b| a >= b)
+    }
+    #[inline(always)]
+    fn eq(self, o: Self) -> M8 {
+        self.cmp(o, |a, b| a == b)
+    }
+    #[inline(always)]
+    fn select(m: M8, a: Self, b: Self) -> Self {
+        let mut r = [0.0; WIDTH];
+        for i in 0..WIDTH {
+            r[i] = if m.0[i] { a.0[i] } else { b.0[i] };
+        }
+        F64x8(r)
+    }
+}
+
+/// Which compiled copy of the vectorised loops runs.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+pub enum Kernel {
+    /// The target's baseline (SSE2 on x86-64), always available.
+    Baseline,
+    /// AVX2 (with FMA on the CPU, though no kernel fuses a multiply-add).
+    Avx2,
+    /// AVX-512F (512-bit vectors).
+    Avx512,
+}
+
+/// The kernel level forced for this process (0: none; else 1 + the kernel's index).
+static FORCED: AtomicU8 = AtomicU8::new(0);
+
+impl Kernel {
+    /// The kernel the vectorised loops run with: the one forced by [`Kernel::force`], else the
+    /// widest this CPU runs. Every kernel gives the same bits; only the speed differs.
+    pub fn current() -> Kernel {
+        match FORCED.load(Ordering::Relaxed) {
+            1 => Kernel::Baseline,
+            2 => Kernel::Avx2,
+            3 => Kernel::Avx512,
+            _ => Kernel::detect(),
+        }
+    }
+
+    /// Runs every vectorised loop of this process with `kernel` (the CLI's `QAVOID_KERNEL`; the
+    /// tests compare every output byte across kernels). Fails if the CPU lacks it.
+    pub fn force(kernel: Kernel) -> Result<(), String> {
+        if kernel > Kernel::detect() {
+            return Err(format!(
+                "the {kernel:?} kernel is not supported by this CPU (best: {:?})",
+                Kernel::detect()
+            ));
+        }
+        FORCED.store(1 + kernel as u8, Ordering::Relaxed);
+        Ok(())
+    }
+
+    /// Parses a kernel name: `baseline`, `avx2` or `avx512`.
+    pub fn parse(name: &str) -> Result<Kernel, String> {
+        match name {
+            "baseline" => Ok(Kernel::Baseline),
+            "avx2" => Ok(Kernel::Avx2),
+            "avx512" => Ok(Kernel::Avx512),
+            other => Err(format!("unknown kernel {other:?} (known: baseline, avx2, avx512)")),
+        }
+    }
+
+    /// The widest kernel this CPU runs.
+    pub fn detect() -> Kernel {
+        #[cfg(target_arch = "x86_64")]
+        {
+            if std::arch::is_x86_feature_detected!("avx512f") {
+                return Kernel::Avx512;
+            }
+            if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma") {
+                return Kernel::Avx2;
+            }
+        }
+        Kernel::Baseline
+    }
+
+    /// Every kernel this CPU runs, narrowest first.
+    pub fn available() -> Vec<Kernel> {
+        let best = Kernel::detect();
+        [Kernel::Baseline, Kernel::Avx2, Kernel::Avx512].into_iter().filter(|&k| k <= best).collect()
+    }
+
+    /// Panics unless this CPU runs `self`.
+    pub fn assert_available(self) {
+        assert!(self <= Kernel::detect(), "{self:?} kernel is not supported by this CPU");
+    }
+}
+
+/// Defines `fn $name(kernel: Kernel, args…) -> R` that runs `$body(args…)` compiled for AVX-512,
+/// for AVX2 or for the baseline, as `kernel` says (panicking if the CPU lacks it). `$body` must be
+/// `#[inline(always)]` so that it is compiled inside each copy.
+macro_rules! dispatch_kernels {
+    ($($vis:vis fn $name:ident$(<$g:ident: $bound:path>)?($($arg:ident: $ty:ty),*) $(-> $ret:ty)? => $body:ident;)*) => {
+        $(
+            $vis fn $name$(<$g: $bound>)?(kernel: $crate::lane::Kernel, $($arg: $ty),*) $(-> $ret)? {
+                #[cfg(target_arch = "x86_64")]
+                #[target_feature(enable = "avx512f")]
+                fn avx512$(<$g: $bound>)?($($arg: $ty),*) $(-> $ret)? {
+                    $body$(::<$g>)?($($arg),*)
+                }
+                #[cfg(target_arch = "x86_64")]
+                #[target_feature(enable = "avx2")]
+                fn avx2$(<$g: $bound>)?($($arg: $ty),*) $(-> $ret)? {
+                    $body$(::<$g>)?($($arg),*)
+                }
+                kernel.assert_available();
+                match kernel {
+                    // SAFETY: assert_available checked that the CPU has the target features.
+                    #[cfg(target_arch = "x86_64")]
+                    $crate::lane::Kernel::Avx512 => unsafe { avx512$(::<$g>)?($($arg),*) },
+                    #[cfg(target_arch = "x86_64")]
+                    $crate::lane::Kernel::Avx2 => unsafe { avx2$(::<$g>)?($($arg),*) },
+                    _ => $body$(::<$g>)?($($arg),*),
+                }
+            }
+        )*
+    };
+}
+
+pub(crate) use dispatch_kernels;
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Values that exercise every comparison edge: signed zeros, infinities, NaN, subnormals.
+    const EDGES: [f64; 8] = [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 5e-324, -1.5, 2.0];
+
+    #[test]
+    fn every_lane_is_the_scalar_operation_bit_for_bit() {
+        let a = F64x8::from_array(EDGES);
+        let mut rev = EDGES;
+        rev.reverse();
+        let b = F64x8::from_array(rev);
+        let ops: [(fn(F64x8, F64x8) -> F64x8, fn(f64, f64) -> f64); 6] = [
+            (|x, y| x + y, |x, y| x + y),
+            (|x, y| x - y, |x, y| x - y),
+            (|x, y| x * y, |x, y| x * y),
+            (|x, y| x / y, |x, y| x / y),
+            (Lane::min, f64::min),
+            (Lane::max, f64::max),
+        ];
+        for (vector, scalar) in ops {
+            let r = vector(a, b).to_array();
+            for i in 0..WIDTH {
+                assert_eq!(r[i].to_bits(), scalar(EDGES[i], rev[i]).to_bits(), "lane {i}");
+            }
+        }
+        let r = a.sqrt().to_array();
+        for i in 0..WIDTH {
+            assert_eq!(r[i].to_bits(), EDGES[i].sqrt().to_bits());
+        }
+        let lt = a.lt(b).to_array();
+        let eq = a.eq(b).to_array();
+        for i in 0..WIDTH {
+            assert_eq!(lt[i], EDGES[i] < rev[i]);
+            assert_eq!(eq[i], EDGES[i] == rev[i]);
+        }
+        let s = F64x8::select(a.ge(b), a, b).to_array();
+        for i in 0..WIDTH {
+            let want = if EDGES[i] >= rev[i] { EDGES[i] } else { rev[i] };
+            assert_eq!(s[i].to_bits(), want.to_bits());
+        }
+    }
+
+    #[test]
+    fn kernels_are_ordered_and_parsed() {
+        assert!(Kernel::Baseline < Kernel::Avx2 && Kernel::Avx2 < Kernel::Avx512);
+        assert_eq!(Kernel::parse("avx2"), Ok(Kernel::Avx2));
+        assert!(Kernel::parse("sse9").unwrap_err().contains("known: baseline, avx2, avx512"));
+        assert_eq!(Kernel::available()[0], Kernel::Baseline);
+    }
+}
