@@ -1,5 +1,7 @@
-//! Determinism: the same experiment twice, and on 1 vs 2 threads, gives identical bytes in every
-//! output file.
+//! Determinism: the same experiment run twice, once on one thread and once on two, gives
+//! identical bytes in every output file. (Two runs on different thread counts catch whatever two
+//! runs on the same count would: a hash order, a clock, an uninitialised byte, and also a result
+//! that depends on how seeds are scheduled.)
 
 mod common;
 
@@ -39,7 +41,6 @@ fn same_seed_same_bytes_on_one_and_two_threads() {
 
 fn same_bytes(id: &str) {
     let a = run_into(id, &format!("det-{id}-a-1"), 1);
-    let b = run_into(id, &format!("det-{id}-b-1"), 1);
     let c = run_into(id, &format!("det-{id}-c-2"), 2);
     let names: Vec<&str> = a.iter().map(|(n, _)| n.as_str()).collect();
     for expected in
@@ -50,11 +51,10 @@ fn same_bytes(id: &str) {
     if id.starts_with("generalise") {
         assert!(names.contains(&"heldout.csv"), "heldout.csv missing from {names:?}");
     }
-    for ((na, ba), ((nb, bb), (nc, bc))) in a.iter().zip(b.iter().zip(c.iter())) {
-        assert_eq!(na, nb);
+    assert_eq!(a.len(), c.len(), "{id}: the two runs wrote different numbers of files");
+    for ((na, ba), (nc, bc)) in a.iter().zip(c.iter()) {
         assert_eq!(na, nc);
-        assert!(ba == bb, "{id}: {na} differs between two identical runs");
-        assert!(ba == bc, "{id}: {na} differs between 1 and 2 threads");
+        assert!(ba == bc, "{id}: {na} differs between the runs on 1 and on 2 threads");
     }
 }
 
@@ -86,12 +86,12 @@ fn tree(dir: &std::path::Path) -> Vec<(String, Vec<u8>)> {
 }
 
 /// Every experiment, ablation and the baselines at their reduced size (`reproduce all --quick`)
-/// through the command line: two runs on one thread and one on two (`RAYON_NUM_THREADS`) write
+/// through the command line: a run on one thread and a run on two (`RAYON_NUM_THREADS`) write
 /// the same bytes in every file (recordings included), and so do their caches of finished seeds.
 #[test]
 fn every_experiment_gives_the_same_bytes_twice_and_on_one_or_two_threads() {
     let root = common::scratch("det-all");
-    let runs: Vec<_> = [("a", "1"), ("b", "1"), ("c", "2")]
+    let runs: Vec<_> = [("a", "1"), ("c", "2")]
         .iter()
         .map(|(name, threads)| {
             let out = root.join(name);

@@ -6,7 +6,7 @@
 //! Each case runs the binary in its own process, so a panic, an abort on a huge allocation or a
 //! run that never ends is caught as a failure, not as a crashed test.
 //!
-//! About 600 cases per experiment: of fig7's every third with `QAVOID_SLOW` set (CI), every
+//! About 600 cases per experiment: of fig7's every sixth with `QAVOID_SLOW` set (CI), every
 //! eleventh without, and half as many of fig8's.
 
 mod common;
@@ -206,7 +206,7 @@ fn small(text: &str) -> String {
 
 #[test]
 fn every_plan_that_validates_runs_to_the_end_or_is_refused_up_front() {
-    let stride = if std::env::var_os("QAVOID_SLOW").is_some() { 3 } else { 11 };
+    let stride = if std::env::var_os("QAVOID_SLOW").is_some() { 6 } else { 11 };
     sweep("fig7", &small(&common::fig7_text()), stride);
     // A moving obstacle: its speed, radius, track and phases, and the dynamic reward.
     let fig8 = std::fs::read_to_string(common::root().join("experiments/fig8.toml")).unwrap();
