@@ -6,7 +6,10 @@ and every bench's median throughput, with the ratios the performance targets are
 Usage: python3 benches/report.py [CRITERION_DIR] [OUT]   (defaults: target/criterion,
 results/bench/README.md). Run `cargo bench -- --quick` (or a full `cargo bench`) first. With
 QAVOID_BIN set to a release binary, it also times `reproduce fig7` and `reproduce all` (into a
-temporary folder) for the wall-clock targets.
+temporary folder) for the wall-clock targets. When results/bench/reference.json exists (written by
+benches/reference.py: the same computations with NumPy and JAX on one core of the same machine),
+the README gains a section with those numbers and qavoid's ratios against them, and the targets
+stated as such ratios; without it, both are left out.
 """
 
 import json
@@ -22,6 +25,7 @@ from pathlib import Path
 CRIT = Path(sys.argv[1] if len(sys.argv) > 1 else "target/criterion")
 OUT = Path(sys.argv[2] if len(sys.argv) > 2 else "results/bench/README.md")
 COMMAND = os.environ.get("QAVOID_BENCH_COMMAND", "cargo bench -- --quick")
+REFERENCE = Path(os.environ.get("QAVOID_BENCH_REFERENCE", Path(__file__).resolve().parent.parent / "results/bench/reference.json"))
 
 # Multiply-adds per state of a one-hidden-layer network: inputs·hidden + hidden·outputs.
 SHAPES = {"7-18-7": 7 * 18 + 18 * 7, "3-10-3": 3 * 10 + 10 * 3}
@@ -48,6 +52,11 @@ def fmt(x):
         if x >= scale:
             return f"{x / scale:.3g} {unit}"
     return f"{x:.3g}"
+
+
+def times(x):
+    """A ratio as "75×" or "0.9×"."""
+    return f"{x:.0f}×" if x >= 10 else f"{x:.1f}×"
 
 
 def sh(*cmd):
@@ -145,7 +154,9 @@ def main():
             ns, n = r[k]
             lines.append(f"| `{k}` | {fmt(rate(r[k]))} | {ns / n:.0f} ns |")
     lines.append("")
-    lines += targets(r, peak_flops)
+    ref = load_reference()
+    lines += reference_section(r, ref, name)
+    lines += targets(r, peak_flops, ref)
     OUT.parent.mkdir(parents=True, exist_ok=True)
     tmp = OUT.with_suffix(".tmp")
     tmp.write_text("\n".join(lines))
@@ -164,7 +175,83 @@ def wall(args):
         return time.monotonic() - start
 
 
-def targets(r, peak_flops):
+def load_reference():
+    """The reference run's JSON (benches/reference.py), or None when there is none."""
+    if not REFERENCE.exists():
+        return None
+    return json.loads(REFERENCE.read_text())
+
+
+def faster_reference(ref, key):
+    """(rate, "NumPy"/"JAX") of the faster reference for `key` = "f32/7-18-7/4096", or None."""
+    res = ref["results"]
+    cands = [(res[f"{lib}_{key}"], label) for lib, label in (("numpy", "NumPy"), ("jax", "JAX")) if f"{lib}_{key}" in res]
+    return max(cands) if cands else None
+
+
+def reference_section(r, ref, cpu_name):
+    """qavoid's criterion numbers beside the NumPy and JAX reference runs, with the ratios."""
+    if ref is None:
+        return []
+    res = ref["results"]
+    m = ref["machine"]
+    same = "" if m.get("cpu") == cpu_name else f" **Note: measured on {m.get('cpu')}, not this run's CPU.**"
+    lines = [
+        "## Against NumPy and JAX (reference runs)",
+        "",
+        f"Command: `{ref['command']}`. The same computations in Python (what each number is: the",
+        "docstring of `benches/reference.py`), pinned to one core with one BLAS and one XLA thread,",
+        "medians over repeats.",
+        f"Python {ref['python']}, NumPy {ref['numpy']} ({ref.get('blas', '?')}), JAX {ref.get('jax') or '—'}",
+        f"(jaxlib {ref.get('jaxlib') or '—'}), {m.get('cpu')}.{same} Ratios are qavoid / reference, qavoid",
+        "from this criterion run.",
+        "",
+        "Batched forward (states/s): qavoid's `rows` (faer, states as rows) against NumPy (in-place",
+        "ufuncs, OpenBLAS) and `jax.jit` (XLA CPU); the ratio is against the faster of the two.",
+        "",
+    ]
+    for shape in SHAPES:
+        lines += [
+            f"**{shape}**",
+            "",
+            "| batch | qavoid f32 | NumPy f32 | JAX f32 | ratio f32 | qavoid f64 | NumPy f64 | JAX f64 | ratio f64 |",
+            "|---|---|---|---|---|---|---|---|---|",
+        ]
+        for n in (1, 64, 1024, 4096, 65536):
+            cells = []
+            for prec in ("f32", "f64"):
+                q = r.get(f"rows_{prec}/{shape}/{n}")
+                ref_key = f"{prec}/{shape}/{n}"
+                vals = [res.get(f"{lib}_{ref_key}") for lib in ("numpy", "jax")]
+                best = faster_reference(ref, ref_key)
+                cells += [fmt(rate(q)) if q else "—"] + [fmt(v) if v else "—" for v in vals]
+                cells.append(f"{rate(q) / best[0]:.1f}× {best[1]}" if q and best else "—")
+            if any(c != "—" for c in cells):
+                lines.append(f"| {n} | " + " | ".join(cells) + " |")
+        lines.append("")
+    numpy_loop = res.get("numpy_loop/fig7_seed_env_steps")
+    lanes = {k: v for k, v in res.items() if k.startswith("jax_lanes/")}
+    ours = {k: v for k, v in r.items() if k.startswith("fig7_seed/") or "lane" in k.split("/")[0]}
+    if ours and (numpy_loop or lanes):
+        lines += [
+            "Online NN-Q training of fig7, environment included (env-steps/s): qavoid's criterion",
+            "benches against a per-step NumPy loop of the same seed (training and evaluations, as",
+            "`run_seed` runs them)" + (" and against JAX lanes (`vmap` over seeds, `lax.scan` over" if lanes else "."),
+        ]
+        if lanes:
+            lines.append("steps, f64, training episodes only; steps summed over all lanes).")
+        lines += ["", "| qavoid bench | qavoid | reference | reference env-steps/s | ratio |", "|---|---|---|---|---|"]
+        refs = ([("NumPy per-step loop, one seed", numpy_loop)] if numpy_loop else []) + [
+            ("JAX lanes, %s seeds" % re.search(r"(\d+)_seeds", k).group(1), v) for k, v in sorted(lanes.items())
+        ]
+        for k in sorted(ours):
+            for label, v in refs:
+                lines.append(f"| `{k}` | {fmt(rate(ours[k]))} | {label} | {fmt(v)} | {times(rate(ours[k]) / v)} |")
+        lines.append("")
+    return lines
+
+
+def targets(r, peak_flops, ref=None):
     """The issue's targets, each with what this run measured."""
     rows = []
 
@@ -179,6 +266,25 @@ def targets(r, peak_flops):
         if peak_flops:
             frac = rate(b) / (peak_flops / (2 * SHAPES["7-18-7"]))
             add("… as a fraction of the FMA peak", "about ¼", f"{frac:.0%}", frac >= 0.2)
+    best = faster_reference(ref, "f32/7-18-7/4096") if ref else None
+    if b and best:
+        ratio = rate(b) / best[0]
+        add(
+            "Batched 7-18-7 f32 forward @ 4096, against the faster of NumPy and JAX",
+            "≥ 5×",
+            f"{ratio:.1f}× ({best[1]}: {fmt(best[0])}states/s)",
+            ratio >= 5,
+        )
+    lane_runs = {k: v for k, v in r.items() if "lane" in k.split("/")[0] and "fig7" in k}
+    res = ref["results"] if ref else {}
+    loop = res.get("numpy_loop/fig7_seed_env_steps")
+    peer = max((v for k, v in res.items() if k.startswith("jax_lanes/")), default=None)
+    for k, v in sorted(lane_runs.items()):
+        add(f"Training, fig7, all lanes (`{k}`)", "≥ 4 M env-steps/s", f"{fmt(rate(v))}steps/s", rate(v) >= 4e6)
+        if loop:
+            add("… against the NumPy loop", "about 300×", times(rate(v) / loop), rate(v) / loop >= 300)
+        if peer:
+            add("… against the JAX lanes peer", "about 4×", times(rate(v) / peer), rate(v) / peer >= 4)
     e = r.get("env_step/static_fig7")
     if e:
         add("env step, static (fig7)", "≥ 3 M steps/s", f"{fmt(rate(e))}steps/s", rate(e) >= 3e6)
