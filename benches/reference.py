@@ -33,15 +33,22 @@ What it measures (each the median over repeats, in items per second):
    the path length), the sonar cones, θ_rt, the eq. 6 and 8 rewards, one forward pass to act, one
    for the bootstrap and one back-propagation. Its random numbers are NumPy's, not qavoid's
    ChaCha streams. In env-steps/s (training and evaluation steps, as the criterion bench counts).
-3. **The same training with JAX lanes**: `vmap` over 256 seeds and `lax.scan` over steps, in f64,
-   each lane running its own episodes (reset on the lane's own goal, collision or timeout, masks
-   instead of branches), the environment and the learner of part 2 written as array code. Only the
-   training episodes (no greedy evaluations: a lane never waits for another). In env-steps/s over
-   all lanes.
+3. **Opt-in, not in the committed run (`--lanes`): the same training in JAX lanes**, `vmap` over
+   256 seeds, in f64, each lane running its own training episodes (reset on its own goal,
+   collision or timeout, masks instead of branches; no greedy evaluations), both as `lax.scan`
+   over blocks of steps and as one jitted step called per step; env-steps/s over all lanes. Not
+   resolved: on this machine (jax/jaxlib 0.10.2) the step ran at about 2.5 ms for 256 lanes
+   (≈ 100 k env-steps/s) when timed alone, but at about 65 ms (≈ 4 k env-steps/s) inside the
+   timed loop, with the uniforms drawn inside the program (XLA fusing the threefry generator
+   into its consumers) and, unexplained, also with them drawn outside; `lax.scan` was no faster
+   (XLA's CPU thunk runtime and large loop bodies: jax-ml/jax#40150). Its numbers are therefore
+   not a fair peer yet and are left out of reference.json unless asked for.
 
 One core: the script pins itself to one CPU (`os.sched_setaffinity`, the last one by default,
 `--core` to choose) and sets OMP/OpenBLAS/MKL threads to 1 and XLA's CPU flags to one thread
-before NumPy and JAX are imported.
+before NumPy and JAX are imported. It records the machine's load average before and after: the
+committed run was taken on a shared 2-core machine at a load average of about 5 (other sessions
+building and testing), which slows every number; compare ratios measured under like load.
 
 **Validation against qavoid.** `--validate DUMP` compares the NumPy environment and learner of
 part 2 with qavoid's own, from a JSON dump that a throwaway Rust program (not in the repository)
@@ -50,11 +57,13 @@ sequence (drawn episodes and target-seeking ones, resetting after every goal, co
 timeout), with an NN-Q learner (weights from a fixed seed) calling `q_values` and `update` on every
 transition; and one whole fig7 seed (seed 1): its agent stream's initial weights and uniform draws,
 and `train_seed`'s episode log and final weights. The script replays the same actions, and the
-whole seed with the same weights and draws. Measured on this machine (see the report of issue #16's
-bench-ref branch): over the 20,000 fixed steps, observations, sonar ranges, poses and d_rt agree to
-within 1e-12 (max abs difference ≈ 4e-15), rewards, outcomes and terminated/truncated flags exactly,
-Q-values and the final weights to 1e-12; and the replayed seed gives the same length, return and
-outcome in every one of its 300 training and 31 evaluation episodes, its final weights within 1e-9.
+whole seed with the same weights and draws. Measured on this machine: over the 20,000 fixed
+steps (172 episodes: 102 collisions, 27 goals, 43 timeouts) the largest |NumPy − qavoid| was
+2.4e-14 for the sonar ranges, 4.7e-15 for the observations, 4.4e-16 for the pose, 1.8e-15 for
+d_rt, 4.4e-15 for the Q-values and 9.8e-15 for the final weights; rewards, outcomes and the
+terminated/truncated flags were equal at every step. The replayed seed gave the same length,
+outcome and return (within 1e-9) in all 300 training episodes (229 goals, 65 collisions,
+6 timeouts; 26,205 steps) and all 31 evaluations, and final weights within 7.1e-15.
 """
 
 import argparse
@@ -123,13 +132,13 @@ def forward_numpy(np, quick):
 
                 def run():
                     np.matmul(x, w1t, out=h)
-                    h += b1
+                    np.add(h, b1, out=h)
                     np.negative(h, out=h)
                     np.exp(h, out=h)
-                    h += 1.0
+                    np.add(h, 1.0, out=h)
                     np.reciprocal(h, out=h)
                     np.matmul(h, w2t, out=q)
-                    q += b2
+                    np.add(q, b2, out=q)
                     return n
 
                 out[f"numpy_{'f32' if dtype == 'float32' else 'f64'}/{ni}-{nh}-{no}/{n}"] = timed(run, quick)
@@ -538,23 +547,25 @@ def train_jax(jax, cfg, quick, lanes=256):
     def three_way(prev, now, band, closer, farther):
         return jnp.where(now < prev - band, closer, jnp.where(now > prev + band, farther, 0.0))
 
+    # Products as broadcast multiply-and-sum: under vmap a matrix-vector `@` becomes a batched
+    # dot that XLA's CPU backend runs lane by lane (measured 10× slower here).
     def forward(p, s):
-        h = jax.nn.sigmoid(p["w1"] @ s + p["b1"])
-        return h, p["w2"] @ h + p["b2"]
+        h = jax.nn.sigmoid((p["w1"] * s).sum(axis=1) + p["b1"])
+        return h, (p["w2"] * h).sum(axis=1) + p["b2"]
 
     x0, y0, th0 = c.start
     son0 = sonar(x0, y0, th0)
 
-    def lane_step(st, _):
-        key, ku = jax.random.split(st["key"])
+    def lane_step(st, u):
         p, s = st["p"], st["s"]
         hid, q = forward(p, s)
         temp = c.t_start * (c.t_end / c.t_start) ** jnp.minimum(st["epoch"] / c.t_epochs, 1.0)
         prob = jnp.exp((q - q.max()) / temp)
         cum = jnp.cumsum(prob / prob.sum())
-        a = jnp.minimum(jnp.sum(cum <= jax.random.uniform(ku, dtype=jnp.float64)), len(c.turns) - 1)
+        a = jnp.minimum(jnp.sum(cum <= u), len(c.turns) - 1)
+        hot = jnp.arange(len(c.turns)) == a  # a as a one-hot mask (no gather or scatter per lane)
         # The control step: 5 substeps, frozen once the lane collides or reaches the goal.
-        omega = turns[a] / c.control_step
+        omega = jnp.where(hot, turns, 0.0).sum() / c.control_step
         vl, vr = c.speed - omega * c.wheel_base / 2.0, c.speed + omega * c.wheel_base / 2.0
         v, w = 0.5 * (vr + vl), (vr - vl) / c.wheel_base
         dth = w * h_sub
@@ -592,13 +603,13 @@ def train_jax(jax, cfg, quick, lanes=256):
         s2 = observe(x, y, heading, son)
         # eq. 5 and eq. 4.
         target = reward + jnp.where(terminated, 0.0, c.gamma * forward(p, s2)[1].max())
-        step = c.lr * (target - q[a])
-        delta = step * p["w2"][a] * hid * (1.0 - hid)
-        p = {"w1": p["w1"] + jnp.outer(delta, s), "b1": p["b1"] + delta,
-             "w2": p["w2"].at[a].add(step * hid), "b2": p["b2"].at[a].add(step)}
+        step = c.lr * (target - jnp.where(hot, q, 0.0).sum())
+        delta = step * jnp.where(hot[:, None], p["w2"], 0.0).sum(axis=0) * (hid * (1.0 - hid))
+        p = {"w1": p["w1"] + delta[:, None] * s[None, :], "b1": p["b1"] + delta,
+             "w2": p["w2"] + jnp.where(hot[:, None], step * hid[None, :], 0.0), "b2": p["b2"] + jnp.where(hot, step, 0.0)}
         # The lane's episode ended: back to the start, next epoch.
         new = {
-            "key": key, "p": p,
+            "p": p,
             "x": jnp.where(ended, x0, x), "y": jnp.where(ended, y0, y), "heading": jnp.where(ended, th0, heading),
             "sonar": jnp.where(ended, son0, son), "steps": jnp.where(ended, 0, steps),
             "epoch": st["epoch"] + ended.astype(jnp.int32),
@@ -607,33 +618,58 @@ def train_jax(jax, cfg, quick, lanes=256):
         return new, ended
 
     def init_lane(key):
-        k1, k2, k3, k4, key = jax.random.split(key, 5)
+        k1, k2, k3, k4 = jax.random.split(key, 4)
         u = lambda k, s: jax.random.uniform(k, s, jnp.float64, -c.init_range, c.init_range)
         p = {"w1": u(k1, (c.hidden, 7)), "b1": u(k2, (c.hidden,)), "w2": u(k3, (7, c.hidden)), "b2": u(k4, (7,))}
-        return {"key": key, "p": p, "x": jnp.float64(x0), "y": jnp.float64(y0), "heading": jnp.float64(th0),
+        return {"p": p, "x": jnp.float64(x0), "y": jnp.float64(y0), "heading": jnp.float64(th0),
                 "sonar": son0, "steps": jnp.int32(0), "epoch": jnp.int32(0), "s": observe(x0, y0, th0, son0)}
 
-    chunk = 200 if quick else 1000
+    key = jax.random.PRNGKey(7)
+    key, k0 = jax.random.split(key)
+    lanes0 = jax.vmap(init_lane)(jax.random.split(k0, lanes))
+    vstep = jax.vmap(lane_step)
+    out, notes = {}, {"lanes": lanes}
 
-    @jax.jit
-    def run(states):
-        return jax.vmap(lambda st: lax.scan(lane_step, st, None, length=chunk))(states)
+    # One uniform per lane and step (Boltzmann's draw), drawn for a block of steps by a call of
+    # its own: drawn inside the step's program, XLA fused the threefry generator into its many
+    # consumers and the step ran 25× slower (measured here).
+    draw = jax.jit(lambda key, n: jax.random.uniform(key, (n, lanes), jnp.float64), static_argnums=1)
 
-    states = jax.vmap(init_lane)(jax.random.split(jax.random.PRNGKey(7), lanes))
-    start = time.perf_counter()
-    states, ended = run(states)  # compile (and the first chunk)
-    jax.block_until_ready(states)
-    print(f"  jax lanes: compiled in {time.perf_counter() - start:.1f} s", flush=True)
-    rates = []
-    for _ in range(3 if quick else 5):
+    # (a) lax.scan over a block of steps, the lanes vmapped.
+    chunk = 20 if quick else 100
+    run_scan = jax.jit(lambda states, u: lax.scan(vstep, states, u))
+
+    # (b) The same step jitted alone and called from Python once per step: on this jaxlib, XLA's
+    # CPU thunk runtime runs a large loop body slower than the same ops outside a loop
+    # (jax-ml/jax#40150), so this may be the faster way to run the lanes here.
+    run_one = jax.jit(lambda states, u: vstep(states, u)[0])
+
+    for name, label in (("scan", "lax.scan"), ("stepwise", "jit per step")):
+        states = lanes0
+        n = chunk if name == "scan" else (20 if quick else 200)
         start = time.perf_counter()
-        states, ended = run(states)
-        jax.block_until_ready(states)
-        rates.append(lanes * chunk / (time.perf_counter() - start))
-    epochs = int(states["epoch"].mean())
-    print(f"  jax lanes: {lanes} × {chunk} steps per call: {fmt(statistics.median(rates))} env-steps/s "
-          f"(mean epoch reached {epochs})", flush=True)
-    return {f"jax_lanes/fig7_{lanes}_seeds_env_steps": statistics.median(rates)}, {"lanes": lanes, "steps_per_call": chunk}
+        key, k = jax.random.split(key)
+        u = draw(k, n)
+        jax.block_until_ready(run_scan(states, u) if name == "scan" else run_one(states, u[0]))
+        print(f"  jax lanes ({label}): compiled in {time.perf_counter() - start:.1f} s", flush=True)
+        rates = []
+        for _ in range(3):
+            start = time.perf_counter()
+            key, k = jax.random.split(key)
+            u = draw(k, n)
+            if name == "scan":
+                states, _ = run_scan(states, u)
+            else:
+                for i in range(n):
+                    states = run_one(states, u[i])
+            jax.block_until_ready(states)
+            rates.append(lanes * n / (time.perf_counter() - start))
+        rate = statistics.median(rates)
+        out[f"jax_lanes/{name}_fig7_{lanes}_seeds_env_steps"] = rate
+        notes[f"{name}_steps_per_repeat"] = n
+        print(f"  jax lanes ({label}), {lanes} lanes: {fmt(rate)} env-steps/s "
+              f"(mean epoch reached {float(states['epoch'].mean()):.0f})", flush=True)
+    return out, notes
 
 
 # ---------------------------------------------------------------------------------------------
@@ -686,7 +722,8 @@ def validate(np, cfg, dump_path):
     eval_same = sum(ea == eb and same(a, b) for (ea, a), (eb, b) in zip(ev, sd["eval"]))
     f = sd["final"]
     wdiff = max(float(np.max(np.abs(np.ravel(getattr(agent, k)) - np.ravel(f[k])))) for k in ("w1", "b1", "w2", "b2"))
-    print(f"whole fig7 seed 1 with qavoid's weights and draws: {len(train)} training episodes, "
+    ends = {o: sum(t[2] == o for t in train) for o in ("goal", "collision", "timeout")}
+    print(f"whole fig7 seed 1 with qavoid's weights and draws: {len(train)} training episodes {ends}, "
           f"first differing episode: {first_diff}; evaluations equal: {eval_same}/{len(sd['eval'])}; "
           f"final weights max |diff| {wdiff:.3g}; env steps {sum(t[0] for t in train)} "
           f"(qavoid {sum(t[0] for t in sd['train'])})")
@@ -724,8 +761,9 @@ def main():
     ap.add_argument("--out", default=str(ROOT / "results/bench/reference.json"))
     ap.add_argument("--quick", action="store_true", help="short timings, 40 epochs, fewer repeats")
     ap.add_argument("--validate", metavar="DUMP", help="compare with qavoid's dump and time nothing")
-    ap.add_argument("--lanes", type=int, default=256, help="seeds in the JAX lanes run")
-    ap.add_argument("--skip", default="", help="comma-separated parts to skip: forward, train, lanes")
+    ap.add_argument("--lanes", type=int, nargs="?", const=256, default=None,
+                    help="also run the JAX lanes (part 3), with this many seeds (default 256)")
+    ap.add_argument("--skip", default="", help="comma-separated parts to skip: forward, train")
     args = ap.parse_args()
     pin_one_core(args.core)
     skip = set(filter(None, args.skip.split(",")))
@@ -746,6 +784,7 @@ def main():
         validate(np, cfg, args.validate)
         return
     results, notes = {}, {}
+    load_before = os.getloadavg()
     if "forward" not in skip:
         print("batched forward, NumPy", flush=True)
         results.update(forward_numpy(np, args.quick))
@@ -756,7 +795,7 @@ def main():
         print("fig7 seed, NumPy per-step loop", flush=True)
         r, notes["numpy_loop"] = train_numpy(np, cfg, args.quick)
         results.update(r)
-    if "lanes" not in skip and jax is not None:
+    if args.lanes and "lanes" not in skip and jax is not None:
         print("fig7 training, JAX lanes", flush=True)
         r, notes["jax_lanes"] = train_jax(jax, cfg, args.quick, args.lanes)
         results.update(r)
@@ -777,6 +816,8 @@ def main():
         "jaxlib": (__import__("jaxlib").__version__ if jax is not None else None),
         "unit": "items per second (states/s for forward, env-steps/s for training); medians over repeats",
         "notes": notes,
+        # One core is pinned, but the other's load (and the hypervisor's) still shows in the numbers.
+        "load_average_1min": {"before": round(load_before[0], 2), "after": round(os.getloadavg()[0], 2)},
         "results": results,
     }
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)

@@ -189,6 +189,14 @@ def faster_reference(ref, key):
     return max(cands) if cands else None
 
 
+def load_note(ref):
+    """The reference run's load average, when it recorded one."""
+    load = ref.get("load_average_1min")
+    if not load:
+        return ""
+    return f" The reference ran at a load average of {load['before']}–{load['after']} (1 min)."
+
+
 def reference_section(r, ref, cpu_name):
     """qavoid's criterion numbers beside the NumPy and JAX reference runs, with the ratios."""
     if ref is None:
@@ -204,7 +212,7 @@ def reference_section(r, ref, cpu_name):
         "medians over repeats.",
         f"Python {ref['python']}, NumPy {ref['numpy']} ({ref.get('blas', '?')}), JAX {ref.get('jax') or '—'}",
         f"(jaxlib {ref.get('jaxlib') or '—'}), {m.get('cpu')}.{same} Ratios are qavoid / reference, qavoid",
-        "from this criterion run.",
+        "from this criterion run." + load_note(ref),
         "",
         "Batched forward (states/s): qavoid's `rows` (faer, states as rows) against NumPy (in-place",
         "ufuncs, OpenBLAS) and `jax.jit` (XLA CPU); the ratio is against the faster of the two.",
