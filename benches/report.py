@@ -9,7 +9,9 @@ QAVOID_BIN set to a release binary, it also times `reproduce fig7` and `reproduc
 temporary folder) for the wall-clock targets. When results/bench/reference.json exists (written by
 benches/reference.py: the same computations with NumPy and JAX on one core of the same machine),
 the README gains a section with those numbers and qavoid's ratios against them, and the targets
-stated as such ratios; without it, both are left out.
+stated as such ratios; without it, both are left out (QAVOID_BENCH_REFERENCE names another file).
+Measure both under like load: the reference numbers are only as comparable as the moments they
+were taken at.
 """
 
 import json
