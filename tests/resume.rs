@@ -45,6 +45,17 @@ fn units_in(cache: &Path) -> usize {
 /// Starts `run`, waits until it has cached at least one more finished seed than the `before`
 /// already there, then sends `signal`.
 fn interrupt(mut run: Command, cache: &Path, before: usize, signal: &str) {
+    use std::os::unix::process::CommandExt;
+    // A shell without job control starts background jobs with SIGINT ignored, and an ignored
+    // signal stays ignored across exec: the run would then finish despite the kill. The child
+    // gets the default disposition back, as a terminal's Ctrl-C finds it.
+    // SAFETY: `signal` is async-signal-safe, as a pre_exec hook requires.
+    unsafe {
+        run.pre_exec(|| {
+            libc::signal(libc::SIGINT, libc::SIG_DFL);
+            Ok(())
+        });
+    }
     let mut child: Child = run.stdout(Stdio::null()).stderr(Stdio::null()).spawn().unwrap();
     let deadline = Instant::now() + Duration::from_secs(300);
     while units_in(cache) == before {
