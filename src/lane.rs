@@ -33,6 +33,8 @@ use std::sync::atomic::{AtomicU8, Ordering};
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     /// Every lane `b`.
     fn splat(b: bool) -> Self;
+    /// Whether any lane holds: lets a query skip work that no lane's answer uses.
+    fn any(self) -> bool;
 }
 
 /// A number type whose operations act lane by lane (see the module documentation).
@@ -67,6 +69,10 @@ impl Mask for bool {
     #[inline(always)]
     fn splat(b: bool) -> Self {
         b
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self
     }
 }
 
@@ -128,9 +134,11 @@ pub const WIDTH: usize = 8;
 #[repr(C, align(64))]
 pub struct F64x8([f64; WIDTH]);
 
-/// The comparison result of [`F64x8`]: one bool per lane.
+/// The comparison result of [`F64x8`]: per lane all ones (true) or all zeros (false), a
+/// bit mask that `select` applies with bitwise operations. (Not `[bool; 8]`: LLVM 20 fails to
+/// compile bool-vector masks for AVX-512 at `opt-level = 3`, "Cannot select: v2i1 = bitcast".)
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub struct M8([bool; WIDTH]);
+pub struct M8([u64; WIDTH]);
 
 impl F64x8 {
     /// The lanes `a`.
@@ -161,23 +169,23 @@ impl F64x8 {
     }
     #[inline(always)]
     fn cmp(self, o: Self, f: impl Fn(f64, f64) -> bool) -> M8 {
-        let mut r = [false; WIDTH];
+        let mut r = [0u64; WIDTH];
         for i in 0..WIDTH {
-            r[i] = f(self.0[i], o.0[i]);
+            r[i] = (f(self.0[i], o.0[i]) as u64).wrapping_neg();
         }
         M8(r)
     }
 }
 
 impl M8 {
-    /// The lanes as an array.
+    /// The lanes as an array of bools.
     #[inline(always)]
     pub fn to_array(self) -> [bool; WIDTH] {
-        self.0
+        self.0.map(|m| m != 0)
     }
     #[inline(always)]
-    fn zip(self, o: Self, f: impl Fn(bool, bool) -> bool) -> Self {
-        let mut r = [false; WIDTH];
+    fn zip(self, o: Self, f: impl Fn(u64, u64) -> u64) -> Self {
+        let mut r = [0u64; WIDTH];
         for i in 0..WIDTH {
             r[i] = f(self.0[i], o.0[i]);
         }
@@ -209,7 +217,11 @@ impl Not for M8 {
 impl Mask for M8 {
     #[inline(always)]
     fn splat(b: bool) -> Self {
-        M8([b; WIDTH])
+        M8([(b as u64).wrapping_neg(); WIDTH])
+    }
+    #[inline(always)]
+    fn any(self) -> bool {
+        self.0.iter().fold(0, |a, &m| a | m) != 0
     }
 }
 
@@ -291,7 +303,7 @@ impl Lane for F64x8 {
     fn select(m: M8, a: Self, b: Self) -> Self {
         let mut r = [0.0; WIDTH];
         for i in 0..WIDTH {
-            r[i] = if m.0[i] { a.0[i] } else { b.0[i] };
+            r[i] = f64::from_bits((a.0[i].to_bits() & m.0[i]) | (b.0[i].to_bits() & !m.0[i]));
         }
         F64x8(r)
     }

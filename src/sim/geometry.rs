@@ -349,9 +349,16 @@ impl Shape {
         let far = d.ge(bound);
         let zero = d.eq(L::splat(0.0));
         let direct = v.dot(c.axis).ge(d * c.cos_half);
-        let edge = c.edge_rays(|o, dir| self.ray_in(o, dir)).below(bound);
-        let t = L::select(zero, L::splat(0.0), L::select(direct, d, edge.t));
-        Hit::when(!far & (zero | direct | edge.hit), t)
+        let near = L::select(zero, L::splat(0.0), d);
+        // The edge rays only where some lane's answer needs them (most shapes are beyond the
+        // nearest hit in every lane).
+        if !(!(far | zero | direct)).any() {
+            return Hit::when(!far & (zero | direct), near);
+        }
+        // Written out rather than through a closure: a closure is its own function, compiled
+        // without the caller's vector target features, and was a third of the reading's time.
+        let edge = self.ray_in(c.apex, c.left).or_min(self.ray_in(c.apex, c.right)).below(bound);
+        Hit::when(!far & (zero | direct | edge.hit), L::select(zero | direct, near, edge.t))
     }
 
     /// Distance (m) between the shape and the closed segment `a`–`b`; 0 when they touch or
@@ -440,12 +447,6 @@ impl<L: Lane> Cone<L> {
             left: V2::new(axis.x * c - axis.y * s, axis.x * s + axis.y * c),
             right: V2::new(axis.x * c + axis.y * s, -axis.x * s + axis.y * c),
         }
-    }
-
-    /// Minimum of `cast` over the two edge rays (left first).
-    #[inline(always)]
-    fn edge_rays(&self, cast: impl Fn(V2<L>, V2<L>) -> Hit<L>) -> Hit<L> {
-        cast(self.apex, self.left).or_min(cast(self.apex, self.right))
     }
 }
 
@@ -630,10 +631,8 @@ impl Arena {
         for (normal, dist) in walls {
             let normal = V2::splat(normal);
             let direct = c.axis.dot(normal).ge(c.cos_half);
-            let edge = c.edge_rays(|_, dir| {
-                let along = dir.dot(normal);
-                Hit::when(along.gt(zero), dist / along)
-            });
+            let (left, right) = (c.left.dot(normal), c.right.dot(normal));
+            let edge = Hit::when(left.gt(zero), dist / left).or_min(Hit::when(right.gt(zero), dist / right));
             let hit = Hit::when(direct | edge.hit, L::select(direct, dist, edge.t));
             best = best.or_min(hit);
         }
