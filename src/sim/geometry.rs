@@ -356,7 +356,7 @@ impl Shape {
             return Hit::when(!far & (zero | direct), near);
         }
         // Written out rather than through a closure: a closure is its own function, compiled
-        // without the caller's vector target features, and was a third of the reading's time.
+        // without the caller's vector target features, and took about half the reading's time.
         let edge = self.ray_in(c.apex, c.left).or_min(self.ray_in(c.apex, c.right)).below(bound);
         Hit::when(!far & (zero | direct | edge.hit), L::select(zero | direct, near, edge.t))
     }
