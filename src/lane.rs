@@ -33,8 +33,8 @@ use std::sync::atomic::{AtomicU8, Ordering};
 pub trait Mask: Copy + BitAnd<Output = Self> + BitOr<Output = Self> + Not<Output = Self> {
     /// Every lane `b`.
     fn splat(b: bool) -> Self;
-    /// Whether any lane holds: lets a query skip work that no lane's answer uses.
-    fn any(self) -> bool;
+    /// Whether every lane holds: lets a query skip work that no lane's answer uses.
+    fn all(self) -> bool;
 }
 
 /// A number type whose operations act lane by lane (see the module documentation).
@@ -71,7 +71,7 @@ impl Mask for bool {
         b
     }
     #[inline(always)]
-    fn any(self) -> bool {
+    fn all(self) -> bool {
         self
     }
 }
@@ -220,8 +220,8 @@ impl Mask for M8 {
         M8([(b as u64).wrapping_neg(); WIDTH])
     }
     #[inline(always)]
-    fn any(self) -> bool {
-        self.0.iter().fold(0, |a, &m| a | m) != 0
+    fn all(self) -> bool {
+        self.0.iter().fold(!0, |a, &m| a & m) != 0
     }
 }
 
@@ -459,6 +459,14 @@ mod tests {
             let want = if EDGES[i] >= rev[i] { EDGES[i] } else { rev[i] };
             assert_eq!(s[i].to_bits(), want.to_bits());
         }
+    }
+
+    #[test]
+    fn all_holds_only_when_every_lane_holds() {
+        assert!(M8::splat(true).all() && !M8::splat(false).all());
+        let one_false = F64x8::from_array([0.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0, 1.0]).gt(F64x8::splat(0.5));
+        assert!(!one_false.all() && (one_false | !one_false).all());
+        assert!(true.all() && !false.all());
     }
 
     #[test]

@@ -1,5 +1,5 @@
-//! Every batch kernel level this CPU runs (baseline, AVX2, AVX-512, forced with QAVOID_KERNEL)
-//! gives the same bytes: reduced runs of fig7, fig8 and combined (the per-sample path and the
+//! Every kernel level this CPU runs (baseline, AVX2, AVX-512, forced with QAVOID_KERNEL: the batch
+//! kernels and the sonar's beam lanes) gives the same bytes: reduced runs of fig7, fig8 and combined (the per-sample path and the
 //! Q maps), crossing (held-out episodes in lockstep, counterfactuals) and ablation_learner (the
 //! replay minibatch's batched targets), every file compared.
 
@@ -7,7 +7,7 @@ mod common;
 
 use std::process::Command;
 
-use qavoid::agent::batch::Kernel;
+use qavoid::lane::Kernel;
 
 fn run(id: &str, kernel: Kernel, out: &std::path::Path) {
     let name = match kernel {

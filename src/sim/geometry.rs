@@ -352,7 +352,8 @@ impl Shape {
         let near = L::select(zero, L::splat(0.0), d);
         // The edge rays only where some lane's answer needs them (most shapes are beyond the
         // nearest hit in every lane).
-        if !(!(far | zero | direct)).any() {
+        let settled = far | zero | direct;
+        if settled.all() {
             return Hit::when(!far & (zero | direct), near);
         }
         // Written out rather than through a closure: a closure is its own function, compiled
