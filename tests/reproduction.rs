@@ -29,7 +29,7 @@ fn committed_results_are_what_the_code_computes() {
         let dir = common::scratch(&format!("reproduce-{id}"));
         let finished = Finished::Experiment { log, summary: Box::new(summary) };
         output::write(&dir, &Study::from(plan), &finished, &format!("qavoid reproduce {id}"), None).unwrap();
-        assert_same_outputs(&committed, &dir, &id);
+        assert_same_outputs(&committed, &dir, &id, cfg!(feature = "rerun"));
         checked.push(id);
     }
     checked.sort();
@@ -57,61 +57,51 @@ fn reproduction_md_tables_match_the_committed_summaries() {
     assert!(checked >= 1, "no committed summaries found");
 }
 
-/// The committed ablation results are what the code computes. Slow (every ablation in full), so
-/// only with QAVOID_SLOW=1 (CI sets it).
+/// A fresh `reproduce all` by a built binary equals every committed result byte for byte, the
+/// ablations and the baselines included, which take too long in the test profile in process.
+/// Made by `.ci/fresh-results.sh BIN DIR` and read from `QAVOID_FRESH_RESULTS=DIR`; CI runs it
+/// with the release binary. Skipped without the variable.
 #[test]
-fn committed_ablations_are_what_the_code_computes() {
-    use qavoid::experiment::ablation;
-    if std::env::var_os("QAVOID_SLOW").is_none() {
-        eprintln!("skipped: set QAVOID_SLOW=1 to rerun the ablations");
+fn a_fresh_run_of_every_study_equals_the_committed_results() {
+    let Some(fresh) = common::fresh_results() else {
+        eprintln!("skipped: run `.ci/fresh-results.sh BIN DIR` and set QAVOID_FRESH_RESULTS=DIR");
         return;
-    }
-    let mut n = 0;
+    };
+    let fresh = fresh.join("results");
+    // A binary built without the `rerun` feature writes no recording.
+    let recorded = fresh.join("fig7").join("fig7.rrd").is_file();
+    let mut checked = Vec::new();
     for entry in std::fs::read_dir(common::root().join("results")).unwrap() {
         let committed = entry.unwrap().path();
         let id = committed.file_name().unwrap().to_string_lossy().into_owned();
-        let file = common::root().join("experiments").join(format!("{id}.toml"));
-        if !file.is_file() || !ablation::is_ablation(&file) {
+        if !common::root().join("experiments").join(format!("{id}.toml")).is_file() {
             continue;
         }
-        let plan = ablation::load(&file, &Overrides::default()).unwrap();
-        let logs = ablation::run_all(&plan, &|| ());
-        let summary = ablation::summarize(&plan, &logs);
-        let dir = common::scratch(&format!("reproduce-{id}"));
-        let finished = Finished::Ablation { logs, summary };
-        output::write(&dir, &Study::from(plan), &finished, &format!("qavoid reproduce {id}"), None).unwrap();
-        assert_same_outputs(&committed, &dir, &id);
-        n += 1;
+        let dir = fresh.join(&id);
+        assert!(dir.is_dir(), "{} holds no run of {id}", fresh.display());
+        assert_same_outputs(&committed, &dir, &id, recorded);
+        checked.push(id);
     }
-    assert!(n >= 4, "{n} ablations checked");
-}
-
-/// The committed baselines are what the code computes. Slow (every scenario's learner is
-/// trained in full), so only with `QAVOID_SLOW=1`.
-#[test]
-fn committed_baselines_are_what_the_code_computes() {
-    use qavoid::experiment::baselines;
-    if std::env::var_os("QAVOID_SLOW").is_none() {
-        eprintln!("skipped: set QAVOID_SLOW=1 to rerun the baselines");
-        return;
+    for entry in std::fs::read_dir(&fresh).unwrap() {
+        let id = entry.unwrap().file_name().to_string_lossy().into_owned();
+        // Hidden entries are the runs' folder locks.
+        assert!(id.starts_with('.') || checked.contains(&id), "{id} was run but has no committed result");
     }
-    let file = common::root().join("experiments/baselines.toml");
-    let plan = baselines::load(&file, &Overrides::default()).unwrap();
-    let outcomes = baselines::run_all(&plan, &|| ());
-    let summary = baselines::summarize(&plan, &outcomes);
-    let dir = common::scratch("reproduce-baselines");
-    let finished = Finished::Baselines { outcomes, summary };
-    output::write(&dir, &Study::from(plan), &finished, "qavoid reproduce baselines", None).unwrap();
-    assert_same_outputs(&common::root().join("results/baselines"), &dir, "baselines");
+    let kinds = |f: fn(&std::path::Path) -> bool| {
+        checked.iter().filter(|id| f(&common::root().join(format!("experiments/{id}.toml")))).count()
+    };
+    assert!(kinds(qavoid::experiment::ablation::is_ablation) >= 4, "{checked:?}");
+    assert_eq!(kinds(qavoid::experiment::baselines::is_baselines), 1, "{checked:?}");
 }
 
 /// Recordings committed (the others are written by every run but not committed: .gitignore).
 const COMMITTED_RECORDINGS: [&str; 2] = ["fig7.rrd", "crossing.rrd"];
 
 /// Every file of a fresh run in `dir` equals its committed copy, byte for byte (but
-/// `manifest.json` for its git revision, and for the recording a build without the `rerun`
-/// feature does not write); recordings are compared where they are committed.
-fn assert_same_outputs(committed: &std::path::Path, dir: &std::path::Path, id: &str) {
+/// `manifest.json` for its git revision, and, unless the run was `recorded`, for the recording
+/// a build without the `rerun` feature does not write); recordings are compared where they are
+/// committed.
+fn assert_same_outputs(committed: &std::path::Path, dir: &std::path::Path, id: &str, recorded: bool) {
     for (name, bytes) in common::files(dir) {
         let path = committed.join(&name);
         if name.ends_with(".rrd") && !COMMITTED_RECORDINGS.contains(&name.as_str()) {
@@ -124,7 +114,7 @@ fn assert_same_outputs(committed: &std::path::Path, dir: &std::path::Path, id: &
             let mut b: serde_json::Value = serde_json::from_slice(&bytes).unwrap();
             for m in [&mut a, &mut b] {
                 m["git_revision"] = serde_json::Value::Null;
-                if !cfg!(feature = "rerun") {
+                if !recorded {
                     if let Some(files) = m["files"].as_array_mut() {
                         files.retain(|f| !f.as_str().is_some_and(|n| n.ends_with(".rrd")));
                     }

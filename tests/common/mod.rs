@@ -66,3 +66,11 @@ pub fn assert_same_files(a: &Path, b: &Path) {
         assert!(x == y, "{n} differs between {} and {}", a.display(), b.display());
     }
 }
+
+/// The folder of fresh runs made by `.ci/fresh-results.sh`, from `QAVOID_FRESH_RESULTS`, for the
+/// tests that compare them with what is committed; `None` when the variable is not set.
+pub fn fresh_results() -> Option<PathBuf> {
+    let dir = PathBuf::from(std::env::var_os("QAVOID_FRESH_RESULTS")?);
+    assert!(dir.is_dir(), "QAVOID_FRESH_RESULTS={} is not a folder", dir.display());
+    Some(dir)
+}
