@@ -1,6 +1,7 @@
 //! Criterion benches of the simulator and the online learner: an env step on the static (fig7),
 //! dynamic (fig8) and combined scenarios, the 7-18-7 per-sample forward pass, one online NN-Q
-//! update, and one whole fig7 seed in env steps per second. Batched inference is in
+//! update, eight 7-18-7 networks stepped one by one against the same eight in lanes, and one
+//! whole fig7 seed in env steps per second. Batched inference is in
 //! `benches/inference.rs`. Quick mode: `cargo bench --bench sim -- --quick`.
 
 use std::path::Path;
@@ -9,9 +10,11 @@ use criterion::{criterion_group, criterion_main, BatchSize, Criterion, Throughpu
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
+use qavoid::agent::mlp::{backprop_lanes, forward_lanes, Activation, Mlp};
 use qavoid::agent::nnq::{NnQ, Transition};
 use qavoid::experiment::run::run_seed;
 use qavoid::experiment::spec::{load, Overrides, Plan};
+use qavoid::lane::{F64x8, Kernel, Lane, Mask, M8, WIDTH};
 use qavoid::sim::env::Env;
 
 fn load_plan(id: &str) -> Plan {
@@ -64,6 +67,43 @@ fn network(c: &mut Criterion) {
     g.finish();
 }
 
+/// A forward pass and a backprop step of eight 7-18-7 networks (eight seeds' learners): one by
+/// one, and as one `Mlp<F64x8>` at each kernel level. Throughput in network steps (8 per
+/// iteration); each lane's error is 0.5 − its own Q-value, so the weights stay bounded.
+fn network_lanes(c: &mut Criterion) {
+    let mut rng = ChaCha8Rng::seed_from_u64(2);
+    let mut nets: Vec<Mlp> =
+        (0..WIDTH).map(|_| Mlp::new(7, 18, 7, Activation::Sigmoid, 0.5, &mut rng)).collect();
+    let mut lanes = Mlp::<F64x8>::from_lanes(&nets.iter().collect::<Vec<_>>());
+    let xs: Vec<[f64; 7]> =
+        (0..WIDTH).map(|l| std::array::from_fn(|i| ((l * 7 + i) as f64 * 0.37).sin())).collect();
+    let x: Vec<F64x8> = (0..7).map(|i| F64x8::from_array(std::array::from_fn(|l| xs[l][i]))).collect();
+    let k: [usize; WIDTH] = std::array::from_fn(|l| l % 7);
+    let lr = 0.05;
+    let mut g = c.benchmark_group("nnq_7_18_7_x8");
+    g.throughput(Throughput::Elements(WIDTH as u64));
+    let (mut h, mut q) = (vec![0.0; 18], vec![0.0; 7]);
+    g.bench_function("forward_and_backprop_one_by_one", |b| {
+        b.iter(|| {
+            for (l, net) in nets.iter_mut().enumerate() {
+                net.forward(std::hint::black_box(&xs[l]), &mut h, &mut q);
+                net.backprop_output(&xs[l], &h, k[l], 0.5 - q[k[l]], lr);
+            }
+        })
+    });
+    let (mut h, mut q) = (vec![F64x8::splat(0.0); 18], vec![F64x8::splat(0.0); 7]);
+    for kernel in Kernel::available() {
+        g.bench_function(format!("forward_and_backprop_in_lanes_{kernel:?}"), |b| {
+            b.iter(|| {
+                forward_lanes(kernel, &lanes, std::hint::black_box(&x), &mut h, &mut q);
+                let error = F64x8::splat(0.5) - F64x8::gather(&q, k, 1, 0);
+                backprop_lanes(kernel, &mut lanes, &x, &h, k, error, lr, M8::splat(true));
+            })
+        });
+    }
+    g.finish();
+}
+
 /// One whole fig7 seed (300 training epochs and the greedy evaluations), throughput in env
 /// steps: online NN-Q training with the environment included.
 fn whole_seed(c: &mut Criterion) {
@@ -81,5 +121,5 @@ fn whole_seed(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, env_step, network, whole_seed);
+criterion_group!(benches, env_step, network, network_lanes, whole_seed);
 criterion_main!(benches);

@@ -63,6 +63,41 @@ pub trait Lane:
     fn eq(self, o: Self) -> Self::Mask;
     /// Per lane: `a` where `m` holds, else `b`.
     fn select(m: Self::Mask, a: Self, b: Self) -> Self;
+    /// Which element each lane reads or writes in [`Lane::gather`] and [`Lane::scatter`]: one
+    /// `usize` for `f64`, one per lane for [`F64x8`] (each lane's network updates its own row).
+    type Index: Copy;
+    /// 2^k per lane, where `t` = k + 1.5·2^52 holds the integer k (|k| < 1023) in its low
+    /// mantissa bits: t's bits plus 1023, shifted into the exponent field (`num::exp_lanes`).
+    fn pow2_of_shifted(t: Self) -> Self;
+    /// Per lane `l`: lane `l` of `v[row_l · stride + col]`.
+    fn gather(v: &[Self], row: Self::Index, stride: usize, col: usize) -> Self;
+    /// Per lane `l`: lane `l` of `v[row_l · stride + col]` becomes lane `l` of `x` (the other
+    /// lanes of that element are kept).
+    fn scatter(v: &mut [Self], row: Self::Index, stride: usize, col: usize, x: Self);
+}
+
+/// Σ aᵢ·bᵢ per lane, in index order (the first product alone, then each next one added), over
+/// the shorter of the two slices (no length check); 0 when either is empty. The Q-network's
+/// sums (`agent::mlp`), and the batch kernels compute theirs in this order too.
+///
+/// ```
+/// use qavoid::lane::dot;
+///
+/// assert_eq!(dot(&[2.0, 3.0], &[4.0, 5.0]), 23.0);
+/// // Left to right, (1e16 + 1) − 1e16 loses the 1.
+/// assert_eq!(dot(&[1e16, 1.0, -1e16], &[1.0, 1.0, 1.0]), 0.0);
+/// ```
+#[inline(always)]
+pub fn dot<L: Lane>(a: &[L], b: &[L]) -> L {
+    let n = a.len().min(b.len());
+    if n == 0 {
+        return L::splat(0.0);
+    }
+    let mut acc = a[0] * b[0];
+    for i in 1..n {
+        acc = acc + a[i] * b[i];
+    }
+    acc
 }
 
 impl Mask for bool {
@@ -122,6 +157,19 @@ impl Lane for f64 {
             b
         }
     }
+    type Index = usize;
+    #[inline(always)]
+    fn pow2_of_shifted(t: Self) -> Self {
+        f64::from_bits(t.to_bits().wrapping_add(1023) << 52)
+    }
+    #[inline(always)]
+    fn gather(v: &[Self], row: usize, stride: usize, col: usize) -> Self {
+        v[row * stride + col]
+    }
+    #[inline(always)]
+    fn scatter(v: &mut [Self], row: usize, stride: usize, col: usize, x: Self) {
+        v[row * stride + col] = x;
+    }
 }
 
 /// Lanes in one [`F64x8`]: one AVX-512 register of f64.
@@ -178,6 +226,11 @@ impl F64x8 {
 }
 
 impl M8 {
+    /// The mask holding in the lanes where `b` does.
+    #[inline(always)]
+    pub fn from_array(b: [bool; WIDTH]) -> Self {
+        M8(b.map(|b| (b as u64).wrapping_neg()))
+    }
     /// The lanes as an array of bools.
     #[inline(always)]
     pub fn to_array(self) -> [bool; WIDTH] {
@@ -307,6 +360,29 @@ impl Lane for F64x8 {
         }
         F64x8(r)
     }
+    type Index = [usize; WIDTH];
+    #[inline(always)]
+    fn pow2_of_shifted(t: Self) -> Self {
+        let mut r = [0.0; WIDTH];
+        for i in 0..WIDTH {
+            r[i] = f64::from_bits(t.0[i].to_bits().wrapping_add(1023) << 52);
+        }
+        F64x8(r)
+    }
+    #[inline(always)]
+    fn gather(v: &[Self], row: [usize; WIDTH], stride: usize, col: usize) -> Self {
+        let mut r = [0.0; WIDTH];
+        for l in 0..WIDTH {
+            r[l] = v[row[l] * stride + col].0[l];
+        }
+        F64x8(r)
+    }
+    #[inline(always)]
+    fn scatter(v: &mut [Self], row: [usize; WIDTH], stride: usize, col: usize, x: Self) {
+        for l in 0..WIDTH {
+            v[row[l] * stride + col].0[l] = x.0[l];
+        }
+    }
 }
 
 /// Which compiled copy of the vectorised loops runs.
@@ -388,8 +464,9 @@ impl Kernel {
 /// for AVX2 or for the baseline, as `kernel` says (panicking if the CPU lacks it). `$body` must be
 /// `#[inline(always)]` so that it is compiled inside each copy.
 macro_rules! dispatch_kernels {
-    ($($vis:vis fn $name:ident$(<$g:ident: $bound:path>)?($($arg:ident: $ty:ty),*) $(-> $ret:ty)? => $body:ident;)*) => {
+    ($($(#[$meta:meta])* $vis:vis fn $name:ident$(<$g:ident: $bound:path>)?($($arg:ident: $ty:ty),* $(,)?) $(-> $ret:ty)? => $body:ident;)*) => {
         $(
+            $(#[$meta])*
             $vis fn $name$(<$g: $bound>)?(kernel: $crate::lane::Kernel, $($arg: $ty),*) $(-> $ret)? {
                 #[cfg(target_arch = "x86_64")]
                 #[target_feature(enable = "avx512f")]
@@ -423,6 +500,41 @@ mod tests {
 
     /// Values that exercise every comparison edge: signed zeros, infinities, NaN, subnormals.
     const EDGES: [f64; 8] = [0.0, -0.0, f64::INFINITY, f64::NEG_INFINITY, f64::NAN, 5e-324, -1.5, 2.0];
+
+    #[test]
+    fn dot_sums_in_index_order_in_every_lane() {
+        // (1e16 + 1) − 1e16 loses the 1 in f64: left to right gives 0, other orders 1.
+        assert_eq!(dot(&[1e16, 1.0, -1e16], &[1.0, 1.0, 1.0]), 0.0);
+        assert_eq!(dot(&[2.0, 3.0], &[4.0, 5.0]), 23.0);
+        assert_eq!(dot::<f64>(&[], &[]), 0.0);
+        let v = |x: f64| F64x8::from_array([x, 2.0 * x, -x, 0.5, 1.0, 3.0, x, 0.0]);
+        let (a, b) = ([v(1e16), v(1.0), v(-1e16)], [v(1.0), v(1.0), v(1.0)]);
+        let lanes = dot(&a, &b).to_array();
+        for l in 0..WIDTH {
+            let (al, bl) = (a.map(|x| x.to_array()[l]), b.map(|x| x.to_array()[l]));
+            assert_eq!(lanes[l].to_bits(), dot(&al, &bl).to_bits(), "lane {l}");
+        }
+    }
+
+    #[test]
+    fn gather_and_scatter_address_each_lane_s_own_row() {
+        let mut v: Vec<F64x8> =
+            (0..6).map(|e| F64x8::from_array(std::array::from_fn(|l| (10 * e + l) as f64))).collect();
+        // Rows of stride 2; lane l reads row l % 3, column 1: element 2·(l % 3) + 1.
+        let row = std::array::from_fn(|l| l % 3);
+        let got = F64x8::gather(&v, row, 2, 1).to_array();
+        for l in 0..WIDTH {
+            assert_eq!(got[l], (10 * (2 * (l % 3) + 1) + l) as f64);
+        }
+        F64x8::scatter(&mut v, row, 2, 1, F64x8::splat(-1.0));
+        for (e, x) in v.iter().enumerate() {
+            for (l, &y) in x.to_array().iter().enumerate() {
+                let hit = e == 2 * (l % 3) + 1;
+                assert_eq!(y, if hit { -1.0 } else { (10 * e + l) as f64 }, "element {e} lane {l}");
+            }
+        }
+        assert_eq!(f64::gather(&[1.0, 2.0, 3.0, 4.0], 1, 2, 1), 4.0);
+    }
 
     #[test]
     fn every_lane_is_the_scalar_operation_bit_for_bit() {

@@ -10,8 +10,8 @@
 //!   software `fma` on the CPUs without one, which would be needed for the same bits there).
 //! - `sin_cos`, `atan2`, `acos`, `hypot`, `ln` and `pow` come from the `libm` crate, a pure-Rust
 //!   port of musl's libm: no platform libm, whose last bits differ between glibc, musl and macOS.
-//! - `sqrt`, `+`, `−`, `×`, `÷` are IEEE 754 operations, exact to the last bit everywhere; `dot`
-//!   sums in a fixed order.
+//! - `sqrt`, `+`, `−`, `×`, `÷` are IEEE 754 operations, exact to the last bit everywhere;
+//!   `lane::dot` sums in a fixed order.
 //!
 //! ```
 //! use qavoid::num::{exp, sigmoid, tanh};
@@ -23,6 +23,8 @@
 //! ```
 
 #![warn(missing_docs)]
+
+use crate::lane::Lane;
 
 /// A float type the kernels run in: f32 or f64 (the crate implements it for those two only); the
 /// constants give [`sigmoid`] and [`tanh`] their per-type clamps.
@@ -50,6 +52,10 @@ pub trait Float:
     /// [−708, 709]), 0 below that range (where it would be subnormal), and e^88 or e^709 above
     /// (so `exp(+∞)` is finite). NaN gives NaN.
     fn exp(x: Self) -> Self;
+    /// [`sigmoid`] in this type.
+    fn sigmoid(z: Self) -> Self;
+    /// [`tanh`] in this type.
+    fn tanh(z: Self) -> Self;
 }
 
 /// `x` clamped to [lo, hi] by two comparisons (vector min/max; NaN passes through). Unlike
@@ -107,6 +113,16 @@ impl Float for f32 {
             e * scale
         }
     }
+    #[inline(always)]
+    fn sigmoid(z: f32) -> f32 {
+        let z = clamp(z, -Self::SIGMOID_CLAMP, Self::SIGMOID_CLAMP);
+        1.0 / (1.0 + Self::exp(-z))
+    }
+    #[inline(always)]
+    fn tanh(z: f32) -> f32 {
+        let z = clamp(z, -Self::TANH_CLAMP, Self::TANH_CLAMP);
+        1.0 - 2.0 / (Self::exp(z + z) + 1.0)
+    }
 }
 
 impl Float for f64 {
@@ -118,42 +134,76 @@ impl Float for f64 {
 
     #[inline(always)]
     fn exp(x: f64) -> f64 {
-        // x = k·ln2 + r, |r| ≤ ln2/2; e^r by its Taylor series to r^12 (truncation < 3e-16).
-        const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
-        const LOG2E: f64 = std::f64::consts::LOG2_E;
-        const C1: f64 = 6.931_457_519_531_25e-1; // ln2 = C1 + C2 (Cody–Waite)
-        const C2: f64 = 1.428_606_820_309_417_3e-6;
-        const INV_FACT: [f64; 11] = [
-            1.0 / 479_001_600.0, // 1/12!
-            1.0 / 39_916_800.0,
-            1.0 / 3_628_800.0,
-            1.0 / 362_880.0,
-            1.0 / 40_320.0,
-            1.0 / 5_040.0,
-            1.0 / 720.0,
-            1.0 / 120.0,
-            1.0 / 24.0,
-            1.0 / 6.0,
-            1.0 / 2.0,
-        ];
-        let below = x < -708.0;
-        let x = clamp(x, -708.0, 709.0);
-        let t = x * LOG2E + SHIFT;
-        let k = t - SHIFT;
-        let r = x - k * C1;
-        let r = r - k * C2;
-        let mut p = INV_FACT[0];
-        for &c in &INV_FACT[1..] {
-            p = p * r + c;
-        }
-        let e = p * (r * r) + r + 1.0;
-        let scale = f64::from_bits(t.to_bits().wrapping_add(1023) << 52);
-        if below {
-            0.0
-        } else {
-            e * scale
-        }
+        exp_lanes(x)
     }
+    #[inline(always)]
+    fn sigmoid(z: f64) -> f64 {
+        sigmoid_lanes(z)
+    }
+    #[inline(always)]
+    fn tanh(z: f64) -> f64 {
+        tanh_lanes(z)
+    }
+}
+
+/// `x` clamped to [lo, hi] lane by lane, exactly as [`clamp`] (NaN passes through).
+#[inline(always)]
+pub fn clamp_lanes<L: Lane>(x: L, lo: f64, hi: f64) -> L {
+    let (lo, hi) = (L::splat(lo), L::splat(hi));
+    let x = L::select(x.lt(lo), lo, x);
+    L::select(x.gt(hi), hi, x)
+}
+
+/// f64's [`exp`] lane by lane, written once: `exp::<f64>` is the one-lane case, so every lane of
+/// an `F64x8` gets the scalar bits, and the branches are selects, so the lanes run as vector
+/// code. x = k·ln2 + r, |r| ≤ ln2/2; e^r by its Taylor series to r^12 (truncation < 3e-16).
+#[inline(always)]
+pub fn exp_lanes<L: Lane>(x: L) -> L {
+    const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
+    const LOG2E: f64 = std::f64::consts::LOG2_E;
+    const C1: f64 = 6.931_457_519_531_25e-1; // ln2 = C1 + C2 (Cody–Waite)
+    const C2: f64 = 1.428_606_820_309_417_3e-6;
+    const INV_FACT: [f64; 11] = [
+        1.0 / 479_001_600.0, // 1/12!
+        1.0 / 39_916_800.0,
+        1.0 / 3_628_800.0,
+        1.0 / 362_880.0,
+        1.0 / 40_320.0,
+        1.0 / 5_040.0,
+        1.0 / 720.0,
+        1.0 / 120.0,
+        1.0 / 24.0,
+        1.0 / 6.0,
+        1.0 / 2.0,
+    ];
+    let below = x.lt(L::splat(-708.0));
+    let x = clamp_lanes(x, -708.0, 709.0);
+    let t = x * L::splat(LOG2E) + L::splat(SHIFT);
+    let k = t - L::splat(SHIFT);
+    let r = x - k * L::splat(C1);
+    let r = r - k * L::splat(C2);
+    let mut p = L::splat(INV_FACT[0]);
+    for &c in &INV_FACT[1..] {
+        p = p * r + L::splat(c);
+    }
+    let e = p * (r * r) + r + L::splat(1.0);
+    L::select(below, L::splat(0.0), e * L::pow2_of_shifted(t))
+}
+
+/// f64's [`sigmoid`] lane by lane (the one-lane case is `sigmoid::<f64>`).
+#[inline(always)]
+pub fn sigmoid_lanes<L: Lane>(z: L) -> L {
+    let c = <f64 as Float>::SIGMOID_CLAMP;
+    let z = clamp_lanes(z, -c, c);
+    L::splat(1.0) / (L::splat(1.0) + exp_lanes(-z))
+}
+
+/// f64's [`tanh`] lane by lane (the one-lane case is `tanh::<f64>`).
+#[inline(always)]
+pub fn tanh_lanes<L: Lane>(z: L) -> L {
+    let c = <f64 as Float>::TANH_CLAMP;
+    let z = clamp_lanes(z, -c, c);
+    L::splat(1.0) - L::splat(2.0) / (exp_lanes(z + z) + L::splat(1.0))
 }
 
 /// e^x (see [`Float::exp`]): a Cody–Waite range reduction x = k·ln 2 + r, |r| ≤ ln 2 / 2, then a
@@ -193,8 +243,7 @@ pub fn exp<T: Float>(x: T) -> T {
 /// ```
 #[inline(always)]
 pub fn sigmoid<T: Float>(z: T) -> T {
-    let z = clamp(z, -T::SIGMOID_CLAMP, T::SIGMOID_CLAMP);
-    T::ONE / (T::ONE + T::exp(-z))
+    T::sigmoid(z)
 }
 
 /// tanh z = 1 − 2 / (e^{2z} + 1), its argument clamped where the result is ±1 anyway. Accurate
@@ -202,25 +251,7 @@ pub fn sigmoid<T: Float>(z: T) -> T {
 /// tiny results is larger (`tanh(1e-10)` is off by about 1e-7 relative).
 #[inline(always)]
 pub fn tanh<T: Float>(z: T) -> T {
-    let z = clamp(z, -T::TANH_CLAMP, T::TANH_CLAMP);
-    T::ONE - T::TWO / (T::exp(z + z) + T::ONE)
-}
-
-/// Σ a_i·b_i in index order (the first product alone, then each next one added). Sums over the
-/// shorter of the two slices (no length check); 0 when either is empty.
-///
-/// ```
-/// use qavoid::num::dot;
-///
-/// assert_eq!(dot(&[2.0, 3.0], &[4.0, 5.0]), 23.0);
-/// // Left to right, (1e16 + 1) − 1e16 loses the 1.
-/// assert_eq!(dot(&[1e16, 1.0, -1e16], &[1.0, 1.0, 1.0]), 0.0);
-/// ```
-#[inline(always)]
-pub fn dot(a: &[f64], b: &[f64]) -> f64 {
-    let mut terms = a.iter().zip(b).map(|(x, y)| x * y);
-    let first = terms.next().unwrap_or(0.0);
-    terms.fold(first, |acc, t| acc + t)
+    T::tanh(z)
 }
 
 /// (sin a, cos a), `a` in radians (`libm::sincos`).
@@ -339,14 +370,6 @@ mod tests {
         assert_eq!(tanh(1e6f64), 1.0);
         assert_eq!(tanh(-1e6f64), -1.0);
         assert!(sigmoid(f64::NAN).is_nan());
-    }
-
-    #[test]
-    fn dot_sums_in_index_order() {
-        // (1e16 + 1) − 1e16 loses the 1 in f64: left to right gives 0, other orders 1.
-        assert_eq!(dot(&[1e16, 1.0, -1e16], &[1.0, 1.0, 1.0]), 0.0);
-        assert_eq!(dot(&[2.0, 3.0], &[4.0, 5.0]), 23.0);
-        assert_eq!(dot(&[], &[]), 0.0);
     }
 
     #[test]

@@ -79,8 +79,8 @@ fn imports(code: &str) -> BTreeSet<String> {
 
 /// The layers, lowest first, and what each may import. A layer imports only layers below it.
 const ALLOWED: &[(&str, &[&str])] = &[
-    ("num", &[]),
     ("lane", &[]),
+    ("num", &["lane"]),
     ("seed", &[]),
     ("atomic", &[]),
     ("lock", &[]),

@@ -1,10 +1,15 @@
 //! The small multilayer perceptron that approximates Q: inputs → one hidden layer → one linear
 //! output per action, with per-sample forward and back-propagation.
+//!
+//! The arithmetic is written once, over [`Lane`]: `Mlp` (`Mlp<f64>`) is one network, and
+//! `Mlp<F64x8>` is eight networks of one shape side by side, lane `l` of every weight belonging
+//! to network `l` (eight seeds trained in lockstep). Each lane rounds exactly as the one network
+//! does (a unit test compares them bit for bit).
 
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::num::dot;
+use crate::lane::{dot, F64x8, Lane, WIDTH};
 
 /// Hidden-layer activation, written in experiment files as `"sigmoid"`, `"tanh"` or `"relu"`.
 /// The paper uses the sigmoid.
@@ -20,36 +25,32 @@ pub enum Activation {
 }
 
 impl Activation {
-    /// The activation of a hidden unit's net input `z` (through the portable `num` functions).
-    #[inline]
-    pub fn apply(self, z: f64) -> f64 {
+    /// The activation of a hidden unit's net input `z` (through the portable `num` functions),
+    /// lane by lane.
+    #[inline(always)]
+    pub fn apply<L: Lane>(self, z: L) -> L {
         match self {
-            Activation::Sigmoid => crate::num::sigmoid(z),
-            Activation::Tanh => crate::num::tanh(z),
-            Activation::Relu => z.max(0.0),
+            Activation::Sigmoid => crate::num::sigmoid_lanes(z),
+            Activation::Tanh => crate::num::tanh_lanes(z),
+            Activation::Relu => z.max(L::splat(0.0)),
         }
     }
     /// Derivative expressed through the activation's output `y`.
-    #[inline]
-    pub fn derivative_from_output(self, y: f64) -> f64 {
+    #[inline(always)]
+    pub fn derivative_from_output<L: Lane>(self, y: L) -> L {
         match self {
-            Activation::Sigmoid => y * (1.0 - y),
-            Activation::Tanh => 1.0 - y * y,
-            Activation::Relu => {
-                if y > 0.0 {
-                    1.0
-                } else {
-                    0.0
-                }
-            }
+            Activation::Sigmoid => y * (L::splat(1.0) - y),
+            Activation::Tanh => L::splat(1.0) - y * y,
+            Activation::Relu => L::select(y.gt(L::splat(0.0)), L::splat(1.0), L::splat(0.0)),
         }
     }
 }
 
 /// A one-hidden-layer MLP. Weights are row-major: `w1[j * inputs + i]` from input `i` to hidden
-/// unit `j`, `w2[k * hidden + j]` from hidden unit `j` to output `k`.
+/// unit `j`, `w2[k * hidden + j]` from hidden unit `j` to output `k`. With `L = F64x8`, eight
+/// networks of this shape, one per lane ([`Mlp::from_lanes`]).
 #[derive(Clone, Debug, PartialEq)]
-pub struct Mlp {
+pub struct Mlp<L = f64> {
     /// Input width (the observation's length).
     pub inputs: usize,
     /// Hidden units.
@@ -59,13 +60,13 @@ pub struct Mlp {
     /// The hidden layer's activation; the outputs are linear.
     pub activation: Activation,
     /// Input → hidden weights, `hidden × inputs`, row-major.
-    pub w1: Vec<f64>,
+    pub w1: Vec<L>,
     /// Hidden biases.
-    pub b1: Vec<f64>,
+    pub b1: Vec<L>,
     /// Hidden → output weights, `outputs × hidden`, row-major.
-    pub w2: Vec<f64>,
+    pub w2: Vec<L>,
     /// Output biases.
-    pub b2: Vec<f64>,
+    pub b2: Vec<L>,
 }
 
 impl Mlp {
@@ -97,8 +98,17 @@ impl Mlp {
         [&self.w1, &self.b1, &self.w2, &self.b2].iter().all(|v| v.iter().all(|x| x.is_finite()))
     }
 
+    /// One gradient-descent step on ½·(target − q_k)² for the single output `k`, given the input
+    /// `x` and the hidden activations `h` of its forward pass. `error` = target − q_k.
+    pub fn backprop_output(&mut self, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) {
+        self.backprop_chosen(x, h, k, error, lr, true);
+    }
+}
+
+impl<L: Lane> Mlp<L> {
     /// Forward pass for one input: writes hidden activations to `h` and outputs to `q`.
-    pub fn forward(&self, x: &[f64], h: &mut [f64], q: &mut [f64]) {
+    #[inline(always)]
+    pub fn forward(&self, x: &[L], h: &mut [L], q: &mut [L]) {
         debug_assert_eq!(x.len(), self.inputs);
         // The batch kernels (`agent::batch`) compute these sums in this order, bit for bit.
         for (j, hj) in h.iter_mut().enumerate() {
@@ -111,23 +121,95 @@ impl Mlp {
         }
     }
 
-    /// One gradient-descent step on ½·(target − q_k)² for the single output `k`, given the input
-    /// `x` and the hidden activations `h` of its forward pass. `error` = target − q_k.
-    pub fn backprop_output(&mut self, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) {
-        let step = lr * error;
+    /// [`Mlp::backprop_output`] lane by lane: each lane's network steps its own output `k`
+    /// (one per lane), and only the lanes where `learn` holds change.
+    #[inline(always)]
+    pub fn backprop_chosen(&mut self, x: &[L], h: &[L], k: L::Index, error: L, lr: f64, learn: L::Mask) {
+        let step = L::splat(lr) * error;
         for (j, &hj) in h.iter().enumerate() {
-            let w2 = &mut self.w2[k * self.hidden + j];
+            let w2 = L::gather(&self.w2, k, self.hidden, j);
             // Hidden delta uses the output weight before its own update.
-            let delta = step * *w2 * self.activation.derivative_from_output(hj);
-            *w2 += step * hj;
+            let delta = step * w2 * self.activation.derivative_from_output(hj);
+            L::scatter(&mut self.w2, k, self.hidden, j, L::select(learn, w2 + step * hj, w2));
             let row = &mut self.w1[j * self.inputs..(j + 1) * self.inputs];
             for (w, &xi) in row.iter_mut().zip(x) {
-                *w += delta * xi;
+                *w = L::select(learn, *w + delta * xi, *w);
             }
-            self.b1[j] += delta;
+            self.b1[j] = L::select(learn, self.b1[j] + delta, self.b1[j]);
         }
-        self.b2[k] += step;
+        let b2 = L::gather(&self.b2, k, 1, 0);
+        L::scatter(&mut self.b2, k, 1, 0, L::select(learn, b2 + step, b2));
     }
+}
+
+impl Mlp<F64x8> {
+    /// The networks `nets` side by side, lane `l` holding `nets[l]`; lanes past the last hold
+    /// copies of the last. Panics unless there are 1 to 8 networks, all of one shape.
+    pub fn from_lanes(nets: &[&Mlp]) -> Self {
+        assert!((1..=WIDTH).contains(&nets.len()), "{} networks for {WIDTH} lanes", nets.len());
+        let first = nets[0];
+        for n in nets {
+            let shape = |m: &Mlp| (m.inputs, m.hidden, m.outputs, m.activation);
+            assert_eq!(shape(n), shape(first), "the networks of the lanes differ in shape");
+        }
+        let lanes = |field: fn(&Mlp) -> &Vec<f64>| -> Vec<F64x8> {
+            (0..field(first).len())
+                .map(|i| F64x8::from_array(std::array::from_fn(|l| field(nets[l.min(nets.len() - 1)])[i])))
+                .collect()
+        };
+        Mlp {
+            inputs: first.inputs,
+            hidden: first.hidden,
+            outputs: first.outputs,
+            activation: first.activation,
+            w1: lanes(|m| &m.w1),
+            b1: lanes(|m| &m.b1),
+            w2: lanes(|m| &m.w2),
+            b2: lanes(|m| &m.b2),
+        }
+    }
+
+    /// Lane `l`'s network.
+    pub fn lane(&self, l: usize) -> Mlp {
+        let one = |v: &Vec<F64x8>| v.iter().map(|x| x.to_array()[l]).collect();
+        Mlp {
+            inputs: self.inputs,
+            hidden: self.hidden,
+            outputs: self.outputs,
+            activation: self.activation,
+            w1: one(&self.w1),
+            b1: one(&self.b1),
+            w2: one(&self.w2),
+            b2: one(&self.b2),
+        }
+    }
+}
+
+crate::lane::dispatch_kernels! {
+    /// [`Mlp::forward`] of eight networks, compiled for `kernel`.
+    pub fn forward_lanes(net: &Mlp<F64x8>, x: &[F64x8], h: &mut [F64x8], q: &mut [F64x8]) => forward_body;
+    /// [`Mlp::backprop_chosen`] of eight networks, compiled for `kernel`.
+    pub fn backprop_lanes(
+        net: &mut Mlp<F64x8>, x: &[F64x8], h: &[F64x8], k: [usize; WIDTH], error: F64x8, lr: f64, learn: crate::lane::M8
+    ) => backprop_body;
+}
+
+#[inline(always)]
+fn forward_body(net: &Mlp<F64x8>, x: &[F64x8], h: &mut [F64x8], q: &mut [F64x8]) {
+    net.forward(x, h, q);
+}
+
+#[inline(always)]
+fn backprop_body(
+    net: &mut Mlp<F64x8>,
+    x: &[F64x8],
+    h: &[F64x8],
+    k: [usize; WIDTH],
+    error: F64x8,
+    lr: f64,
+    learn: crate::lane::M8,
+) {
+    net.backprop_chosen(x, h, k, error, lr, learn);
 }
 
 #[cfg(test)]
@@ -154,6 +236,71 @@ mod tests {
         net.forward(&[1.0, 2.0], &mut h, &mut q);
         assert_eq!(h, [0.5, 0.5]);
         assert!((q[0] - 0.75).abs() < 1e-15);
+    }
+
+    /// Eight networks in lanes train exactly as each alone: forward passes and backprop steps
+    /// with a different output and input per lane, some lanes not learning, at every kernel.
+    #[test]
+    fn lanes_train_bit_for_bit_as_each_network_alone() {
+        use crate::lane::{Kernel, Mask, M8};
+        let mut rng = ChaCha8Rng::seed_from_u64(7);
+        for act in [Activation::Sigmoid, Activation::Tanh, Activation::Relu] {
+            // Weights big enough to saturate the sigmoid and to zero some ReLUs.
+            let mut alone: Vec<Mlp> = (0..WIDTH).map(|_| Mlp::new(7, 18, 7, act, 3.0, &mut rng)).collect();
+            for kernel in Kernel::available() {
+                let refs: Vec<&Mlp> = alone.iter().collect();
+                let mut lanes = Mlp::<F64x8>::from_lanes(&refs);
+                let (mut h, mut q) = (vec![F64x8::splat(0.0); 18], vec![F64x8::splat(0.0); 7]);
+                let (mut h1, mut q1) = (vec![0.0; 18], vec![0.0; 7]);
+                let mut alone_now = alone.clone();
+                for step in 0..40 {
+                    let xs: Vec<[f64; 7]> =
+                        (0..WIDTH).map(|_| std::array::from_fn(|_| rng.random_range(-2.0..2.0))).collect();
+                    let x: Vec<F64x8> =
+                        (0..7).map(|i| F64x8::from_array(std::array::from_fn(|l| xs[l][i]))).collect();
+                    let k: [usize; WIDTH] = std::array::from_fn(|_| rng.random_range(0..7));
+                    let learn: [bool; WIDTH] = std::array::from_fn(|l| (l + step) % 5 != 0);
+                    let error = F64x8::from_array(std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
+                    forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
+                    let mask = M8::from_array(learn);
+                    backprop_lanes(kernel, &mut lanes, &x, &h, k, error, 0.3, mask);
+                    for (l, net) in alone_now.iter_mut().enumerate() {
+                        net.forward(&xs[l], &mut h1, &mut q1);
+                        for (a, b) in q1.iter().zip(&q) {
+                            assert_eq!(
+                                a.to_bits(),
+                                b.to_array()[l].to_bits(),
+                                "{act:?} {kernel:?} step {step}"
+                            );
+                        }
+                        if learn[l] {
+                            net.backprop_output(&xs[l], &h1, k[l], error.to_array()[l], 0.3);
+                        }
+                    }
+                }
+                for (l, net) in alone_now.iter().enumerate() {
+                    let bits = |m: &Mlp| -> Vec<u64> {
+                        [&m.w1, &m.b1, &m.w2, &m.b2]
+                            .iter()
+                            .flat_map(|v| v.iter().map(|x| x.to_bits()))
+                            .collect()
+                    };
+                    assert_eq!(bits(&lanes.lane(l)), bits(net), "{act:?} {kernel:?} lane {l}");
+                }
+                assert!(M8::splat(true).all());
+            }
+            alone.rotate_left(1);
+        }
+    }
+
+    #[test]
+    fn from_lanes_fills_missing_lanes_and_lane_gives_each_back() {
+        let mut rng = ChaCha8Rng::seed_from_u64(3);
+        let nets: Vec<Mlp> = (0..3).map(|_| Mlp::new(3, 10, 3, Activation::Sigmoid, 1.0, &mut rng)).collect();
+        let lanes = Mlp::<F64x8>::from_lanes(&nets.iter().collect::<Vec<_>>());
+        for l in 0..WIDTH {
+            assert_eq!(lanes.lane(l), nets[l.min(2)]);
+        }
     }
 
     #[test]
