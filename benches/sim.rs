@@ -1,7 +1,7 @@
 //! Criterion benches of the simulator and the online learner: an env step on the static (fig7),
 //! dynamic (fig8) and combined scenarios, the 7-18-7 per-sample forward pass, one online NN-Q
 //! update, eight 7-18-7 networks stepped one by one against the same eight in lanes, and one
-//! whole fig7 seed in env steps per second. Batched inference is in
+//! whole fig7 seed in env steps per second, beside eight seeds in lanes. Batched inference is in
 //! `benches/inference.rs`. Quick mode: `cargo bench --bench sim -- --quick`.
 
 use std::path::Path;
@@ -12,6 +12,7 @@ use rand_chacha::ChaCha8Rng;
 
 use qavoid::agent::mlp::{backprop_lanes, forward_lanes, Activation, Mlp};
 use qavoid::agent::nnq::{NnQ, Transition};
+use qavoid::experiment::lockstep::train_seeds;
 use qavoid::experiment::run::run_seed;
 use qavoid::experiment::spec::{load, Overrides, Plan};
 use qavoid::lane::{F64x8, Kernel, Lane, Mask, M8, WIDTH};
@@ -121,5 +122,27 @@ fn whole_seed(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, env_step, network, network_lanes, whole_seed);
+/// Eight fig7 seeds trained in lockstep, one per lane (`experiment::lockstep`), throughput in
+/// env steps summed over the lanes: beside `fig7_seed`, the same training one seed at a time.
+fn lane_seeds(c: &mut Criterion) {
+    let plan = fig7();
+    let seeds: Vec<u32> = (1..=8).collect();
+    let steps: u64 = seeds
+        .iter()
+        .map(|&s| run_seed(&plan, s, &|| ()))
+        .flat_map(|log| {
+            log.train.into_iter().chain(log.eval.into_iter().map(|e| e.stats)).collect::<Vec<_>>()
+        })
+        .map(|e| u64::from(e.steps))
+        .sum();
+    let mut g = c.benchmark_group("fig7_lanes");
+    g.sample_size(10);
+    g.throughput(Throughput::Elements(steps));
+    g.bench_function("8_seeds_300_epochs_env_steps", |b| {
+        b.iter_batched(|| (), |()| train_seeds(&plan, &seeds, &|| ()), BatchSize::SmallInput)
+    });
+    g.finish();
+}
+
+criterion_group!(benches, env_step, network, network_lanes, whole_seed, lane_seeds);
 criterion_main!(benches);

@@ -283,6 +283,27 @@ impl NnQ {
         &self.net
     }
 
+    /// Whether this learner is the paper's online one (no replay, no target network), whose
+    /// update is one forward pass of the next state and one back-propagation step: what the
+    /// lockstep driver runs for eight seeds at once.
+    pub fn is_online(&self) -> bool {
+        self.replay.is_none() && matches!(self.bootstrap, Bootstrap::Online)
+    }
+
+    /// α of eq. 4 and γ of eq. 5.
+    pub fn rates(&self) -> (f64, f64) {
+        (self.learning_rate, self.gamma)
+    }
+
+    /// Puts in the weights `net` (of this network's shape) trained elsewhere: the lockstep
+    /// driver hands each seed's lane back.
+    pub fn set_net(&mut self, net: Mlp) {
+        let shape = |m: &Mlp| (m.inputs, m.hidden, m.outputs, m.activation);
+        assert_eq!(shape(&net), shape(&self.net), "set_net changes the network's shape");
+        self.net = net;
+        self.cache_valid = false;
+    }
+
     /// Whether the target network, if any, is finite.
     pub fn target_is_finite(&self) -> bool {
         self.bootstrap.target().is_none_or(|t| t.net.is_finite())

@@ -203,6 +203,14 @@ impl Work for AblationPlan {
         let (c, seed) = self.locate(u);
         run_seed(&self.conditions[c].1, seed, progress)
     }
+    fn together(&self, u: usize) -> Option<(usize, usize)> {
+        let c = self.locate(u).0;
+        super::lockstep::laneable(&self.conditions[c].1).then_some((c, crate::lane::WIDTH))
+    }
+    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<SeedLog> {
+        let seeds = us.iter().map(|&u| self.locate(u)).map(|(c, seed)| (&self.conditions[c].1, seed));
+        super::run::seeds_together(seeds, progress)
+    }
 }
 
 impl AblationPlan {

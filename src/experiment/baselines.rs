@@ -11,12 +11,13 @@ use std::path::Path;
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{episode_metrics, mean_metric, HeldoutMetric};
-use super::log::{Diverged, EpisodeStats, Trace};
+use super::log::{Diverged, EpisodeStats, SeedLog, Trace};
 use super::run::plan_fingerprint;
 use super::run::{episode, heldout_episode, train_seed, Mode, Policy};
 use super::spec::{self, Overrides, Plan, SpecError, VariantKind};
 use crate::agent::controller::Controller;
 use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
+use crate::agent::Learner;
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Env, Outcome};
 use crate::sim::layout::Layout;
@@ -389,7 +390,17 @@ pub(crate) fn learned_seed(
     seed: u32,
     progress: &(dyn Fn() + Sync),
 ) -> LearnedSeed {
-    let (log, mut agent) = train_seed(plan, seed, progress);
+    evaluate_learned(plan, episodes, seed, train_seed(plan, seed, progress))
+}
+
+/// The greedy policy of seed `seed`'s trained learner (and its log) on the scenario's
+/// evaluation episodes.
+fn evaluate_learned(
+    plan: &Plan,
+    episodes: u32,
+    seed: u32,
+    (log, mut agent): (SeedLog, Learner),
+) -> LearnedSeed {
     let diverged = |at| LearnedSeed { diverged: Some(at), stats: Vec::new(), first: Trace::default() };
     if let Some(at) = log.diverged {
         return diverged(at);
@@ -459,6 +470,20 @@ impl Work for BaselinesPlan {
     fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> LearnedSeed {
         let (p, seed) = self.locate(u);
         learned_seed(p, self.episodes, seed, progress)
+    }
+    fn together(&self, u: usize) -> Option<(usize, usize)> {
+        let (k, _) = units::locate(self.learned().map(|p| p.seeds), u);
+        super::lockstep::laneable(self.locate(u).0).then_some((k, crate::lane::WIDTH))
+    }
+    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<LearnedSeed> {
+        let [u, ..] = us else { return Vec::new() };
+        if us.len() == 1 {
+            return vec![self.compute(*u, progress)];
+        }
+        let plan = self.locate(*u).0;
+        let seeds: Vec<u32> = us.iter().map(|&u| self.locate(u).1).collect();
+        let trained = super::lockstep::train_seeds(plan, &seeds, progress);
+        seeds.iter().zip(trained).map(|(&seed, t)| evaluate_learned(plan, self.episodes, seed, t)).collect()
     }
 }
 

@@ -6,6 +6,7 @@ pub mod ablation;
 pub mod baselines;
 pub mod catalog;
 pub mod generalisation;
+pub mod lockstep;
 pub mod log;
 pub mod qmap;
 pub mod run;

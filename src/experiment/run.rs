@@ -8,8 +8,8 @@ use super::log::{
     Counterfactual, CounterfactualRun, Diverged, EpisodeKind, EpisodeStats, EvalRecord, RunLog, SeedLog,
     StepRecord, Trace, TracedEpisode,
 };
-use super::qmap;
 use super::spec::Plan;
+use super::{lockstep, qmap};
 use crate::agent::batch::BatchMlp;
 use crate::agent::behaviour::{nearest_turn, BehaviourSet};
 use crate::agent::controller::Controller;
@@ -18,8 +18,9 @@ use crate::agent::mlp::Mlp;
 use crate::agent::nnq::Transition;
 use crate::agent::planners::Command;
 use crate::agent::Learner;
+use crate::lane::WIDTH;
 use crate::seed::{stream, Purpose};
-use crate::sim::env::{Body, Env, Outcome, Perception};
+use crate::sim::env::{Body, Env, Outcome, Perception, RewardTerms};
 use crate::sim::layout::Layout;
 use crate::work::{self as units, compute_all, fnv1a64, UnitKey, Work};
 
@@ -95,6 +96,30 @@ impl Work for Plan {
         let (plan, seed) = self.locate(u);
         run_seed(plan, seed, progress)
     }
+    fn together(&self, u: usize) -> Option<(usize, usize)> {
+        let (part, _) = units::locate(self.parts().map(|p| p.seeds), u);
+        lockstep::laneable(self.locate(u).0).then_some((part, WIDTH))
+    }
+    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<SeedLog> {
+        seeds_together(us.iter().map(|&u| self.locate(u)), progress)
+    }
+}
+
+/// The seeds `(plan, seed)` (of one plan when more than one): several in lanes
+/// (`lockstep::train_seeds`), one alone.
+pub(crate) fn seeds_together<'a>(
+    seeds: impl Iterator<Item = (&'a Plan, u32)>,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<SeedLog> {
+    let seeds: Vec<(&Plan, u32)> = seeds.collect();
+    match &seeds[..] {
+        [(plan, seed)] => vec![run_seed(plan, *seed, progress)],
+        [(plan, _), ..] => {
+            let indices: Vec<u32> = seeds.iter().map(|s| s.1).collect();
+            lockstep::train_seeds(plan, &indices, progress).into_iter().map(|(log, _)| log).collect()
+        }
+        [] => Vec::new(),
+    }
 }
 
 /// One seed: initialise, then train epoch by epoch with greedy evaluations on the plan's cadence.
@@ -104,139 +129,233 @@ pub fn run_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> SeedLo
 
 /// `run_seed`, also returning the trained learner (for evaluations beyond the plan's own).
 pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (SeedLog, Learner) {
-    let key = u64::from(index);
-    // Per-episode randomness of the environment (mover phases) in training episodes.
-    let mut env_rng = stream(plan.master_seed, key, Purpose::Env);
-    let mut agent_rng = stream(plan.master_seed, key, Purpose::Agent);
-    // Evaluation episodes draw their environment randomness from their own stream, so that the
-    // cadence of evaluation never shifts what training sees.
-    let mut eval_rng = stream(plan.master_seed, key, Purpose::Eval);
-    // Wander's draws in evaluations (training draws them from the agent stream, with exploration).
-    let mut eval_behaviour_rng = stream(plan.master_seed, key, Purpose::Behaviour);
-
-    let mut env = Env::new(plan.env.clone());
-    // Step 1: initialise the network at random.
-    let n_choices = plan.n_choices();
-    let mut agent = Learner::new(&plan.learner, env.obs_ranges(), n_choices, &mut agent_rng);
+    let mut seat = Seat::new(plan, index);
     let behaviours = plan.behaviours.as_ref();
-    let eval_epochs = plan.eval_epochs();
-    let mut log = SeedLog {
-        index,
-        train: Vec::with_capacity(plan.epochs as usize),
-        eval: Vec::new(),
-        traces: Vec::new(),
-        heldout: Vec::new(),
-        heldout_traces: Vec::new(),
-        counterfactuals: Vec::new(),
-        q_maps: Vec::new(),
-        diverged: None,
-    };
-    // With a crossing family, every episode meets a drawn encounter: training episodes draw it
-    // from the environment stream, evaluations on the cadence from the evaluation stream.
-    let crossing = plan.crossing.as_ref();
-    // Training on generated layouts: each episode draws one; evaluations go back to the
-    // experiment's own layout.
-    let train_layouts = plan.generalisation.as_ref().map_or(&[][..], |g| &g.train[..]);
-    let own = plan.env.layout();
-    let use_own_layout = |env: &mut Env| {
-        if !train_layouts.is_empty() {
-            env.set_layout(&own);
-        }
-    };
-
-    let mut evaluate = |agent: &mut Learner, env: &mut Env, log: &mut SeedLog, epoch: u32| {
-        use_own_layout(env);
-        if let Some(family) = crossing {
-            let (movers, encounter) = family.episode(family.draw(&mut eval_rng));
-            env.set_movers(&movers, encounter);
-        }
-        let mut trace = is_traced(plan, index, EpisodeKind::Eval, epoch).then(Trace::default);
-        let policy =
-            Policy::Learner { agent, behaviours, mode: Mode::Greedy { rng: &mut eval_behaviour_rng } };
-        let stats = episode(env, policy, &mut eval_rng, trace.as_mut())?;
-        log.eval.push(EvalRecord { epoch, stats });
-        if let Some(trace) = trace {
-            log.traces.push(TracedEpisode { kind: EpisodeKind::Eval, epoch, stats, trace });
-        }
-        Ok::<(), Diverged>(())
-    };
-
-    if evaluate(&mut agent, &mut env, &mut log, 0).is_err() {
-        log.diverged = Some(0);
-        (1..=plan.epochs).for_each(|_| progress());
-        return (log, agent);
-    }
-    for epoch in 1..=plan.epochs {
-        if !train_layouts.is_empty() {
-            let l = &train_layouts[env_rng.random_range(0..train_layouts.len())];
-            env.set_layout(l);
-        }
-        if let Some(family) = crossing {
-            let (movers, encounter) = family.episode(family.draw(&mut env_rng));
-            env.set_movers(&movers, encounter);
-        }
-        let mut trace = is_traced(plan, index, EpisodeKind::Train, epoch).then(Trace::default);
-        let mode =
-            Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: &mut agent_rng };
-        let policy = Policy::Learner { agent: &mut agent, behaviours, mode };
-        // A diverged learner (non-finite Q-values or weights) stops training; the run goes on
-        // with the other seeds. The rest of its epochs still count as done for `progress`.
-        let Ok(stats) = episode(&mut env, policy, &mut env_rng, trace.as_mut()) else {
-            log.diverged = Some(epoch);
-            (epoch..=plan.epochs).for_each(|_| progress());
-            break;
+    let mut next = Next::FIRST;
+    while let Next::Episode(kind, epoch) = next {
+        let mut trace = seat.before(plan, kind, epoch);
+        let Seat { env, agent, env_rng, agent_rng, eval_rng, eval_behaviour_rng, .. } = &mut seat;
+        let result = match kind {
+            EpisodeKind::Eval => {
+                let mode = Mode::Greedy { rng: eval_behaviour_rng };
+                episode(env, Policy::Learner { agent, behaviours, mode }, eval_rng, trace.as_mut())
+            }
+            EpisodeKind::Train => {
+                let mode =
+                    Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: agent_rng };
+                episode(env, Policy::Learner { agent, behaviours, mode }, env_rng, trace.as_mut())
+            }
         };
-        log.train.push(stats);
-        if let Some(trace) = trace {
-            log.traces.push(TracedEpisode { kind: EpisodeKind::Train, epoch, stats, trace });
+        let finite = seat.agent.is_finite();
+        next = seat.after(plan, kind, epoch, result, trace, finite, progress);
+    }
+    seat.finish(plan)
+}
+
+/// One seed while it trains: its streams, its environment, its learner and its log. The one-seed
+/// loop (`train_seed`) and the lockstep one (`lockstep::train_seeds`) both walk it through its
+/// episodes with [`Seat::before`] and [`Seat::after`], so the sequence of episodes, what each
+/// draws and what is logged are written once.
+pub(crate) struct Seat {
+    /// The seed's index.
+    pub index: u32,
+    /// Per-episode randomness of the environment (mover phases) in training episodes.
+    pub env_rng: ChaCha8Rng,
+    /// The agent stream: the learner's initial weights, exploration and Wander in training.
+    pub agent_rng: ChaCha8Rng,
+    /// Evaluation episodes draw their environment randomness from their own stream, so that the
+    /// cadence of evaluation never shifts what training sees.
+    pub eval_rng: ChaCha8Rng,
+    /// Wander's draws in evaluations (training draws them from the agent stream, with
+    /// exploration).
+    pub eval_behaviour_rng: ChaCha8Rng,
+    /// The seed's environment.
+    pub env: Env,
+    /// The learner.
+    pub agent: Learner,
+    /// What the seed has logged so far.
+    pub log: SeedLog,
+    /// The epochs evaluated on the plan's cadence.
+    eval_epochs: Vec<u32>,
+}
+
+/// What a seed runs next.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Next {
+    /// An episode of this kind at this epoch (0: the evaluation before training).
+    Episode(EpisodeKind, u32),
+    /// Nothing: training has ended (or diverged).
+    Done,
+}
+
+impl Next {
+    /// The first episode of every seed: the greedy evaluation before training.
+    pub const FIRST: Next = Next::Episode(EpisodeKind::Eval, 0);
+}
+
+impl Seat {
+    /// Seed `index` before training: its streams, its environment, and the learner Step 1 of the
+    /// paper's algorithm initialises at random.
+    pub fn new(plan: &Plan, index: u32) -> Seat {
+        let key = u64::from(index);
+        let env_rng = stream(plan.master_seed, key, Purpose::Env);
+        let mut agent_rng = stream(plan.master_seed, key, Purpose::Agent);
+        let eval_rng = stream(plan.master_seed, key, Purpose::Eval);
+        let eval_behaviour_rng = stream(plan.master_seed, key, Purpose::Behaviour);
+        let env = Env::new(plan.env.clone());
+        let agent = Learner::new(&plan.learner, env.obs_ranges(), plan.n_choices(), &mut agent_rng);
+        let log = SeedLog {
+            index,
+            train: Vec::with_capacity(plan.epochs as usize),
+            eval: Vec::new(),
+            traces: Vec::new(),
+            heldout: Vec::new(),
+            heldout_traces: Vec::new(),
+            counterfactuals: Vec::new(),
+            q_maps: Vec::new(),
+            diverged: None,
+        };
+        Seat {
+            index,
+            env_rng,
+            agent_rng,
+            eval_rng,
+            eval_behaviour_rng,
+            env,
+            agent,
+            log,
+            eval_epochs: plan.eval_epochs(),
         }
-        let evaluated = eval_epochs.binary_search(&epoch).is_err()
-            || evaluate(&mut agent, &mut env, &mut log, epoch).is_ok();
-        if !evaluated || !agent.is_finite() {
+    }
+
+    /// Sets the environment up for the episode (`kind`, `epoch`), and gives the trace to fill
+    /// if the episode is traced. With a crossing family, every episode meets a drawn encounter:
+    /// training episodes draw it from the environment stream, evaluations from the evaluation
+    /// stream. Training on generated layouts: each training episode draws one; evaluations go
+    /// back to the experiment's own layout.
+    pub fn before(&mut self, plan: &Plan, kind: EpisodeKind, epoch: u32) -> Option<Trace> {
+        let train_layouts = plan.generalisation.as_ref().map_or(&[][..], |g| &g.train[..]);
+        let rng = match kind {
+            EpisodeKind::Eval => {
+                if !train_layouts.is_empty() {
+                    self.env.set_layout(&plan.env.layout());
+                }
+                &mut self.eval_rng
+            }
+            EpisodeKind::Train => {
+                if !train_layouts.is_empty() {
+                    let l = &train_layouts[self.env_rng.random_range(0..train_layouts.len())];
+                    self.env.set_layout(l);
+                }
+                &mut self.env_rng
+            }
+        };
+        if let Some(family) = &plan.crossing {
+            let (movers, encounter) = family.episode(family.draw(rng));
+            self.env.set_movers(&movers, encounter);
+        }
+        is_traced(plan, self.index, kind, epoch).then(Trace::default)
+    }
+
+    /// Logs the episode (`kind`, `epoch`) that just ended with `result` (and `trace`, if it was
+    /// traced), and says what comes next; `finite` is whether the learner's parameters are
+    /// finite now. A diverged learner (non-finite Q-values or weights) stops training, and the
+    /// run goes on with the other seeds; the rest of its epochs still count as done for
+    /// `progress`, which is called once per training epoch.
+    #[allow(clippy::too_many_arguments)]
+    pub fn after(
+        &mut self,
+        plan: &Plan,
+        kind: EpisodeKind,
+        epoch: u32,
+        result: Result<EpisodeStats, Diverged>,
+        trace: Option<Trace>,
+        finite: bool,
+        progress: &(dyn Fn() + Sync),
+    ) -> Next {
+        let stop = |log: &mut SeedLog, from: u32| {
             log.diverged = Some(epoch);
-            (epoch..=plan.epochs).for_each(|_| progress());
-            break;
+            (from..=plan.epochs).for_each(|_| progress());
+            Next::Done
+        };
+        let Ok(stats) = result else {
+            return stop(&mut self.log, epoch.max(1));
+        };
+        match kind {
+            EpisodeKind::Eval => self.log.eval.push(EvalRecord { epoch, stats }),
+            EpisodeKind::Train => self.log.train.push(stats),
+        }
+        if let Some(trace) = trace {
+            self.log.traces.push(TracedEpisode { kind, epoch, stats, trace });
+        }
+        if epoch == 0 {
+            return if plan.epochs >= 1 { Next::Episode(EpisodeKind::Train, 1) } else { Next::Done };
+        }
+        if kind == EpisodeKind::Train && self.eval_epochs.binary_search(&epoch).is_ok() {
+            return Next::Episode(EpisodeKind::Eval, epoch);
+        }
+        if !finite {
+            return stop(&mut self.log, epoch);
         }
         progress();
-    }
-    if log.diverged.is_some() {
-        return (log, agent);
-    }
-    // Generalisation: the final greedy policy on every held-out layout. Each layout's mover
-    // phases come from its own stream, so every seed and condition meets the same episodes.
-    if let Some(g) = &plan.generalisation {
-        let traced = if index == 0 { HELDOUT_TRACED.min(g.heldout.len()) } else { 0 };
-        let own = |_: usize| plan.env.perception.clone();
-        let run =
-            heldout_all(&mut agent, &env, behaviours, &mut eval_behaviour_rng, &g.heldout, traced, &own);
-        let Ok((stats, traces)) = run else {
-            log.diverged = Some(plan.epochs);
-            return (log, agent);
-        };
-        log.heldout = stats;
-        log.heldout_traces = traces;
-        // Counterfactuals: the same policy on the same draws, its view of the mover replaced.
-        if plan.counterfactuals() {
-            for kind in Counterfactual::ALL {
-                let view = |k: usize| kind.perception(&g.heldout, k);
-                let run =
-                    heldout_all(&mut agent, &env, behaviours, &mut eval_behaviour_rng, &g.heldout, 0, &view);
-                let Ok((heldout, _)) = run else {
-                    log.diverged = Some(plan.epochs);
-                    log.heldout.clear();
-                    log.heldout_traces.clear();
-                    log.counterfactuals.clear();
-                    return (log, agent);
-                };
-                log.counterfactuals.push(CounterfactualRun { kind, heldout });
-            }
+        if epoch < plan.epochs {
+            Next::Episode(EpisodeKind::Train, epoch + 1)
+        } else {
+            Next::Done
         }
     }
-    if index == 0 {
-        let (phases, time) = qmap::frozen_moment(plan, &log);
-        log.q_maps = qmap::compute(plan, &mut agent, qmap::Frozen { phases: &phases, time });
+
+    /// After training: the held-out evaluations of a generalisation plan and, for seed 0, the
+    /// Q maps.
+    pub fn finish(self, plan: &Plan) -> (SeedLog, Learner) {
+        let Seat { index, mut eval_behaviour_rng, env, mut agent, mut log, .. } = self;
+        if log.diverged.is_some() {
+            return (log, agent);
+        }
+        let behaviours = plan.behaviours.as_ref();
+        // Generalisation: the final greedy policy on every held-out layout. Each layout's mover
+        // phases come from its own stream, so every seed and condition meets the same episodes.
+        if let Some(g) = &plan.generalisation {
+            let traced = if index == 0 { HELDOUT_TRACED.min(g.heldout.len()) } else { 0 };
+            let own = |_: usize| plan.env.perception.clone();
+            let run =
+                heldout_all(&mut agent, &env, behaviours, &mut eval_behaviour_rng, &g.heldout, traced, &own);
+            let Ok((stats, traces)) = run else {
+                log.diverged = Some(plan.epochs);
+                return (log, agent);
+            };
+            log.heldout = stats;
+            log.heldout_traces = traces;
+            // Counterfactuals: the same policy on the same draws, its view of the mover replaced.
+            if plan.counterfactuals() {
+                for kind in Counterfactual::ALL {
+                    let view = |k: usize| kind.perception(&g.heldout, k);
+                    let run = heldout_all(
+                        &mut agent,
+                        &env,
+                        behaviours,
+                        &mut eval_behaviour_rng,
+                        &g.heldout,
+                        0,
+                        &view,
+                    );
+                    let Ok((heldout, _)) = run else {
+                        log.diverged = Some(plan.epochs);
+                        log.heldout.clear();
+                        log.heldout_traces.clear();
+                        log.counterfactuals.clear();
+                        return (log, agent);
+                    };
+                    log.counterfactuals.push(CounterfactualRun { kind, heldout });
+                }
+            }
+        }
+        if index == 0 {
+            let (phases, time) = qmap::frozen_moment(plan, &log);
+            log.q_maps = qmap::compute(plan, &mut agent, qmap::Frozen { phases: &phases, time });
+        }
+        (log, agent)
     }
-    (log, agent)
 }
 
 /// The greedy policy on every held-out layout, in order, the learner's view of the movers on
@@ -327,8 +446,25 @@ pub enum Mode<'a> {
 }
 
 impl Mode<'_> {
+    /// Step 2: the choice on the Q-values `q`, and its probabilities in `probs`: sampled from
+    /// the exploration's (eq. 1 for Boltzmann) when training, greedy (eq. 2, one-hot) otherwise.
+    pub(crate) fn choose(&mut self, q: &[f64], probs: &mut [f64]) -> usize {
+        match self {
+            Mode::Train { exploration, schedule_epoch, rng } => {
+                exploration.probabilities(q, *schedule_epoch, probs);
+                sample(probs, *rng)
+            }
+            Mode::Greedy { .. } => {
+                let a = greedy(q);
+                probs.fill(0.0);
+                probs[a] = 1.0;
+                a
+            }
+        }
+    }
+
     /// The stream this mode draws from (exploration when training, and Wander).
-    fn rng(&mut self) -> &mut ChaCha8Rng {
+    pub(crate) fn rng(&mut self) -> &mut ChaCha8Rng {
         match self {
             Mode::Train { rng, .. } | Mode::Greedy { rng } => rng,
         }
@@ -364,10 +500,7 @@ pub fn episode(
 ) -> Result<EpisodeStats, Diverged> {
     env.reset(env_rng);
     if let Some(t) = trace.as_mut() {
-        t.start = env.pose();
-        t.start_movers = env.mover_positions();
-        t.phases = env.phases().to_vec();
-        t.steps.clear();
+        begin_trace(t, env);
     }
     let turns = env.config().actions.clone();
     let control_step = env.config().robot.control_step;
@@ -389,18 +522,7 @@ pub fn episode(
                 if !q.iter().all(|v| v.is_finite()) {
                     return Err(Diverged { step: env.steps() });
                 }
-                let choice = match mode {
-                    Mode::Train { exploration, schedule_epoch, rng } => {
-                        exploration.probabilities(q, *schedule_epoch, &mut probs);
-                        sample(&probs, *rng)
-                    }
-                    Mode::Greedy { .. } => {
-                        let a = greedy(q);
-                        probs.fill(0.0);
-                        probs[a] = 1.0;
-                        a
-                    }
-                };
+                let choice = mode.choose(q, &mut probs);
                 let seen = trace.as_ref().map(|_| (q.to_vec(), probs.clone()));
                 let action = match behaviours {
                     None => choice,
@@ -436,17 +558,7 @@ pub fn episode(
             agent.update(&t, *rng);
         }
         if let (Some(t), Some(sonar), Some((q, probs))) = (trace.as_mut(), sonar, seen) {
-            t.steps.push(StepRecord {
-                sonar,
-                q,
-                probs,
-                choice,
-                action,
-                terms: result.terms,
-                pose: env.pose(),
-                time: env.time(),
-                movers: env.mover_positions(),
-            });
+            record_step(t, env, sonar, (q, probs), choice, action, result.terms);
         }
         if let Some(outcome) = result.outcome {
             return Ok(finished(env, ret, outcome, result.collided_with));
@@ -455,8 +567,33 @@ pub fn episode(
     }
 }
 
+/// A trace's start: the pose, the movers and their phases of the episode `env` was just reset
+/// for.
+pub(crate) fn begin_trace(t: &mut Trace, env: &Env) {
+    t.start = env.pose();
+    t.start_movers = env.mover_positions();
+    t.phases = env.phases().to_vec();
+    t.steps.clear();
+}
+
+/// Appends the step just taken: what it was chosen on (the sonar, the Q-values and the
+/// probabilities), what was chosen and done, its reward terms, and where it left the robot, the
+/// clock and the movers.
+pub(crate) fn record_step(
+    t: &mut Trace,
+    env: &Env,
+    sonar: Vec<f64>,
+    (q, probs): (Vec<f64>, Vec<f64>),
+    choice: usize,
+    action: usize,
+    terms: RewardTerms,
+) {
+    let (pose, time, movers) = (env.pose(), env.time(), env.mover_positions());
+    t.steps.push(StepRecord { sonar, q, probs, choice, action, terms, pose, time, movers });
+}
+
 /// The statistics of an episode that has just ended.
-fn finished(env: &Env, ret: f64, outcome: Outcome, collided_with: Option<Body>) -> EpisodeStats {
+pub(crate) fn finished(env: &Env, ret: f64, outcome: Outcome, collided_with: Option<Body>) -> EpisodeStats {
     EpisodeStats {
         steps: env.steps(),
         ret,

@@ -173,6 +173,20 @@ impl Work for Study {
             Study::Baselines(p) => Unit::Learned(p.compute(u, progress)),
         }
     }
+    fn together(&self, u: usize) -> Option<(usize, usize)> {
+        match self {
+            Study::Experiment(p) => p.together(u),
+            Study::Ablation(p) => p.together(u),
+            Study::Baselines(p) => p.together(u),
+        }
+    }
+    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<Unit> {
+        match self {
+            Study::Experiment(p) => p.compute_together(us, progress).into_iter().map(Unit::Seed).collect(),
+            Study::Ablation(p) => p.compute_together(us, progress).into_iter().map(Unit::Seed).collect(),
+            Study::Baselines(p) => p.compute_together(us, progress).into_iter().map(Unit::Learned).collect(),
+        }
+    }
 }
 
 /// A study's results: the data its files hold and its summary.

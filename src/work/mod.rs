@@ -73,6 +73,40 @@ pub trait Work: Sync {
     fn episodes(&self, u: usize) -> u64;
     /// Computes unit `u`, calling `progress` once per training episode.
     fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> Self::Unit;
+    /// Units that one [`Work::compute_together`] call may compute at once share `Some((key,
+    /// most))`, at most `most` of them per call (the seeds of one plan, trained in lanes).
+    /// `None`, the default: unit `u` is computed alone.
+    fn together(&self, _u: usize) -> Option<(usize, usize)> {
+        None
+    }
+    /// Computes the units `us`, in order: one unit, or units of one [`Work::together`] group.
+    /// Each must be what [`Work::compute`] gives it. The default computes them one by one.
+    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<Self::Unit> {
+        us.iter().map(|&u| self.compute(u, progress)).collect()
+    }
+}
+
+/// `positions` cut into the calls of [`Work::compute_together`], in order: runs of consecutive
+/// units of one [`Work::together`] group, each call at most the group's `most` and, where the run
+/// allows, with at least as many calls as the rayon pool has threads, so that a small run still
+/// uses every thread; every other unit alone. The cut changes no unit, only how the work is
+/// spread.
+pub fn batches<W: Work>(work: &W, positions: &[usize]) -> Vec<Vec<usize>> {
+    let threads = rayon::current_num_threads().max(1);
+    let mut out = Vec::new();
+    let mut i = 0;
+    while i < positions.len() {
+        let Some((key, most)) = work.together(positions[i]) else {
+            out.push(vec![positions[i]]);
+            i += 1;
+            continue;
+        };
+        let run = positions[i..].iter().take_while(|&&p| work.together(p).map(|t| t.0) == Some(key)).count();
+        let calls = run.div_ceil(most.max(1)).max(threads.min(run));
+        out.extend(positions[i..i + run].chunks(run.div_ceil(calls)).map(<[usize]>::to_vec));
+        i += run;
+    }
+    out
 }
 
 /// Where unit `u` lies when units are plans' seeds laid end to end: (the plan's position, the
@@ -101,7 +135,10 @@ pub fn locate(seeds: impl IntoIterator<Item = u32>, mut u: usize) -> (usize, u32
 /// Computes every unit of `work`, in parallel on the current rayon pool, in unit order. The
 /// result does not depend on the number of threads.
 pub fn compute_all<W: Work>(work: &W, progress: &(dyn Fn() + Sync)) -> Vec<W::Unit> {
-    (0..work.units().len()).into_par_iter().map(|u| work.compute(u, progress)).collect()
+    let all: Vec<usize> = (0..work.units().len()).collect();
+    let done: Vec<Vec<W::Unit>> =
+        batches(work, &all).into_par_iter().map(|b| work.compute_together(&b, progress)).collect();
+    done.into_iter().flatten().collect()
 }
 
 /// Which share of the units a process computes: shard `index` of `count` (0-based, as Slurm
@@ -180,6 +217,47 @@ mod tests {
         assert_eq!(fnv1a64(b""), 0xcbf2_9ce4_8422_2325);
         assert_eq!(fnv1a64(b"a"), 0xaf63_dc4c_8601_ec8c);
         assert_eq!(fnv1a64(b"foobar"), 0x8594_4171_f739_67e8);
+    }
+
+    /// Units 0–9 of group 0 (at most 4 together), 10–11 alone, 12–14 of group 1.
+    struct Groups;
+    impl Work for Groups {
+        type Unit = usize;
+        fn units(&self) -> Vec<UnitKey> {
+            (0..15).map(|seed| UnitKey { fingerprint: 1, seed }).collect()
+        }
+        fn episodes(&self, _: usize) -> u64 {
+            1
+        }
+        fn compute(&self, u: usize, _: &(dyn Fn() + Sync)) -> usize {
+            u
+        }
+        fn together(&self, u: usize) -> Option<(usize, usize)> {
+            match u {
+                0..=9 => Some((0, 4)),
+                12..=14 => Some((1, 4)),
+                _ => None,
+            }
+        }
+    }
+
+    #[test]
+    fn batches_keep_the_order_cut_groups_evenly_and_leave_the_rest_alone() {
+        let all: Vec<usize> = (0..15).collect();
+        let pool = |threads| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        let one = pool(1).install(|| batches(&Groups, &all));
+        assert_eq!(
+            one,
+            vec![vec![0, 1, 2, 3], vec![4, 5, 6, 7], vec![8, 9], vec![10], vec![11], vec![12, 13, 14]]
+        );
+        // Four threads: group 1's three units go one per call, so that they spread.
+        let four = pool(4).install(|| batches(&Groups, &all));
+        assert_eq!(four[4..], [vec![10], vec![11], vec![12], vec![13], vec![14]]);
+        // A gap splits a group; the flattened cut is the positions, in order.
+        let some = [0, 1, 5, 11, 6, 7];
+        let cut = pool(1).install(|| batches(&Groups, &some));
+        assert_eq!(cut, vec![vec![0, 1, 5], vec![11], vec![6, 7]]);
+        assert_eq!(pool(2).install(|| compute_all(&Groups, &|| ())), all);
     }
 
     #[test]

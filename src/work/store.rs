@@ -349,16 +349,17 @@ pub fn gather<W: Work>(
     let missing: Vec<usize> = (0..positions.len()).filter(|&i| units[i].is_none()).collect();
     reuse.episodes = missing.iter().map(|&i| work.episodes(positions[i])).sum();
     start(&reuse);
-    let computed: Vec<(usize, Result<W::Unit, StoreError>)> = missing
+    // Computed in the calls `batches` cuts (seeds of one plan in lanes), each unit saved as soon
+    // as its call is done.
+    let wanted: Vec<usize> = missing.iter().map(|&i| positions[i]).collect();
+    let computed: Vec<Vec<Result<W::Unit, StoreError>>> = super::batches(work, &wanted)
         .into_par_iter()
-        .map(|i| {
-            let p = positions[i];
-            let unit = work.compute(p, progress);
-            let saved = store.save(&keys[p], &unit).map(|()| unit);
-            (i, saved)
+        .map(|b| {
+            let done = work.compute_together(&b, progress);
+            b.iter().zip(done).map(|(&p, unit)| store.save(&keys[p], &unit).map(|()| unit)).collect()
         })
         .collect();
-    for (i, unit) in computed {
+    for (i, unit) in missing.into_iter().zip(computed.into_iter().flatten()) {
         units[i] = Some(unit?);
     }
     Ok(units.into_iter().map(|u| u.expect("every unit is loaded or computed")).collect())

@@ -1,0 +1,216 @@
+//! Seed lanes: up to eight seeds of one plan trained in lockstep, one seed per lane of an
+//! [`F64x8`]. Every seed keeps its own environment, streams and log (a [`Seat`], walked through
+//! its episodes by the same `before`/`after` as the one-seed loop); only the Q-network's
+//! arithmetic runs across the lanes: each step, one laned forward pass of every seed's state,
+//! one of every training seed's next state, and one laned back-propagation step. A lane rounds
+//! exactly as its seed alone does (`agent::mlp`), and draws exactly what it draws alone, so each
+//! seed's log is the one `run::train_seed` gives, bit for bit (`tests/lanes.rs`).
+//!
+//! Only the paper's online NN-Q can be laned ([`laneable`]); tabular Q, experience replay and a
+//! target network keep the one-seed loop.
+
+use super::log::{Diverged, EpisodeKind, Trace};
+use super::run::{begin_trace, finished, record_step, Mode, Next, Seat};
+use super::spec::Plan;
+use crate::agent::explore::greedy;
+use crate::agent::mlp::{backprop_lanes, forward_lanes, Mlp};
+use crate::agent::nnq::td_target;
+use crate::agent::Learner;
+use crate::lane::{F64x8, Kernel, Lane, M8, WIDTH};
+
+/// Whether the plan's seeds can train in lanes: an NN-Q learner updated online (the paper's:
+/// no experience replay, no target network).
+pub fn laneable(plan: &Plan) -> bool {
+    plan.learner.nn().is_some_and(|c| c.replay.is_none() && c.target.is_none())
+}
+
+/// A lane's episode in progress.
+struct Episode {
+    kind: EpisodeKind,
+    epoch: u32,
+    trace: Option<Trace>,
+    /// The state the next action is chosen on, and the one the step leads to.
+    s: Vec<f64>,
+    s_next: Vec<f64>,
+    ret: f64,
+}
+
+/// What a lane did this step, for the update and the episode's end.
+#[derive(Clone, Copy)]
+struct Stepped {
+    /// The choice (the network output that learns), the reward, whether s' is terminal.
+    choice: usize,
+    reward: f64,
+    terminated: bool,
+    /// The episode ended: with these statistics, or diverged.
+    end: Option<Result<super::log::EpisodeStats, Diverged>>,
+}
+
+/// Trains the seeds `indices` (1 to 8) of `plan` in lockstep and returns each seed's log and
+/// learner, in order: the same as `run::train_seed` on each. Panics if the plan is not
+/// [`laneable`].
+pub fn train_seeds(
+    plan: &Plan,
+    indices: &[u32],
+    progress: &(dyn Fn() + Sync),
+) -> Vec<(super::log::SeedLog, Learner)> {
+    assert!(laneable(plan), "the plan's learner cannot be laned");
+    assert!((1..=WIDTH).contains(&indices.len()), "{} seeds for {WIDTH} lanes", indices.len());
+    let mut seats: Vec<Seat> = indices.iter().map(|&i| Seat::new(plan, i)).collect();
+    let n = seats.len();
+    let nets: Vec<&Mlp> = seats.iter().map(|s| nn(&s.agent).net()).collect();
+    let mut lanes = Mlp::<F64x8>::from_lanes(&nets);
+    let (lr, gamma) = nn(&seats[0].agent).rates();
+    let kernel = Kernel::current();
+    let behaviours = plan.behaviours.as_ref();
+    let turns = plan.env.actions.clone();
+    let (dim, outputs, hidden) = (lanes.inputs, lanes.outputs, lanes.hidden);
+
+    let mut episodes: Vec<Option<Episode>> =
+        seats.iter_mut().map(|seat| begin(plan, seat, Next::FIRST)).collect();
+    let (mut x, mut x_next) = (vec![F64x8::splat(0.0); dim], vec![F64x8::splat(0.0); dim]);
+    let (mut h, mut q) = (vec![F64x8::splat(0.0); hidden], vec![F64x8::splat(0.0); outputs]);
+    let (mut h2, mut q2) = (h.clone(), q.clone());
+    let (mut ql, mut probs) = (vec![0.0; outputs], vec![0.0; outputs]);
+    let mut stepped: Vec<Option<Stepped>> = vec![None; WIDTH];
+    while episodes.iter().any(Option::is_some) {
+        gather(&episodes, |e| &e.s, &mut x);
+        forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
+        for (l, (seat, slot)) in seats.iter_mut().zip(&mut episodes).enumerate() {
+            stepped[l] = slot.as_mut().map(|e| {
+                lane_values(&q, l, &mut ql);
+                step(plan, seat, e, &ql, &mut probs, behaviours, &turns)
+            });
+        }
+        // Step 4 for the training lanes: eq. 5's target from the next state's forward pass
+        // (before any weight changes), then eq. 4's step, back-propagated in every lane at once.
+        let learning: [bool; WIDTH] = std::array::from_fn(|l| {
+            let training =
+                episodes.get(l).and_then(Option::as_ref).is_some_and(|e| e.kind == EpisodeKind::Train);
+            training && stepped[l].is_some_and(|s| !matches!(s.end, Some(Err(_))))
+        });
+        if learning.iter().any(|&b| b) {
+            gather(&episodes, |e| &e.s_next, &mut x_next);
+            forward_lanes(kernel, &lanes, &x_next, &mut h2, &mut q2);
+            let mut k = [0usize; WIDTH];
+            let mut error = [0.0; WIDTH];
+            for l in (0..n).filter(|&l| learning[l]) {
+                let s = stepped[l].expect("a learning lane stepped");
+                let target = td_target(s.reward, gamma, s.terminated, || {
+                    lane_values(&q2, l, &mut ql);
+                    ql[greedy(&ql)]
+                });
+                k[l] = s.choice;
+                error[l] = target - q[s.choice].to_array()[l];
+            }
+            let error = F64x8::from_array(error);
+            backprop_lanes(kernel, &mut lanes, &x, &h, k, error, lr, M8::from_array(learning));
+        }
+        for l in 0..n {
+            let Some(s) = stepped[l] else { continue };
+            let e = episodes[l].as_mut().expect("a stepped lane runs");
+            match s.end {
+                None => std::mem::swap(&mut e.s, &mut e.s_next),
+                Some(result) => {
+                    let e = episodes[l].take().expect("a stepped lane runs");
+                    let finite = lanes.lane(l).is_finite();
+                    let next = seats[l].after(plan, e.kind, e.epoch, result, e.trace, finite, progress);
+                    episodes[l] = begin(plan, &mut seats[l], next);
+                }
+            }
+        }
+    }
+    seats
+        .into_iter()
+        .enumerate()
+        .map(|(l, mut seat)| {
+            if let Learner::Nn(q) = &mut seat.agent {
+                q.set_net(lanes.lane(l));
+            }
+            seat.finish(plan)
+        })
+        .collect()
+}
+
+/// The learner's network, of a seat of a laneable plan.
+fn nn(agent: &Learner) -> &crate::agent::nnq::NnQ {
+    match agent {
+        Learner::Nn(q) => q,
+        Learner::Tabular(_) => unreachable!("a laneable plan's learner is a network"),
+    }
+}
+
+/// Starts the seat's episode `next` (reset, first observation, trace), or `None` when the seat
+/// has no more episodes.
+fn begin(plan: &Plan, seat: &mut Seat, next: Next) -> Option<Episode> {
+    let Next::Episode(kind, epoch) = next else { return None };
+    let mut trace = seat.before(plan, kind, epoch);
+    let rng = match kind {
+        EpisodeKind::Eval => &mut seat.eval_rng,
+        EpisodeKind::Train => &mut seat.env_rng,
+    };
+    seat.env.reset(rng);
+    if let Some(t) = trace.as_mut() {
+        begin_trace(t, &seat.env);
+    }
+    let mut s = vec![0.0; seat.env.obs_dim()];
+    seat.env.observe(&mut s);
+    Some(Episode { kind, epoch, trace, s_next: s.clone(), s, ret: 0.0 })
+}
+
+/// Steps 2–3 of one lane, on its Q-values `q`: the choice, the action (through the behaviours
+/// when the plan has them), the environment's step and the next observation, and the trace.
+/// The learning is the caller's, across the lanes.
+fn step(
+    plan: &Plan,
+    seat: &mut Seat,
+    e: &mut Episode,
+    q: &[f64],
+    probs: &mut [f64],
+    behaviours: Option<&crate::agent::behaviour::BehaviourSet>,
+    turns: &[f64],
+) -> Stepped {
+    if !q.iter().all(|v| v.is_finite()) {
+        let end = Some(Err(Diverged { step: seat.env.steps() }));
+        return Stepped { choice: 0, reward: 0.0, terminated: false, end };
+    }
+    let sonar = e.trace.as_ref().map(|_| seat.env.sonar().to_vec());
+    let mut mode = match e.kind {
+        EpisodeKind::Eval => Mode::Greedy { rng: &mut seat.eval_behaviour_rng },
+        EpisodeKind::Train => Mode::Train {
+            exploration: &plan.exploration,
+            schedule_epoch: e.epoch - 1,
+            rng: &mut seat.agent_rng,
+        },
+    };
+    let choice = mode.choose(q, probs);
+    let seen = e.trace.as_ref().map(|_| (q.to_vec(), probs.to_vec()));
+    let action = match behaviours {
+        None => choice,
+        Some(b) => b.action(choice, &seat.env.percepts(), turns, mode.rng()),
+    };
+    let result = seat.env.step(action);
+    seat.env.observe(&mut e.s_next);
+    e.ret += result.reward;
+    if let (Some(t), Some(sonar), Some(seen)) = (e.trace.as_mut(), sonar, seen) {
+        record_step(t, &seat.env, sonar, seen, choice, action, result.terms);
+    }
+    let end = result.outcome.map(|outcome| Ok(finished(&seat.env, e.ret, outcome, result.collided_with)));
+    Stepped { choice, reward: result.reward, terminated: result.terminated, end }
+}
+
+/// Lane `l` of the laned values `v`, into `out`.
+fn lane_values(v: &[F64x8], l: usize, out: &mut [f64]) {
+    for (o, x) in out.iter_mut().zip(v) {
+        *o = x.to_array()[l];
+    }
+}
+
+/// The running lanes' `field` (a state) side by side into `x`; idle lanes hold zeros.
+fn gather(episodes: &[Option<Episode>], field: impl Fn(&Episode) -> &Vec<f64>, x: &mut [F64x8]) {
+    for (i, xi) in x.iter_mut().enumerate() {
+        *xi = F64x8::from_array(std::array::from_fn(|l| {
+            episodes.get(l).and_then(Option::as_ref).map_or(0.0, |e| field(e)[i])
+        }));
+    }
+}

@@ -1,0 +1,82 @@
+//! Seed lanes: seeds trained in lockstep, one per lane (`experiment::lockstep`), give each
+//! seed's log and network exactly as the seed trained alone (`run::train_seed`), on every kind
+//! of experiment a network learner runs: static obstacles, a moving obstacle, both, a crossing
+//! family, generated layouts with held-out evaluation, and behaviours. Tabular Q and replay
+//! cannot be laned, and the test checks that `laneable` says so.
+
+mod common;
+
+use qavoid::agent::Learner;
+use qavoid::experiment::lockstep::{laneable, train_seeds};
+use qavoid::experiment::run::train_seed;
+use qavoid::experiment::spec::{load, Overrides, Plan};
+
+/// The bytes of a seed's log and of its learner's weights.
+fn bytes(log: &qavoid::experiment::log::SeedLog, agent: &Learner) -> (Vec<u8>, Vec<u64>) {
+    let Learner::Nn(q) = agent else { panic!("a laned learner is a network") };
+    let net = q.net();
+    let weights =
+        [&net.w1, &net.b1, &net.w2, &net.b2].iter().flat_map(|v| v.iter().map(|x| x.to_bits())).collect();
+    (serde_json::to_vec(log).unwrap(), weights)
+}
+
+/// Trains `seeds` of `plan` in lanes and one by one, and compares every seed.
+fn same_as_alone(name: &str, plan: &Plan, seeds: &[u32]) {
+    assert!(laneable(plan), "{name} is laneable");
+    let laned = train_seeds(plan, seeds, &|| ());
+    assert_eq!(laned.len(), seeds.len());
+    for (&seed, (log, agent)) in seeds.iter().zip(&laned) {
+        let (alone_log, alone_agent) = train_seed(plan, seed, &|| ());
+        assert_eq!(log.index, seed);
+        let (a, b) = (bytes(log, agent), bytes(&alone_log, &alone_agent));
+        assert!(a.0 == b.0, "{name}: seed {seed}'s log differs in lanes");
+        assert!(a.1 == b.1, "{name}: seed {seed}'s network differs in lanes");
+    }
+}
+
+fn quick(id: &str, seeds: u32) -> Plan {
+    let path = common::root().join(format!("experiments/{id}.toml"));
+    load(&path, &Overrides { quick: true, seeds: Some(seeds) }).unwrap()
+}
+
+#[test]
+fn eight_static_seeds_in_lanes_are_each_seed_alone() {
+    // Seed 0 traces its training episodes and draws the Q maps.
+    same_as_alone("fig7", &quick("fig7", 8), &(0..8).collect::<Vec<_>>());
+}
+
+#[test]
+fn moving_and_combined_seeds_in_lanes_are_each_seed_alone() {
+    same_as_alone("fig8", &quick("fig8", 5), &[0, 1, 2, 3, 4]);
+    same_as_alone("combined", &quick("combined", 3), &[2, 0, 5]);
+}
+
+#[test]
+fn crossing_and_generalisation_seeds_in_lanes_are_each_seed_alone() {
+    same_as_alone("crossing", &quick("crossing", 3), &[0, 1, 2]);
+    same_as_alone("generalise_fig7", &quick("generalise_fig7", 2), &[0, 1]);
+}
+
+#[test]
+fn behaviour_seeds_in_lanes_are_each_seed_alone() {
+    let path = common::root().join("experiments/ablation_behaviours_fig7.toml");
+    let ablation =
+        qavoid::experiment::ablation::load(&path, &Overrides { quick: true, seeds: Some(3) }).unwrap();
+    let (name, plan) =
+        ablation.conditions.iter().find(|(_, p)| p.behaviours.is_some()).expect("a behaviours condition");
+    same_as_alone(name, plan, &[0, 1, 2]);
+}
+
+#[test]
+fn tabular_and_replay_learners_are_not_laneable() {
+    let path = common::root().join("experiments/ablation_learner.toml");
+    let ablation =
+        qavoid::experiment::ablation::load(&path, &Overrides { quick: true, seeds: Some(1) }).unwrap();
+    let unlaned: Vec<&str> =
+        ablation.conditions.iter().filter(|(_, p)| !laneable(p)).map(|(n, _)| n.as_str()).collect();
+    assert!(!unlaned.is_empty(), "ablation_learner has a condition with replay or a target network");
+    let path = common::root().join("experiments/ablation_tabular_fig7.toml");
+    let tabular =
+        qavoid::experiment::ablation::load(&path, &Overrides { quick: true, seeds: Some(1) }).unwrap();
+    assert!(tabular.conditions.iter().any(|(_, p)| !laneable(p) && p.learner.nn().is_none()));
+}
