@@ -10,7 +10,7 @@
 //! target network keep the one-seed loop.
 
 use super::log::{Diverged, EpisodeKind, Trace};
-use super::run::{begin_trace, finished, record_step, Mode, Next, Seat};
+use super::run::{begin_trace, finished, record_step, Next, Seat};
 use super::spec::Plan;
 use crate::agent::explore::greedy;
 use crate::agent::mlp::{backprop_lanes, forward_lanes, Mlp};
@@ -145,16 +145,13 @@ fn nn(agent: &Learner) -> &crate::agent::nnq::NnQ {
 fn begin(plan: &Plan, seat: &mut Seat, next: Next) -> Option<Episode> {
     let Next::Episode(kind, epoch) = next else { return None };
     let mut trace = seat.before(plan, kind, epoch);
-    let rng = match kind {
-        EpisodeKind::Eval => &mut seat.eval_rng,
-        EpisodeKind::Train => &mut seat.env_rng,
-    };
-    seat.env.reset(rng);
+    let (env, _, _, reset_rng) = seat.parts(plan, kind, epoch);
+    env.reset(reset_rng);
     if let Some(t) = trace.as_mut() {
-        begin_trace(t, &seat.env);
+        begin_trace(t, env);
     }
-    let mut s = vec![0.0; seat.env.obs_dim()];
-    seat.env.observe(&mut s);
+    let mut s = vec![0.0; env.obs_dim()];
+    env.observe(&mut s);
     Some(Episode { kind, epoch, trace, s_next: s.clone(), s, ret: 0.0 })
 }
 
@@ -170,32 +167,25 @@ fn step(
     behaviours: Option<&crate::agent::behaviour::BehaviourSet>,
     turns: &[f64],
 ) -> Stepped {
+    let (env, _, mut mode, _) = seat.parts(plan, e.kind, e.epoch);
     if !q.iter().all(|v| v.is_finite()) {
-        let end = Some(Err(Diverged { step: seat.env.steps() }));
+        let end = Some(Err(Diverged { step: env.steps() }));
         return Stepped { choice: 0, reward: 0.0, terminated: false, end };
     }
-    let sonar = e.trace.as_ref().map(|_| seat.env.sonar().to_vec());
-    let mut mode = match e.kind {
-        EpisodeKind::Eval => Mode::Greedy { rng: &mut seat.eval_behaviour_rng },
-        EpisodeKind::Train => Mode::Train {
-            exploration: &plan.exploration,
-            schedule_epoch: e.epoch - 1,
-            rng: &mut seat.agent_rng,
-        },
-    };
+    let sonar = e.trace.as_ref().map(|_| env.sonar().to_vec());
     let choice = mode.choose(q, probs);
     let seen = e.trace.as_ref().map(|_| (q.to_vec(), probs.to_vec()));
     let action = match behaviours {
         None => choice,
-        Some(b) => b.action(choice, &seat.env.percepts(), turns, mode.rng()),
+        Some(b) => b.action(choice, &env.percepts(), turns, mode.rng()),
     };
-    let result = seat.env.step(action);
-    seat.env.observe(&mut e.s_next);
+    let result = env.step(action);
+    env.observe(&mut e.s_next);
     e.ret += result.reward;
     if let (Some(t), Some(sonar), Some(seen)) = (e.trace.as_mut(), sonar, seen) {
-        record_step(t, &seat.env, sonar, seen, choice, action, result.terms);
+        record_step(t, env, sonar, seen, choice, action, result.terms);
     }
-    let end = result.outcome.map(|outcome| Ok(finished(&seat.env, e.ret, outcome, result.collided_with)));
+    let end = result.outcome.map(|outcome| Ok(finished(env, e.ret, outcome, result.collided_with)));
     Stepped { choice, reward: result.reward, terminated: result.terminated, end }
 }
 

@@ -134,18 +134,8 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     let mut next = Next::FIRST;
     while let Next::Episode(kind, epoch) = next {
         let mut trace = seat.before(plan, kind, epoch);
-        let Seat { env, agent, env_rng, agent_rng, eval_rng, eval_behaviour_rng, .. } = &mut seat;
-        let result = match kind {
-            EpisodeKind::Eval => {
-                let mode = Mode::Greedy { rng: eval_behaviour_rng };
-                episode(env, Policy::Learner { agent, behaviours, mode }, eval_rng, trace.as_mut())
-            }
-            EpisodeKind::Train => {
-                let mode =
-                    Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: agent_rng };
-                episode(env, Policy::Learner { agent, behaviours, mode }, env_rng, trace.as_mut())
-            }
-        };
+        let (env, agent, mode, reset_rng) = seat.parts(plan, kind, epoch);
+        let result = episode(env, Policy::Learner { agent, behaviours, mode }, reset_rng, trace.as_mut());
         let finite = seat.agent.is_finite();
         next = seat.after(plan, kind, epoch, result, trace, finite, progress);
     }
@@ -255,6 +245,28 @@ impl Seat {
             self.env.set_movers(&movers, encounter);
         }
         is_traced(plan, self.index, kind, epoch).then(Trace::default)
+    }
+
+    /// What the episode (`kind`, `epoch`) runs on: the environment, the learner, the mode the
+    /// learner acts in (training at the schedule's epoch, drawing from the agent stream, or
+    /// greedy, Wander drawing from the evaluation behaviour stream), and the stream the
+    /// environment resets from (the environment stream in training, the evaluation stream
+    /// otherwise).
+    pub fn parts<'s>(
+        &'s mut self,
+        plan: &'s Plan,
+        kind: EpisodeKind,
+        epoch: u32,
+    ) -> (&'s mut Env, &'s mut Learner, Mode<'s>, &'s mut ChaCha8Rng) {
+        let Seat { env, agent, env_rng, agent_rng, eval_rng, eval_behaviour_rng, .. } = self;
+        match kind {
+            EpisodeKind::Eval => (env, agent, Mode::Greedy { rng: eval_behaviour_rng }, eval_rng),
+            EpisodeKind::Train => {
+                let mode =
+                    Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: agent_rng };
+                (env, agent, mode, env_rng)
+            }
+        }
     }
 
     /// Logs the episode (`kind`, `epoch`) that just ended with `result` (and `trace`, if it was
