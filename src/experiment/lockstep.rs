@@ -1,5 +1,5 @@
 //! Seed lanes: up to eight seeds of one plan trained in lockstep, one seed per lane of an
-//! [`F64x8`]. Every seed keeps its own environment, streams and log (a [`Seat`], walked through
+//! [`F64x8`]. Every seed keeps its own environment, streams and log (a `run::Seat`, walked through
 //! its episodes by the same `before`/`after` as the one-seed loop); only the Q-network's
 //! arithmetic runs across the lanes: each step, one laned forward pass of every seed's state,
 //! one of every training seed's next state, and one laned back-propagation step. A lane rounds
