@@ -88,7 +88,10 @@ fn interrupted_run_resumes(signal: &str, name: &str) {
     let out = dir.join("out");
     let cache = dir.join("cache");
     let (out_s, cache_s) = (out.to_str().unwrap(), cache.to_str().unwrap());
-    let args = ["run", file, "--seeds", "4", "--threads", "1", "--out", out_s, "--cache", cache_s];
+    // Nine seeds on one thread train as two calls of lanes (five and four seeds,
+    // `work::batches`), each call's seeds saved when it ends: the kill after the first save
+    // leaves the second call unfinished.
+    let args = ["run", file, "--seeds", "9", "--threads", "1", "--out", out_s, "--cache", cache_s];
 
     // A previous complete result in the same folder (a quick run of the same file).
     ok(qavoid(&["run", file, "--quick", "--seeds", "2", "--out", out_s, "--cache", cache_s])
@@ -101,19 +104,19 @@ fn interrupted_run_resumes(signal: &str, name: &str) {
     interrupt(qavoid(&args), &cache, cached_before, signal);
     assert_eq!(common::files(&out), previous, "the killed run changed the previous outputs");
     let finished = units_in(&cache) - cached_before;
-    assert!((1..4).contains(&finished), "{finished} of 4 seeds finished before the kill");
+    assert!((1..9).contains(&finished), "{finished} of 9 seeds finished before the kill");
     assert_clean_parent(&dir);
 
     // The rerun reuses what was finished and ends as an uninterrupted run does.
     let stdout = ok(qavoid(&args).output().unwrap());
-    assert!(stdout.contains(&format!("reused {finished} of 4 finished seeds")), "{stdout}");
+    assert!(stdout.contains(&format!("reused {finished} of 9 finished seeds")), "{stdout}");
     let fresh_out = dir.join("fresh");
     let fresh_cache = dir.join("fresh-cache");
     let stdout = ok(qavoid(&[
         "run",
         file,
         "--seeds",
-        "4",
+        "9",
         "--threads",
         "1",
         "--out",

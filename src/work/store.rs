@@ -321,8 +321,9 @@ pub struct Reuse {
 }
 
 /// The units at `positions` of `work`: those `store` already holds are read back (unless
-/// `fresh`), the others computed in parallel, each saved to the store as soon as it is done, so
-/// that an interrupted run keeps every unit it finished. `start` is told what was reused once,
+/// `fresh`), the others computed in parallel in the calls `batches` cuts, each unit saved to the
+/// store as soon as its call is done (the seeds of one call of lanes finish together), so that
+/// an interrupted run keeps every unit it finished. `start` is told what was reused once,
 /// before computing; `progress` is called once per training episode. Returns the units in
 /// `positions` order.
 pub fn gather<W: Work>(
