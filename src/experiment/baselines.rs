@@ -476,14 +476,14 @@ impl Work for BaselinesPlan {
         super::lockstep::laneable(self.locate(u).0).then_some((k, crate::lane::WIDTH))
     }
     fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<LearnedSeed> {
-        let [u, ..] = us else { return Vec::new() };
-        if us.len() == 1 {
-            return vec![self.compute(*u, progress)];
-        }
-        let plan = self.locate(*u).0;
-        let seeds: Vec<u32> = us.iter().map(|&u| self.locate(u).1).collect();
-        let trained = super::lockstep::train_seeds(plan, &seeds, progress);
-        seeds.iter().zip(trained).map(|(&seed, t)| evaluate_learned(plan, self.episodes, seed, t)).collect()
+        let trained = super::run::train_together(us.iter().map(|&u| self.locate(u)), progress);
+        us.iter()
+            .zip(trained)
+            .map(|(&u, t)| {
+                let (plan, seed) = self.locate(u);
+                evaluate_learned(plan, self.episodes, seed, t)
+            })
+            .collect()
     }
 }
 

@@ -105,21 +105,29 @@ impl Work for Plan {
     }
 }
 
-/// The seeds `(plan, seed)` (of one plan when more than one): several in lanes
-/// (`lockstep::train_seeds`), one alone.
+/// The seeds `(plan, seed)` (of one plan when more than one), trained: several in lanes
+/// (`lockstep::train_seeds`), one alone (`train_seed`); each with its learner.
+pub(crate) fn train_together<'a>(
+    seeds: impl Iterator<Item = (&'a Plan, u32)>,
+    progress: &(dyn Fn() + Sync),
+) -> Vec<(SeedLog, Learner)> {
+    let seeds: Vec<(&Plan, u32)> = seeds.collect();
+    match &seeds[..] {
+        [(plan, seed)] => vec![train_seed(plan, *seed, progress)],
+        [(plan, _), ..] => {
+            let indices: Vec<u32> = seeds.iter().map(|s| s.1).collect();
+            lockstep::train_seeds(plan, &indices, progress)
+        }
+        [] => Vec::new(),
+    }
+}
+
+/// [`train_together`]'s logs.
 pub(crate) fn seeds_together<'a>(
     seeds: impl Iterator<Item = (&'a Plan, u32)>,
     progress: &(dyn Fn() + Sync),
 ) -> Vec<SeedLog> {
-    let seeds: Vec<(&Plan, u32)> = seeds.collect();
-    match &seeds[..] {
-        [(plan, seed)] => vec![run_seed(plan, *seed, progress)],
-        [(plan, _), ..] => {
-            let indices: Vec<u32> = seeds.iter().map(|s| s.1).collect();
-            lockstep::train_seeds(plan, &indices, progress).into_iter().map(|(log, _)| log).collect()
-        }
-        [] => Vec::new(),
-    }
+    train_together(seeds, progress).into_iter().map(|(log, _)| log).collect()
 }
 
 /// One seed: initialise, then train epoch by epoch with greedy evaluations on the plan's cadence.
