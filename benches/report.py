@@ -152,7 +152,7 @@ def main():
         lines.append("")
     lines += ["## Simulator and learner", "", "| bench | per second | per element |", "|---|---|---|"]
     for k in sorted(r):
-        if k.split("/")[0] in ("env_step", "nnq_7_18_7", "nnq_7_18_7_x8", "fig7_seed"):
+        if k.split("/")[0] in ("env_step", "nnq_7_18_7", "nnq_7_18_7_x8", "fig7_seed", "fig7_lanes"):
             ns, n = r[k]
             lines.append(f"| `{k}` | {fmt(rate(r[k]))} | {ns / n:.0f} ns |")
     lines.append("")

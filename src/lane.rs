@@ -1,8 +1,8 @@
 //! Lanes: one piece of arithmetic written once, run on a single f64 or on eight at a time.
 //!
 //! A [`Lane`] is a number type whose operations act lane by lane: `f64` is the one-lane case,
-//! [`F64x8`] holds eight. Code written over `L: Lane` (the sonar's six beams in `sim::geometry`)
-//! runs as scalar code with `L = f64` and as vector code with `L = F64x8`, and each lane of the
+//! [`F64x8`] holds eight. Code written over `L: Lane` (the sonar's six beams in `sim::geometry`,
+//! eight seeds' Q-networks in `agent::mlp`) runs as scalar code with `L = f64` and as vector code with `L = F64x8`, and each lane of the
 //! vector rounds exactly as the scalar code does: every operation is an IEEE 754 `+ − × ÷ √` or
 //! `f64::min`/`max` per lane, and nothing fuses a multiply-add (Rust never contracts `a * b + c`).
 //! Branches become masks: both sides are computed and [`Lane::select`] keeps one, so a lane's

@@ -41,8 +41,6 @@ pub trait Float:
     const ZERO: Self;
     /// 1.
     const ONE: Self;
-    /// 2.
-    const TWO: Self;
     /// |z| beyond which [`sigmoid`] is clamped: 1/(1 + e^CLAMP) stays a normal number (80 for
     /// f32, 700 for f64).
     const SIGMOID_CLAMP: Self;
@@ -81,7 +79,6 @@ pub fn clamp<T: Float>(x: T, lo: T, hi: T) -> T {
 impl Float for f32 {
     const ZERO: f32 = 0.0;
     const ONE: f32 = 1.0;
-    const TWO: f32 = 2.0;
     const SIGMOID_CLAMP: f32 = 80.0;
     const TANH_CLAMP: f32 = 10.0;
 
@@ -128,7 +125,6 @@ impl Float for f32 {
 impl Float for f64 {
     const ZERO: f64 = 0.0;
     const ONE: f64 = 1.0;
-    const TWO: f64 = 2.0;
     const SIGMOID_CLAMP: f64 = 700.0;
     const TANH_CLAMP: f64 = 20.0;
 

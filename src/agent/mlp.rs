@@ -169,6 +169,12 @@ impl Mlp<F64x8> {
         }
     }
 
+    /// Whether every weight and bias of lane `l`'s network is finite ([`Mlp::is_finite`] of
+    /// [`Mlp::lane`], without the copy).
+    pub fn lane_is_finite(&self, l: usize) -> bool {
+        [&self.w1, &self.b1, &self.w2, &self.b2].iter().all(|v| v.iter().all(|x| x.to_array()[l].is_finite()))
+    }
+
     /// Lane `l`'s network.
     pub fn lane(&self, l: usize) -> Mlp {
         let one = |v: &Vec<F64x8>| v.iter().map(|x| x.to_array()[l]).collect();
@@ -300,6 +306,15 @@ mod tests {
         let lanes = Mlp::<F64x8>::from_lanes(&nets.iter().collect::<Vec<_>>());
         for l in 0..WIDTH {
             assert_eq!(lanes.lane(l), nets[l.min(2)]);
+        }
+        // A NaN in lane 1's second layer: only that lane is not finite.
+        let mut broken = lanes.clone();
+        let mut w = broken.w2[4].to_array();
+        w[1] = f64::NAN;
+        broken.w2[4] = F64x8::from_array(w);
+        for l in 0..WIDTH {
+            assert_eq!(broken.lane_is_finite(l), l != 1, "lane {l}");
+            assert_eq!(broken.lane_is_finite(l), broken.lane(l).is_finite());
         }
     }
 

@@ -283,13 +283,6 @@ impl NnQ {
         &self.net
     }
 
-    /// Whether this learner is the paper's online one (no replay, no target network), whose
-    /// update is one forward pass of the next state and one back-propagation step: what the
-    /// lockstep driver runs for eight seeds at once.
-    pub fn is_online(&self) -> bool {
-        self.replay.is_none() && matches!(self.bootstrap, Bootstrap::Online)
-    }
-
     /// α of eq. 4 and γ of eq. 5.
     pub fn rates(&self) -> (f64, f64) {
         (self.learning_rate, self.gamma)

@@ -113,7 +113,7 @@ pub fn train_seeds(
                 None => std::mem::swap(&mut e.s, &mut e.s_next),
                 Some(result) => {
                     let e = episodes[l].take().expect("a stepped lane runs");
-                    let finite = lanes.lane(l).is_finite();
+                    let finite = lanes.lane_is_finite(l);
                     let next = seats[l].after(plan, e.kind, e.epoch, result, e.trace, finite, progress);
                     episodes[l] = begin(plan, &mut seats[l], next);
                 }
