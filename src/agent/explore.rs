@@ -69,15 +69,40 @@ pub enum Exploration {
 }
 
 impl Exploration {
-    /// Writes the action probabilities for `q` at `epoch` into `probs`.
-    pub fn probabilities(&self, q: &[f64], epoch: u32, probs: &mut [f64]) {
+    /// The rule at training epoch `epoch` (0-based): the schedule evaluated once, for every step
+    /// of an episode of that epoch.
+    pub fn at(&self, epoch: u32) -> Rule {
         match *self {
-            Exploration::Boltzmann(t) => boltzmann(q, t.at(epoch), probs),
-            Exploration::EpsilonGreedy(e) => {
-                let eps = e.at(epoch);
+            Exploration::Boltzmann(t) => Rule::Boltzmann { temperature: t.at(epoch) },
+            Exploration::EpsilonGreedy(e) => Rule::EpsilonGreedy { epsilon: e.at(epoch) },
+        }
+    }
+}
+
+/// An exploration rule at one epoch: its schedule's value fixed.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Rule {
+    /// eq. 1 at temperature T.
+    Boltzmann {
+        /// T.
+        temperature: f64,
+    },
+    /// A uniform random action with probability ε, else greedy.
+    EpsilonGreedy {
+        /// ε.
+        epsilon: f64,
+    },
+}
+
+impl Rule {
+    /// Writes the action probabilities for `q` into `probs`.
+    pub fn probabilities(&self, q: &[f64], probs: &mut [f64]) {
+        match *self {
+            Rule::Boltzmann { temperature } => boltzmann(q, temperature, probs),
+            Rule::EpsilonGreedy { epsilon } => {
                 let n = q.len() as f64;
-                probs.fill(eps / n);
-                probs[greedy(q)] += 1.0 - eps;
+                probs.fill(epsilon / n);
+                probs[greedy(q)] += 1.0 - epsilon;
             }
         }
     }
@@ -229,7 +254,9 @@ mod tests {
     fn greedy_and_epsilon_greedy() {
         assert_eq!(greedy(&[1.0, 3.0, 3.0, -1.0]), 1);
         let mut p = [0.0; 4];
-        Exploration::EpsilonGreedy(Schedule::Constant(0.2)).probabilities(&[0.0, 5.0, 1.0, 2.0], 0, &mut p);
+        Exploration::EpsilonGreedy(Schedule::Constant(0.2))
+            .at(0)
+            .probabilities(&[0.0, 5.0, 1.0, 2.0], &mut p);
         for (v, e) in p.iter().zip([0.05, 0.85, 0.05, 0.05]) {
             assert!((v - e).abs() < 1e-12, "{p:?}");
         }

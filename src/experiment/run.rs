@@ -13,7 +13,7 @@ use super::{lockstep, qmap};
 use crate::agent::batch::BatchMlp;
 use crate::agent::behaviour::{nearest_turn, BehaviourSet};
 use crate::agent::controller::Controller;
-use crate::agent::explore::{greedy, sample, Exploration};
+use crate::agent::explore::{greedy, sample, Rule};
 use crate::agent::mlp::Mlp;
 use crate::agent::nnq::Transition;
 use crate::agent::planners::Command;
@@ -270,8 +270,7 @@ impl Seat {
         match kind {
             EpisodeKind::Eval => (env, agent, Mode::Greedy { rng: eval_behaviour_rng }, eval_rng),
             EpisodeKind::Train => {
-                let mode =
-                    Mode::Train { exploration: &plan.exploration, schedule_epoch: epoch - 1, rng: agent_rng };
+                let mode = Mode::Train { rule: plan.exploration.at(epoch - 1), rng: agent_rng };
                 (env, agent, mode, env_rng)
             }
         }
@@ -448,13 +447,11 @@ pub fn heldout_episode(
 /// How a learner picks its actions.
 #[derive(Debug)]
 pub enum Mode<'a> {
-    /// Explore with `exploration` at the schedule's epoch, drawing from `rng`, and learn from
-    /// every transition.
+    /// Explore by `rule`, drawing from `rng`, and learn from every transition.
     Train {
-        /// The exploration rule: Boltzmann (eq. 1) or ε-greedy, each with its schedule.
-        exploration: &'a Exploration,
-        /// The epoch the schedule is evaluated at (0-based: training epoch − 1).
-        schedule_epoch: u32,
+        /// The exploration rule, Boltzmann (eq. 1) or ε-greedy, with its schedule's value at the
+        /// episode's epoch (0-based: training epoch − 1).
+        rule: Rule,
         /// The agent stream: action sampling, Wander's draws and the learner's own randomness.
         rng: &'a mut ChaCha8Rng,
     },
@@ -470,8 +467,8 @@ impl Mode<'_> {
     /// the exploration's (eq. 1 for Boltzmann) when training, greedy (eq. 2, one-hot) otherwise.
     pub(crate) fn choose(&mut self, q: &[f64], probs: &mut [f64]) -> usize {
         match self {
-            Mode::Train { exploration, schedule_epoch, rng } => {
-                exploration.probabilities(q, *schedule_epoch, probs);
+            Mode::Train { rule, rng } => {
+                rule.probabilities(q, probs);
                 sample(probs, *rng)
             }
             Mode::Greedy { .. } => {
