@@ -3,6 +3,8 @@
 
 use rand::Rng;
 
+use crate::lane::Lane;
+
 /// A value that changes with the training epoch (a temperature T or an ε).
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub enum Schedule {
@@ -127,15 +129,22 @@ impl Rule {
 pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
     debug_assert!(temperature > 0.0);
     debug_assert!(q.iter().all(|v| v.is_finite()), "non-finite Q: {q:?}");
-    let m = q.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
-    let mut sum = 0.0;
+    boltzmann_lanes(q, temperature, probs);
+}
+
+/// [`boltzmann`] lane by lane, written once: `boltzmann` is its one-lane case, so each lane of an
+/// `F64x8` (a seed, at its own temperature) gets exactly the probabilities it gets alone.
+#[inline(always)]
+pub fn boltzmann_lanes<L: Lane>(q: &[L], temperature: L, probs: &mut [L]) {
+    let m = q.iter().fold(L::splat(f64::NEG_INFINITY), |m, &v| m.max(v));
+    let mut sum = L::splat(0.0);
     for (p, &v) in probs.iter_mut().zip(q) {
-        *p = crate::num::exp((v - m) / temperature);
-        sum += *p;
+        *p = crate::num::exp_lanes((v - m) / temperature);
+        sum = sum + *p;
     }
     // sum ≥ 1 because the maximal term is exp(0) = 1.
     for p in probs.iter_mut() {
-        *p /= sum;
+        *p = *p / sum;
     }
 }
 

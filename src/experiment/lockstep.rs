@@ -10,9 +10,9 @@
 //! target network keep the one-seed loop.
 
 use super::log::{Diverged, EpisodeKind, Trace};
-use super::run::{begin_trace, finished, record_step, Next, Seat};
+use super::run::{begin_trace, exploration, finished, record_step, Next, Seat};
 use super::spec::Plan;
-use crate::agent::explore::greedy;
+use crate::agent::explore::{boltzmann_lanes, greedy, Rule};
 use crate::agent::mlp::{backprop_lanes, forward_lanes, Mlp};
 use crate::agent::nnq::td_target;
 use crate::agent::Learner;
@@ -28,6 +28,8 @@ pub fn laneable(plan: &Plan) -> bool {
 struct Episode {
     kind: EpisodeKind,
     epoch: u32,
+    /// The rule a training episode explores by (`None`: an evaluation, greedy).
+    rule: Option<Rule>,
     trace: Option<Trace>,
     /// The state the next action is chosen on, and the one the step leads to.
     s: Vec<f64>,
@@ -72,14 +74,30 @@ pub fn train_seeds(
     let (mut h, mut q) = (vec![F64x8::splat(0.0); hidden], vec![F64x8::splat(0.0); outputs]);
     let (mut h2, mut q2) = (h.clone(), q.clone());
     let (mut ql, mut probs) = (vec![0.0; outputs], vec![0.0; outputs]);
+    let mut p = vec![F64x8::splat(0.0); outputs];
     let mut stepped: Vec<Option<Stepped>> = vec![None; WIDTH];
     while episodes.iter().any(Option::is_some) {
         gather(&episodes, |e| &e.s, &mut x);
         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
+        // eq. 1 across the lanes that explore by Boltzmann, each at its own temperature (the
+        // others' lanes compute at T = 1, unused).
+        let temperature: [Option<f64>; WIDTH] =
+            std::array::from_fn(|l| match episodes.get(l).and_then(Option::as_ref).and_then(|e| e.rule) {
+                Some(Rule::Boltzmann { temperature }) => Some(temperature),
+                _ => None,
+            });
+        if temperature.iter().any(Option::is_some) {
+            let t = F64x8::from_array(std::array::from_fn(|l| temperature[l].unwrap_or(1.0)));
+            boltzmann_lanes(&q, t, &mut p);
+        }
         for (l, (seat, slot)) in seats.iter_mut().zip(&mut episodes).enumerate() {
             stepped[l] = slot.as_mut().map(|e| {
                 lane_values(&q, l, &mut ql);
-                step(plan, seat, e, &ql, &mut probs, behaviours, &turns)
+                let laned = temperature[l].is_some();
+                if laned {
+                    lane_values(&p, l, &mut probs);
+                }
+                step(seat, e, &ql, &mut probs, laned, behaviours, &turns)
             });
         }
         // Step 4 for the training lanes: eq. 5's target from the next state's forward pass
@@ -145,35 +163,37 @@ fn nn(agent: &Learner) -> &crate::agent::nnq::NnQ {
 fn begin(plan: &Plan, seat: &mut Seat, next: Next) -> Option<Episode> {
     let Next::Episode(kind, epoch) = next else { return None };
     let mut trace = seat.before(plan, kind, epoch);
-    let (env, _, _, reset_rng) = seat.parts(plan, kind, epoch);
+    let rule = exploration(plan, kind, epoch);
+    let (env, _, _, reset_rng) = seat.parts(rule);
     env.reset(reset_rng);
     if let Some(t) = trace.as_mut() {
         begin_trace(t, env);
     }
     let mut s = vec![0.0; env.obs_dim()];
     env.observe(&mut s);
-    Some(Episode { kind, epoch, trace, s_next: s.clone(), s, ret: 0.0 })
+    Some(Episode { kind, epoch, rule, trace, s_next: s.clone(), s, ret: 0.0 })
 }
 
-/// Steps 2–3 of one lane, on its Q-values `q`: the choice, the action (through the behaviours
-/// when the plan has them), the environment's step and the next observation, and the trace.
-/// The learning is the caller's, across the lanes.
+/// Steps 2–3 of one lane, on its Q-values `q`: the choice (from `probs` when `laned`, eq. 1
+/// already computed across the lanes), the action (through the behaviours when the plan has
+/// them), the environment's step and the next observation, and the trace. The learning is the
+/// caller's, across the lanes.
 fn step(
-    plan: &Plan,
     seat: &mut Seat,
     e: &mut Episode,
     q: &[f64],
     probs: &mut [f64],
+    laned: bool,
     behaviours: Option<&crate::agent::behaviour::BehaviourSet>,
     turns: &[f64],
 ) -> Stepped {
-    let (env, _, mut mode, _) = seat.parts(plan, e.kind, e.epoch);
+    let (env, _, mut mode, _) = seat.parts(e.rule);
     if !q.iter().all(|v| v.is_finite()) {
         let end = Some(Err(Diverged { step: env.steps() }));
         return Stepped { choice: 0, reward: 0.0, terminated: false, end };
     }
     let sonar = e.trace.as_ref().map(|_| env.sonar().to_vec());
-    let choice = mode.choose(q, probs);
+    let choice = if laned { mode.draw(q, probs) } else { mode.choose(q, probs) };
     let seen = e.trace.as_ref().map(|_| (q.to_vec(), probs.to_vec()));
     let action = match behaviours {
         None => choice,

@@ -142,12 +142,19 @@ pub fn train_seed(plan: &Plan, index: u32, progress: &(dyn Fn() + Sync)) -> (See
     let mut next = Next::FIRST;
     while let Next::Episode(kind, epoch) = next {
         let mut trace = seat.before(plan, kind, epoch);
-        let (env, agent, mode, reset_rng) = seat.parts(plan, kind, epoch);
+        let (env, agent, mode, reset_rng) = seat.parts(exploration(plan, kind, epoch));
         let result = episode(env, Policy::Learner { agent, behaviours, mode }, reset_rng, trace.as_mut());
         let finite = seat.agent.is_finite();
         next = seat.after(plan, kind, epoch, result, trace, finite, progress);
     }
     seat.finish(plan)
+}
+
+/// The rule the episode (`kind`, `epoch`) explores by, its schedule evaluated once for the
+/// episode: the plan's at the schedule's epoch (training epoch − 1) in training, `None` (greedy)
+/// in an evaluation.
+pub(crate) fn exploration(plan: &Plan, kind: EpisodeKind, epoch: u32) -> Option<Rule> {
+    (kind == EpisodeKind::Train).then(|| plan.exploration.at(epoch - 1))
 }
 
 /// One seed while it trains: its streams, its environment, its learner and its log. The one-seed
@@ -255,24 +262,16 @@ impl Seat {
         is_traced(plan, self.index, kind, epoch).then(Trace::default)
     }
 
-    /// What the episode (`kind`, `epoch`) runs on: the environment, the learner, the mode the
-    /// learner acts in (training at the schedule's epoch, drawing from the agent stream, or
-    /// greedy, Wander drawing from the evaluation behaviour stream), and the stream the
-    /// environment resets from (the environment stream in training, the evaluation stream
-    /// otherwise).
-    pub fn parts<'s>(
-        &'s mut self,
-        plan: &'s Plan,
-        kind: EpisodeKind,
-        epoch: u32,
-    ) -> (&'s mut Env, &'s mut Learner, Mode<'s>, &'s mut ChaCha8Rng) {
+    /// What an episode runs on: the environment, the learner, the mode the learner acts in, and
+    /// the stream the environment resets from. A training episode (`explore` is its rule,
+    /// [`exploration`]) explores, drawing from the agent stream, and resets from the environment
+    /// stream; an evaluation (`None`) is greedy, Wander drawing from the evaluation behaviour
+    /// stream, and resets from the evaluation stream.
+    pub fn parts(&mut self, explore: Option<Rule>) -> (&mut Env, &mut Learner, Mode<'_>, &mut ChaCha8Rng) {
         let Seat { env, agent, env_rng, agent_rng, eval_rng, eval_behaviour_rng, .. } = self;
-        match kind {
-            EpisodeKind::Eval => (env, agent, Mode::Greedy { rng: eval_behaviour_rng }, eval_rng),
-            EpisodeKind::Train => {
-                let mode = Mode::Train { rule: plan.exploration.at(epoch - 1), rng: agent_rng };
-                (env, agent, mode, env_rng)
-            }
+        match explore {
+            None => (env, agent, Mode::Greedy { rng: eval_behaviour_rng }, eval_rng),
+            Some(rule) => (env, agent, Mode::Train { rule, rng: agent_rng }, env_rng),
         }
     }
 
@@ -466,11 +465,18 @@ impl Mode<'_> {
     /// Step 2: the choice on the Q-values `q`, and its probabilities in `probs`: sampled from
     /// the exploration's (eq. 1 for Boltzmann) when training, greedy (eq. 2, one-hot) otherwise.
     pub(crate) fn choose(&mut self, q: &[f64], probs: &mut [f64]) -> usize {
+        if let Mode::Train { rule, .. } = self {
+            rule.probabilities(q, probs);
+        }
+        self.draw(q, probs)
+    }
+
+    /// [`Mode::choose`] once `probs` holds the training rule's probabilities for `q` (written
+    /// by the caller, as the seed lanes do with eq. 1 across their lanes): the draw from them
+    /// when training, greedy (eq. 2, one-hot into `probs`) otherwise.
+    pub(crate) fn draw(&mut self, q: &[f64], probs: &mut [f64]) -> usize {
         match self {
-            Mode::Train { rule, rng } => {
-                rule.probabilities(q, probs);
-                sample(probs, *rng)
-            }
+            Mode::Train { rng, .. } => sample(probs, *rng),
             Mode::Greedy { .. } => {
                 let a = greedy(q);
                 probs.fill(0.0);
