@@ -5,8 +5,8 @@ and every bench's median throughput, with the ratios the performance targets are
 
 Usage: python3 benches/report.py [CRITERION_DIR] [OUT]   (defaults: target/criterion,
 results/bench/README.md). Run `cargo bench -- --quick` (or a full `cargo bench`) first. With
-QAVOID_BIN set to a release binary, it also times `reproduce fig7` and `reproduce all` (into a
-temporary folder) for the wall-clock targets. When results/bench/reference.json exists (written by
+QAVOID_BIN set to a release binary, it also times `reproduce fig7 --fresh` and
+`reproduce all --fresh` (into a temporary folder and cache) for the wall-clock targets. When results/bench/reference.json exists (written by
 benches/reference.py: the same computations with NumPy and JAX on one core of the same machine),
 the README gains a section with those numbers and qavoid's ratios against them, and the targets
 stated as such ratios; without it, both are left out (QAVOID_BENCH_REFERENCE names another file).
@@ -167,13 +167,15 @@ def main():
 
 
 def wall(args):
-    """Seconds of wall time for `qavoid <args> --out <tmp>`, or None without QAVOID_BIN."""
+    """Seconds of wall time for `qavoid <args> --out <tmp> --cache <tmp>`, or None without
+    QAVOID_BIN."""
     binary = os.environ.get("QAVOID_BIN")
     if not binary:
         return None
     with tempfile.TemporaryDirectory() as tmp:
         start = time.monotonic()
-        subprocess.run([binary, *args, "--out", tmp], check=True, capture_output=True)
+        out, cache = os.path.join(tmp, "out"), os.path.join(tmp, "cache")
+        subprocess.run([binary, *args, "--out", out, "--cache", cache], check=True, capture_output=True)
         return time.monotonic() - start
 
 
@@ -275,7 +277,7 @@ def targets(r, peak_flops, ref=None):
         add("… against the per-sample loop", "≥ 4×", f"{rate(b) / rate(p):.1f}×", rate(b) / rate(p) >= 4)
         if peak_flops:
             frac = rate(b) / (peak_flops / (2 * SHAPES["7-18-7"]))
-            add("… as a fraction of the FMA peak", "about ¼", f"{frac:.0%}", frac >= 0.2)
+            add("… as a fraction of the FMA peak", "≥ 30 %", f"{frac:.0%}", frac >= 0.3)
     best = faster_reference(ref, "f32/7-18-7/4096") if ref else None
     if b and best:
         ratio = rate(b) / best[0]
@@ -297,15 +299,15 @@ def targets(r, peak_flops, ref=None):
             add("… against the JAX lanes peer", "about 4×", times(rate(v) / peer), rate(v) / peer >= 4)
     e = r.get("env_step/static_fig7")
     if e:
-        add("env step, static (fig7)", "≥ 3 M steps/s", f"{fmt(rate(e))}steps/s", rate(e) >= 3e6)
+        add("env step, static (fig7)", "≥ 5 M steps/s", f"{fmt(rate(e))}steps/s", rate(e) >= 5e6)
     t = r.get("fig7_seed/300_epochs_env_steps")
     if t:
         add("online NN-Q training, env included (a fig7 seed)", "≥ 1 M env-steps/s", f"{fmt(rate(t))}steps/s", rate(t) >= 1e6)
-    fig7 = wall(["reproduce", "fig7"])
+    fig7 = wall(["reproduce", "fig7", "--fresh"])
     if fig7 is not None:
-        add("`reproduce fig7` (30 seeds), wall, all cores", "< 10 s", f"{fig7:.1f} s", fig7 < 10)
-        every = wall(["reproduce", "all"])
-        add("`reproduce all`, wall, all cores", "< 2 min", f"{every:.0f} s", every < 120)
+        add("`reproduce fig7 --fresh` (30 seeds), wall, all cores", "< 10 s", f"{fig7:.1f} s", fig7 < 10)
+        every = wall(["reproduce", "all", "--fresh"])
+        add("`reproduce all --fresh`, wall, all cores", "< 30 s", f"{every:.0f} s", every < 30)
     if not rows:
         return []
     return ["## Targets", "", "| target | wanted | measured | met |", "|---|---|---|---|", *rows, ""]
