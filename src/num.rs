@@ -113,12 +113,14 @@ impl Float for f32 {
     #[inline(always)]
     fn sigmoid(z: f32) -> f32 {
         let z = clamp(z, -Self::SIGMOID_CLAMP, Self::SIGMOID_CLAMP);
-        1.0 / (1.0 + Self::exp(-z))
+        // `<f32 as Float>::exp`, the project's: `Self::exp` would name the inherent `f32::exp`,
+        // the platform's libm.
+        1.0 / (1.0 + <f32 as Float>::exp(-z))
     }
     #[inline(always)]
     fn tanh(z: f32) -> f32 {
         let z = clamp(z, -Self::TANH_CLAMP, Self::TANH_CLAMP);
-        1.0 - 2.0 / (Self::exp(z + z) + 1.0)
+        1.0 - 2.0 / (<f32 as Float>::exp(z + z) + 1.0)
     }
 }
 
@@ -366,6 +368,29 @@ mod tests {
         assert_eq!(tanh(1e6f64), 1.0);
         assert_eq!(tanh(-1e6f64), -1.0);
         assert!(sigmoid(f64::NAN).is_nan());
+    }
+
+    /// sigmoid and tanh are built on the project's exp, bit for bit, in both precisions, not on
+    /// the platform's (an `f32` impl's `Self::exp` names the inherent `f32::exp`, glibc's `expf`,
+    /// which once slipped in: it rounds differently and is 30× slower in the batch kernels).
+    #[test]
+    fn sigmoid_and_tanh_use_the_projects_exp() {
+        let mut platform_differs = 0;
+        for k in -2000..=2000 {
+            let z = k as f32 * 0.0371;
+            let e = <f32 as Float>::exp(-z);
+            assert_eq!(sigmoid(z).to_bits(), (1.0 / (1.0 + e)).to_bits(), "f32 sigmoid({z})");
+            let e2 = <f32 as Float>::exp(z + z);
+            assert_eq!(tanh(z).to_bits(), (1.0 - 2.0 / (e2 + 1.0)).to_bits(), "f32 tanh({z})");
+            platform_differs += usize::from(e.to_bits() != (-z).exp().to_bits());
+            let z = f64::from(k) * 0.0371;
+            let e = <f64 as Float>::exp(-z);
+            assert_eq!(sigmoid(z).to_bits(), (1.0 / (1.0 + e)).to_bits(), "f64 sigmoid({z})");
+            let e2 = <f64 as Float>::exp(z + z);
+            assert_eq!(tanh(z).to_bits(), (1.0 - 2.0 / (e2 + 1.0)).to_bits(), "f64 tanh({z})");
+        }
+        // The check can fail: here the two exps differ in the last bit somewhere.
+        assert!(platform_differs > 0, "the project's f32 exp equals the platform's everywhere sampled");
     }
 
     #[test]
