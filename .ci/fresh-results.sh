@@ -9,9 +9,11 @@
 # DIR/tuning/<name> `run experiments/tuning/<name>.toml --fresh`
 #
 # The release binary computes these in minutes where the test profile, in process, took about
-# half an hour of CI's time; the outputs are the same bytes in every profile (tests/determinism.rs
-# and tests/reproduction.rs compare the test profile's own runs of every experiment). Each run
-# uses a cache of its own in DIR, so nothing is reused from an earlier run.
+# half an hour of CI's time. The test profile's own runs are compared too, of the main
+# experiments against the committed results (tests/reproduction.rs), and of every experiment at
+# its reduced size run to run (tests/determinism.rs); the ablations, the baselines and the tuning
+# runs at full size only here. Each run uses a cache of its own in DIR, so nothing is reused from an
+# earlier run.
 set -euo pipefail
 if [ "$#" -ne 2 ]; then
     echo "usage: $0 QAVOID_BIN DIR" >&2
