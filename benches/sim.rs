@@ -127,10 +127,10 @@ fn whole_seed(c: &mut Criterion) {
 fn lane_seeds(c: &mut Criterion) {
     let plan = fig7();
     let seeds: Vec<u32> = (1..=8).collect();
-    let steps: u64 = seeds
-        .iter()
-        .map(|&s| run_seed(&plan, s, &|| ()))
-        .flat_map(|log| {
+    // The steps counted from one laned run (each seed's log is its one-seed log, bit for bit).
+    let steps: u64 = train_seeds(&plan, &seeds, &|| ())
+        .into_iter()
+        .flat_map(|(log, _)| {
             log.train.into_iter().chain(log.eval.into_iter().map(|e| e.stats)).collect::<Vec<_>>()
         })
         .map(|e| u64::from(e.steps))
