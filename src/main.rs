@@ -147,6 +147,9 @@ fn load(path: &Path, quick: bool, seeds: Option<u32>) -> Result<Study> {
 fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
     let study = load(path, opts.quick, opts.seeds)?;
     let id = study.id().to_owned();
+    if let Some(training) = study.training() {
+        println!("{id}: {training}");
+    }
     let build = build_fingerprint()?;
     if let Some(shard) = &opts.shard {
         let shard = Shard::parse(shard)?;

@@ -2,7 +2,8 @@
 //! seed's log and network exactly as the seed trained alone (`run::train_seed`), on every kind
 //! of experiment a network learner runs: static obstacles, a moving obstacle, both, a crossing
 //! family, generated layouts with held-out evaluation, and behaviours. Tabular Q and replay
-//! cannot be laned, and the test checks that `laneable` says so.
+//! cannot be laned, and the test checks that `laneable` says so, and that a study says which of
+//! its seeds train in lanes.
 
 mod common;
 
@@ -79,4 +80,26 @@ fn tabular_and_replay_learners_are_not_laneable() {
     let tabular =
         qavoid::experiment::ablation::load(&path, &Overrides { quick: true, seeds: Some(1) }).unwrap();
     assert!(tabular.conditions.iter().any(|(_, p)| !laneable(p) && p.learner.nn().is_none()));
+}
+
+/// The study says how its seeds train (the run prints it): in lanes, or one at a time and why,
+/// naming each condition.
+#[test]
+fn a_study_says_which_seeds_train_in_lanes() {
+    use qavoid::experiment::study::Study;
+    let says = |id: &str| {
+        let path = common::root().join(format!("experiments/{id}.toml"));
+        Study::load(&path, &Overrides { quick: true, seeds: Some(1) }).unwrap().training()
+    };
+    assert_eq!(says("fig7").as_deref(), Some("seeds train in lanes of up to 8"));
+    let learner = says("ablation_learner").unwrap();
+    assert_eq!(
+        learner,
+        "seeds train in lanes of up to 8: `online (paper)`; one seed at a time, not laned: \
+         `replay (10 000, batch 4)` (experience replay), `replay + target network (sync 500)` \
+         (experience replay), `replay + target network + double Q` (experience replay)"
+    );
+    let tabular = says("ablation_tabular_fig7").unwrap();
+    assert!(tabular.contains("` (tabular Q)"), "{tabular}");
+    assert!(says("baselines").unwrap().starts_with("seeds train in lanes of up to 8: "));
 }

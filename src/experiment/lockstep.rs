@@ -18,10 +18,58 @@ use crate::agent::nnq::td_target;
 use crate::agent::Learner;
 use crate::lane::{F64x8, Kernel, Lane, M8, WIDTH};
 
-/// Whether the plan's seeds can train in lanes: an NN-Q learner updated online (the paper's:
-/// no experience replay, no target network).
+/// How a plan's seeds train.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Training {
+    /// Up to eight seeds in lockstep, one per lane: an NN-Q learner updated online (the
+    /// paper's).
+    Lanes,
+    /// One seed at a time, because the learner has this, which the lanes do not run.
+    Alone(&'static str),
+}
+
+/// How the plan's seeds train: in lanes unless the learner is tabular, replays experience or
+/// bootstraps from a target network.
+pub fn training(plan: &Plan) -> Training {
+    match plan.learner.nn() {
+        None => Training::Alone("tabular Q"),
+        Some(c) if c.replay.is_some() => Training::Alone("experience replay"),
+        Some(c) if c.target.is_some() => Training::Alone("a target network"),
+        Some(_) => Training::Lanes,
+    }
+}
+
+/// Whether the plan's seeds train in lanes ([`training`]).
 pub fn laneable(plan: &Plan) -> bool {
-    plan.learner.nn().is_some_and(|c| c.replay.is_none() && c.target.is_none())
+    training(plan) == Training::Lanes
+}
+
+/// How the seeds of the named plans train, in one line: which train in lanes and which one
+/// seed at a time, and why (the names are left out when there is one plan).
+pub fn describe(plans: &[(&str, &Plan)]) -> String {
+    if let [(_, plan)] = plans {
+        return match training(plan) {
+            Training::Lanes => format!("seeds train in lanes of up to {WIDTH}"),
+            Training::Alone(why) => format!("seeds train one at a time ({why} is not laned)"),
+        };
+    }
+    let lanes: Vec<String> =
+        plans.iter().filter(|(_, p)| laneable(p)).map(|(n, _)| format!("`{n}`")).collect();
+    let alone: Vec<String> = plans
+        .iter()
+        .filter_map(|(n, p)| match training(p) {
+            Training::Alone(why) => Some(format!("`{n}` ({why})")),
+            Training::Lanes => None,
+        })
+        .collect();
+    let mut parts = Vec::new();
+    if !lanes.is_empty() {
+        parts.push(format!("in lanes of up to {WIDTH}: {}", lanes.join(", ")));
+    }
+    if !alone.is_empty() {
+        parts.push(format!("one seed at a time, not laned: {}", alone.join(", ")));
+    }
+    format!("seeds train {}", parts.join("; "))
 }
 
 /// A lane's episode in progress.

@@ -107,6 +107,23 @@ impl Study {
         }
     }
 
+    /// How its seeds train, in one line (`lockstep::describe`): in seed lanes, or one seed at a
+    /// time and why, for the experiment, each condition of an ablation, or each scenario whose
+    /// learned seeds the baselines train (none when every controller is hand-made).
+    pub fn training(&self) -> Option<String> {
+        let plans: Vec<(&str, &Plan)> = match self {
+            Study::Experiment(p) => vec![("", p)],
+            Study::Ablation(a) => a.conditions.iter().map(|(n, p)| (n.as_str(), p)).collect(),
+            Study::Baselines(b) => {
+                if !b.controllers.iter().any(|(_, c)| matches!(c, baselines::Contender::Learned { .. })) {
+                    return None;
+                }
+                b.scenarios.iter().map(|(n, p)| (n.as_str(), p)).collect()
+            }
+        };
+        Some(super::lockstep::describe(&plans))
+    }
+
     /// Its title.
     pub fn title(&self) -> &str {
         match self {
