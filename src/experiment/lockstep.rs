@@ -1,13 +1,14 @@
 //! Seed lanes: up to eight seeds of one plan trained in lockstep, one seed per lane of an
 //! [`F64x8`]. Every seed keeps its own environment, streams and log (a `run::Seat`, walked through
-//! its episodes by the same `before`/`after` as the one-seed loop); only the Q-network's
-//! arithmetic runs across the lanes: each step, one laned forward pass of every seed's state,
-//! one of every training seed's next state, and one laned back-propagation step. A lane rounds
-//! exactly as its seed alone does (`agent::mlp`), and draws exactly what it draws alone, so each
-//! seed's log is the one `run::train_seed` gives, bit for bit (`tests/lanes.rs`).
+//! its episodes by the same `before`/`after` as the one-seed loop); the Q-network's arithmetic
+//! and eq. 1 run across the lanes: each step, one laned forward pass of every seed's state,
+//! Boltzmann's probabilities of every exploring seed at its own temperature, one forward pass of
+//! every training seed's next state, and one laned back-propagation step. A lane rounds exactly
+//! as its seed alone does (`agent::mlp`, `agent::explore`), and draws exactly what it draws
+//! alone, so each seed's log is the one `run::train_seed` gives, bit for bit (`tests/lanes.rs`).
 //!
-//! Only the paper's online NN-Q can be laned ([`laneable`]); tabular Q, experience replay and a
-//! target network keep the one-seed loop.
+//! Only the paper's online NN-Q can be laned ([`training`]); tabular Q, experience replay and a
+//! target network keep the one-seed loop, and a run says which ([`describe`]).
 
 use super::log::{Diverged, EpisodeKind, Trace};
 use super::run::{begin_trace, exploration, finished, record_step, Next, Seat};
@@ -53,15 +54,13 @@ pub fn describe(plans: &[(&str, &Plan)]) -> String {
             Training::Alone(why) => format!("seeds train one at a time ({why} is not laned)"),
         };
     }
-    let lanes: Vec<String> =
-        plans.iter().filter(|(_, p)| laneable(p)).map(|(n, _)| format!("`{n}`")).collect();
-    let alone: Vec<String> = plans
-        .iter()
-        .filter_map(|(n, p)| match training(p) {
-            Training::Alone(why) => Some(format!("`{n}` ({why})")),
-            Training::Lanes => None,
-        })
-        .collect();
+    let (mut lanes, mut alone) = (Vec::new(), Vec::new());
+    for (n, p) in plans {
+        match training(p) {
+            Training::Lanes => lanes.push(format!("`{n}`")),
+            Training::Alone(why) => alone.push(format!("`{n}` ({why})")),
+        }
+    }
     let mut parts = Vec::new();
     if !lanes.is_empty() {
         parts.push(format!("in lanes of up to {WIDTH}: {}", lanes.join(", ")));
