@@ -51,6 +51,11 @@ pub trait Lane:
     fn min(self, o: Self) -> Self;
     /// `f64::max` per lane (a NaN operand gives the other).
     fn max(self, o: Self) -> Self;
+    /// `f64::abs` per lane (the sign bit cleared).
+    fn abs(self) -> Self;
+    /// The scalar function `f` applied lane by lane: a rare path that has no lane form
+    /// (`sim::geometry::wrap_angle` beyond one turn).
+    fn each(self, f: impl Fn(f64) -> f64) -> Self;
     /// `self < o` per lane.
     fn lt(self, o: Self) -> Self::Mask;
     /// `self <= o` per lane.
@@ -128,6 +133,14 @@ impl Lane for f64 {
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         f64::max(self, o)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        f64::abs(self)
+    }
+    #[inline(always)]
+    fn each(self, f: impl Fn(f64) -> f64) -> Self {
+        f(self)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> bool {
@@ -331,6 +344,14 @@ impl Lane for F64x8 {
     #[inline(always)]
     fn max(self, o: Self) -> Self {
         self.zip(o, f64::max)
+    }
+    #[inline(always)]
+    fn abs(self) -> Self {
+        self.map(f64::abs)
+    }
+    #[inline(always)]
+    fn each(self, f: impl Fn(f64) -> f64) -> Self {
+        self.map(f)
     }
     #[inline(always)]
     fn lt(self, o: Self) -> M8 {

@@ -1,11 +1,14 @@
 //! Seed lanes: up to eight seeds of one plan trained in lockstep, one seed per lane of an
 //! [`F64x8`]. Every seed keeps its own environment, streams and log (a `run::Seat`, walked through
-//! its episodes by the same `before`/`after` as the one-seed loop); the Q-network's arithmetic
-//! and eq. 1 run across the lanes: each step, one laned forward pass of every seed's state,
-//! Boltzmann's probabilities of every exploring seed at its own temperature, one forward pass of
-//! every training seed's next state, and one laned back-propagation step. A lane rounds exactly
-//! as its seed alone does (`agent::mlp`, `agent::explore`), and draws exactly what it draws
-//! alone, so each seed's log is the one `run::train_seed` gives, bit for bit (`tests/lanes.rs`).
+//! its episodes by the same `before`/`after` as the one-seed loop); the Q-network's arithmetic,
+//! eq. 1 and the environment's walk run across the lanes: each step, one laned forward pass of
+//! every seed's state, Boltzmann's probabilities of every exploring seed at its own
+//! temperature, one walk of every seed whose episode is in the plan's static world
+//! (`sim::walk`; a world with movers, or another layout, steps alone), one forward pass of every
+//! training seed's next state, and one laned back-propagation step. A lane rounds exactly as
+//! its seed alone does (`agent::mlp`, `agent::explore`, `sim::walk`), and draws exactly what it
+//! draws alone, so each seed's log is the one `run::train_seed` gives, bit for bit
+//! (`tests/lanes.rs`).
 //!
 //! Only the paper's online NN-Q can be laned ([`training`]); tabular Q, experience replay and a
 //! target network keep the one-seed loop, and a run says which ([`describe`]).
@@ -18,6 +21,8 @@ use crate::agent::mlp::{backprop_lanes, forward_lanes, Mlp};
 use crate::agent::nnq::td_target;
 use crate::agent::Learner;
 use crate::lane::{F64x8, Kernel, Lane, M8, WIDTH};
+use crate::sim::env::StepResult;
+use crate::sim::walk::step_lanes;
 
 /// How a plan's seeds train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -78,6 +83,9 @@ struct Episode {
     /// The rule a training episode explores by (`None`: an evaluation, greedy).
     rule: Option<Rule>,
     trace: Option<Trace>,
+    /// Whether its environment steps in lanes with the others that do: it is the plan's static
+    /// world this episode (`Env::walks_in`).
+    walks: bool,
     /// The state the next action is chosen on, and the one the step leads to.
     s: Vec<f64>,
     s_next: Vec<f64>,
@@ -123,6 +131,7 @@ pub fn train_seeds(
     let (mut ql, mut probs) = (vec![0.0; outputs], vec![0.0; outputs]);
     let mut p = vec![F64x8::splat(0.0); outputs];
     let mut stepped: Vec<Option<Stepped>> = vec![None; WIDTH];
+    let mut chosen: Vec<Option<Chosen>> = (0..WIDTH).map(|_| None).collect();
     while episodes.iter().any(Option::is_some) {
         gather(&episodes, |e| &e.s, &mut x);
         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
@@ -138,14 +147,23 @@ pub fn train_seeds(
             boltzmann_lanes(&q, t, &mut p);
         }
         for (l, (seat, slot)) in seats.iter_mut().zip(&mut episodes).enumerate() {
-            stepped[l] = slot.as_mut().map(|e| {
+            chosen[l] = slot.as_mut().map(|e| {
                 lane_values(&q, l, &mut ql);
                 let laned = temperature[l].is_some();
                 if laned {
                     lane_values(&p, l, &mut probs);
                 }
-                step(seat, e, &ql, &mut probs, laned, behaviours, &turns)
+                choose(seat, e, &ql, &mut probs, laned, behaviours, &turns)
             });
+        }
+        let results = step_envs(&mut seats, &episodes, &chosen);
+        for (l, (seat, slot)) in seats.iter_mut().zip(&mut episodes).enumerate() {
+            stepped[l] = match (slot.as_mut(), chosen[l].take(), results[l]) {
+                (Some(e), Some(Chosen::Act(act)), Some(result)) => Some(finish(seat, e, act, result)),
+                (Some(_), Some(Chosen::Diverged(s)), None) => Some(s),
+                (None, None, None) => None,
+                _ => unreachable!("a lane runs, chooses and steps together"),
+            };
         }
         // Step 4 for the training lanes: eq. 5's target from the next state's forward pass
         // (before any weight changes), then eq. 4's step, back-propagated in every lane at once.
@@ -218,14 +236,30 @@ fn begin(plan: &Plan, seat: &mut Seat, next: Next) -> Option<Episode> {
     }
     let mut s = vec![0.0; env.obs_dim()];
     env.observe(&mut s);
-    Some(Episode { kind, epoch, rule, trace, s_next: s.clone(), s, ret: 0.0 })
+    let walks = env.walks_in(&plan.env);
+    Some(Episode { kind, epoch, rule, trace, walks, s_next: s.clone(), s, ret: 0.0 })
 }
 
-/// Steps 2–3 of one lane, on its Q-values `q`: the choice (from `probs` when `laned`, eq. 1
-/// already computed across the lanes), the action (through the behaviours when the plan has
-/// them), the environment's step and the next observation, and the trace. The learning is the
-/// caller's, across the lanes.
-fn step(
+/// What a lane chose this step.
+enum Chosen {
+    /// Its Q-values were not finite: the episode ends here, diverged.
+    Diverged(Stepped),
+    /// It acts.
+    Act(Act),
+}
+
+/// A lane's choice and action, and what its trace keeps of the step before it is taken.
+struct Act {
+    choice: usize,
+    action: usize,
+    /// With a trace: the sonar before the step, the Q-values and the probabilities.
+    seen: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+}
+
+/// Step 2 of one lane, on its Q-values `q`: the choice (from `probs` when `laned`, eq. 1
+/// already computed across the lanes) and the action (through the behaviours when the plan has
+/// them).
+fn choose(
     seat: &mut Seat,
     e: &mut Episode,
     q: &[f64],
@@ -233,27 +267,60 @@ fn step(
     laned: bool,
     behaviours: Option<&crate::agent::behaviour::BehaviourSet>,
     turns: &[f64],
-) -> Stepped {
+) -> Chosen {
     let (env, _, mut mode, _) = seat.parts(e.rule);
     if !q.iter().all(|v| v.is_finite()) {
         let end = Some(Err(Diverged { step: env.steps() }));
-        return Stepped { choice: 0, reward: 0.0, terminated: false, end };
+        return Chosen::Diverged(Stepped { choice: 0, reward: 0.0, terminated: false, end });
     }
     let sonar = e.trace.as_ref().map(|_| env.sonar().to_vec());
     let choice = if laned { mode.draw(q, probs) } else { mode.choose(q, probs) };
-    let seen = e.trace.as_ref().map(|_| (q.to_vec(), probs.to_vec()));
+    let seen = sonar.map(|sonar| (sonar, q.to_vec(), probs.to_vec()));
     let action = match behaviours {
         None => choice,
         Some(b) => b.action(choice, &env.percepts(), turns, mode.rng()),
     };
-    let result = env.step(action);
+    Chosen::Act(Act { choice, action, seen })
+}
+
+/// Step 3's environment step of every lane that acts: the lanes whose environments walk with
+/// the plan's static world (`sim::walk`) side by side, the others one by one.
+fn step_envs(
+    seats: &mut [Seat],
+    episodes: &[Option<Episode>],
+    chosen: &[Option<Chosen>],
+) -> [Option<StepResult>; WIDTH] {
+    let mut results = [None; WIDTH];
+    let mut walking = [0; WIDTH];
+    let mut together = Vec::with_capacity(WIDTH);
+    for (l, (seat, e)) in seats.iter_mut().zip(episodes).enumerate() {
+        let (Some(e), Some(Chosen::Act(act))) = (e, &chosen[l]) else { continue };
+        if e.walks {
+            let turn = seat.env.config().actions[act.action];
+            walking[together.len()] = l;
+            together.push((&mut seat.env, turn));
+        } else {
+            results[l] = Some(seat.env.step(act.action));
+        }
+    }
+    let n = together.len();
+    for (&l, result) in walking[..n].iter().zip(step_lanes(together)) {
+        results[l] = result;
+    }
+    results
+}
+
+/// Step 3's rest for one lane, after its environment's step `result`: the next observation, the
+/// return, the trace and the episode's end. The learning is the caller's, across the lanes.
+fn finish(seat: &mut Seat, e: &mut Episode, act: Act, result: StepResult) -> Stepped {
+    let env = &mut seat.env;
     env.observe(&mut e.s_next);
     e.ret += result.reward;
-    if let (Some(t), Some(sonar), Some(seen)) = (e.trace.as_mut(), sonar, seen) {
-        record_step(t, env, sonar, seen, choice, action, result.terms);
+    if let (Some(t), Some((sonar, q, probs))) = (e.trace.as_mut(), act.seen) {
+        record_step(t, env, sonar, (q, probs), act.choice, act.action, result.terms);
     }
     let end = result.outcome.map(|outcome| Ok(finished(env, e.ret, outcome, result.collided_with)));
-    Stepped { choice, reward: result.reward, terminated: result.terminated, end }
+    Stepped { choice: act.choice, reward: result.reward, terminated: result.terminated, end }
 }
 
 /// Lane `l` of the laned values `v`, into `out`.

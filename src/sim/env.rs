@@ -10,6 +10,7 @@ use super::layout::Layout;
 use super::mover::{relative_heading, Mover, MoverState};
 use super::robot::{wheel_speeds, ArcStep, Pose};
 use super::sonar::Sonar;
+use super::walk::{walk, Course, Ended, Kin, Surroundings};
 use super::world::World;
 
 /// The robot body and its motion per control step. Every action drives at the same `speed`; only
@@ -580,6 +581,40 @@ impl Movers {
         self.list[i].state(arena, time + self.phases[i])
     }
 
+    /// The smallest gap between the robot's disc (at `pose`, radius `robot_radius`) and any
+    /// mover's disc, with that mover's position (what collisions and clearances use: a large
+    /// mover can be nearer by surface than the mover nearest by centre).
+    fn closest_gap(&self, pose: Pose, robot_radius: f64, arena: &Arena, time: f64) -> Option<(f64, V2)> {
+        (0..self.list.len())
+            .map(|i| {
+                let p = self.state(i, arena, time).pos;
+                ((p - pose.pos).norm() - self.list[i].radius - robot_radius, p)
+            })
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+    }
+
+    /// The gap to the movers from `kin` (infinite without movers), recording the episode's
+    /// smallest in `min_gap` and where it happened in `closest`.
+    fn track_gap(
+        &self,
+        kin: &Kin,
+        cfg: &EnvConfig,
+        min_gap: &mut f64,
+        closest: &mut Option<(f64, V2, V2)>,
+    ) -> f64 {
+        let pose = Pose { pos: kin.pos, heading: kin.heading };
+        match self.closest_gap(pose, cfg.robot.radius, &cfg.world.arena, kin.time) {
+            Some((gap, at)) => {
+                if closest.is_none() || gap.max(0.0) < *min_gap {
+                    *min_gap = gap.max(0.0);
+                    *closest = Some((kin.time, kin.pos, at));
+                }
+                gap
+            }
+            None => f64::INFINITY,
+        }
+    }
+
     /// The nearest by centre distance from `pose`, as the camera sees it.
     fn nearest(&self, pose: Pose, arena: &Arena, time: f64) -> Option<SeenMover> {
         (0..self.list.len())
@@ -803,20 +838,6 @@ impl Env {
             Perception::Ghost { .. } => self.ghost.nearest(self.pose, &self.cfg.world.arena, self.time),
         }
     }
-    /// The smallest gap between the robot's disc and any mover's disc, with that mover's position
-    /// (what collisions and clearances use: a large mover can be nearer by surface than the mover
-    /// nearest by centre).
-    fn closest_mover_gap(&self) -> Option<(f64, V2)> {
-        self.movers
-            .list
-            .iter()
-            .enumerate()
-            .map(|(i, m)| {
-                let p = self.mover_state(i).pos;
-                ((p - self.pose.pos).norm() - m.radius - self.cfg.robot.radius, p)
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-    }
     /// Where the robot and a mover came closest in this episode, at substep resolution:
     /// (time, robot position, mover position). `None` without movers.
     pub fn closest_approach(&self) -> Option<(f64, V2, V2)> {
@@ -824,16 +845,8 @@ impl Env {
     }
     /// Records the current gap to the movers; returns it (infinite without movers).
     fn track_moving_gap(&mut self) -> f64 {
-        match self.closest_mover_gap() {
-            Some((gap, at)) => {
-                if self.closest.is_none() || gap.max(0.0) < self.min_moving_gap {
-                    self.min_moving_gap = gap.max(0.0);
-                    self.closest = Some((self.time, self.pose.pos, at));
-                }
-                gap
-            }
-            None => f64::INFINITY,
-        }
+        let kin = self.kin();
+        self.movers.track_gap(&kin, &self.cfg, &mut self.min_moving_gap, &mut self.closest)
     }
     /// Camera percepts of the nearest real moving obstacle: d_rd (centre distance, m), θ_rd (rad)
     /// and v_do (m/s). `None` while no mover is in view.
@@ -956,60 +969,103 @@ impl Env {
     /// order). The sonar is read at the end, and the reward compares each distance before and
     /// after the whole step (eq. 6–8); eq. 7 is 0 when the episode has no mover slots.
     pub fn step_turn(&mut self, turn: f64) -> StepResult {
+        let (before, arc, mut kin) = self.begin_step(turn);
+        // The obstacles' distances from the step's start: each substep skips those that cannot
+        // be nearest (`World::clearance_from`).
+        self.cfg.world.distances(kin.pos, &mut self.step_start_distances);
+        let course = self.course();
+        let Env { cfg, movers, ghost, min_moving_gap, closest, step_start_distances, .. } = self;
+        let mut around = Around { cfg, movers, ghost, min_moving_gap, closest, from: step_start_distances };
+        let ended = walk(&mut kin, &arc, &course, true, &mut around);
+        self.end_step(before, kin, ended)
+    }
+
+    /// What a walk needs of the configuration ([`super::walk::walk`]).
+    pub(crate) fn course(&self) -> Course {
+        let robot = &self.cfg.robot;
+        Course {
+            substeps: robot.substeps,
+            h: robot.control_step / f64::from(robot.substeps),
+            radius: robot.radius,
+            target: self.cfg.target,
+            goal_radius: self.cfg.goal_radius,
+        }
+    }
+
+    /// Whether this environment's steps walk in lanes ([`super::walk::step_lanes`]) beside every other
+    /// one that does with `cfg`: it has no mover slot, and its world, robot, target and goal
+    /// radius are `cfg`'s (a static world's step depends on nothing else but the pose).
+    pub(crate) fn walks_in(&self, cfg: &EnvConfig) -> bool {
+        let own = &self.cfg;
+        self.mover_slots() == 0
+            && own.robot == cfg.robot
+            && own.target == cfg.target
+            && own.goal_radius == cfg.goal_radius
+            && own.world == cfg.world
+    }
+
+    /// The robot's state for a walk.
+    fn kin(&self) -> Kin {
+        Kin {
+            pos: self.pose.pos,
+            heading: self.pose.heading,
+            facing: V2::from_angle(self.pose.heading),
+            time: self.time,
+            path_length: self.path_length,
+            min_clearance: self.min_clearance,
+        }
+    }
+
+    /// A step's start, turning by `turn` (rad): the distances eq. 6–8 compare, the arc, and
+    /// where the walk starts. Panics if the episode has already ended.
+    pub(crate) fn begin_step(&mut self, turn: f64) -> (Before, ArcStep, Kin) {
         assert!(!self.done, "step after the episode ended; call reset()");
         let robot = self.cfg.robot;
         let (vl, vr) = wheel_speeds(robot.speed, turn, robot.control_step, robot.wheel_base);
-        let h = robot.control_step / f64::from(robot.substeps);
-        let d_prev = self.d_rt();
-        let s_prev = self.static_distance();
-        let m_prev = self.dynamic_distance();
+        let h = self.course().h;
+        let before =
+            Before { d_rt: self.d_rt(), statics: self.static_distance(), moving: self.dynamic_distance() };
+        (before, ArcStep::new(vl, vr, robot.wheel_base, h), self.kin())
+    }
 
-        let mut collided_with = None;
-        let mut reached = false;
-        let arc = ArcStep::new(vl, vr, robot.wheel_base, h);
-        let mut facing = V2::from_angle(self.pose.heading);
-        // The obstacles' distances from the step's start: each substep skips those that cannot
-        // be nearest (`World::clearance_from`).
-        let start = self.pose.pos;
-        self.cfg.world.distances(start, &mut self.step_start_distances);
-        for _ in 0..robot.substeps {
-            let (next, next_facing) = arc.advance(self.pose, facing);
-            facing = next_facing;
-            self.path_length += (next.pos - self.pose.pos).norm();
-            self.pose = next;
-            self.time += h;
-            self.launch_if_due();
-            let moved = (self.pose.pos - start).norm();
-            let clearance = self.cfg.world.clearance_from(self.pose.pos, moved, &self.step_start_distances);
-            let gap = clearance - robot.radius;
-            self.min_clearance = self.min_clearance.min(gap.max(0.0));
-            let moving_gap = self.track_moving_gap();
-            if gap <= 0.0 {
-                collided_with = Some(Body::Static);
-                break;
-            }
-            if moving_gap <= 0.0 {
-                collided_with = Some(Body::Moving);
-                break;
-            }
-            if self.d_rt() <= self.cfg.goal_radius {
-                reached = true;
-                break;
-            }
-        }
+    /// A step's end, after the walk that left the robot at `kin` and ended as `ended`: the
+    /// sonar, the reward (eq. 6–8) and the outcome.
+    pub(crate) fn end_step(&mut self, before: Before, kin: Kin, ended: Ended<bool>) -> StepResult {
+        self.pose = Pose { pos: kin.pos, heading: kin.heading };
+        self.time = kin.time;
+        self.path_length = kin.path_length;
+        self.min_clearance = kin.min_clearance;
+        let collided_with = if ended.touched_static {
+            Some(Body::Static)
+        } else if ended.touched_mover {
+            Some(Body::Moving)
+        } else {
+            None
+        };
+        let reached = ended.reached;
         self.steps += 1;
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
         self.freeze_if_seen();
 
         let rcfg = &self.cfg.reward;
         let terms = RewardTerms {
-            rt: target_reward(d_prev, self.d_rt(), rcfg),
+            rt: target_reward(before.d_rt, self.d_rt(), rcfg),
             rd: if self.mover_slots() == 0 {
                 0.0
             } else {
-                dynamic_reward(m_prev, self.dynamic_distance(), collided_with == Some(Body::Moving), rcfg)
+                dynamic_reward(
+                    before.moving,
+                    self.dynamic_distance(),
+                    collided_with == Some(Body::Moving),
+                    rcfg,
+                )
             },
-            rs: static_reward(s_prev, self.static_distance(), collided_with == Some(Body::Static), rcfg),
+            rs: static_reward(
+                before.statics,
+                self.static_distance(),
+                collided_with == Some(Body::Static),
+                rcfg,
+            ),
             goal: if reached { rcfg.goal } else { 0.0 },
         };
         let terminated = collided_with.is_some() || reached;
@@ -1026,6 +1082,38 @@ impl Env {
         self.done = outcome.is_some();
         StepResult { reward: terms.total(), terms, terminated, truncated, outcome, collided_with }
     }
+}
+
+/// One environment's surroundings during its own walk: the world, with the movers brought into
+/// view when due and their gap recorded ([`Env::step_turn`]).
+struct Around<'a> {
+    cfg: &'a EnvConfig,
+    movers: &'a mut Movers,
+    ghost: &'a mut Movers,
+    min_moving_gap: &'a mut f64,
+    closest: &'a mut Option<(f64, V2, V2)>,
+    /// The obstacles' distances from the step's start (`World::clearance_from`).
+    from: &'a [f64],
+}
+
+impl Surroundings<f64> for Around<'_> {
+    fn clearance(&self, p: V2, moved: f64) -> f64 {
+        self.cfg.world.clearance_from(p, moved, self.from)
+    }
+    fn mover_gap(&mut self, kin: &Kin) -> f64 {
+        let (pose, cfg) = (Pose { pos: kin.pos, heading: kin.heading }, self.cfg);
+        self.movers.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
+        self.ghost.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
+        self.movers.track_gap(kin, cfg, self.min_moving_gap, self.closest)
+    }
+}
+
+/// The distances eq. 6–8 compare, at a step's start.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Before {
+    d_rt: f64,
+    statics: f64,
+    moving: f64,
 }
 
 #[cfg(test)]

@@ -184,23 +184,32 @@ fn clamp<L: Lane>(x: L, lo: L, hi: L) -> L {
 /// assert_eq!(wrap_angle(PI), PI);
 /// ```
 pub fn wrap_angle(a: f64) -> f64 {
+    wrap_angle_in(a)
+}
+
+/// [`wrap_angle`] per lane.
+#[inline(always)]
+pub(crate) fn wrap_angle_in<L: Lane>(a: L) -> L {
     use std::f64::consts::{PI, TAU};
     // [0, 2π) first, as `rem_euclid` gives it. Within one turn of 0 (every heading the
     // simulator makes: a wrapped heading plus one step's turn) `a % TAU` is `a` exactly, so
     // `rem_euclid` is one conditional addition: the same bits without the `fmod` call.
-    let mut w = if a.abs() < TAU {
-        if a < 0.0 {
-            a + TAU
-        } else {
-            a
-        }
+    let w = if a.abs().lt(L::splat(TAU)).all() {
+        L::select(a.lt(L::splat(0.0)), a + L::splat(TAU), a)
     } else {
-        a.rem_euclid(TAU)
+        a.each(|a| {
+            if a.abs() < TAU {
+                if a < 0.0 {
+                    a + TAU
+                } else {
+                    a
+                }
+            } else {
+                a.rem_euclid(TAU)
+            }
+        })
     };
-    if w > PI {
-        w -= TAU;
-    }
-    w
+    L::select(w.gt(L::splat(PI)), w - L::splat(TAU), w)
 }
 
 /// A static obstacle shape in the world frame: a solid disc or a solid axis-aligned box. Every
@@ -272,9 +281,20 @@ impl Shape {
 
     /// Euclidean distance (m) from `p` to the shape; 0 inside or on the boundary.
     pub fn distance(&self, p: V2) -> f64 {
+        if let Shape::Rect { min, max } = *self {
+            assert!(min.x <= max.x && min.y <= max.y, "a box needs min ≤ max: {min:?}, {max:?}");
+        }
+        self.distance_in(p)
+    }
+
+    /// [`Shape::distance`] per lane (a box is not checked).
+    #[inline(always)]
+    pub(crate) fn distance_in<L: Lane>(&self, p: V2<L>) -> L {
         match *self {
-            Shape::Circle { center, radius } => ((p - center).norm() - radius).max(0.0),
-            Shape::Rect { .. } => (p - self.closest_point(p)).norm(),
+            Shape::Circle { center, radius } => {
+                ((p - V2::splat(center)).norm() - L::splat(radius)).max(L::splat(0.0))
+            }
+            Shape::Rect { .. } => (p - self.closest_point_in(p)).norm(),
         }
     }
 
@@ -582,7 +602,7 @@ impl Arena {
 
     /// [`Arena::clearance`] per lane.
     #[inline(always)]
-    fn clearance_in<L: Lane>(&self, p: V2<L>) -> L {
+    pub(crate) fn clearance_in<L: Lane>(&self, p: V2<L>) -> L {
         let (w, h) = (L::splat(self.width), L::splat(self.height));
         p.x.min(w - p.x).min(p.y).min(h - p.y).max(L::splat(0.0))
     }
@@ -677,10 +697,19 @@ mod tests {
             x ^= x << 17;
             cases.push((x >> 11) as f64 / (1u64 << 53) as f64 * 30.0 - 15.0);
         }
-        for a in cases {
-            assert_eq!(wrap_angle(a).to_bits(), reference(a).to_bits(), "{a:e}");
+        for a in &cases {
+            assert_eq!(wrap_angle(*a).to_bits(), reference(*a).to_bits(), "{a:e}");
         }
         assert!(wrap_angle(f64::NAN).is_nan() && wrap_angle(f64::INFINITY).is_nan());
+        // Eight at a time, as the lanes wrap: chunks within one turn, and chunks that mix in an
+        // angle beyond it (the lanes' scalar fallback).
+        use crate::lane::F64x8;
+        for chunk in cases.chunks_exact(8) {
+            let lanes = wrap_angle_in(F64x8::from_array(chunk.try_into().expect("eight"))).to_array();
+            for (a, w) in chunk.iter().zip(lanes) {
+                assert_eq!(w.to_bits(), reference(*a).to_bits(), "lanes: {a:e}");
+            }
+        }
     }
 
     #[test]

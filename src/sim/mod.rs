@@ -15,4 +15,5 @@ pub mod layout;
 pub mod mover;
 pub mod robot;
 pub mod sonar;
+pub(crate) mod walk;
 pub mod world;

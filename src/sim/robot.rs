@@ -19,7 +19,8 @@
 //! assert!((p.pos.x - 0.15).abs() < 1e-15 && p.pos.y == 0.0 && p.heading == 0.0);
 //! ```
 
-use super::geometry::{wrap_angle, V2};
+use super::geometry::{wrap_angle_in, V2};
+use crate::lane::{F64x8, Lane};
 
 /// Position (m) and heading (rad, counter-clockwise from +x, wrapped to (−π, π]).
 /// `Default` is the origin facing +x.
@@ -72,14 +73,14 @@ pub fn wheel_speeds(speed: f64, turn: f64, dt: f64, wheel_base: f64) -> (f64, f6
 /// assert!((facing.x - 0.25f64.cos()).abs() < 1e-15 && (facing.y - 0.25f64.sin()).abs() < 1e-15);
 /// ```
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ArcStep {
-    v: f64,
-    omega: f64,
-    dt: f64,
+pub struct ArcStep<L = f64> {
+    v: L,
+    omega: L,
+    dt: L,
     /// The heading change ω·dt, and its cosine and sine (of half of it for a straight step).
-    dth: f64,
-    cos: f64,
-    sin: f64,
+    dth: L,
+    cos: L,
+    sin: L,
 }
 
 impl ArcStep {
@@ -94,7 +95,7 @@ impl ArcStep {
         // A straight step moves along the mid heading (second-order term keeps the tiny-turn
         // limit smooth); an arc step rotates the heading by the whole turn.
         let (sin, cos) =
-            if dth.abs() < 1e-9 { crate::num::sin_cos(0.5 * dth) } else { crate::num::sin_cos(dth) };
+            if dth.abs() < STRAIGHT { crate::num::sin_cos(0.5 * dth) } else { crate::num::sin_cos(dth) };
         ArcStep { v, omega, dt, dth, cos, sin }
     }
 
@@ -104,19 +105,48 @@ impl ArcStep {
     /// rotated by Δθ (not recomputed from the heading, and not renormalised), so `facing` must be
     /// the unit vector of `pose.heading` for the result to be the arc.
     pub fn advance(&self, pose: Pose, facing: V2) -> (Pose, V2) {
-        let rotate = |f: V2| V2::new(f.x * self.cos - f.y * self.sin, f.x * self.sin + f.y * self.cos);
-        let heading = wrap_angle(pose.heading + self.dth);
-        if self.dth.abs() < 1e-9 {
-            let mid = rotate(facing);
-            let delta = mid * (self.v * self.dt);
-            // The new facing is the mid direction rotated once more by the half turn.
-            (Pose { pos: pose.pos + delta, heading }, rotate(mid))
-        } else {
-            let next = rotate(facing);
-            let r = self.v / self.omega;
-            let delta = V2::new(r * (next.y - facing.y), -r * (next.x - facing.x));
-            (Pose { pos: pose.pos + delta, heading }, next)
+        let (pos, heading, facing) = self.advance_in(pose.pos, pose.heading, facing);
+        (Pose { pos, heading }, facing)
+    }
+}
+
+/// A heading change below this (rad) is a straight step.
+const STRAIGHT: f64 = 1e-9;
+
+impl ArcStep<F64x8> {
+    /// Eight steps side by side, one per lane.
+    #[inline(always)]
+    pub(crate) fn from_lanes(steps: &[ArcStep; 8]) -> Self {
+        let field = |f: fn(&ArcStep) -> f64| F64x8::from_array(std::array::from_fn(|l| f(&steps[l])));
+        ArcStep {
+            v: field(|s| s.v),
+            omega: field(|s| s.omega),
+            dt: field(|s| s.dt),
+            dth: field(|s| s.dth),
+            cos: field(|s| s.cos),
+            sin: field(|s| s.sin),
         }
+    }
+}
+
+impl<L: Lane> ArcStep<L> {
+    /// [`ArcStep::advance`] per lane, on a position, heading and facing: both kinds of step are
+    /// computed and each lane keeps its own (a straight step's arc radius may be infinite).
+    #[inline(always)]
+    pub(crate) fn advance_in(&self, pos: V2<L>, heading: L, facing: V2<L>) -> (V2<L>, L, V2<L>) {
+        let rotate = |f: V2<L>| V2::new(f.x * self.cos - f.y * self.sin, f.x * self.sin + f.y * self.cos);
+        let heading = wrap_angle_in(heading + self.dth);
+        // Both start by rotating the facing: by the half turn to the mid direction (straight),
+        // or by the whole turn (an arc).
+        let first = rotate(facing);
+        // Straight: along the mid direction; the new facing is it rotated once more.
+        let straight_delta = first * (self.v * self.dt);
+        let straight_facing = rotate(first);
+        let r = self.v / self.omega;
+        let arc_delta = V2::new(r * (first.y - facing.y), -r * (first.x - facing.x));
+        let straight = self.dth.abs().lt(L::splat(STRAIGHT));
+        let pick = |a: V2<L>, b: V2<L>| V2::new(L::select(straight, a.x, b.x), L::select(straight, a.y, b.y));
+        (pos + pick(straight_delta, arc_delta), heading, pick(straight_facing, first))
     }
 }
 

@@ -35,6 +35,12 @@ impl World {
         self.obstacles.iter().map(|s| s.distance(p)).fold(self.arena.clearance(p), f64::min)
     }
 
+    /// [`World::clearance`] per lane, the same bits.
+    #[inline(always)]
+    pub(crate) fn clearance_in<L: Lane>(&self, p: V2<L>) -> L {
+        self.obstacles.iter().map(|s| s.distance_in(p)).fold(self.arena.clearance_in(p), L::min)
+    }
+
     /// Each obstacle's distance (m) from `p` ([`Shape::distance`]), in order, into `out`
     /// (resized to the number of obstacles).
     pub fn distances(&self, p: V2, out: &mut Vec<f64>) {

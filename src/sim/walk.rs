@@ -1,0 +1,359 @@
+//! One control step's substeps, written once over [`Lane`]: the arc walked substep by substep,
+//! the clearance and the goal checked after each, and the step ended at the first substep that
+//! touches a wall or static obstacle, then a mover, then reaches the goal.
+//!
+//! With `f64` it is [`Env::step_turn`]'s walk; with [`F64x8`] [`step_lanes`] walks up to eight
+//! environments of one static world side by side, one per lane (the seed lanes of
+//! `experiment::lockstep`). A lane rounds as its environment alone does, and a lane whose
+//! walk has ended is held where it ended, as the scalar loop's `break` leaves it.
+
+use super::env::{Before, Env, StepResult};
+use super::geometry::V2;
+use super::robot::ArcStep;
+use super::world::World;
+use crate::lane::{F64x8, Kernel, Lane, Mask, M8, WIDTH};
+
+/// Where a robot is during a step's walk, and what the episode has recorded of its path.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Kin<L = f64> {
+    /// The centre (m, world frame).
+    pub pos: V2<L>,
+    /// The heading (rad, wrapped to (−π, π]).
+    pub heading: L,
+    /// (cos, sin) of the heading, rotated along with it ([`ArcStep::advance`]).
+    pub facing: V2<L>,
+    /// Simulated time since the episode started (s).
+    pub time: L,
+    /// Distance the centre travelled in this episode (m).
+    pub path_length: L,
+    /// The smallest gap between the robot's disc and a wall or static obstacle in this
+    /// episode (m, ≥ 0).
+    pub min_clearance: L,
+}
+
+/// How each lane's walk ended: at most one of the three holds; none when the walk went through
+/// every substep.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Ended<M> {
+    /// The disc touched a wall or a static obstacle.
+    pub touched_static: M,
+    /// The disc touched a mover.
+    pub touched_mover: M,
+    /// The centre came within the goal radius of the target.
+    pub reached: M,
+}
+
+/// What a walk needs of the environment: the same for every lane.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Course {
+    /// Substeps per control step, and each one's duration (s).
+    pub substeps: u32,
+    pub h: f64,
+    /// The robot disc's radius (m).
+    pub radius: f64,
+    /// The target, and how near its centre the goal is reached (m).
+    pub target: V2,
+    pub goal_radius: f64,
+}
+
+/// What a walk asks of the world around the robot after each substep.
+pub(crate) trait Surroundings<L: Lane> {
+    /// The distance (m) from `p` to the nearest wall or static obstacle surface, `p` being
+    /// `moved` (m) from where the step started.
+    fn clearance(&self, p: V2<L>, moved: L) -> L;
+    /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
+    /// one); it may bring a due mover into view and record the episode's closest approach.
+    fn mover_gap(&mut self, kin: &Kin<L>) -> L;
+}
+
+/// Walks `kin` along `arc` in `course.substeps` substeps, in the lanes `live`. After each
+/// substep: the position, heading, facing, time and path length advance; the smallest gap to
+/// the walls and static obstacles is recorded; the movers' gap is asked for; then the checks,
+/// in their order. A lane stops at its first check that holds; the walk stops when every lane
+/// has (a lane not `live` never moves).
+#[inline(always)]
+pub(crate) fn walk<L: Lane>(
+    kin: &mut Kin<L>,
+    arc: &ArcStep<L>,
+    course: &Course,
+    live: L::Mask,
+    around: &mut impl Surroundings<L>,
+) -> Ended<L::Mask> {
+    let no = L::Mask::splat(false);
+    let mut ended = Ended { touched_static: no, touched_mover: no, reached: no };
+    let mut live = live;
+    let (zero, radius, h) = (L::splat(0.0), L::splat(course.radius), L::splat(course.h));
+    let (target, goal_radius) = (V2::splat(course.target), L::splat(course.goal_radius));
+    let start = kin.pos;
+    let keep = |m: L::Mask, a: V2<L>, b: V2<L>| V2::new(L::select(m, a.x, b.x), L::select(m, a.y, b.y));
+    for _ in 0..course.substeps {
+        if (!live).all() {
+            break;
+        }
+        let (pos, heading, facing) = arc.advance_in(kin.pos, kin.heading, kin.facing);
+        kin.path_length = L::select(live, kin.path_length + (pos - kin.pos).norm(), kin.path_length);
+        kin.pos = keep(live, pos, kin.pos);
+        kin.heading = L::select(live, heading, kin.heading);
+        kin.facing = keep(live, facing, kin.facing);
+        kin.time = L::select(live, kin.time + h, kin.time);
+        let moved = (kin.pos - start).norm();
+        let gap = around.clearance(kin.pos, moved) - radius;
+        kin.min_clearance = L::select(live, kin.min_clearance.min(gap.max(zero)), kin.min_clearance);
+        let moving_gap = around.mover_gap(kin);
+        let touched_static = live & gap.le(zero);
+        live = live & !touched_static;
+        let touched_mover = live & moving_gap.le(zero);
+        live = live & !touched_mover;
+        let reached = live & (target - kin.pos).norm().le(goal_radius);
+        live = live & !reached;
+        ended = Ended {
+            touched_static: ended.touched_static | touched_static,
+            touched_mover: ended.touched_mover | touched_mover,
+            reached: ended.reached | reached,
+        };
+    }
+    ended
+}
+
+/// Steps up to eight environments by one control step each, turning `envs[i].1` (rad) for
+/// `envs[i].0`, walking them side by side in the lanes of one [`F64x8`]: the same result and
+/// state as `step_turn` on each alone, bit for bit. The results come in the order of `envs`.
+///
+/// # Panics
+///
+/// If there are more than eight, if an episode has ended, or if an environment has a mover slot
+/// (a static world is what the lanes walk: the caller checks that they share it,
+/// [`Env::walks_in`]).
+pub(crate) fn step_lanes<'a>(
+    envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
+) -> [Option<StepResult>; WIDTH] {
+    step_lanes_with(Kernel::current(), envs)
+}
+
+/// [`step_lanes`] with the walk compiled for `kernel`.
+fn step_lanes_with<'a>(
+    kernel: Kernel,
+    envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
+) -> [Option<StepResult>; WIDTH] {
+    let mut lanes: [Option<(&mut Env, Before, ArcStep, Kin)>; WIDTH] = std::array::from_fn(|_| None);
+    let mut n = 0;
+    for (env, turn) in envs {
+        assert!(n < WIDTH, "more than {WIDTH} environments");
+        assert_eq!(env.mover_slots(), 0, "the lanes walk a static world");
+        let (before, arc, kin) = env.begin_step(turn);
+        lanes[n] = Some((env, before, arc, kin));
+        n += 1;
+    }
+    let mut results = [None; WIDTH];
+    let Some((first, _, lead_arc, lead_kin)) = &lanes[0] else { return results };
+    let course = first.course();
+    let arcs: [ArcStep; WIDTH] = std::array::from_fn(|l| lanes[l].as_ref().map_or(*lead_arc, |l| l.2));
+    let kins: [Kin; WIDTH] = std::array::from_fn(|l| lanes[l].as_ref().map_or(*lead_kin, |l| l.3));
+    let (arc, mut kin) = (ArcStep::from_lanes(&arcs), Kin::from_lanes(&kins));
+    let live = M8::from_array(std::array::from_fn(|l| l < n));
+    let ended = walk_static(kernel, &mut kin, &arc, &course, live, &first.config().world);
+    let (touched_static, touched_mover, reached) =
+        (ended.touched_static.to_array(), ended.touched_mover.to_array(), ended.reached.to_array());
+    for (l, lane) in lanes.iter_mut().enumerate() {
+        let Some((env, before, _, _)) = lane.take() else { break };
+        let ended =
+            Ended { touched_static: touched_static[l], touched_mover: touched_mover[l], reached: reached[l] };
+        results[l] = Some(env.end_step(before, kin.lane(l), ended));
+    }
+    results
+}
+
+// The static world's walk compiled for AVX-512, AVX2 and the baseline: the same bits from each.
+crate::lane::dispatch_kernels! {
+    fn walk_static(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, world: &World) -> Ended<M8> => walk_static_lanes;
+}
+
+/// [`walk`] in a static world: every obstacle's distance at each substep (the one-environment
+/// walk skips the ones that cannot be nearest, to the same bits), and no mover.
+#[inline(always)]
+fn walk_static_lanes(
+    kin: &mut Kin<F64x8>,
+    arc: &ArcStep<F64x8>,
+    course: &Course,
+    live: M8,
+    world: &World,
+) -> Ended<M8> {
+    walk(kin, arc, course, live, &mut Static(world))
+}
+
+/// A static world's surroundings: walls and static obstacles, no mover.
+struct Static<'a>(&'a World);
+
+impl<L: Lane> Surroundings<L> for Static<'_> {
+    #[inline(always)]
+    fn clearance(&self, p: V2<L>, _moved: L) -> L {
+        self.0.clearance_in(p)
+    }
+    #[inline(always)]
+    fn mover_gap(&mut self, _kin: &Kin<L>) -> L {
+        L::splat(f64::INFINITY)
+    }
+}
+
+impl Kin<F64x8> {
+    /// Eight states side by side, one per lane.
+    #[inline(always)]
+    fn from_lanes(kins: &[Kin; WIDTH]) -> Self {
+        let field = |f: fn(&Kin) -> f64| F64x8::from_array(std::array::from_fn(|l| f(&kins[l])));
+        Kin {
+            pos: V2::new(field(|k| k.pos.x), field(|k| k.pos.y)),
+            heading: field(|k| k.heading),
+            facing: V2::new(field(|k| k.facing.x), field(|k| k.facing.y)),
+            time: field(|k| k.time),
+            path_length: field(|k| k.path_length),
+            min_clearance: field(|k| k.min_clearance),
+        }
+    }
+
+    /// Lane `l`.
+    #[inline(always)]
+    fn lane(&self, l: usize) -> Kin {
+        let at = |v: F64x8| v.to_array()[l];
+        Kin {
+            pos: V2::new(at(self.pos.x), at(self.pos.y)),
+            heading: at(self.heading),
+            facing: V2::new(at(self.facing.x), at(self.facing.y)),
+            time: at(self.time),
+            path_length: at(self.path_length),
+            min_clearance: at(self.min_clearance),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::sim::env::{EnvConfig, Input, Perception, RewardConfig, RobotConfig};
+    use crate::sim::geometry::{Arena, Shape};
+    use crate::sim::robot::Pose;
+    use crate::sim::sonar::Sonar;
+    use rand::{Rng, SeedableRng};
+
+    fn config(world: World, start: Pose, target: V2) -> EnvConfig {
+        let deg = |d: &[f64]| d.iter().map(|d| d.to_radians()).collect::<Vec<_>>();
+        EnvConfig {
+            world,
+            movers: vec![],
+            encounter: None,
+            start,
+            target,
+            goal_radius: 0.3,
+            robot: RobotConfig { radius: 0.15, wheel_base: 0.2, speed: 0.3, control_step: 0.5, substeps: 5 },
+            sonar: Sonar::new(
+                deg(&[50.0, 30.0, 10.0, -10.0, -30.0, -50.0]),
+                15f64.to_radians(),
+                0.1,
+                5.0,
+                0.15,
+            ),
+            reward: RewardConfig {
+                target_closer: 0.3,
+                target_farther: -0.3,
+                target_dead_band: 0.01,
+                dynamic_closer: -0.5,
+                dynamic_farther: 0.5,
+                dynamic_collision: -1.0,
+                dynamic_sense_range: 1.5,
+                dynamic_dead_band: 0.01,
+                static_closer: -0.6,
+                static_farther: 0.6,
+                static_collision: -1.2,
+                static_sense_range: 1.0,
+                static_dead_band: 0.01,
+                goal: 0.25,
+            },
+            // Straight ahead (the straight arc), the paper's turns, a spin on the spot.
+            actions: deg(&[0.0, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0, 1e-8, 720.0]),
+            max_steps: 40,
+            inputs: vec![Input::Sonar, Input::ThetaRt],
+            perception: Perception::Seen,
+        }
+    }
+
+    /// Every state a step leaves, as bits.
+    fn bits(env: &Env, r: &StepResult) -> String {
+        let p = env.pose();
+        let v = [p.pos.x, p.pos.y, p.heading, env.time(), env.path_length(), env.min_clearance(), r.reward];
+        let sonar: Vec<u64> = env.sonar().iter().map(|x| x.to_bits()).collect();
+        format!("{:?} {sonar:?} {:?} {:?} {:?}", v.map(f64::to_bits), r.outcome, r.collided_with, r.terms)
+    }
+
+    /// Eight environments of one random world walked side by side equal each walked alone, step
+    /// after step, bit for bit, at every kernel level: random arenas, discs and boxes, starts and
+    /// targets (some within a step of the goal, some against a wall or an obstacle), and actions
+    /// that go straight, turn, or spin on the spot; episodes end by collision, goal or time out
+    /// in different lanes at different substeps.
+    #[test]
+    fn lanes_walk_as_each_environment_alone_at_every_kernel() {
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let mut outcomes = std::collections::BTreeSet::new();
+        for case in 0..60 {
+            let (w, h) = (rng.random_range(2.0..12.0), rng.random_range(2.0..12.0));
+            let obstacles = (0..rng.random_range(0..7))
+                .map(|_| {
+                    let c = V2::new(rng.random_range(0.0..w), rng.random_range(0.0..h));
+                    if rng.random_bool(0.5) {
+                        Shape::Circle { center: c, radius: rng.random_range(0.05..1.5) }
+                    } else {
+                        let e = V2::new(rng.random_range(0.0..1.5), rng.random_range(0.0..1.5));
+                        Shape::Rect { min: c, max: c + e }
+                    }
+                })
+                .collect();
+            let world = World { arena: Arena { width: w, height: h }, obstacles };
+            let target = V2::new(rng.random_range(0.0..w), rng.random_range(0.0..h));
+            let n = rng.random_range(1..=WIDTH);
+            let envs: Vec<Env> = (0..n)
+                .map(|_| {
+                    let near = rng.random_bool(0.3);
+                    let pos = if near {
+                        target + V2::from_angle(rng.random_range(-3.2..3.2)) * rng.random_range(0.3..0.6)
+                    } else {
+                        V2::new(rng.random_range(0.0..w), rng.random_range(0.0..h))
+                    };
+                    let start = Pose { pos, heading: rng.random_range(-3.2..3.2) };
+                    Env::new(config(world.clone(), start, target))
+                })
+                .collect();
+            for kernel in Kernel::available() {
+                let (mut alone, mut together) = (envs.clone(), envs.clone());
+                let mut actions_rng = rand_chacha::ChaCha8Rng::seed_from_u64(case);
+                let mut running: Vec<usize> = (0..n).collect();
+                while !running.is_empty() {
+                    let actions: Vec<usize> =
+                        running.iter().map(|_| actions_rng.random_range(0..9)).collect();
+                    let expected: Vec<String> = running
+                        .iter()
+                        .zip(&actions)
+                        .map(|(&i, &a)| {
+                            let r = alone[i].step(a);
+                            bits(&alone[i], &r)
+                        })
+                        .collect();
+                    let turns = actions.iter().map(|&a| envs[0].config().actions[a]);
+                    let lanes = together.iter_mut().enumerate().filter(|(i, _)| running.contains(i));
+                    let results = step_lanes_with(kernel, lanes.map(|(_, e)| e).zip(turns));
+                    let results: Vec<StepResult> = results.into_iter().map_while(|r| r).collect();
+                    let got: Vec<String> =
+                        running.iter().zip(&results).map(|(&i, r)| bits(&together[i], r)).collect();
+                    assert_eq!(got, expected, "case {case}, {kernel:?}");
+                    running = running
+                        .iter()
+                        .zip(&results)
+                        .filter(|(_, r)| {
+                            outcomes.insert(format!("{:?}", r.outcome));
+                            r.outcome.is_none()
+                        })
+                        .map(|(&i, _)| i)
+                        .collect();
+                }
+            }
+        }
+        assert_eq!(outcomes.len(), 4, "every outcome, and none, in some lane: {outcomes:?}");
+    }
+}
