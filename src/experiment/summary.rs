@@ -557,18 +557,25 @@ pub const LEVEL_WINDOW: usize = 5;
 /// with a bootstrap CI over seeds.
 fn epochs_to_level(plan: &Plan, s: &Streams, log: &RunLog, level: f64) -> Ci {
     let epochs = plan.eval_epochs();
+    // Whether each seed's evaluation at each evaluated epoch reached the goal, looked up once:
+    // the statistic runs once per bootstrap replicate.
+    let goal: Vec<Vec<bool>> = log
+        .seeds
+        .iter()
+        .map(|seed| epochs.iter().map(|&e| seed.eval_at(e).is_some_and(|x| is_goal(&x.stats))).collect())
+        .collect();
+    // The curve is built epoch by epoch and the search stops at the first window that reaches
+    // the level: the epochs after it do not change the answer.
     let reached = |seeds: &[f64]| -> f64 {
-        let mean_at = |e: u32| {
-            let hits = seeds
-                .iter()
-                .filter(|&&i| log.seeds[i as usize].eval_at(e).is_some_and(|x| is_goal(&x.stats)))
-                .count();
-            hits as f64 / seeds.len() as f64
-        };
-        let curve: Vec<f64> = epochs.iter().map(|&e| mean_at(e)).collect();
-        (LEVEL_WINDOW - 1..curve.len())
-            .find(|&i| mean(&curve[i + 1 - LEVEL_WINDOW..=i]) >= level)
-            .map_or(f64::INFINITY, |i| f64::from(epochs[i]))
+        let mut curve = Vec::with_capacity(epochs.len());
+        for (k, &epoch) in epochs.iter().enumerate() {
+            let hits = seeds.iter().filter(|&&i| goal[i as usize][k]).count();
+            curve.push(hits as f64 / seeds.len() as f64);
+            if curve.len() >= LEVEL_WINDOW && mean(&curve[curve.len() - LEVEL_WINDOW..]) >= level {
+                return f64::from(epoch);
+            }
+        }
+        f64::INFINITY
     };
     let index: Vec<f64> = (0..log.seeds.len()).map(|i| i as f64).collect();
     decided_ci(plan, s, Stat::Claim(ClaimStat::EpochsToLevel), &index, reached)
