@@ -3,7 +3,7 @@
 
 use rand::Rng;
 
-use crate::lane::Lane;
+use crate::lane::{F64x8, Lane};
 
 /// A value that changes with the training epoch (a temperature T or an ε).
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -146,6 +146,12 @@ pub fn boltzmann_lanes<L: Lane>(q: &[L], temperature: L, probs: &mut [L]) {
     for p in probs.iter_mut() {
         *p = *p / sum;
     }
+}
+
+// eq. 1 over eight lanes compiled for AVX-512, AVX2 and the baseline: the same bits from each
+// (the seed lanes of `experiment::lockstep`).
+crate::lane::dispatch_kernels! {
+    pub(crate) fn boltzmann_with(q: &[F64x8], temperature: F64x8, probs: &mut [F64x8]) => boltzmann_lanes;
 }
 
 /// eq. 2, argmax_b Q(s, b); ties go to the lowest index.

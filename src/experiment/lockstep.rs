@@ -16,7 +16,7 @@
 use super::log::{Diverged, EpisodeKind, Trace};
 use super::run::{begin_trace, exploration, finished, record_step, Next, Seat};
 use super::spec::Plan;
-use crate::agent::explore::{boltzmann_lanes, greedy, Rule};
+use crate::agent::explore::{boltzmann_with, greedy, Rule};
 use crate::agent::mlp::{backprop_lanes, forward_lanes, Mlp};
 use crate::agent::nnq::td_target;
 use crate::agent::Learner;
@@ -144,7 +144,7 @@ pub fn train_seeds(
             });
         if temperature.iter().any(Option::is_some) {
             let t = F64x8::from_array(std::array::from_fn(|l| temperature[l].unwrap_or(1.0)));
-            boltzmann_lanes(&q, t, &mut p);
+            boltzmann_with(kernel, &q, t, &mut p);
         }
         for (l, (seat, slot)) in seats.iter_mut().zip(&mut episodes).enumerate() {
             chosen[l] = slot.as_mut().map(|e| {
