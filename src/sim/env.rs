@@ -1117,11 +1117,12 @@ pub(crate) struct Before {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use crate::sim::geometry::{Arena, Shape};
 
-    fn reward() -> RewardConfig {
+    /// The paper's reward values, with 1 cm dead bands and no goal bonus.
+    pub(crate) fn reward() -> RewardConfig {
         RewardConfig {
             target_closer: 0.3,
             target_farther: -0.3,
