@@ -992,9 +992,9 @@ impl Env {
         }
     }
 
-    /// Whether this environment's steps walk in lanes ([`super::walk::step_lanes`]) beside every other
-    /// one that does with `cfg`: it has no mover slot, and its world, robot, target and goal
-    /// radius are `cfg`'s (a static world's step depends on nothing else but the pose).
+    /// Whether this environment's steps can walk in lanes ([`super::walk::step_lanes`]) beside
+    /// the others in `cfg`'s static world: it has no mover slot, and its world, robot, target and
+    /// goal radius are `cfg`'s (nothing else in a configuration changes a static world's walk).
     pub(crate) fn walks_in(&self, cfg: &EnvConfig) -> bool {
         let own = &self.cfg;
         self.mover_slots() == 0

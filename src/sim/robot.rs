@@ -20,7 +20,7 @@
 //! ```
 
 use super::geometry::{wrap_angle_in, V2};
-use crate::lane::{F64x8, Lane};
+use crate::lane::{F64x8, Lane, WIDTH};
 
 /// Position (m) and heading (rad, counter-clockwise from +x, wrapped to (−π, π]).
 /// `Default` is the origin facing +x.
@@ -116,7 +116,7 @@ const STRAIGHT: f64 = 1e-9;
 impl ArcStep<F64x8> {
     /// Eight steps side by side, one per lane.
     #[inline(always)]
-    pub(crate) fn from_lanes(steps: &[ArcStep; 8]) -> Self {
+    pub(crate) fn from_lanes(steps: &[ArcStep; WIDTH]) -> Self {
         let field = |f: fn(&ArcStep) -> f64| F64x8::from_array(std::array::from_fn(|l| f(&steps[l])));
         ArcStep {
             v: field(|s| s.v),

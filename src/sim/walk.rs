@@ -46,13 +46,15 @@ pub(crate) struct Ended<M> {
 /// What a walk needs of the environment: the same for every lane.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct Course {
-    /// Substeps per control step, and each one's duration (s).
+    /// Substeps per control step.
     pub substeps: u32,
+    /// Each substep's duration (s).
     pub h: f64,
     /// The robot disc's radius (m).
     pub radius: f64,
-    /// The target, and how near its centre the goal is reached (m).
+    /// The target (m, world frame).
     pub target: V2,
+    /// The goal is reached when the robot's centre is this near the target (m).
     pub goal_radius: f64,
 }
 
