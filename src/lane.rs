@@ -188,6 +188,24 @@ impl Lane for f64 {
 /// Lanes in one [`F64x8`]: one AVX-512 register of f64.
 pub const WIDTH: usize = 8;
 
+/// `[body(0), body(1), …, body(7)]`: one expression per lane, written out, with no loop. A loop
+/// over `0..WIDTH` vectorises in the release profile, but with debug assertions on (the test
+/// profile) the standard library checks each iteration's index step inside the loop, and that
+/// kept the lanes scalar: the tests' sonar ran about nine times slower than the release build's.
+/// Straight-line lanes vectorise at `opt-level = 3` in either profile.
+macro_rules! each_lane {
+    (|$i:ident| $body:expr) => {
+        each_lane!(@lanes $i, $body, 0 1 2 3 4 5 6 7)
+    };
+    (@lanes $i:ident, $body:expr, $($lane:literal)*) => {
+        [$({
+            let $i = $lane;
+            $body
+        }),*]
+    };
+}
+const _: () = assert!(WIDTH == 8, "each_lane! writes out eight lanes");
+
 /// Eight f64 lanes (one AVX-512 register; two AVX2 or four SSE2 registers). Plain arrays,
 /// element by element, so that the compiler emits vector instructions for whatever the
 /// enclosing function is compiled for (see [`Kernel`]).
@@ -214,27 +232,15 @@ impl F64x8 {
     }
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
-        let mut r = [0.0; WIDTH];
-        for i in 0..WIDTH {
-            r[i] = f(self.0[i]);
-        }
-        F64x8(r)
+        F64x8(each_lane!(|i| f(self.0[i])))
     }
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(f64, f64) -> f64) -> Self {
-        let mut r = [0.0; WIDTH];
-        for i in 0..WIDTH {
-            r[i] = f(self.0[i], o.0[i]);
-        }
-        F64x8(r)
+        F64x8(each_lane!(|i| f(self.0[i], o.0[i])))
     }
     #[inline(always)]
     fn cmp(self, o: Self, f: impl Fn(f64, f64) -> bool) -> M8 {
-        let mut r = [0u64; WIDTH];
-        for i in 0..WIDTH {
-            r[i] = (f(self.0[i], o.0[i]) as u64).wrapping_neg();
-        }
-        M8(r)
+        M8(each_lane!(|i| (f(self.0[i], o.0[i]) as u64).wrapping_neg()))
     }
 }
 
@@ -251,11 +257,7 @@ impl M8 {
     }
     #[inline(always)]
     fn zip(self, o: Self, f: impl Fn(u64, u64) -> u64) -> Self {
-        let mut r = [0u64; WIDTH];
-        for i in 0..WIDTH {
-            r[i] = f(self.0[i], o.0[i]);
-        }
-        M8(r)
+        M8(each_lane!(|i| f(self.0[i], o.0[i])))
     }
 }
 
@@ -287,7 +289,8 @@ impl Mask for M8 {
     }
     #[inline(always)]
     fn all(self) -> bool {
-        self.0.iter().fold(!0, |a, &m| a & m) != 0
+        let m = self.0;
+        (m[0] & m[1] & m[2] & m[3] & m[4] & m[5] & m[6] & m[7]) != 0
     }
 }
 
@@ -375,20 +378,12 @@ impl Lane for F64x8 {
     }
     #[inline(always)]
     fn select(m: M8, a: Self, b: Self) -> Self {
-        let mut r = [0.0; WIDTH];
-        for i in 0..WIDTH {
-            r[i] = f64::from_bits((a.0[i].to_bits() & m.0[i]) | (b.0[i].to_bits() & !m.0[i]));
-        }
-        F64x8(r)
+        F64x8(each_lane!(|i| f64::from_bits((a.0[i].to_bits() & m.0[i]) | (b.0[i].to_bits() & !m.0[i]))))
     }
     type Index = [usize; WIDTH];
     #[inline(always)]
     fn pow2_of_shifted(t: Self) -> Self {
-        let mut r = [0.0; WIDTH];
-        for i in 0..WIDTH {
-            r[i] = f64::from_bits(t.0[i].to_bits().wrapping_add(1023) << 52);
-        }
-        F64x8(r)
+        F64x8(each_lane!(|i| f64::from_bits(t.0[i].to_bits().wrapping_add(1023) << 52)))
     }
     #[inline(always)]
     fn gather(v: &[Self], row: [usize; WIDTH], stride: usize, col: usize) -> Self {
