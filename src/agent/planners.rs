@@ -422,6 +422,17 @@ pub struct Rating {
 /// The 5 points per echo, as fractions of the half width off the beam's axis.
 const SPREAD: [f64; 5] = [-1.0, -0.5, 0.0, 0.5, 1.0];
 
+/// Steps 3–4's obstacle points (robot frame): the [`SPREAD`] points of every echo, beam by beam.
+fn echo_spread(p: &Percepts) -> Vec<V2> {
+    let mut points = Vec::new();
+    for (&r, &h) in p.sonar.iter().zip(p.sonar_headings) {
+        if is_echo(p, r) {
+            points.extend(SPREAD.map(|s| echo_point(p, h, r, s * p.sonar_half_width)));
+        }
+    }
+    points
+}
+
 impl Dwa {
     /// horizon 2 s, rollout step 0.05 s, 21 samples, weights 1.0 / 0.6, cap 1 m, safety 0.05 m,
     /// discrete (see the type's documentation).
@@ -452,6 +463,12 @@ impl Dwa {
 
     /// Steps 2–5 for turn rate `omega` (rad/s); the heading term is taken after `control_step` (s).
     pub fn evaluate(&self, p: &Percepts, omega: f64, control_step: f64) -> Rating {
+        self.rate(p, &echo_spread(p), omega, control_step)
+    }
+
+    /// [`Self::evaluate`] with the echoes' spread points computed (they depend on neither the
+    /// candidate nor the rollout time).
+    fn rate(&self, p: &Percepts, echoes: &[V2], omega: f64, control_step: f64) -> Rating {
         // Step 2: the rollout's sample times t_j = j·Δt, the last one exactly at the horizon.
         let steps = (self.horizon / self.rollout_step).ceil().max(1.0) as usize;
         let mover = p
@@ -462,13 +479,8 @@ impl Dwa {
             let t = (j as f64 * self.rollout_step).min(self.horizon);
             let (q, _) = Self::arc(p.speed, omega, t);
             // Steps 3–4: gaps to the echoes' spread points and to the predicted mover.
-            for (&r, &h) in p.sonar.iter().zip(p.sonar_headings) {
-                if is_echo(p, r) {
-                    for s in SPREAD {
-                        let o = echo_point(p, h, r, s * p.sonar_half_width);
-                        clearance = clearance.min((q - o).norm() - p.radius);
-                    }
-                }
+            for &o in echoes {
+                clearance = clearance.min((q - o).norm() - p.radius);
             }
             if let Some((c0, vel, radius)) = mover {
                 clearance = clearance.min((q - (c0 + vel * t)).norm() - radius - p.radius);
@@ -505,8 +517,9 @@ impl Dwa {
     /// The chosen candidate: its index among [`Self::candidates`], its ω (rad/s) and rating.
     pub fn choose(&self, p: &Percepts, turns: &[f64], control_step: f64) -> (usize, f64, Rating) {
         let mut best: Option<(usize, f64, Rating)> = None;
+        let echoes = echo_spread(p);
         for (k, omega) in self.candidates(turns, control_step).enumerate() {
-            let rating = self.evaluate(p, omega, control_step);
+            let rating = self.rate(p, &echoes, omega, control_step);
             let better = match &best {
                 None => true,
                 Some((_, w, b)) => {
