@@ -4,7 +4,7 @@
 //! bit patterns — is either refused up front with one error line naming the file, or runs a
 //! `--quick` run (one seed, a few epochs) to the end and writes every file, within a time limit.
 //! Each case runs the binary in its own process, so a panic, an abort on a huge allocation or a
-//! run that never ends is caught as a failure, not as a crashed test.
+//! run that never ends is caught as a failure, not as a crashed test; the cases run on every core.
 //!
 //! About 600 cases per experiment: of fig7's every sixth with `QAVOID_SLOW` set (CI), every
 //! eleventh without, and half as many of fig8's.
@@ -146,8 +146,9 @@ fn sweep(id: &str, text: &str, stride: usize) {
     let mut keys = Vec::new();
     leaves(&base, &mut Vec::new(), &mut keys);
     let mut rng = ChaCha8Rng::seed_from_u64(15);
-    let mut failures = Vec::new();
-    let (mut case, mut ran, mut refused) = (0usize, 0, 0);
+    // Every case first (the values drawn in one order), then run on every core, one process each.
+    let mut cases = Vec::new();
+    let mut case = 0usize;
     for (path, integer) in &keys {
         let values: Vec<toml::Value> = if *integer {
             integers(&mut rng).into_iter().map(toml::Value::Integer).collect()
@@ -156,21 +157,44 @@ fn sweep(id: &str, text: &str, stride: usize) {
         };
         for value in values {
             case += 1;
-            if case % stride != 0 {
-                continue;
+            if case % stride == 0 {
+                cases.push((case, path, value));
             }
-            let mut doc = base.clone();
-            let shown = value.to_string();
-            set(&mut doc, path, value);
-            let file = dir.join(format!("case-{case}.toml"));
-            std::fs::write(&file, toml::to_string(&doc).unwrap()).unwrap();
-            let out = dir.join(format!("out-{case}"));
-            match run(&file, &out) {
-                Ok(()) => ran += 1,
-                Err(e) if e.starts_with("refused: ") => refused += 1,
-                Err(e) => failures.push(format!("{} = {shown}: {e}", path.join("."))),
-            }
-            let _ = std::fs::remove_dir_all(&out);
+        }
+    }
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let workers = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut outcomes: Vec<(usize, Result<(), String>)> = std::thread::scope(|scope| {
+        let handles: Vec<_> = (0..workers)
+            .map(|_| {
+                scope.spawn(|| {
+                    let mut done = Vec::new();
+                    loop {
+                        let i = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                        let Some((case, path, value)) = cases.get(i) else { return done };
+                        let mut doc = base.clone();
+                        set(&mut doc, path, value.clone());
+                        let file = dir.join(format!("case-{case}.toml"));
+                        std::fs::write(&file, toml::to_string(&doc).unwrap()).unwrap();
+                        let out = dir.join(format!("out-{case}"));
+                        let outcome = run(&file, &out);
+                        let _ = std::fs::remove_dir_all(&out);
+                        done.push((i, outcome));
+                    }
+                })
+            })
+            .collect();
+        handles.into_iter().flat_map(|h| h.join().unwrap()).collect()
+    });
+    outcomes.sort_by_key(|(i, _)| *i);
+    let (mut ran, mut refused) = (0, 0);
+    let mut failures = Vec::new();
+    for (i, outcome) in outcomes {
+        let (_, path, value) = &cases[i];
+        match outcome {
+            Ok(()) => ran += 1,
+            Err(e) if e.starts_with("refused: ") => refused += 1,
+            Err(e) => failures.push(format!("{} = {value}: {e}", path.join("."))),
         }
     }
     eprintln!("{id}: {ran} ran to the end, {refused} refused up front, {} failed", failures.len());
