@@ -21,18 +21,22 @@ pub struct TabularQ {
     actions: usize,
     cfg: TabularConfig,
     table: Vec<f64>,
+    /// How many entries of `table` are not finite, kept by [`TabularQ::update`] (the only
+    /// writer): a check after every episode then costs nothing, where a scan of a 7-input table
+    /// of 7 cells each (5.8 M entries) took nine tenths of a tabular run.
+    nonfinite: usize,
 }
 
 impl TabularQ {
     /// A table of zeros (the paper initialises its network at random; a table starts neutral).
     pub fn new(ranges: Vec<(f64, f64)>, actions: usize, cfg: &TabularConfig) -> Self {
         let cells = cfg.bins.pow(ranges.len() as u32);
-        TabularQ { table: vec![0.0; cells * actions], ranges, actions, cfg: cfg.clone() }
+        TabularQ { table: vec![0.0; cells * actions], ranges, actions, cfg: cfg.clone(), nonfinite: 0 }
     }
 
     /// Whether every entry of the table is finite.
     pub fn is_finite(&self) -> bool {
-        self.table.iter().all(|x| x.is_finite())
+        self.nonfinite == 0
     }
 
     /// The number of discrete states.
@@ -67,7 +71,13 @@ impl TabularQ {
         // eq. 4.
         let k = self.index(t.state) * self.actions + t.action;
         let error = target - self.table[k];
+        let was = self.table[k].is_finite();
         self.table[k] += self.cfg.learning_rate * error;
+        match (was, self.table[k].is_finite()) {
+            (true, false) => self.nonfinite += 1,
+            (false, true) => self.nonfinite -= 1,
+            _ => {}
+        }
         error
     }
 }
@@ -108,5 +118,24 @@ mod tests {
         // Bootstrapped from s (max 0.5): target = −0.3 + 0.9·0.5 = 0.15 for (s2, 0).
         t.update(&Transition { state: &s2, action: 0, reward: -0.3, next_state: &s, terminated: false });
         assert!((t.q_values(&s2)[0] - 0.075).abs() < 1e-12);
+    }
+
+    /// The kept count answers as a scan of the table would, update by update, through entries
+    /// that turn infinite and NaN (none comes back: ±∞ + α·(t ∓ ∞) is NaN).
+    #[test]
+    fn finiteness_is_the_tables_through_every_update() {
+        let scan = |t: &TabularQ| t.table.iter().all(|x| x.is_finite());
+        let states = [[0.1, -0.9], [0.6, 0.2], [0.9, 0.9]];
+        let rewards = [1.0, -2.0, 0.5, f64::INFINITY, 3.0, f64::NEG_INFINITY, f64::NAN, f64::MAX];
+        let mut t = q();
+        let mut seen = [false; 2];
+        for (i, &reward) in rewards.iter().cycle().take(60).enumerate() {
+            let (state, next_state) = (&states[i % 3], &states[(i + 1) % 3]);
+            let terminated = i % 4 == 0;
+            t.update(&Transition { state, action: i % 3, reward, next_state, terminated });
+            assert_eq!(t.is_finite(), scan(&t), "after update {i}");
+            seen[usize::from(t.is_finite())] = true;
+        }
+        assert_eq!(seen, [true, true], "the updates never left the table finite, or never not");
     }
 }
