@@ -5,6 +5,7 @@
 
 use std::path::Path;
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{self, success_rates, HeldoutSummary};
@@ -348,53 +349,60 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
         .map(|((_, p), log)| if heldout { success_rates(log) } else { late_success(log, p.epochs) })
         .collect();
     let ref_scores = &scores[plan.reference];
-    let mut conditions = Vec::new();
-    for (k, (((name, p), log), xs)) in plan.conditions.iter().zip(logs).zip(&scores).enumerate() {
-        let condition = k as u32;
-        let stat = |stat: ConditionStat| Stat::Condition { condition, stat };
-        let mut rng = st.rng(stat(ConditionStat::Iqm));
-        let iqm_ci = stratified_bootstrap_ci(std::slice::from_ref(xs), iqm, &cfg, &mut rng);
-        let poi = (k != plan.reference).then(|| {
-            let mut rng = st.rng(stat(ConditionStat::Improvement));
-            two_sample_bootstrap_ci(
-                xs,
-                ref_scores,
-                probability_of_improvement,
-                &cfg.for_decisions(),
-                &mut rng,
-            )
-        });
-        let fin: Vec<f64> = log
-            .seeds
-            .iter()
-            .map(|s| {
-                if s.eval_at(p.epochs).is_some_and(|e| e.stats.outcome == Outcome::Goal) {
-                    1.0
-                } else {
-                    0.0
-                }
-            })
-            .collect();
-        let mut rng = st.rng(stat(ConditionStat::FinalSuccess));
-        let final_success = bootstrap_ci(&fin, mean, &cfg, &mut rng);
-        let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
-        let mut rng = st.rng(stat(ConditionStat::FirstSuccess));
-        let epochs_ci = bootstrap_ci(&first, median, &cfg, &mut rng);
-        conditions.push(ConditionSummary {
-            name: name.clone(),
-            reference: k == plan.reference,
-            iqm: r6(iqm_ci),
-            mean: (mean(xs) * 1e6).round() / 1e6,
-            median: (median(xs) * 1e6).round() / 1e6,
-            poi_vs_reference: poi.map(r6),
-            vs_reference: poi.map(|c| Comparison::of(c.above(0.5), c.below(0.5))),
-            final_success: r6(final_success),
-            epochs_to_first_success: r6(epochs_ci),
-            never_succeeded: first.iter().filter(|x| x.is_infinite()).count(),
-            heldout: generalisation::summarize(p, &st, log, |m| stat(ConditionStat::Heldout(m))),
-            diverged: runs[k].diverged(),
-        });
-    }
+    // Each condition on streams of its own: measured side by side, the same bytes.
+    let conditions: Vec<ConditionSummary> = plan
+        .conditions
+        .par_iter()
+        .zip(logs)
+        .zip(&scores)
+        .enumerate()
+        .map(|(k, (((name, p), log), xs))| {
+            let condition = k as u32;
+            let stat = |stat: ConditionStat| Stat::Condition { condition, stat };
+            let mut rng = st.rng(stat(ConditionStat::Iqm));
+            let iqm_ci = stratified_bootstrap_ci(std::slice::from_ref(xs), iqm, &cfg, &mut rng);
+            let poi = (k != plan.reference).then(|| {
+                let mut rng = st.rng(stat(ConditionStat::Improvement));
+                two_sample_bootstrap_ci(
+                    xs,
+                    ref_scores,
+                    probability_of_improvement,
+                    &cfg.for_decisions(),
+                    &mut rng,
+                )
+            });
+            let fin: Vec<f64> = log
+                .seeds
+                .iter()
+                .map(|s| {
+                    if s.eval_at(p.epochs).is_some_and(|e| e.stats.outcome == Outcome::Goal) {
+                        1.0
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            let mut rng = st.rng(stat(ConditionStat::FinalSuccess));
+            let final_success = bootstrap_ci(&fin, mean, &cfg, &mut rng);
+            let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
+            let mut rng = st.rng(stat(ConditionStat::FirstSuccess));
+            let epochs_ci = bootstrap_ci(&first, median, &cfg, &mut rng);
+            ConditionSummary {
+                name: name.clone(),
+                reference: k == plan.reference,
+                iqm: r6(iqm_ci),
+                mean: (mean(xs) * 1e6).round() / 1e6,
+                median: (median(xs) * 1e6).round() / 1e6,
+                poi_vs_reference: poi.map(r6),
+                vs_reference: poi.map(|c| Comparison::of(c.above(0.5), c.below(0.5))),
+                final_success: r6(final_success),
+                epochs_to_first_success: r6(epochs_ci),
+                never_succeeded: first.iter().filter(|x| x.is_infinite()).count(),
+                heldout: generalisation::summarize(p, &st, log, |m| stat(ConditionStat::Heldout(m))),
+                diverged: runs[k].diverged(),
+            }
+        })
+        .collect();
     let curves = plan
         .conditions
         .iter()

@@ -1,6 +1,7 @@
 //! From a run's data to the numbers a reader checks: each paper claim measured with a bootstrap
 //! CI over seeds, and the learning curves behind the plots. Pure: no I/O.
 
+use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use super::generalisation::{self, HeldoutSummary};
@@ -207,16 +208,17 @@ pub(crate) fn first_success_epoch(seed: &SeedLog) -> f64 {
 }
 
 /// Per evaluated epoch, the fraction of seeds whose greedy episode satisfies `pred`, with CIs.
-/// Point `i` draws on stream `stat(i)`.
+/// Point `i` draws on stream `stat(i)`, so the points are computed on every thread of the pool
+/// with the same bytes as on one.
 pub(crate) fn greedy_curve(
     plan: &Plan,
     s: &Streams,
     log: &RunLog,
-    pred: impl Fn(&EpisodeStats) -> bool,
-    stat: impl Fn(u32) -> Stat,
+    pred: impl Fn(&EpisodeStats) -> bool + Sync,
+    stat: impl Fn(u32) -> Stat + Sync,
 ) -> Vec<CurvePoint> {
     plan.eval_epochs()
-        .iter()
+        .par_iter()
         .enumerate()
         .map(|(i, &epoch)| {
             let xs: Vec<f64> = log
@@ -232,15 +234,16 @@ pub(crate) fn greedy_curve(
 
 /// Per training epoch, the fraction of training episodes in the trailing [`TRAIN_WINDOW`] epochs
 /// that satisfy `pred`, averaged over seeds, with CIs over seeds.
-/// The point of epoch `e` draws on stream `stat(e)`.
+/// The point of epoch `e` draws on stream `stat(e)` (computed in parallel, as [`greedy_curve`]).
 pub(crate) fn training_curve(
     plan: &Plan,
     s: &Streams,
     log: &RunLog,
-    pred: impl Fn(&EpisodeStats) -> bool,
-    stat: impl Fn(u32) -> Stat,
+    pred: impl Fn(&EpisodeStats) -> bool + Sync,
+    stat: impl Fn(u32) -> Stat + Sync,
 ) -> Vec<CurvePoint> {
     (1..=plan.epochs)
+        .into_par_iter()
         .map(|epoch| {
             let lo = epoch.saturating_sub(TRAIN_WINDOW) as usize;
             let xs: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[lo..epoch as usize], &pred)).collect();
@@ -527,9 +530,10 @@ fn measure(plan: &Plan, run: &RunLog, st: &Streams) -> Summary {
         heldout: generalisation::summarize(plan, s, log, Stat::Heldout),
         training: TrainingCurves::default(),
         q_map_movers: Vec::new(),
+        // Each variant on streams of its own: measured side by side, the same bytes.
         variants: plan
             .variants
-            .iter()
+            .par_iter()
             .zip(&run.variants)
             .map(|(v, vlog)| {
                 let s = measure(&v.plan, vlog, &streams(&v.plan));
