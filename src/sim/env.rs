@@ -7,7 +7,7 @@ use rand::Rng;
 use super::crossing::Crossing;
 use super::geometry::{wrap_angle, Arena, V2};
 use super::layout::Layout;
-use super::mover::{relative_heading, Mover, MoverState};
+use super::mover::{relative_heading, Mover, MoverState, Track};
 use super::robot::{wheel_speeds, ArcStep, Pose};
 use super::sonar::Sonar;
 use super::walk::{walk, Course, Ended, Kin, Surroundings};
@@ -549,6 +549,8 @@ pub struct Env {
 #[derive(Clone, Debug, Default)]
 struct Movers {
     list: Vec<Mover>,
+    /// Each mover's [`Track`] in the arena, asked every substep.
+    tracks: Vec<Track>,
     phases: Vec<f64>,
     encounter: Option<Crossing>,
     /// Whether the encounter's mover has come into view (it is then the last of `list`).
@@ -556,11 +558,13 @@ struct Movers {
 }
 
 impl Movers {
-    /// Back to the episode's start: `fixed` at `phases`, the encounter not yet in view. Reuses
-    /// the buffers.
-    fn restart(&mut self, fixed: &[Mover], phases: &[f64], encounter: Option<Crossing>) {
+    /// Back to the episode's start: `fixed` at `phases` in `arena`, the encounter not yet in
+    /// view. Reuses the buffers.
+    fn restart(&mut self, fixed: &[Mover], phases: &[f64], encounter: Option<Crossing>, arena: &Arena) {
         self.list.clear();
         self.list.extend_from_slice(fixed);
+        self.tracks.clear();
+        self.tracks.extend(fixed.iter().map(|m| m.track(arena)));
         self.phases.clear();
         self.phases.extend_from_slice(phases);
         self.encounter = encounter;
@@ -572,22 +576,23 @@ impl Movers {
         let Some(c) = self.encounter.filter(|c| !self.launched && time >= c.at) else { return };
         if let Some(m) = c.course_mover(pose, robot.speed, robot.radius, time, world) {
             self.phases.push(m.phase_offset);
+            self.tracks.push(m.track(&world.arena));
             self.list.push(m);
             self.launched = true;
         }
     }
 
-    fn state(&self, i: usize, arena: &Arena, time: f64) -> MoverState {
-        self.list[i].state(arena, time + self.phases[i])
+    fn state(&self, i: usize, time: f64) -> MoverState {
+        self.tracks[i].state(time + self.phases[i])
     }
 
     /// The smallest gap between the robot's disc (at `pose`, radius `robot_radius`) and any
     /// mover's disc, with that mover's position (what collisions and clearances use: a large
     /// mover can be nearer by surface than the mover nearest by centre).
-    fn closest_gap(&self, pose: Pose, robot_radius: f64, arena: &Arena, time: f64) -> Option<(f64, V2)> {
+    fn closest_gap(&self, pose: Pose, robot_radius: f64, time: f64) -> Option<(f64, V2)> {
         (0..self.list.len())
             .map(|i| {
-                let p = self.state(i, arena, time).pos;
+                let p = self.tracks[i].position(time + self.phases[i]);
                 ((p - pose.pos).norm() - self.list[i].radius - robot_radius, p)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
@@ -603,7 +608,7 @@ impl Movers {
         closest: &mut Option<(f64, V2, V2)>,
     ) -> f64 {
         let pose = Pose { pos: kin.pos, heading: kin.heading };
-        match self.closest_gap(pose, cfg.robot.radius, &cfg.world.arena, kin.time) {
+        match self.closest_gap(pose, cfg.robot.radius, kin.time) {
             Some((gap, at)) => {
                 if closest.is_none() || gap.max(0.0) < *min_gap {
                     *min_gap = gap.max(0.0);
@@ -616,9 +621,9 @@ impl Movers {
     }
 
     /// The nearest by centre distance from `pose`, as the camera sees it.
-    fn nearest(&self, pose: Pose, arena: &Arena, time: f64) -> Option<SeenMover> {
+    fn nearest(&self, pose: Pose, time: f64) -> Option<SeenMover> {
         (0..self.list.len())
-            .map(|i| SeenMover::of(pose, &self.list[i], &self.state(i, arena, time)))
+            .map(|i| SeenMover::of(pose, &self.list[i], &self.state(i, time)))
             .min_by(|a, b| a.distance.total_cmp(&b.distance))
     }
 }
@@ -720,13 +725,14 @@ impl Env {
         self.time = 0.0;
         self.path_length = 0.0;
         self.done = false;
-        self.movers.restart(&self.cfg.movers, &self.phases, self.cfg.encounter);
+        let arena = self.cfg.world.arena;
+        self.movers.restart(&self.cfg.movers, &self.phases, self.cfg.encounter, &arena);
         match &self.cfg.perception {
             Perception::Ghost { movers, encounter } => {
                 let phases: Vec<f64> = movers.iter().map(|m| m.phase_offset).collect();
-                self.ghost.restart(movers, &phases, *encounter);
+                self.ghost.restart(movers, &phases, *encounter, &arena);
             }
-            _ => self.ghost.restart(&[], &[], None),
+            _ => self.ghost.restart(&[], &[], None, &arena),
         }
         self.launch_if_due();
         self.min_clearance = self.surface_clearance().max(0.0);
@@ -807,7 +813,7 @@ impl Env {
     /// Mover `i`'s state now (`i` < the movers in view: the configured ones, then the encounter's
     /// once it came into view). Panics when `i` is not below the number of movers in view.
     pub fn mover_state(&self, i: usize) -> MoverState {
-        self.movers.state(i, &self.cfg.world.arena, self.time)
+        self.movers.state(i, self.time)
     }
     /// Each mover slot's position now, NaN for an encounter not yet in view.
     pub fn mover_positions(&self) -> Vec<V2> {
@@ -827,7 +833,7 @@ impl Env {
     }
     /// The nearest real mover by centre distance, as the camera sees it.
     fn nearest_mover(&self) -> Option<SeenMover> {
-        self.movers.nearest(self.pose, &self.cfg.world.arena, self.time)
+        self.movers.nearest(self.pose, self.time)
     }
     /// The mover the learner's observation shows (see [`Perception`]).
     fn perceived_mover(&self) -> Option<SeenMover> {
@@ -835,7 +841,7 @@ impl Env {
             Perception::Seen => self.nearest_mover(),
             Perception::Constant => None,
             Perception::Frozen => self.frozen,
-            Perception::Ghost { .. } => self.ghost.nearest(self.pose, &self.cfg.world.arena, self.time),
+            Perception::Ghost { .. } => self.ghost.nearest(self.pose, self.time),
         }
     }
     /// Where the robot and a mover came closest in this episode, at substep resolution:

@@ -127,7 +127,8 @@ fn fold(lo: f64, hi: f64, start: f64, travel: f64) -> (f64, f64) {
 impl Mover {
     /// The mover's state at motion time `t` (s; may be negative, which runs the motion backward
     /// from its start for a straight or bouncing mover, and around the loop for waypoints).
-    /// The environment passes episode time plus the episode's phase.
+    /// The environment passes episode time plus the episode's phase. It is
+    /// `self.track(arena).state(t)`; a caller asking for many times keeps the [`Track`].
     ///
     /// A `Waypoints` loop whose points all coincide stays at `points[0]` with speed 0.
     ///
@@ -135,58 +136,118 @@ impl Mover {
     ///
     /// For `Motion::Waypoints` with no points (indexing `points[0]`).
     pub fn state(&self, arena: &Arena, t: f64) -> MoverState {
-        let s = self.speed * t;
-        match &self.motion {
-            Motion::Straight { start, heading } => {
-                let dir = V2::from_angle(*heading);
-                let max = travel_to_wall(arena, *start, dir, self.radius);
+        self.track(arena).state(t)
+    }
+
+    /// The mover's motion in `arena` with what does not change in time worked out once: the
+    /// direction's cosine and sine, how far it can go before a wall stops it, the segments'
+    /// lengths. See [`Mover::state`] (this panics as it does).
+    pub fn track(&self, arena: &Arena) -> Track {
+        let path = match &self.motion {
+            &Motion::Straight { start, heading } => {
+                let dir = V2::from_angle(heading);
+                let max = travel_to_wall(arena, start, dir, self.radius);
                 // Before its start (negative time) it came along the same line, from no further
                 // back than the wall behind it, where it waited.
-                let min = -travel_to_wall(arena, *start, -dir, self.radius);
-                let stopped = s >= max || s <= min;
-                let travel = s.clamp(min, max);
-                MoverState {
-                    pos: *start + dir * travel,
-                    heading: *heading,
-                    speed: if stopped { 0.0 } else { self.speed },
-                }
+                let min = -travel_to_wall(arena, start, -dir, self.radius);
+                Path::Straight { start, heading, dir, min, max }
             }
-            Motion::Bounce { start, heading } => {
-                let dir = V2::from_angle(*heading);
+            &Motion::Bounce { start, heading } => {
                 let r = self.radius;
-                let (x, sx) = fold(r, arena.width - r, start.x, s * dir.x);
-                let (y, sy) = fold(r, arena.height - r, start.y, s * dir.y);
-                MoverState {
-                    pos: V2::new(x, y),
-                    heading: V2::new(sx * dir.x, sy * dir.y).angle(),
-                    speed: self.speed,
-                }
+                let (lo, hi) = (V2::new(r, r), V2::new(arena.width - r, arena.height - r));
+                Path::Bounce { start, dir: V2::from_angle(heading), lo, hi }
             }
             Motion::Waypoints { points } => {
                 let n = points.len();
-                let seg = |i: usize| (points[i], points[(i + 1) % n]);
-                let perimeter: f64 = (0..n).map(|i| (seg(i).1 - seg(i).0).norm()).sum();
+                let lengths: Vec<f64> = (0..n).map(|i| (points[(i + 1) % n] - points[i]).norm()).collect();
                 // The last segment of positive length takes whatever the walk leaves: `rest −=
                 // len` rounds differently from the perimeter's sum, so a time a few ulps short of
                 // a lap can be left over after every other segment.
-                let Some(last) = (0..n).rev().find(|&i| (seg(i).1 - seg(i).0).norm() > 0.0) else {
-                    return MoverState { pos: points[0], heading: 0.0, speed: 0.0 };
-                };
-                let mut rest = s.rem_euclid(perimeter);
-                for i in 0..n {
-                    let (a, b) = seg(i);
-                    let len = (b - a).norm();
-                    if len > 0.0 && (rest <= len || i == last) {
-                        return MoverState {
-                            pos: a + (b - a) * (rest / len).min(1.0),
-                            heading: (b - a).angle(),
-                            speed: self.speed,
-                        };
+                match (0..n).rev().find(|&i| lengths[i] > 0.0) {
+                    None => Path::Still { at: points[0] },
+                    Some(last) => {
+                        let perimeter = lengths.iter().copied().sum();
+                        Path::Waypoints { points: points.clone(), lengths, perimeter, last }
+                    }
+                }
+            }
+        };
+        Track { speed: self.speed, path }
+    }
+}
+
+/// A mover's motion with its time-invariant parts computed ([`Mover::track`]): an environment
+/// keeps one per mover and asks it for the mover's state every substep.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Track {
+    speed: f64,
+    path: Path,
+}
+
+/// The motions of [`Motion`], prepared.
+#[derive(Clone, Debug, PartialEq)]
+enum Path {
+    /// Along the unit `dir` of `heading`, its travel clamped to `[min, max]` (the walls).
+    Straight { start: V2, heading: f64, dir: V2, min: f64, max: f64 },
+    /// Along the unit `dir`, each coordinate folded into `[lo, hi]` (the walls, less the radius).
+    Bounce { start: V2, dir: V2, lo: V2, hi: V2 },
+    /// Around the loop of `points`; `lengths[i]` is segment i's (to the next point, the last
+    /// back to the first), `last` the last segment of positive length.
+    Waypoints { points: Vec<V2>, lengths: Vec<f64>, perimeter: f64, last: usize },
+    /// A loop whose points all coincide: still at `at`.
+    Still { at: V2 },
+}
+
+/// Where a mover heads: an angle known already, or the direction whose angle it is (computed
+/// only for a caller that asks: the gaps need the position alone).
+enum Heading {
+    Angle(f64),
+    Along(V2),
+}
+
+impl Track {
+    /// The mover's state at motion time `t` ([`Mover::state`]).
+    pub fn state(&self, t: f64) -> MoverState {
+        let (pos, heading, speed) = self.at(t);
+        let heading = match heading {
+            Heading::Angle(a) => a,
+            Heading::Along(v) => v.angle(),
+        };
+        MoverState { pos, heading, speed }
+    }
+
+    /// The mover's position at motion time `t`: `self.state(t).pos`, without its heading.
+    pub fn position(&self, t: f64) -> V2 {
+        self.at(t).0
+    }
+
+    /// Position, heading and speed at motion time `t`.
+    fn at(&self, t: f64) -> (V2, Heading, f64) {
+        let s = self.speed * t;
+        match &self.path {
+            &Path::Straight { start, heading, dir, min, max } => {
+                let stopped = s >= max || s <= min;
+                let travel = s.clamp(min, max);
+                (start + dir * travel, Heading::Angle(heading), if stopped { 0.0 } else { self.speed })
+            }
+            &Path::Bounce { start, dir, lo, hi } => {
+                let (x, sx) = fold(lo.x, hi.x, start.x, s * dir.x);
+                let (y, sy) = fold(lo.y, hi.y, start.y, s * dir.y);
+                (V2::new(x, y), Heading::Along(V2::new(sx * dir.x, sy * dir.y)), self.speed)
+            }
+            Path::Waypoints { points, lengths, perimeter, last } => {
+                let n = points.len();
+                let mut rest = s.rem_euclid(*perimeter);
+                for (i, &len) in lengths.iter().enumerate() {
+                    let (a, b) = (points[i], points[(i + 1) % n]);
+                    if len > 0.0 && (rest <= len || i == *last) {
+                        return (a + (b - a) * (rest / len).min(1.0), Heading::Along(b - a), self.speed);
                     }
                     rest -= len;
                 }
                 unreachable!("the last segment of positive length returns")
             }
+            &Path::Still { at } => (at, Heading::Angle(0.0), 0.0),
         }
     }
 }
@@ -315,6 +376,29 @@ mod tests {
             let s = m.state(&ARENA, t);
             assert_eq!(s.speed, 1.0, "t = {t}");
             close(s.pos, 1.0, 1.0);
+        }
+    }
+
+    /// A kept track's position is its state's, bit for bit, for every motion (a still loop
+    /// included), at times before the start, inside a lap and far beyond a wall.
+    #[test]
+    fn a_tracks_position_is_its_states() {
+        let motions = [
+            Motion::Straight { start: V2::new(5.0, 2.0), heading: 0.7 },
+            Motion::Bounce { start: V2::new(9.0, 4.0), heading: 2.9 },
+            Motion::Waypoints { points: vec![V2::new(1.0, 1.0), V2::new(4.0, 1.5), V2::new(2.0, 6.0)] },
+            Motion::Waypoints { points: vec![V2::new(3.0, 3.0), V2::new(3.0, 3.0)] },
+        ];
+        for motion in motions {
+            let m = Mover { radius: 0.2, speed: 0.3, motion, phase_jitter: 0.0, phase_offset: 0.0 };
+            let track = m.track(&ARENA);
+            for k in -40..400 {
+                let t = f64::from(k) * 0.37;
+                let (a, b) = (track.state(t), m.state(&ARENA, t));
+                assert_eq!(a, b, "{:?} at {t}", m.motion);
+                assert_eq!(track.position(t).x.to_bits(), a.pos.x.to_bits());
+                assert_eq!(track.position(t).y.to_bits(), a.pos.y.to_bits());
+            }
         }
     }
 
