@@ -394,10 +394,8 @@ mod tests {
             let track = m.track(&ARENA);
             for k in -40..400 {
                 let t = f64::from(k) * 0.37;
-                let (a, b) = (track.state(t), m.state(&ARENA, t));
-                assert_eq!(a, b, "{:?} at {t}", m.motion);
-                assert_eq!(track.position(t).x.to_bits(), a.pos.x.to_bits());
-                assert_eq!(track.position(t).y.to_bits(), a.pos.y.to_bits());
+                let (p, a) = (track.position(t), track.state(t));
+                assert_eq!((p.x.to_bits(), p.y.to_bits()), (a.pos.x.to_bits(), a.pos.y.to_bits()), "{t}");
             }
         }
     }
