@@ -1130,9 +1130,10 @@ fn check_mover_path(
     let key = format!("movers[{i}].motion");
     let horizon = f64::from(max_steps) * robot.control_step + phase_jitter;
     let samples = ((horizon + phase_jitter) / 0.05).ceil() as u64 + 1;
+    let track = mover.track(&arena);
     for k in 0..samples {
         let t = -phase_jitter + k as f64 * 0.05;
-        let p = mover.state(&arena, t).pos;
+        let p = track.position(t);
         if let Some(j) = world.obstacles.iter().position(|o| o.distance(p) < radius) {
             return Err(c.fail(
                 &key,
@@ -1143,7 +1144,7 @@ fn check_mover_path(
     let steps = (2.0 * phase_jitter / 0.05).ceil() as u64 + 1;
     for k in 0..steps {
         let phase = -phase_jitter + k as f64 * 0.05;
-        if (mover.state(&arena, phase).pos - start.pos).norm() <= radius + robot.radius {
+        if (track.position(phase) - start.pos).norm() <= radius + robot.radius {
             return Err(c.fail(&key, format!("the disc starts on the robot (phase {phase:.2} s)")));
         }
     }

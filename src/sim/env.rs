@@ -586,13 +586,18 @@ impl Movers {
         self.tracks[i].state(time + self.phases[i])
     }
 
+    /// `self.state(i, time).pos`, without the heading.
+    fn position(&self, i: usize, time: f64) -> V2 {
+        self.tracks[i].position(time + self.phases[i])
+    }
+
     /// The smallest gap between the robot's disc (at `pose`, radius `robot_radius`) and any
     /// mover's disc, with that mover's position (what collisions and clearances use: a large
     /// mover can be nearer by surface than the mover nearest by centre).
     fn closest_gap(&self, pose: Pose, robot_radius: f64, time: f64) -> Option<(f64, V2)> {
         (0..self.list.len())
             .map(|i| {
-                let p = self.tracks[i].position(time + self.phases[i]);
+                let p = self.position(i, time);
                 ((p - pose.pos).norm() - self.list[i].radius - robot_radius, p)
             })
             .min_by(|a, b| a.0.total_cmp(&b.0))
