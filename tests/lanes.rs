@@ -1,9 +1,9 @@
 //! Seed lanes: seeds trained in lockstep, one per lane (`experiment::lockstep`), give each
 //! seed's log and network exactly as the seed trained alone (`run::train_seed`), on every kind
 //! of experiment a network learner runs: static obstacles, a moving obstacle, both, a crossing
-//! family, generated layouts with held-out evaluation, and behaviours. Tabular Q and replay
-//! cannot be laned, and the test checks that `laneable` says so, and that a study says which of
-//! its seeds train in lanes.
+//! family, generated layouts with held-out evaluation, behaviours, and the learner's variants
+//! (experience replay, a target network, double Q). Tabular Q cannot be laned, and the test
+//! checks that `laneable` says so, and that a study says which of its seeds train in lanes.
 
 mod common;
 
@@ -12,12 +12,15 @@ use qavoid::experiment::lockstep::{laneable, train_seeds};
 use qavoid::experiment::run::train_seed;
 use qavoid::experiment::spec::{load, Overrides, Plan};
 
-/// The bytes of a seed's log and of its learner's weights.
+/// The bytes of a seed's log and of its learner's weights (the target network's after the
+/// online network's, when it has one).
 fn bytes(log: &qavoid::experiment::log::SeedLog, agent: &Learner) -> (Vec<u8>, Vec<u64>) {
     let Learner::Nn(q) = agent else { panic!("a laned learner is a network") };
-    let net = q.net();
-    let weights =
-        [&net.w1, &net.b1, &net.w2, &net.b2].iter().flat_map(|v| v.iter().map(|x| x.to_bits())).collect();
+    let weights = std::iter::once(q.net())
+        .chain(q.target_net())
+        .flat_map(|net| [&net.w1, &net.b1, &net.w2, &net.b2])
+        .flat_map(|v| v.iter().map(|x| x.to_bits()))
+        .collect();
     (serde_json::to_vec(log).unwrap(), weights)
 }
 
@@ -68,14 +71,37 @@ fn behaviour_seeds_in_lanes_are_each_seed_alone() {
     same_as_alone(name, plan, &[0, 1, 2]);
 }
 
+/// Experience replay (each lane its own buffer and minibatch draws), a target network with
+/// and without replay (each lane syncing its own), and double Q: the conditions of
+/// `ablation_learner`, and the target network and double Q on the online update, syncing often.
 #[test]
-fn tabular_and_replay_learners_are_not_laneable() {
+fn replay_and_target_network_seeds_in_lanes_are_each_seed_alone() {
+    use qavoid::agent::nnq::TargetNet;
+    use qavoid::agent::LearnerConfig;
+    let path = common::root().join("experiments/ablation_learner.toml");
+    let ablation =
+        qavoid::experiment::ablation::load(&path, &Overrides { quick: true, seeds: Some(3) }).unwrap();
+    let mut with_target = 0;
+    for (name, plan) in &ablation.conditions {
+        with_target += usize::from(plan.learner.nn().is_some_and(|c| c.target.is_some()));
+        same_as_alone(name, plan, &[0, 1, 2]);
+    }
+    assert_eq!(with_target, 2, "ablation_learner has two conditions with a target network");
+    let (_, online) = &ablation.conditions[0];
+    for double in [false, true] {
+        let mut plan = online.clone();
+        let LearnerConfig::Nn(c) = &mut plan.learner else { panic!("fig8 learns with a network") };
+        c.target = Some(TargetNet { sync: 37.try_into().unwrap(), double });
+        same_as_alone(&format!("online, target network (double {double})"), &plan, &[4, 1]);
+    }
+}
+
+#[test]
+fn tabular_learners_are_not_laneable_and_networks_are() {
     let path = common::root().join("experiments/ablation_learner.toml");
     let ablation =
         qavoid::experiment::ablation::load(&path, &Overrides { quick: true, seeds: Some(1) }).unwrap();
-    let unlaned: Vec<&str> =
-        ablation.conditions.iter().filter(|(_, p)| !laneable(p)).map(|(n, _)| n.as_str()).collect();
-    assert!(!unlaned.is_empty(), "ablation_learner has a condition with replay or a target network");
+    assert!(ablation.conditions.iter().all(|(_, p)| laneable(p)), "every NN-Q variant is laneable");
     let path = common::root().join("experiments/ablation_tabular_fig7.toml");
     let tabular =
         qavoid::experiment::ablation::load(&path, &Overrides { quick: true, seeds: Some(1) }).unwrap();
@@ -95,9 +121,8 @@ fn a_study_says_which_seeds_train_in_lanes() {
     let learner = says("ablation_learner").unwrap();
     assert_eq!(
         learner,
-        "seeds train in lanes of up to 8: `online (paper)`; one seed at a time, not laned: \
-         `replay (10 000, batch 4)` (experience replay), `replay + target network (sync 500)` \
-         (experience replay), `replay + target network + double Q` (experience replay)"
+        "seeds train in lanes of up to 8: `online (paper)`, `replay (10 000, batch 4)`, \
+         `replay + target network (sync 500)`, `replay + target network + double Q`"
     );
     let tabular = says("ablation_tabular_fig7").unwrap();
     assert!(tabular.contains("` (tabular Q)"), "{tabular}");

@@ -175,6 +175,23 @@ impl Mlp<F64x8> {
         [&self.w1, &self.b1, &self.w2, &self.b2].iter().all(|v| v.iter().all(|x| x.to_array()[l].is_finite()))
     }
 
+    /// Copies lane `l`'s network from `from` (of the same shape), leaving the other lanes: a
+    /// target network's sync in one lane.
+    pub fn copy_lane(&mut self, l: usize, from: &Mlp<F64x8>) {
+        let only = crate::lane::M8::from_array(std::array::from_fn(|k| k == l));
+        for (to, from) in [
+            (&mut self.w1, &from.w1),
+            (&mut self.b1, &from.b1),
+            (&mut self.w2, &from.w2),
+            (&mut self.b2, &from.b2),
+        ] {
+            assert_eq!(to.len(), from.len(), "copy_lane between networks of different shapes");
+            for (t, &f) in to.iter_mut().zip(from) {
+                *t = F64x8::select(only, f, *t);
+            }
+        }
+    }
+
     /// Lane `l`'s network.
     pub fn lane(&self, l: usize) -> Mlp {
         let one = |v: &Vec<F64x8>| v.iter().map(|x| x.to_array()[l]).collect();
@@ -315,6 +332,15 @@ mod tests {
         for l in 0..WIDTH {
             assert_eq!(broken.lane_is_finite(l), l != 1, "lane {l}");
             assert_eq!(broken.lane_is_finite(l), broken.lane(l).is_finite());
+        }
+        // Copying lane 5 from other networks changes lane 5 alone.
+        let others: Vec<Mlp> =
+            (0..8).map(|_| Mlp::new(3, 10, 3, Activation::Sigmoid, 1.0, &mut rng)).collect();
+        let others = Mlp::<F64x8>::from_lanes(&others.iter().collect::<Vec<_>>());
+        let mut synced = lanes.clone();
+        synced.copy_lane(5, &others);
+        for l in 0..WIDTH {
+            assert_eq!(synced.lane(l), if l == 5 { others.lane(5) } else { lanes.lane(l) }, "lane {l}");
         }
     }
 

@@ -182,6 +182,17 @@ enum Bootstrap {
     Double(Target),
 }
 
+/// Where eq. 5's bootstrap comes from ([`NnQ::bootstrap_kind`]).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum BootstrapKind {
+    /// The online network picks and values a', as in the paper.
+    Online,
+    /// A target network picks and values a'.
+    Target,
+    /// Double Q: the online network picks a', the target network values it.
+    Double,
+}
+
 /// A target network: a copy of the online network, refreshed every `sync` updates.
 #[derive(Clone, Debug)]
 struct Target {
@@ -225,6 +236,17 @@ impl Bootstrap {
 struct Experience {
     buffer: ReplayBuffer,
     minibatch: Minibatch,
+}
+
+impl Experience {
+    /// Stores `t`, then draws the minibatch's indices from `rng`, uniformly over the buffer
+    /// (`t` included): what one replayed update draws.
+    fn remember(&mut self, t: &Transition, rng: &mut impl Rng) {
+        self.buffer.push(t);
+        for i in &mut self.minibatch.index {
+            *i = rng.random_range(0..self.buffer.len);
+        }
+    }
 }
 
 /// The minibatch path: the online and target networks as batched networks, reloaded with the
@@ -295,6 +317,52 @@ impl NnQ {
         assert_eq!(shape(&net), shape(&self.net), "set_net changes the network's shape");
         self.net = net;
         self.cache_valid = false;
+    }
+
+    /// How eq. 5 bootstraps: from the online network, a target network, or double Q.
+    pub fn bootstrap_kind(&self) -> BootstrapKind {
+        match self.bootstrap {
+            Bootstrap::Online => BootstrapKind::Online,
+            Bootstrap::Target(_) => BootstrapKind::Target,
+            Bootstrap::Double(_) => BootstrapKind::Double,
+        }
+    }
+
+    /// The target network, if the learner has one.
+    pub fn target_net(&self) -> Option<&Mlp> {
+        self.bootstrap.target().map(|t| &t.net)
+    }
+
+    /// Puts in the target network's weights `net` trained elsewhere (the lockstep driver hands
+    /// each seed's lane back). Panics if the learner has no target network, or the shape differs.
+    pub fn set_target_net(&mut self, net: Mlp) {
+        let target =
+            self.bootstrap.target_mut().expect("set_target_net on a learner without a target network");
+        let shape = |m: &Mlp| (m.inputs, m.hidden, m.outputs, m.activation);
+        assert_eq!(shape(&net), shape(&target.net), "set_target_net changes the network's shape");
+        target.net = net;
+    }
+
+    /// With experience replay: stores `t` and draws the minibatch's indices into the buffer from
+    /// `rng`, the draws of one replayed update, and returns them; `None` (drawing nothing)
+    /// without replay. The lockstep driver takes the minibatch's steps itself.
+    pub(crate) fn remember(&mut self, t: &Transition, rng: &mut impl Rng) -> Option<&[usize]> {
+        self.replay.as_mut().map(|replay| {
+            replay.remember(t, rng);
+            &replay.minibatch.index[..]
+        })
+    }
+
+    /// The stored transition `i` of the replay buffer. Panics without replay.
+    pub(crate) fn replayed(&self, i: usize) -> Transition<'_> {
+        self.replay.as_ref().expect("replayed on a learner without replay").buffer.get(i)
+    }
+
+    /// Counts one update, and says whether the target network (if any) is due to be copied
+    /// from the online network now: every `sync` updates.
+    pub(crate) fn count_update(&mut self) -> bool {
+        self.updates += 1;
+        self.bootstrap.target().is_some_and(|t| self.updates.is_multiple_of(u64::from(t.sync.get())))
     }
 
     /// Whether the target network, if any, is finite.
@@ -401,11 +469,8 @@ impl NnQ {
     /// targets with one batched forward pass, then take one eq. 4 step on each. Returns the TD
     /// error of `t` itself before the update.
     fn replay_update(&mut self, replay: &mut Experience, t: &Transition, rng: &mut impl Rng) -> f64 {
-        replay.buffer.push(t);
         let error = self.td_target(t) - self.q_values(t.state)[t.action];
-        for k in 0..replay.minibatch.index.len() {
-            replay.minibatch.index[k] = rng.random_range(0..replay.buffer.len);
-        }
+        replay.remember(t, rng);
         self.minibatch_targets(replay);
         for k in 0..replay.minibatch.index.len() {
             self.step_toward(&replay.buffer.get(replay.minibatch.index[k]), replay.minibatch.targets[k]);
@@ -426,11 +491,9 @@ impl NnQ {
                 error
             }
         };
-        self.updates += 1;
-        if let Some(target) = self.bootstrap.target_mut() {
-            if self.updates.is_multiple_of(u64::from(target.sync.get())) {
-                target.net = self.net.clone();
-            }
+        if self.count_update() {
+            let net = self.net.clone();
+            self.bootstrap.target_mut().expect("a sync is due only with a target network").net = net;
         }
         error
     }

@@ -10,15 +10,17 @@
 //! draws alone, so each seed's log is the one `run::train_seed` gives, bit for bit
 //! (`tests/lanes.rs`).
 //!
-//! Only the paper's online NN-Q can be laned ([`training`]); tabular Q, experience replay and a
-//! target network keep the one-seed loop, and a run says which ([`describe`]).
+//! Every NN-Q learner can be laned ([`training`]): the paper's online update, and with
+//! experience replay, a target network or double Q, each lane replays its own buffer (its
+//! minibatch drawn from its own stream) and keeps its own target network. Tabular Q keeps the
+//! one-seed loop, and a run says so ([`describe`]).
 
 use super::log::{Diverged, EpisodeKind, Trace};
 use super::run::{begin_trace, exploration, finished, record_step, Next, Seat};
 use super::spec::Plan;
 use crate::agent::explore::{boltzmann_with, greedy, Rule};
 use crate::agent::mlp::{backprop_lanes, forward_lanes, Mlp};
-use crate::agent::nnq::td_target;
+use crate::agent::nnq::{td_target, BootstrapKind, NnQ, Transition};
 use crate::agent::Learner;
 use crate::lane::{F64x8, Kernel, Lane, M8, WIDTH};
 use crate::sim::env::StepResult;
@@ -27,20 +29,17 @@ use crate::sim::walk::step_lanes;
 /// How a plan's seeds train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Training {
-    /// Up to eight seeds in lockstep, one per lane: an NN-Q learner updated online (the
-    /// paper's).
+    /// Up to eight seeds in lockstep, one per lane: an NN-Q learner, online (the paper's) or
+    /// with replay, a target network or double Q.
     Lanes,
     /// One seed at a time, because the learner has this, which the lanes do not run.
     Alone(&'static str),
 }
 
-/// How the plan's seeds train: in lanes unless the learner is tabular, replays experience or
-/// bootstraps from a target network.
+/// How the plan's seeds train: in lanes unless the learner is tabular.
 pub fn training(plan: &Plan) -> Training {
     match plan.learner.nn() {
         None => Training::Alone("tabular Q"),
-        Some(c) if c.replay.is_some() => Training::Alone("experience replay"),
-        Some(c) if c.target.is_some() => Training::Alone("a target network"),
         Some(_) => Training::Lanes,
     }
 }
@@ -117,7 +116,14 @@ pub fn train_seeds(
     let n = seats.len();
     let nets: Vec<&Mlp> = seats.iter().map(|s| nn(&s.agent).net()).collect();
     let mut lanes = Mlp::<F64x8>::from_lanes(&nets);
+    let targets: Vec<&Mlp> = seats.iter().filter_map(|s| nn(&s.agent).target_net()).collect();
+    let mut target_lanes = (!targets.is_empty()).then(|| Mlp::<F64x8>::from_lanes(&targets));
     let (lr, gamma) = nn(&seats[0].agent).rates();
+    let kind = nn(&seats[0].agent).bootstrap_kind();
+    let replay = plan.learner.nn().and_then(|c| c.replay).map(|r| r.batch.get());
+    // With replay: each lane's minibatch (indices into its own buffer) and eq. 5's targets.
+    let mut picks = vec![[0usize; WIDTH]; replay.unwrap_or(0)];
+    let mut replay_targets = vec![[0.0; WIDTH]; replay.unwrap_or(0)];
     let kernel = Kernel::current();
     let behaviours = plan.behaviours.as_ref();
     let turns = plan.env.actions.clone();
@@ -133,7 +139,7 @@ pub fn train_seeds(
     let mut stepped: Vec<Option<Stepped>> = vec![None; WIDTH];
     let mut chosen: Vec<Option<Chosen>> = (0..WIDTH).map(|_| None).collect();
     while episodes.iter().any(Option::is_some) {
-        gather(&episodes, |e| &e.s, &mut x);
+        gather(&mut x, running(&episodes, |e| &e.s));
         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
         // eq. 1 across the lanes that explore by Boltzmann, each at its own temperature (the
         // others' lanes compute at T = 1, unused).
@@ -165,29 +171,82 @@ pub fn train_seeds(
                 _ => unreachable!("a lane runs, chooses and steps together"),
             };
         }
-        // Step 4 for the training lanes: eq. 5's target from the next state's forward pass
-        // (before any weight changes), then eq. 4's step, back-propagated in every lane at once.
+        // Step 4 for the training lanes, as `NnQ::update` takes it for each: online, eq. 5's
+        // target from the next state's forward pass (before any weight changes), then eq. 4's
+        // step, back-propagated in every lane at once; with replay, the same on each lane's
+        // minibatch. Then each lane counts the update, and syncs its target network when due.
         let learning: [bool; WIDTH] = std::array::from_fn(|l| {
             let training =
                 episodes.get(l).and_then(Option::as_ref).is_some_and(|e| e.kind == EpisodeKind::Train);
             training && stepped[l].is_some_and(|s| !matches!(s.end, Some(Err(_))))
         });
         if learning.iter().any(|&b| b) {
-            gather(&episodes, |e| &e.s_next, &mut x_next);
-            forward_lanes(kernel, &lanes, &x_next, &mut h2, &mut q2);
-            let mut k = [0usize; WIDTH];
-            let mut error = [0.0; WIDTH];
-            for l in (0..n).filter(|&l| learning[l]) {
-                let s = stepped[l].expect("a learning lane stepped");
-                let target = td_target(s.reward, gamma, s.terminated, || {
-                    lane_values(&q2, l, &mut ql);
-                    ql[greedy(&ql)]
-                });
-                k[l] = s.choice;
-                error[l] = target - q[s.choice].to_array()[l];
+            let mask = M8::from_array(learning);
+            let learners = |l: usize| learning[l].then(|| l);
+            match replay {
+                None => {
+                    gather(&mut x_next, running(&episodes, |e| &e.s_next));
+                    let t = target_lanes.as_ref();
+                    let max = bootstrap(kernel, kind, &lanes, t, &x_next, (&mut h2, &mut q2, &mut ql));
+                    let (mut k, mut error) = ([0usize; WIDTH], [0.0; WIDTH]);
+                    for l in (0..n).filter_map(learners) {
+                        let s = stepped[l].expect("a learning lane stepped");
+                        k[l] = s.choice;
+                        error[l] =
+                            td_target(s.reward, gamma, s.terminated, || max[l]) - q[s.choice].to_array()[l];
+                    }
+                    backprop_lanes(kernel, &mut lanes, &x, &h, k, F64x8::from_array(error), lr, mask);
+                }
+                Some(_) => {
+                    // Each learning lane stores its transition and draws its minibatch from its
+                    // own agent stream, as `NnQ::update` does alone.
+                    for l in (0..n).filter_map(learners) {
+                        let (s, e) = (stepped[l].expect("a learning lane stepped"), episodes[l].as_ref());
+                        let e = e.expect("a learning lane runs");
+                        let t = Transition {
+                            state: &e.s,
+                            action: s.choice,
+                            reward: s.reward,
+                            next_state: &e.s_next,
+                            terminated: s.terminated,
+                        };
+                        let Seat { agent, agent_rng, .. } = &mut seats[l];
+                        let drawn = nn_mut(agent).remember(&t, agent_rng).expect("a replaying learner");
+                        for (p, &i) in picks.iter_mut().zip(drawn) {
+                            p[l] = i;
+                        }
+                    }
+                    let replayed = |l: usize, i: usize| nn(&seats[l].agent).replayed(i);
+                    // eq. 5's targets of the whole minibatch, before any of its steps.
+                    for (p, targets) in picks.iter().zip(&mut replay_targets) {
+                        let next = std::array::from_fn(|l| learning[l].then(|| replayed(l, p[l]).next_state));
+                        gather(&mut x_next, next);
+                        let t = target_lanes.as_ref();
+                        let max = bootstrap(kernel, kind, &lanes, t, &x_next, (&mut h2, &mut q2, &mut ql));
+                        for l in (0..n).filter_map(learners) {
+                            let t = replayed(l, p[l]);
+                            targets[l] = td_target(t.reward, gamma, t.terminated, || max[l]);
+                        }
+                    }
+                    // eq. 4's step toward each, in the minibatch's order.
+                    for (p, targets) in picks.iter().zip(&replay_targets) {
+                        gather(&mut x, std::array::from_fn(|l| learning[l].then(|| replayed(l, p[l]).state)));
+                        forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
+                        let k =
+                            std::array::from_fn(|l| if learning[l] { replayed(l, p[l]).action } else { 0 });
+                        let error = std::array::from_fn(|l| targets[l] - q[k[l]].to_array()[l]);
+                        backprop_lanes(kernel, &mut lanes, &x, &h, k, F64x8::from_array(error), lr, mask);
+                    }
+                }
             }
-            let error = F64x8::from_array(error);
-            backprop_lanes(kernel, &mut lanes, &x, &h, k, error, lr, M8::from_array(learning));
+            for l in (0..n).filter_map(learners) {
+                if nn_mut(&mut seats[l].agent).count_update() {
+                    target_lanes
+                        .as_mut()
+                        .expect("a sync is due only with a target network")
+                        .copy_lane(l, &lanes);
+                }
+            }
         }
         for l in 0..n {
             let Some(s) = stepped[l] else { continue };
@@ -196,7 +255,8 @@ pub fn train_seeds(
                 None => std::mem::swap(&mut e.s, &mut e.s_next),
                 Some(result) => {
                     let e = episodes[l].take().expect("a stepped lane runs");
-                    let finite = lanes.lane_is_finite(l);
+                    let finite =
+                        lanes.lane_is_finite(l) && target_lanes.as_ref().is_none_or(|t| t.lane_is_finite(l));
                     let next = seats[l].after(plan, e.kind, e.epoch, result, e.trace, finite, progress);
                     episodes[l] = begin(plan, &mut seats[l], next);
                 }
@@ -207,8 +267,10 @@ pub fn train_seeds(
         .into_iter()
         .enumerate()
         .map(|(l, mut seat)| {
-            if let Learner::Nn(q) = &mut seat.agent {
-                q.set_net(lanes.lane(l));
+            let q = nn_mut(&mut seat.agent);
+            q.set_net(lanes.lane(l));
+            if let Some(t) = &target_lanes {
+                q.set_target_net(t.lane(l));
             }
             seat.finish(plan)
         })
@@ -216,11 +278,44 @@ pub fn train_seeds(
 }
 
 /// The learner's network, of a seat of a laneable plan.
-fn nn(agent: &Learner) -> &crate::agent::nnq::NnQ {
+fn nn(agent: &Learner) -> &NnQ {
     match agent {
         Learner::Nn(q) => q,
         Learner::Tabular(_) => unreachable!("a laneable plan's learner is a network"),
     }
+}
+
+/// [`nn`], mutable.
+fn nn_mut(agent: &mut Learner) -> &mut NnQ {
+    match agent {
+        Learner::Nn(q) => q,
+        Learner::Tabular(_) => unreachable!("a laneable plan's learner is a network"),
+    }
+}
+
+/// max_{a'} Q(s', a') of eq. 5 in every lane, `x` holding each lane's s', as `NnQ` bootstraps
+/// (`kind`): the greedy value of the online network, or of the target network, or (double Q)
+/// the target network's value of the online network's greedy action. `h` and `q` are laned
+/// scratch, `ql` one lane's Q-values.
+fn bootstrap(
+    kernel: Kernel,
+    kind: BootstrapKind,
+    online: &Mlp<F64x8>,
+    target: Option<&Mlp<F64x8>>,
+    x: &[F64x8],
+    (h, q, ql): (&mut [F64x8], &mut [F64x8], &mut [f64]),
+) -> [f64; WIDTH] {
+    let target = || target.expect("only a learner with a target network bootstraps from one");
+    let picks = if kind == BootstrapKind::Target { target() } else { online };
+    forward_lanes(kernel, picks, x, h, q);
+    let best: [usize; WIDTH] = std::array::from_fn(|l| {
+        lane_values(q, l, ql);
+        greedy(ql)
+    });
+    if kind == BootstrapKind::Double {
+        forward_lanes(kernel, target(), x, h, q);
+    }
+    std::array::from_fn(|l| q[best[l]].to_array()[l])
 }
 
 /// Starts the seat's episode `next` (reset, first observation, trace), or `None` when the seat
@@ -330,11 +425,17 @@ fn lane_values(v: &[F64x8], l: usize, out: &mut [f64]) {
     }
 }
 
-/// The running lanes' `field` (a state) side by side into `x`; idle lanes hold zeros.
-fn gather(episodes: &[Option<Episode>], field: impl Fn(&Episode) -> &Vec<f64>, x: &mut [F64x8]) {
+/// The running lanes' `field` (a state), lane by lane, for [`gather`].
+fn running<'a>(
+    episodes: &'a [Option<Episode>],
+    field: impl Fn(&'a Episode) -> &'a Vec<f64>,
+) -> [Option<&'a [f64]>; WIDTH] {
+    std::array::from_fn(|l| episodes.get(l).and_then(Option::as_ref).map(|e| &field(e)[..]))
+}
+
+/// The lanes' states `rows` side by side into `x`; a lane without one holds zeros.
+fn gather(x: &mut [F64x8], rows: [Option<&[f64]>; WIDTH]) {
     for (i, xi) in x.iter_mut().enumerate() {
-        *xi = F64x8::from_array(std::array::from_fn(|l| {
-            episodes.get(l).and_then(Option::as_ref).map_or(0.0, |e| field(e)[i])
-        }));
+        *xi = F64x8::from_array(std::array::from_fn(|l| rows[l].map_or(0.0, |r| r[i])));
     }
 }
