@@ -9,8 +9,8 @@
 //! * **Purity and determinism.** Nothing here does I/O, reads a clock or touches a
 //!   global RNG. All randomness comes from the caller's `&mut impl rand::Rng`
 //!   (the project passes a `rand_chacha::ChaCha8Rng`), so the same RNG state gives
-//!   bit-identical results. Resample indices are drawn with
-//!   `rng.random_range(0..n)`, one per resampled value, in order.
+//!   bit-identical results. Resample indices are drawn as
+//!   `rng.random_range(0..n)` draws them, one per resampled value, in order.
 //! * **Empty input** gives `NaN` from every statistic (and a [`Ci`] whose `point`,
 //!   `lo` and `hi` are `NaN`).
 //! * **Infinities are allowed.** They are how censored "never happened" values
@@ -437,6 +437,25 @@ pub fn stratified_bootstrap_ci(
     stratified_impl(matrix, stat, cfg, rng)
 }
 
+/// `rng.random_range(0..n)`, the same draw bit for bit, written out so that the resampling loops
+/// inline it (the library's generic call was a third of a summary's time). For `n` that fits in
+/// `u32`, rand 0.9 draws one 32-bit word and widens it by `n`: the high half is the index, and
+/// when the low half lands in the last `n − 1` values of the word, one more word decides
+/// whether the index carries up by one. Larger `n` go through `random_range` itself. Panics
+/// if `n` is 0, as `random_range` does.
+#[inline(always)]
+fn resample_index(rng: &mut impl rand::Rng, n: usize) -> usize {
+    let Ok(range) = u32::try_from(n) else { return rng.random_range(0..n) };
+    assert!(range > 0, "cannot resample from an empty sample");
+    let wide = u64::from(rng.next_u32()) * u64::from(range);
+    let (mut hi, lo) = ((wide >> 32) as u32, wide as u32);
+    if lo > range.wrapping_neg() {
+        let carry = (u64::from(rng.next_u32()) * u64::from(range)) >> 32;
+        hi += u32::from(lo.checked_add(carry as u32).is_none());
+    }
+    hi as usize
+}
+
 /// Shared implementation of [`bootstrap_ci`] and [`stratified_bootstrap_ci`] over any
 /// slice of strata (so the one-sample case needs no copy of the data).
 fn stratified_impl<S: AsRef<[f64]>>(
@@ -466,7 +485,7 @@ fn stratified_impl<S: AsRef<[f64]>>(
             let s = s.as_ref();
             let n = s.len();
             for slot in &mut buf[off..off + n] {
-                *slot = s[rng.random_range(0..n)];
+                *slot = s[resample_index(rng, n)];
             }
             off += n;
         }
@@ -506,10 +525,10 @@ pub fn two_sample_bootstrap_ci(
     let mut replicates = Vec::with_capacity(cfg.reps);
     for _ in 0..cfg.reps {
         for slot in bx.iter_mut() {
-            *slot = x[rng.random_range(0..x.len())];
+            *slot = x[resample_index(rng, x.len())];
         }
         for slot in by.iter_mut() {
-            *slot = y[rng.random_range(0..y.len())];
+            *slot = y[resample_index(rng, y.len())];
         }
         replicates.push(stat(&bx, &by));
     }
@@ -636,9 +655,34 @@ fn debug_assert_level(level: f64) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use rand::{Rng, SeedableRng};
+    use rand::{Rng, RngCore, SeedableRng};
     use rand_chacha::ChaCha8Rng;
     use std::cmp::Ordering;
+
+    /// The resampling loops' index is `random_range(0..n)`'s, draw by draw, and leaves the
+    /// stream where `random_range` leaves it: small and large samples, and `n` above 2³¹, where
+    /// the second word is drawn often.
+    #[test]
+    fn resample_index_is_random_range_draw_for_draw() {
+        let big = u32::MAX as usize;
+        for (k, n) in [1, 2, 3, 7, 30, 90, 1000, 65_537, 1 << 31, (1 << 31) + 1, big - 1, big, big + 1]
+            .into_iter()
+            .enumerate()
+        {
+            let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(k as u64), ChaCha8Rng::seed_from_u64(k as u64));
+            let mut seconds = 0;
+            for draw in 0..20_000 {
+                let before = b.get_word_pos();
+                assert_eq!(resample_index(&mut a, n), b.random_range(0..n), "n {n}, draw {draw}");
+                seconds += usize::from(b.get_word_pos() - before > 1);
+            }
+            assert_eq!(a.next_u64(), b.next_u64(), "n {n}: the streams part");
+            // (A power of two never lands in the biased zone.)
+            if n > 1 << 31 && n <= big {
+                assert!(seconds > 1000, "n {n}: the second word drawn {seconds} times");
+            }
+        }
+    }
 
     const INF: f64 = f64::INFINITY;
 
