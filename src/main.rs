@@ -57,11 +57,11 @@ fn dispatch(cli: Cli) -> Result<()> {
                     bail!("--shard takes one experiment id, not the group {id:?}");
                 }
                 let parent = opts.out.clone().unwrap_or_else(|| PathBuf::from("results"));
-                for one in ids {
-                    let one_opts = RunOpts { out: Some(parent.join(&one)), ..opts.clone() };
-                    execute(&catalog.file(&one), &one_opts, &command(&one, opts.quick, opts.seeds))?;
-                }
-                return Ok(());
+                let runs: Vec<(PathBuf, PathBuf, String)> = ids
+                    .iter()
+                    .map(|one| (catalog.file(one), parent.join(one), command(one, opts.quick, opts.seeds)))
+                    .collect();
+                return execute_group(&runs, &opts);
             }
             execute(&catalog.path(&id)?, &opts, &command(&id, opts.quick, opts.seeds))
         }
@@ -74,13 +74,14 @@ fn dispatch(cli: Cli) -> Result<()> {
             let study = load(&Catalog::new(&plan.experiments).path(&id)?, plan.quick, plan.seeds)?;
             let out = out.unwrap_or_else(|| work::default_out(study.id()));
             qavoid::atomic::check_output_dir(&out)?;
-            let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
+            let lock = FolderLock::exclusive(&out, OUT_HINT)?;
             let build = build_fingerprint()?;
             // The command recorded is the unsharded one these outputs equal.
             let command = cli::reproduce_command(&id, plan.quick, plan.seeds);
             with_threads(threads, || -> Result<()> {
                 let units = merge_shards(&study, study.id(), &shards, build)?;
-                finish(&study, units, &out, &command)?;
+                let gathered = Gathered { study, units, out, _lock: lock, command, lines: Vec::new() };
+                finish(gathered)?.iter().for_each(|l| println!("{l}"));
                 println!("  merged from {} shard folders", shards.len());
                 Ok(())
             })?
@@ -145,19 +146,18 @@ fn load(path: &Path, quick: bool, seeds: Option<u32>) -> Result<Study> {
 /// Runs the study at `path`: every unit (reused from the cache, or computed), or with `--shard`
 /// one shard's units into the shard's folder.
 fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
-    let study = load(path, opts.quick, opts.seeds)?;
-    let id = study.id().to_owned();
-    if let Some(training) = study.training() {
-        println!("{id}: {training}");
-    }
-    let build = build_fingerprint()?;
     if let Some(shard) = &opts.shard {
+        let study = load(path, opts.quick, opts.seeds)?;
+        let id = study.id().to_owned();
+        if let Some(training) = study.training() {
+            println!("{id}: {training}");
+        }
         let shard = Shard::parse(shard)?;
         let out = opts.out.clone().unwrap_or_else(|| work::default_shard_out(&id, shard));
         let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
         let bar = progress_bar(&id);
-        let start = |r: &Reuse| announce(r, "unit", &out, &bar);
-        let store = Store::open(&out, build)?;
+        let start = |r: &Reuse| announce(r, "unit", &out, &bar, &mut |l| println!("{l}"));
+        let store = Store::open(&out, build_fingerprint()?)?;
         let m = with_threads(opts.threads, || {
             run_shard(&study, &id, shard, &store, opts.fresh, &start, &|| bar.inc(1))
         })??;
@@ -171,47 +171,134 @@ fn execute(path: &Path, opts: &RunOpts, command: &str) -> Result<()> {
         );
         return Ok(());
     }
-    let out = opts.out.clone().unwrap_or_else(|| work::default_out(&id));
-    // Refuse an unusable output folder, then own it, before any work.
+    let study = load(path, opts.quick, opts.seeds)?;
+    let out = opts.out.clone().unwrap_or_else(|| work::default_out(study.id()));
+    // Refuse an unusable output folder before any work.
     qavoid::atomic::check_output_dir(&out)?;
-    let _lock = FolderLock::exclusive(&out, OUT_HINT)?;
-    let cache = opts.cache.clone().unwrap_or_else(|| work::default_cache(&out));
-    let cache_lock = FolderLock::shared(&cache, CACHE_HINT)?;
-    let store = Store::open(&cache, build)?;
+    let cache = Cache::open(opts.cache.clone().unwrap_or_else(|| work::default_cache(&out)))?;
     with_threads(opts.threads, || -> Result<()> {
-        let all: Vec<usize> = (0..study.units().len()).collect();
-        let bar = progress_bar("");
-        let start = |r: &Reuse| announce(r, "seed", &store.dir, &bar);
-        let units = store::gather(&study, &all, &store, opts.fresh, &start, &|| bar.inc(1))?;
-        bar.finish_and_clear();
-        finish(&study, units, &out, command)
+        let gathered = gather(study, &out, opts, command, &cache.store, &mut |l| println!("{l}"))?;
+        finish(gathered)?.iter().for_each(|l| println!("{l}"));
+        Ok(())
     })??;
-    // Prune what this build can never read, if no other run is using the cache right now.
-    drop(cache_lock);
-    if let Ok(_exclusive) = FolderLock::exclusive(&cache, CACHE_HINT) {
-        let pruned = store.prune()?;
-        if pruned.files > 0 {
-            println!("  pruned {pruned} from {} (units of other builds, temporaries)", cache.display());
-        }
-    }
-    Ok(())
+    cache.prune()
 }
 
-/// Summarises the units, writes the outputs and prints what they say.
-fn finish(
-    study: &Study,
-    units: Vec<qavoid::experiment::study::Unit>,
-    out: &Path,
-    command: &str,
-) -> Result<()> {
-    let finished = study.finish(units);
-    let written = output::write(out, study, &finished, command, output::git_revision())?;
-    println!("wrote {} files to {}", written.len(), out.display());
-    if !output::RECORDINGS && matches!(study, Study::Experiment(_)) {
-        println!("  no Rerun recording written: this build has the `rerun` feature off");
+/// Runs the studies `runs` (file, output folder, command) of a group one after another, as
+/// `execute` runs each, but summarising and writing each study while the next one's units are
+/// gathered, on the same worker threads: the cores that a study's last units leave idle take
+/// the one before's summary. What a study prints comes out as one block, in the group's order,
+/// once it is written. Every study is loaded and every output folder checked before any work;
+/// a later error stops the group after the studies before it are written.
+fn execute_group(runs: &[(PathBuf, PathBuf, String)], opts: &RunOpts) -> Result<()> {
+    let mut studies = Vec::with_capacity(runs.len());
+    for (path, out, _) in runs {
+        studies.push(load(path, opts.quick, opts.seeds)?);
+        qavoid::atomic::check_output_dir(out)?;
     }
-    report::terminal_lines(&finished.summary()).iter().for_each(|l| println!("  {l}"));
-    Ok(())
+    let Some((_, first_out, _)) = runs.first() else { return Ok(()) };
+    let cache = Cache::open(opts.cache.clone().unwrap_or_else(|| work::default_cache(first_out)))?;
+    with_threads(opts.threads, || -> Result<()> {
+        let mut previous: Option<Gathered> = None;
+        for (study, (_, out, command)) in studies.into_iter().zip(runs) {
+            let mut lines = Vec::new();
+            let (next, written) = rayon::join(
+                || gather(study, out, opts, command, &cache.store, &mut |l| lines.push(l)),
+                || previous.take().map(finish).transpose(),
+            );
+            written?.iter().flatten().for_each(|l| println!("{l}"));
+            previous = Some(Gathered { lines, ..next? });
+        }
+        previous.map(finish).transpose()?.iter().flatten().for_each(|l| println!("{l}"));
+        Ok(())
+    })??;
+    cache.prune()
+}
+
+/// The seed cache of a run, shared with other runs until it ends.
+struct Cache {
+    dir: PathBuf,
+    store: Store,
+    lock: FolderLock,
+}
+
+impl Cache {
+    fn open(dir: PathBuf) -> Result<Cache> {
+        let lock = FolderLock::shared(&dir, CACHE_HINT)?;
+        let store = Store::open(&dir, build_fingerprint()?)?;
+        Ok(Cache { dir, store, lock })
+    }
+
+    /// Prunes what this build can never read, if no other run is using the cache right now.
+    fn prune(self) -> Result<()> {
+        drop(self.lock);
+        if let Ok(_exclusive) = FolderLock::exclusive(&self.dir, CACHE_HINT) {
+            let pruned = self.store.prune()?;
+            if pruned.files > 0 {
+                println!(
+                    "  pruned {pruned} from {} (units of other builds, temporaries)",
+                    self.dir.display()
+                );
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A study whose units are gathered, to be summarised and written into `out`, whose lock it
+/// holds; `lines` is what it has said so far.
+struct Gathered {
+    study: Study,
+    units: Vec<qavoid::experiment::study::Unit>,
+    out: PathBuf,
+    _lock: FolderLock,
+    command: String,
+    lines: Vec<String>,
+}
+
+/// Takes the study's output folder `out` (refusing an unusable one before any work), and
+/// gathers every unit from `store` or computes it; `say` gets each line to print.
+fn gather(
+    study: Study,
+    out: &Path,
+    opts: &RunOpts,
+    command: &str,
+    store: &Store,
+    say: &mut dyn FnMut(String),
+) -> Result<Gathered> {
+    if let Some(training) = study.training() {
+        say(format!("{}: {training}", study.id()));
+    }
+    qavoid::atomic::check_output_dir(out)?;
+    let lock = FolderLock::exclusive(out, OUT_HINT)?;
+    let all: Vec<usize> = (0..study.units().len()).collect();
+    let bar = progress_bar(study.id());
+    let say = std::cell::RefCell::new(say);
+    let start = |r: &Reuse| announce(r, "seed", &store.dir, &bar, &mut **say.borrow_mut());
+    let units = store::gather(&study, &all, store, opts.fresh, &start, &|| bar.inc(1))?;
+    bar.finish_and_clear();
+    Ok(Gathered {
+        study,
+        units,
+        out: out.to_owned(),
+        _lock: lock,
+        command: command.to_owned(),
+        lines: Vec::new(),
+    })
+}
+
+/// Summarises the units, writes the outputs, and returns what the study says: its lines so far,
+/// then what was written and what the summary says.
+fn finish(g: Gathered) -> Result<Vec<String>> {
+    let Gathered { study, units, out, command, mut lines, .. } = g;
+    let finished = study.finish(units);
+    let written = output::write(&out, &study, &finished, &command, output::git_revision())?;
+    lines.push(format!("wrote {} files to {}", written.len(), out.display()));
+    if !output::RECORDINGS && matches!(study, Study::Experiment(_)) {
+        lines.push("  no Rerun recording written: this build has the `rerun` feature off".into());
+    }
+    lines.extend(report::terminal_lines(&finished.summary()).iter().map(|l| format!("  {l}")));
+    Ok(lines)
 }
 
 /// The fingerprint of this executable (units of other builds are never reused), read once per
@@ -227,8 +314,8 @@ fn build_fingerprint() -> Result<u64> {
 }
 
 /// Says what a store held (and why a unit file was left aside), and sizes the progress bar.
-fn announce(r: &Reuse, what: &str, dir: &Path, bar: &ProgressBar) {
-    r.lines(what, dir).iter().for_each(|l| println!("{l}"));
+fn announce(r: &Reuse, what: &str, dir: &Path, bar: &ProgressBar, say: &mut dyn FnMut(String)) {
+    r.lines(what, dir).into_iter().for_each(say);
     bar.set_length(r.episodes);
 }
 
