@@ -13,7 +13,6 @@ pub mod store;
 
 use std::path::{Path, PathBuf};
 
-use rayon::prelude::*;
 use serde::de::DeserializeOwned;
 use serde::Serialize;
 
@@ -136,9 +135,46 @@ pub fn locate(seeds: impl IntoIterator<Item = u32>, mut u: usize) -> (usize, u32
 /// result does not depend on the number of threads.
 pub fn compute_all<W: Work>(work: &W, progress: &(dyn Fn() + Sync)) -> Vec<W::Unit> {
     let all: Vec<usize> = (0..work.units().len()).collect();
-    let done: Vec<Vec<W::Unit>> =
-        batches(work, &all).into_par_iter().map(|b| work.compute_together(&b, progress)).collect();
+    let cut = batches(work, &all);
+    let done = longest_first(&cut, |b| episodes(work, b), |b| work.compute_together(b, progress));
     done.into_iter().flatten().collect()
+}
+
+/// The training episodes of the units `us`: what [`longest_first`] orders the calls of
+/// [`batches`] by.
+pub fn episodes<W: Work>(work: &W, us: &[usize]) -> u64 {
+    us.iter().map(|&u| work.episodes(u)).sum()
+}
+
+/// `f` of every item, returned in the items' order, computed on the rayon pool's threads in
+/// order of decreasing `cost` (ties in the items' order), each thread taking the next item as
+/// it comes free: a greedy list schedule, longest first, so that a long item does not start
+/// last and run alone while the other threads idle. Which thread computes an item changes no
+/// result.
+pub fn longest_first<T: Sync, R: Send>(
+    items: &[T],
+    cost: impl Fn(&T) -> u64,
+    f: impl Fn(&T) -> R + Sync,
+) -> Vec<R> {
+    let mut order: Vec<usize> = (0..items.len()).collect();
+    order.sort_by_key(|&i| std::cmp::Reverse(cost(&items[i])));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let done: Vec<std::sync::Mutex<Option<R>>> = items.iter().map(|_| std::sync::Mutex::new(None)).collect();
+    let worker = || loop {
+        let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        let Some(&i) = order.get(k) else { break };
+        let r = f(&items[i]);
+        *done[i].lock().expect("no worker panicked holding a result") = Some(r);
+    };
+    rayon::scope(|s| {
+        for _ in 1..rayon::current_num_threads().min(items.len()) {
+            s.spawn(|_| worker());
+        }
+        worker();
+    });
+    done.into_iter()
+        .map(|m| m.into_inner().expect("no worker panicked holding a result").expect("every item computed"))
+        .collect()
 }
 
 /// Which share of the units a process computes: shard `index` of `count` (0-based, as Slurm
@@ -258,6 +294,35 @@ mod tests {
         let cut = pool(1).install(|| batches(&Groups, &some));
         assert_eq!(cut, vec![vec![0, 1, 5], vec![11], vec![6, 7]]);
         assert_eq!(pool(2).install(|| compute_all(&Groups, &|| ())), all);
+    }
+
+    /// The results come back in the items' order, whatever the pool; one thread computes the
+    /// items longest first, ties in order.
+    #[test]
+    fn longest_first_starts_the_longest_and_returns_in_order() {
+        let costs = [3u64, 9, 1, 9, 5, 0, 7];
+        let pool = |threads| rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
+        for threads in [1, 2, 4] {
+            let started = std::sync::Mutex::new(Vec::new());
+            let got = pool(threads).install(|| {
+                longest_first(
+                    &costs,
+                    |&c| c,
+                    |&c| {
+                        started.lock().unwrap().push(c);
+                        c * 10
+                    },
+                )
+            });
+            assert_eq!(got, costs.map(|c| c * 10), "{threads} threads");
+            let started = started.into_inner().unwrap();
+            if threads == 1 {
+                assert_eq!(started, [9, 9, 7, 5, 3, 1, 0]);
+            }
+            // The first items taken are the longest.
+            assert!(started[..threads.min(2)].iter().all(|&c| c == 9), "{threads}: {started:?}");
+        }
+        assert!(longest_first(&[] as &[u64], |&c| c, |&c| c).is_empty());
     }
 
     #[test]

@@ -350,16 +350,18 @@ pub fn gather<W: Work>(
     let missing: Vec<usize> = (0..positions.len()).filter(|&i| units[i].is_none()).collect();
     reuse.episodes = missing.iter().map(|&i| work.episodes(positions[i])).sum();
     start(&reuse);
-    // Computed in the calls `batches` cuts (seeds of one plan in lanes), each unit saved as soon
-    // as its call is done.
+    // Computed in the calls `batches` cuts (seeds of one plan in lanes), the longest first, each
+    // unit saved as soon as its call is done.
     let wanted: Vec<usize> = missing.iter().map(|&i| positions[i]).collect();
-    let computed: Vec<Vec<Result<W::Unit, StoreError>>> = super::batches(work, &wanted)
-        .into_par_iter()
-        .map(|b| {
-            let done = work.compute_together(&b, progress);
+    let cut = super::batches(work, &wanted);
+    let computed = super::longest_first(
+        &cut,
+        |b| super::episodes(work, b),
+        |b| -> Vec<Result<W::Unit, StoreError>> {
+            let done = work.compute_together(b, progress);
             b.iter().zip(done).map(|(&p, unit)| store.save(&keys[p], &unit).map(|()| unit)).collect()
-        })
-        .collect();
+        },
+    );
     for (i, unit) in missing.into_iter().zip(computed.into_iter().flatten()) {
         units[i] = Some(unit?);
     }
