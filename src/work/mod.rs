@@ -296,8 +296,9 @@ mod tests {
         assert_eq!(pool(2).install(|| compute_all(&Groups, &|| ())), all);
     }
 
-    /// The results come back in the items' order, whatever the pool; one thread computes the
-    /// items longest first, ties in order.
+    /// The results come back in the items' order, each item computed once, whatever the pool;
+    /// one thread computes the items longest first, ties in order. (With more threads the order
+    /// in which they record is a race, so only one thread's is checked.)
     #[test]
     fn longest_first_starts_the_longest_and_returns_in_order() {
         let costs = [3u64, 9, 1, 9, 5, 0, 7];
@@ -315,12 +316,12 @@ mod tests {
                 )
             });
             assert_eq!(got, costs.map(|c| c * 10), "{threads} threads");
-            let started = started.into_inner().unwrap();
+            let mut started = started.into_inner().unwrap();
             if threads == 1 {
                 assert_eq!(started, [9, 9, 7, 5, 3, 1, 0]);
             }
-            // The first items taken are the longest.
-            assert!(started[..threads.min(2)].iter().all(|&c| c == 9), "{threads}: {started:?}");
+            started.sort_unstable();
+            assert_eq!(started, [0, 1, 3, 5, 7, 9, 9], "{threads} threads: each item once");
         }
         assert!(longest_first(&[] as &[u64], |&c| c, |&c| c).is_empty());
     }
