@@ -986,17 +986,9 @@ impl Env {
         self.cfg.world.distances(kin.pos, &mut self.step_start_distances);
         let course = self.course();
         let Env { cfg, movers, ghost, min_moving_gap, closest, step_start_distances, .. } = self;
-        let gap = MoverGap { cfg, movers, ghost, min_moving_gap, closest };
-        let mut around = Around { gap, from: step_start_distances };
+        let mut around = Around { cfg, movers, ghost, min_moving_gap, closest, from: step_start_distances };
         let ended = walk(&mut kin, &arc, &course, true, &mut around);
         self.end_step(before, kin, ended)
-    }
-
-    /// What the movers do during this environment's walk ([`MoverGap`]), for a walk in lanes
-    /// (`sim::walk::step_lanes`).
-    pub(crate) fn mover_gap(&mut self) -> MoverGap<'_> {
-        let Env { cfg, movers, ghost, min_moving_gap, closest, .. } = self;
-        MoverGap { cfg, movers, ghost, min_moving_gap, closest }
     }
 
     /// What a walk needs of the configuration ([`super::walk::walk`]).
@@ -1012,11 +1004,12 @@ impl Env {
     }
 
     /// Whether this environment's steps can walk in lanes ([`super::walk::step_lanes`]) beside
-    /// the others in `cfg`'s world: its world, robot, target and goal radius are `cfg`'s (its
-    /// movers are its own: each lane asks its own environment for their gap).
+    /// the others in `cfg`'s static world: it has no mover slot, and its world, robot, target and
+    /// goal radius are `cfg`'s (nothing else in a configuration changes a static world's walk).
     pub(crate) fn walks_in(&self, cfg: &EnvConfig) -> bool {
         let own = &self.cfg;
-        own.robot == cfg.robot
+        self.mover_slots() == 0
+            && own.robot == cfg.robot
             && own.target == cfg.target
             && own.goal_radius == cfg.goal_radius
             && own.world == cfg.world
@@ -1102,46 +1095,27 @@ impl Env {
     }
 }
 
-/// One environment's movers during a walk: brought into view when due, and their gap recorded
-/// ([`Env::step_turn`], and each lane of `sim::walk::step_lanes`).
-pub(crate) struct MoverGap<'a> {
+/// One environment's surroundings during its own walk: the world, with the movers brought into
+/// view when due and their gap recorded ([`Env::step_turn`]).
+struct Around<'a> {
     cfg: &'a EnvConfig,
     movers: &'a mut Movers,
     ghost: &'a mut Movers,
     min_moving_gap: &'a mut f64,
     closest: &'a mut Option<(f64, V2, V2)>,
-}
-
-impl<'a> MoverGap<'a> {
-    /// The environment's configuration.
-    pub(crate) fn config(&self) -> &'a EnvConfig {
-        self.cfg
-    }
-
-    /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
-    /// one), after bringing a due mover (and its ghost) into view; records the episode's
-    /// closest approach.
-    pub(crate) fn at(&mut self, kin: &Kin) -> f64 {
-        let (pose, cfg) = (Pose { pos: kin.pos, heading: kin.heading }, self.cfg);
-        self.movers.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
-        self.ghost.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
-        self.movers.track_gap(kin, cfg, self.min_moving_gap, self.closest)
-    }
-}
-
-/// One environment's surroundings during its own walk: the world, and its movers.
-struct Around<'a> {
-    gap: MoverGap<'a>,
     /// The obstacles' distances from the step's start (`World::clearance_from`).
     from: &'a [f64],
 }
 
 impl Surroundings<f64> for Around<'_> {
     fn clearance(&self, p: V2, moved: f64) -> f64 {
-        self.gap.cfg.world.clearance_from(p, moved, self.from)
+        self.cfg.world.clearance_from(p, moved, self.from)
     }
-    fn mover_gap(&mut self, kin: &Kin, _live: bool) -> f64 {
-        self.gap.at(kin)
+    fn mover_gap(&mut self, kin: &Kin) -> f64 {
+        let (pose, cfg) = (Pose { pos: kin.pos, heading: kin.heading }, self.cfg);
+        self.movers.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
+        self.ghost.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
+        self.movers.track_gap(kin, cfg, self.min_moving_gap, self.closest)
     }
 }
 

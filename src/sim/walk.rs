@@ -3,12 +3,11 @@
 //! touches a wall or static obstacle, then a mover, then reaches the goal.
 //!
 //! With `f64` it is [`Env::step_turn`]'s walk; with [`F64x8`] [`step_lanes`] walks up to eight
-//! environments of one world side by side, one per lane (the seed lanes of
-//! `experiment::lockstep`), each lane asking its own environment for its movers' gap. A lane
-//! rounds as its environment alone does, and a lane whose walk has ended is held where it
-//! ended, as the scalar loop's `break` leaves it.
+//! environments of one static world side by side, one per lane (the seed lanes of
+//! `experiment::lockstep`). A lane rounds as its environment alone does, and a lane whose
+//! walk has ended is held where it ended, as the scalar loop's `break` leaves it.
 
-use super::env::{Before, Env, MoverGap, StepResult};
+use super::env::{Before, Env, StepResult};
 use super::geometry::V2;
 use super::robot::ArcStep;
 use super::world::World;
@@ -65,9 +64,8 @@ pub(crate) trait Surroundings<L: Lane> {
     /// `moved` (m) from where the step started.
     fn clearance(&self, p: V2<L>, moved: L) -> L;
     /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
-    /// one), in the lanes `live` (the others' values are not used); it may bring a due mover into
-    /// view and record the episode's closest approach.
-    fn mover_gap(&mut self, kin: &Kin<L>, live: L::Mask) -> L;
+    /// one); it may bring a due mover into view and record the episode's closest approach.
+    fn mover_gap(&mut self, kin: &Kin<L>) -> L;
 }
 
 /// Walks `kin` along `arc` in `course.substeps` substeps, in the lanes `live`. After each
@@ -103,7 +101,7 @@ pub(crate) fn walk<L: Lane>(
         let moved = (kin.pos - start).norm();
         let gap = around.clearance(kin.pos, moved) - radius;
         kin.min_clearance = L::select(live, kin.min_clearance.min(gap.max(zero)), kin.min_clearance);
-        let moving_gap = around.mover_gap(kin, live);
+        let moving_gap = around.mover_gap(kin);
         let touched_static = live & gap.le(zero);
         live = live & !touched_static;
         let touched_mover = live & moving_gap.le(zero);
@@ -125,9 +123,9 @@ pub(crate) fn walk<L: Lane>(
 ///
 /// # Panics
 ///
-/// If there are more than eight, or if an episode has ended. The environments must share their
-/// world, robot, target and goal radius ([`Env::walks_in`]: the caller checks); each has its own
-/// movers.
+/// If there are more than eight, if an episode has ended, or if an environment has a mover slot
+/// (a static world is what the lanes walk: the caller checks that they share it,
+/// [`Env::walks_in`]).
 pub(crate) fn step_lanes<'a>(
     envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
 ) -> [Option<StepResult>; WIDTH] {
@@ -141,10 +139,9 @@ fn step_lanes_with<'a>(
 ) -> [Option<StepResult>; WIDTH] {
     let mut lanes: [Option<(&mut Env, Before, ArcStep, Kin)>; WIDTH] = std::array::from_fn(|_| None);
     let mut n = 0;
-    let mut moving = false;
     for (env, turn) in envs {
         assert!(n < WIDTH, "more than {WIDTH} environments");
-        moving |= env.mover_slots() > 0;
+        assert_eq!(env.mover_slots(), 0, "the lanes walk a static world");
         let (before, arc, kin) = env.begin_step(turn);
         lanes[n] = Some((env, before, arc, kin));
         n += 1;
@@ -156,13 +153,7 @@ fn step_lanes_with<'a>(
     let kins: [Kin; WIDTH] = std::array::from_fn(|l| lanes[l].as_ref().map_or(*lead_kin, |l| l.3));
     let (arc, mut kin) = (ArcStep::from_lanes(&arcs), Kin::from_lanes(&kins));
     let live = M8::from_array(std::array::from_fn(|l| l < n));
-    let ended = if moving {
-        let gaps = lanes.each_mut().map(|l| l.as_mut().map(|(env, ..)| env.mover_gap()));
-        let world = &gaps[0].as_ref().expect("lane 0 walks").config().world;
-        walk_moving(kernel, &mut kin, &arc, &course, live, &mut Moving { world, gaps })
-    } else {
-        walk_static(kernel, &mut kin, &arc, &course, live, &first.config().world)
-    };
+    let ended = walk_static(kernel, &mut kin, &arc, &course, live, &first.config().world);
     let (touched_static, touched_mover, reached) =
         (ended.touched_static.to_array(), ended.touched_mover.to_array(), ended.reached.to_array());
     for (l, lane) in lanes.iter_mut().enumerate() {
@@ -174,44 +165,9 @@ fn step_lanes_with<'a>(
     results
 }
 
-// The walk compiled for AVX-512, AVX2 and the baseline: the same bits from each.
+// The static world's walk compiled for AVX-512, AVX2 and the baseline: the same bits from each.
 crate::lane::dispatch_kernels! {
     fn walk_static(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, world: &World) -> Ended<M8> => walk_static_lanes;
-    fn walk_moving(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, around: &mut Moving<'_, '_>) -> Ended<M8> => walk_moving_lanes;
-}
-
-/// [`walk`] in a world with movers: the walls and static obstacles in lanes, each lane's movers
-/// asked of its own environment.
-#[inline(always)]
-fn walk_moving_lanes(
-    kin: &mut Kin<F64x8>,
-    arc: &ArcStep<F64x8>,
-    course: &Course,
-    live: M8,
-    around: &mut Moving<'_, '_>,
-) -> Ended<M8> {
-    walk(kin, arc, course, live, around)
-}
-
-/// The surroundings of environments walking in lanes with movers: their shared world, and each
-/// lane's own movers ([`Env::mover_gap`]).
-struct Moving<'w, 'e> {
-    world: &'w World,
-    gaps: [Option<MoverGap<'e>>; WIDTH],
-}
-
-impl Surroundings<F64x8> for Moving<'_, '_> {
-    #[inline(always)]
-    fn clearance(&self, p: V2<F64x8>, _moved: F64x8) -> F64x8 {
-        self.world.clearance_in(p)
-    }
-    fn mover_gap(&mut self, kin: &Kin<F64x8>, live: M8) -> F64x8 {
-        let live = live.to_array();
-        F64x8::from_array(std::array::from_fn(|l| match &mut self.gaps[l] {
-            Some(gap) if live[l] => gap.at(&kin.lane(l)),
-            _ => f64::INFINITY,
-        }))
-    }
 }
 
 /// [`walk`] in a static world: every obstacle's distance at each substep (the one-environment
@@ -236,7 +192,7 @@ impl<L: Lane> Surroundings<L> for Static<'_> {
         self.0.clearance_in(p)
     }
     #[inline(always)]
-    fn mover_gap(&mut self, _kin: &Kin<L>, _live: L::Mask) -> L {
+    fn mover_gap(&mut self, _kin: &Kin<L>) -> L {
         L::splat(f64::INFINITY)
     }
 }
@@ -321,25 +277,7 @@ mod tests {
     /// in different lanes at different substeps.
     #[test]
     fn lanes_walk_as_each_environment_alone_at_every_kernel() {
-        let outcomes = walk_cases(5, false);
-        assert_eq!(outcomes.len(), 4, "every outcome, and none, in some lane: {outcomes:?}");
-    }
-
-    /// The same with movers: each environment with up to three of its own (straight, bouncing,
-    /// on a loop; fast enough to meet the robot), at phases of its own, so that the lanes'
-    /// movers differ; some lanes touch a mover, and the episodes' closest approaches agree.
-    #[test]
-    fn lanes_walk_with_their_own_movers_as_each_environment_alone() {
-        let outcomes = walk_cases(9, true);
-        assert!(outcomes.contains("Some(Collision) Some(Moving)"), "a lane touched a mover: {outcomes:?}");
-        assert!(outcomes.contains("Some(Collision) Some(Static)"), "a lane touched a wall: {outcomes:?}");
-    }
-
-    /// Random cases of [`step_lanes_with`] against `Env::step` on each environment alone (with
-    /// movers when `movers`); returns the outcomes (and what was touched) met.
-    fn walk_cases(seed: u64, movers: bool) -> std::collections::BTreeSet<String> {
-        use crate::sim::mover::{Motion, Mover};
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
         let mut outcomes = std::collections::BTreeSet::new();
         for case in 0..60 {
             let (w, h) = (rng.random_range(2.0..12.0), rng.random_range(2.0..12.0));
@@ -366,28 +304,7 @@ mod tests {
                         V2::new(rng.random_range(0.0..w), rng.random_range(0.0..h))
                     };
                     let start = Pose { pos, heading: rng.random_range(-3.2..3.2) };
-                    let mut cfg = config(world.clone(), start, target);
-                    let k = if movers { rng.random_range(0..=3) } else { 0 };
-                    for _ in 0..k {
-                        let at = V2::new(rng.random_range(0.5..w - 0.5), rng.random_range(0.5..h - 0.5));
-                        let heading = rng.random_range(-3.2..3.2);
-                        let motion = match rng.random_range(0..3) {
-                            0 => Motion::Straight { start: at, heading },
-                            1 => Motion::Bounce { start: at, heading },
-                            _ => Motion::Waypoints { points: vec![at, pos, target] },
-                        };
-                        cfg.movers.push(Mover {
-                            radius: rng.random_range(0.1..0.4),
-                            speed: rng.random_range(0.1..0.6),
-                            motion,
-                            phase_jitter: 0.0,
-                            phase_offset: 0.0,
-                        });
-                    }
-                    let mut env = Env::new(cfg);
-                    let phases: Vec<f64> = (0..k).map(|_| rng.random_range(-5.0..5.0)).collect();
-                    env.reset_with_phases(&phases);
-                    env
+                    Env::new(config(world.clone(), start, target))
                 })
                 .collect();
             for kernel in Kernel::available() {
@@ -412,16 +329,11 @@ mod tests {
                     let got: Vec<String> =
                         running.iter().zip(&results).map(|(&i, r)| bits(&together[i], r)).collect();
                     assert_eq!(got, expected, "case {case}, {kernel:?}");
-                    for &i in &running {
-                        let closest =
-                            |e: &Env| format!("{:?} {:?}", e.closest_approach(), e.min_moving_gap());
-                        assert_eq!(closest(&together[i]), closest(&alone[i]), "case {case}, {kernel:?}");
-                    }
                     running = running
                         .iter()
                         .zip(&results)
                         .filter(|(_, r)| {
-                            outcomes.insert(format!("{:?} {:?}", r.outcome, r.collided_with));
+                            outcomes.insert(format!("{:?}", r.outcome));
                             r.outcome.is_none()
                         })
                         .map(|(&i, _)| i)
@@ -429,6 +341,6 @@ mod tests {
                 }
             }
         }
-        outcomes
+        assert_eq!(outcomes.len(), 4, "every outcome, and none, in some lane: {outcomes:?}");
     }
 }
