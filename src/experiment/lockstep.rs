@@ -216,24 +216,28 @@ pub fn train_seeds(
                             p[l] = i;
                         }
                     }
-                    let replayed = |l: usize, i: usize| nn(&seats[l].agent).replayed(i);
+                    // Each learning lane's k-th sample of its minibatch, from its own buffer.
+                    let sample = |p: &[usize; WIDTH]| -> [Option<Transition>; WIDTH] {
+                        std::array::from_fn(|l| learning[l].then(|| nn(&seats[l].agent).replayed(p[l])))
+                    };
                     // eq. 5's targets of the whole minibatch, before any of its steps.
                     for (p, targets) in picks.iter().zip(&mut replay_targets) {
-                        let next = std::array::from_fn(|l| learning[l].then(|| replayed(l, p[l]).next_state));
-                        gather(&mut x_next, next);
+                        let ts = sample(p);
+                        gather(&mut x_next, ts.map(|t| t.map(|t| t.next_state)));
                         let t = target_lanes.as_ref();
                         let max = bootstrap(kernel, kind, &lanes, t, &x_next, (&mut h2, &mut q2, &mut ql));
-                        for l in (0..n).filter_map(learners) {
-                            let t = replayed(l, p[l]);
-                            targets[l] = td_target(t.reward, gamma, t.terminated, || max[l]);
+                        for (l, t) in ts.iter().enumerate() {
+                            if let Some(t) = t {
+                                targets[l] = td_target(t.reward, gamma, t.terminated, || max[l]);
+                            }
                         }
                     }
                     // eq. 4's step toward each, in the minibatch's order.
                     for (p, targets) in picks.iter().zip(&replay_targets) {
-                        gather(&mut x, std::array::from_fn(|l| learning[l].then(|| replayed(l, p[l]).state)));
+                        let ts = sample(p);
+                        gather(&mut x, ts.map(|t| t.map(|t| t.state)));
                         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
-                        let k =
-                            std::array::from_fn(|l| if learning[l] { replayed(l, p[l]).action } else { 0 });
+                        let k = ts.map(|t| t.map_or(0, |t| t.action));
                         let error = std::array::from_fn(|l| targets[l] - q[k[l]].to_array()[l]);
                         backprop_lanes(kernel, &mut lanes, &x, &h, k, F64x8::from_array(error), lr, mask);
                     }
