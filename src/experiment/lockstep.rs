@@ -3,8 +3,8 @@
 //! its episodes by the same `before`/`after` as the one-seed loop); the Q-network's arithmetic,
 //! eq. 1 and the environment's walk run across the lanes: each step, one laned forward pass of
 //! every seed's state, Boltzmann's probabilities of every exploring seed at its own
-//! temperature, one walk of every seed whose episode is in the plan's static world
-//! (`sim::walk`; a world with movers, or another layout, steps alone), one forward pass of every
+//! temperature, one walk of every seed whose episode is in the plan's world (`sim::walk`, each
+//! lane with its own movers; a generated layout steps alone), one forward pass of every
 //! training seed's next state, and one laned back-propagation step. A lane rounds exactly as
 //! its seed alone does (`agent::mlp`, `agent::explore`, `sim::walk`), and draws exactly what it
 //! draws alone, so each seed's log is the one `run::train_seed` gives, bit for bit
@@ -82,8 +82,8 @@ struct Episode {
     /// The rule a training episode explores by (`None`: an evaluation, greedy).
     rule: Option<Rule>,
     trace: Option<Trace>,
-    /// Whether its environment steps in lanes with the others that do: it is the plan's static
-    /// world this episode (`Env::walks_in`).
+    /// Whether its environment steps in lanes with the others that do: it is the plan's world
+    /// this episode (`Env::walks_in`).
     walks: bool,
     /// The state the next action is chosen on, and the one the step leads to.
     s: Vec<f64>,
@@ -382,8 +382,8 @@ fn choose(
     Chosen::Act(Act { choice, action, seen })
 }
 
-/// Step 3's environment step of every lane that acts: the lanes whose environments walk with
-/// the plan's static world (`sim::walk`) side by side, the others one by one.
+/// Step 3's environment step of every lane that acts: the lanes whose environments walk in the
+/// plan's world (`sim::walk`) side by side, the others one by one.
 fn step_envs(
     seats: &mut [Seat],
     episodes: &[Option<Episode>],

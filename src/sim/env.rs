@@ -5,9 +5,10 @@
 use rand::Rng;
 
 use super::crossing::Crossing;
-use super::geometry::{wrap_angle, Arena, V2};
+use super::geometry::{wrap_angle, V2};
 use super::layout::Layout;
-use super::mover::{relative_heading, Mover, MoverState, Track};
+use super::mover::{relative_heading, Mover, MoverState};
+use super::movers::{Approach, MoverGap, Movers};
 use super::robot::{wheel_speeds, ArcStep, Pose};
 use super::sonar::Sonar;
 use super::walk::{walk, Course, Ended, Kin, Surroundings};
@@ -360,12 +361,14 @@ pub struct SeenMover {
 }
 
 impl SeenMover {
-    /// Where the camera sees `mover` (in state `st`) from `pose`.
-    fn of(pose: Pose, mover: &Mover, st: &MoverState) -> SeenMover {
+    /// Where the camera sees `mover` (in state `st`) from `pose`; its bearing NaN unless
+    /// `bearing` asks for it (an `atan2`, which only the `bearing_rd` input and the planners
+    /// read).
+    pub(crate) fn of(pose: Pose, mover: &Mover, st: &MoverState, bearing: bool) -> SeenMover {
         let d = st.pos - pose.pos;
         SeenMover {
             distance: d.norm(),
-            bearing: wrap_angle(d.angle() - pose.heading),
+            bearing: if bearing { wrap_angle(d.angle() - pose.heading) } else { f64::NAN },
             heading: relative_heading(pose.heading, st),
             speed: st.speed,
             radius: mover.radius,
@@ -536,101 +539,11 @@ pub struct Env {
     step_start_distances: Vec<f64>,
     path_length: f64,
     min_clearance: f64,
-    min_moving_gap: f64,
-    closest: Option<(f64, V2, V2)>,
+    /// The episode's closest approach to a mover.
+    approach: Approach,
     /// With `Perception::Frozen`: what the camera saw at the episode's start.
     frozen: Option<SeenMover>,
     done: bool,
-}
-
-/// A set of movers during an episode: some there from the start (at their phases), and perhaps
-/// a course-aimed crossing that comes into view when its time comes and the robot's course is
-/// clear ([`Crossing::course_mover`]).
-#[derive(Clone, Debug, Default)]
-struct Movers {
-    list: Vec<Mover>,
-    /// Each mover's [`Track`] in the arena, asked every substep.
-    tracks: Vec<Track>,
-    phases: Vec<f64>,
-    encounter: Option<Crossing>,
-    /// Whether the encounter's mover has come into view (it is then the last of `list`).
-    launched: bool,
-}
-
-impl Movers {
-    /// Back to the episode's start: `fixed` at `phases` in `arena`, the encounter not yet in
-    /// view. Reuses the buffers.
-    fn restart(&mut self, fixed: &[Mover], phases: &[f64], encounter: Option<Crossing>, arena: &Arena) {
-        self.list.clear();
-        self.list.extend_from_slice(fixed);
-        self.tracks.clear();
-        self.tracks.extend(fixed.iter().map(|m| m.track(arena)));
-        self.phases.clear();
-        self.phases.extend_from_slice(phases);
-        self.encounter = encounter;
-        self.launched = false;
-    }
-
-    /// Brings the encounter's mover into view when its time has come and it can be aimed.
-    fn launch_if_due(&mut self, pose: Pose, robot: &RobotConfig, time: f64, world: &World) {
-        let Some(c) = self.encounter.filter(|c| !self.launched && time >= c.at) else { return };
-        if let Some(m) = c.course_mover(pose, robot.speed, robot.radius, time, world) {
-            self.phases.push(m.phase_offset);
-            self.tracks.push(m.track(&world.arena));
-            self.list.push(m);
-            self.launched = true;
-        }
-    }
-
-    fn state(&self, i: usize, time: f64) -> MoverState {
-        self.tracks[i].state(time + self.phases[i])
-    }
-
-    /// `self.state(i, time).pos`, without the heading.
-    fn position(&self, i: usize, time: f64) -> V2 {
-        self.tracks[i].position(time + self.phases[i])
-    }
-
-    /// The smallest gap between the robot's disc (at `pose`, radius `robot_radius`) and any
-    /// mover's disc, with that mover's position (what collisions and clearances use: a large
-    /// mover can be nearer by surface than the mover nearest by centre).
-    fn closest_gap(&self, pose: Pose, robot_radius: f64, time: f64) -> Option<(f64, V2)> {
-        (0..self.list.len())
-            .map(|i| {
-                let p = self.position(i, time);
-                ((p - pose.pos).norm() - self.list[i].radius - robot_radius, p)
-            })
-            .min_by(|a, b| a.0.total_cmp(&b.0))
-    }
-
-    /// The gap to the movers from `kin` (infinite without movers), recording the episode's
-    /// smallest in `min_gap` and where it happened in `closest`.
-    fn track_gap(
-        &self,
-        kin: &Kin,
-        cfg: &EnvConfig,
-        min_gap: &mut f64,
-        closest: &mut Option<(f64, V2, V2)>,
-    ) -> f64 {
-        let pose = Pose { pos: kin.pos, heading: kin.heading };
-        match self.closest_gap(pose, cfg.robot.radius, kin.time) {
-            Some((gap, at)) => {
-                if closest.is_none() || gap.max(0.0) < *min_gap {
-                    *min_gap = gap.max(0.0);
-                    *closest = Some((kin.time, kin.pos, at));
-                }
-                gap
-            }
-            None => f64::INFINITY,
-        }
-    }
-
-    /// The nearest by centre distance from `pose`, as the camera sees it.
-    fn nearest(&self, pose: Pose, time: f64) -> Option<SeenMover> {
-        (0..self.list.len())
-            .map(|i| SeenMover::of(pose, &self.list[i], &self.state(i, time)))
-            .min_by(|a, b| a.distance.total_cmp(&b.distance))
-    }
 }
 
 impl Env {
@@ -650,8 +563,7 @@ impl Env {
             step_start_distances: Vec::new(),
             path_length: 0.0,
             min_clearance: f64::INFINITY,
-            min_moving_gap: f64::INFINITY,
-            closest: None,
+            approach: Approach::none(),
             frozen: None,
             done: false,
         };
@@ -739,21 +651,12 @@ impl Env {
             }
             _ => self.ghost.restart(&[], &[], None, &arena),
         }
-        self.launch_if_due();
         self.min_clearance = self.surface_clearance().max(0.0);
-        self.min_moving_gap = f64::INFINITY;
-        self.closest = None;
+        self.approach = Approach::none();
         self.track_moving_gap();
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
         self.frozen = None;
         self.freeze_if_seen();
-    }
-
-    /// Brings the encounters (the real one, and a ghost's) into view when they are due.
-    fn launch_if_due(&mut self) {
-        let (pose, robot, time, world) = (self.pose, self.cfg.robot, self.time, &self.cfg.world);
-        self.movers.launch_if_due(pose, &robot, time, world);
-        self.ghost.launch_if_due(pose, &robot, time, world);
     }
 
     /// With `Perception::Frozen`: holds what the camera sees at the first observation that shows
@@ -761,7 +664,7 @@ impl Env {
     /// view).
     fn freeze_if_seen(&mut self) {
         if matches!(self.cfg.perception, Perception::Frozen) && self.frozen.is_none() {
-            self.frozen = self.nearest_mover();
+            self.frozen = self.nearest_mover(true);
         }
     }
 
@@ -796,7 +699,7 @@ impl Env {
     /// Smallest gap between the robot's disc and a moving obstacle's disc in this episode (m;
     /// infinite without movers).
     pub fn min_moving_gap(&self) -> f64 {
-        self.min_moving_gap
+        self.approach.gap
     }
     /// Camera percept d_rt: distance from the robot to the target (m).
     pub fn d_rt(&self) -> f64 {
@@ -824,7 +727,7 @@ impl Env {
     pub fn mover_positions(&self) -> Vec<V2> {
         (0..self.mover_slots())
             .map(|i| {
-                if i < self.movers.list.len() {
+                if i < self.movers.list().0.len() {
                     self.mover_state(i).pos
                 } else {
                     V2::new(f64::NAN, f64::NAN)
@@ -834,41 +737,45 @@ impl Env {
     }
     /// The movers there now (the encounter's once in view), with their phases.
     pub fn movers_in_view(&self) -> (&[Mover], &[f64]) {
-        (&self.movers.list, &self.movers.phases)
+        self.movers.list()
     }
-    /// The nearest real mover by centre distance, as the camera sees it.
-    fn nearest_mover(&self) -> Option<SeenMover> {
-        self.movers.nearest(self.pose, self.time)
+    /// The nearest real mover by centre distance, as the camera sees it (its bearing NaN unless
+    /// `bearing`, [`SeenMover::of`]).
+    fn nearest_mover(&self, bearing: bool) -> Option<SeenMover> {
+        self.movers.nearest(self.pose, self.time, bearing)
     }
-    /// The mover the learner's observation shows (see [`Perception`]).
+    /// The mover the learner's observation shows (see [`Perception`]), with its bearing when an
+    /// input reads it.
     fn perceived_mover(&self) -> Option<SeenMover> {
+        let bearing = self.cfg.inputs.contains(&Input::BearingRd);
         match &self.cfg.perception {
-            Perception::Seen => self.nearest_mover(),
+            Perception::Seen => self.nearest_mover(bearing),
             Perception::Constant => None,
             Perception::Frozen => self.frozen,
-            Perception::Ghost { .. } => self.ghost.nearest(self.pose, self.time),
+            Perception::Ghost { .. } => self.ghost.nearest(self.pose, self.time, bearing),
         }
     }
     /// Where the robot and a mover came closest in this episode, at substep resolution:
     /// (time, robot position, mover position). `None` without movers.
     pub fn closest_approach(&self) -> Option<(f64, V2, V2)> {
-        self.closest
+        self.approach.closest()
     }
-    /// Records the current gap to the movers; returns it (infinite without movers).
+    /// Brings a due encounter into view and records the current gap to the movers; returns it
+    /// (infinite without movers).
     fn track_moving_gap(&mut self) -> f64 {
         let kin = self.kin();
-        self.movers.track_gap(&kin, &self.cfg, &mut self.min_moving_gap, &mut self.closest)
+        self.mover_gap().at(&kin)
     }
     /// Camera percepts of the nearest real moving obstacle: d_rd (centre distance, m), θ_rd (rad)
     /// and v_do (m/s). `None` while no mover is in view.
     pub fn moving_percepts(&self) -> Option<(f64, f64, f64)> {
-        self.nearest_mover().map(|m| (m.distance, m.heading, m.speed))
+        self.nearest_mover(false).map(|m| (m.distance, m.heading, m.speed))
     }
 
     /// Everything the sonar and the camera report now (the real movers, whatever the
     /// observation's `Perception`).
     pub fn percepts(&self) -> Percepts<'_> {
-        let mover = self.nearest_mover();
+        let mover = self.nearest_mover(true);
         Percepts {
             sonar: &self.sonar,
             sonar_headings: &self.cfg.sonar.headings,
@@ -985,10 +892,17 @@ impl Env {
         // be nearest (`World::clearance_from`).
         self.cfg.world.distances(kin.pos, &mut self.step_start_distances);
         let course = self.course();
-        let Env { cfg, movers, ghost, min_moving_gap, closest, step_start_distances, .. } = self;
-        let mut around = Around { cfg, movers, ghost, min_moving_gap, closest, from: step_start_distances };
+        let Env { cfg, movers, ghost, approach, step_start_distances, .. } = self;
+        let gap = MoverGap { cfg, movers, ghost, approach };
+        let mut around = Around { gap, from: step_start_distances };
         let ended = walk(&mut kin, &arc, &course, true, &mut around);
         self.end_step(before, kin, ended)
+    }
+
+    /// This environment's movers for a walk (alone or in lanes, `sim::movers`).
+    pub(crate) fn mover_gap(&mut self) -> MoverGap<'_> {
+        let Env { cfg, movers, ghost, approach, .. } = self;
+        MoverGap { cfg, movers, ghost, approach }
     }
 
     /// What a walk needs of the configuration ([`super::walk::walk`]).
@@ -1004,12 +918,11 @@ impl Env {
     }
 
     /// Whether this environment's steps can walk in lanes ([`super::walk::step_lanes`]) beside
-    /// the others in `cfg`'s static world: it has no mover slot, and its world, robot, target and
-    /// goal radius are `cfg`'s (nothing else in a configuration changes a static world's walk).
+    /// the others in `cfg`'s world: its world, robot, target and goal radius are `cfg`'s (its
+    /// movers are its own: each lane walks with its own, `sim::movers`).
     pub(crate) fn walks_in(&self, cfg: &EnvConfig) -> bool {
         let own = &self.cfg;
-        self.mover_slots() == 0
-            && own.robot == cfg.robot
+        own.robot == cfg.robot
             && own.target == cfg.target
             && own.goal_radius == cfg.goal_radius
             && own.world == cfg.world
@@ -1098,24 +1011,17 @@ impl Env {
 /// One environment's surroundings during its own walk: the world, with the movers brought into
 /// view when due and their gap recorded ([`Env::step_turn`]).
 struct Around<'a> {
-    cfg: &'a EnvConfig,
-    movers: &'a mut Movers,
-    ghost: &'a mut Movers,
-    min_moving_gap: &'a mut f64,
-    closest: &'a mut Option<(f64, V2, V2)>,
+    gap: MoverGap<'a>,
     /// The obstacles' distances from the step's start (`World::clearance_from`).
     from: &'a [f64],
 }
 
 impl Surroundings<f64> for Around<'_> {
     fn clearance(&self, p: V2, moved: f64) -> f64 {
-        self.cfg.world.clearance_from(p, moved, self.from)
+        self.gap.cfg.world.clearance_from(p, moved, self.from)
     }
-    fn mover_gap(&mut self, kin: &Kin) -> f64 {
-        let (pose, cfg) = (Pose { pos: kin.pos, heading: kin.heading }, self.cfg);
-        self.movers.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
-        self.ghost.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
-        self.movers.track_gap(kin, cfg, self.min_moving_gap, self.closest)
+    fn mover_gap(&mut self, kin: &Kin, _live: bool) -> f64 {
+        self.gap.at(kin)
     }
 }
 

@@ -13,6 +13,7 @@ pub mod env;
 pub mod geometry;
 pub mod layout;
 pub mod mover;
+mod movers;
 pub mod robot;
 pub mod sonar;
 pub(crate) mod walk;

@@ -8,6 +8,7 @@
 //! stop (`Straight`) or reflect (`Bounce`) them.
 
 use super::geometry::{wrap_angle, Arena, V2};
+use crate::lane::Lane;
 
 /// How a moving obstacle moves.
 #[derive(Clone, Debug, PartialEq)]
@@ -221,14 +222,24 @@ impl Track {
         self.at(t).0
     }
 
+    /// The motion, when the track is straight ([`straight_at`] gives its position).
+    pub(crate) fn straight(&self) -> Option<Straight> {
+        match self.path {
+            Path::Straight { start, dir, min, max, .. } => {
+                Some(Straight { start, dir, min, max, speed: self.speed })
+            }
+            _ => None,
+        }
+    }
+
     /// Position, heading and speed at motion time `t`.
     fn at(&self, t: f64) -> (V2, Heading, f64) {
         let s = self.speed * t;
         match &self.path {
             &Path::Straight { start, heading, dir, min, max } => {
                 let stopped = s >= max || s <= min;
-                let travel = s.clamp(min, max);
-                (start + dir * travel, Heading::Angle(heading), if stopped { 0.0 } else { self.speed })
+                let at = straight_at(&Straight { start, dir, min, max, speed: self.speed }, t);
+                (at, Heading::Angle(heading), if stopped { 0.0 } else { self.speed })
             }
             &Path::Bounce { start, dir, lo, hi } => {
                 let (x, sx) = fold(lo.x, hi.x, start.x, s * dir.x);
@@ -250,6 +261,27 @@ impl Track {
             &Path::Still { at } => (at, Heading::Angle(0.0), 0.0),
         }
     }
+}
+
+/// A straight track's motion, in lanes or not: along the unit `dir` from `start` at `speed`, its
+/// travel clamped to `[min, max]` (the walls behind and ahead).
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Straight<L = f64> {
+    pub start: V2<L>,
+    pub dir: V2<L>,
+    pub min: L,
+    pub max: L,
+    pub speed: L,
+}
+
+/// Where a straight track is at motion time `t`: `start + dir·clamp(speed·t, min, max)`, the same
+/// rounding in every lane as alone (the movers of walks in lanes, `sim::movers`).
+#[inline(always)]
+pub(crate) fn straight_at<L: Lane>(track: &Straight<L>, t: L) -> V2<L> {
+    let s = track.speed * t;
+    // f64::clamp's order: below `min` first, then above `max`.
+    let travel = L::select(s.lt(track.min), track.min, L::select(s.gt(track.max), track.max, s));
+    track.start + track.dir * travel
 }
 
 /// θ_rd (§II.A, Fig. 3): the angle from the robot's heading (rad, world frame) to the mover's

@@ -3,12 +3,14 @@
 //! touches a wall or static obstacle, then a mover, then reaches the goal.
 //!
 //! With `f64` it is [`Env::step_turn`]'s walk; with [`F64x8`] [`step_lanes`] walks up to eight
-//! environments of one static world side by side, one per lane (the seed lanes of
-//! `experiment::lockstep`). A lane rounds as its environment alone does, and a lane whose
-//! walk has ended is held where it ended, as the scalar loop's `break` leaves it.
+//! environments of one world side by side, one per lane (the seed lanes of
+//! `experiment::lockstep`), each lane with its own movers (`sim::movers`). A lane rounds as its
+//! environment alone does, and a lane whose walk has ended is held where it ended, as the
+//! scalar loop's `break` leaves it.
 
 use super::env::{Before, Env, StepResult};
 use super::geometry::V2;
+use super::movers::LanedGaps;
 use super::robot::ArcStep;
 use super::world::World;
 use crate::lane::{F64x8, Kernel, Lane, Mask, M8, WIDTH};
@@ -64,8 +66,9 @@ pub(crate) trait Surroundings<L: Lane> {
     /// `moved` (m) from where the step started.
     fn clearance(&self, p: V2<L>, moved: L) -> L;
     /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
-    /// one); it may bring a due mover into view and record the episode's closest approach.
-    fn mover_gap(&mut self, kin: &Kin<L>) -> L;
+    /// one), in the lanes `live` (the others' values are not used, and nothing of theirs
+    /// changes); it may bring a due mover into view and record the episode's closest approach.
+    fn mover_gap(&mut self, kin: &Kin<L>, live: L::Mask) -> L;
 }
 
 /// Walks `kin` along `arc` in `course.substeps` substeps, in the lanes `live`. After each
@@ -101,7 +104,7 @@ pub(crate) fn walk<L: Lane>(
         let moved = (kin.pos - start).norm();
         let gap = around.clearance(kin.pos, moved) - radius;
         kin.min_clearance = L::select(live, kin.min_clearance.min(gap.max(zero)), kin.min_clearance);
-        let moving_gap = around.mover_gap(kin);
+        let moving_gap = around.mover_gap(kin, live);
         let touched_static = live & gap.le(zero);
         live = live & !touched_static;
         let touched_mover = live & moving_gap.le(zero);
@@ -123,9 +126,9 @@ pub(crate) fn walk<L: Lane>(
 ///
 /// # Panics
 ///
-/// If there are more than eight, if an episode has ended, or if an environment has a mover slot
-/// (a static world is what the lanes walk: the caller checks that they share it,
-/// [`Env::walks_in`]).
+/// If there are more than eight, or if an episode has ended. The environments must share their
+/// world, robot, target and goal radius ([`Env::walks_in`]: the caller checks); each has its own
+/// movers.
 pub(crate) fn step_lanes<'a>(
     envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
 ) -> [Option<StepResult>; WIDTH] {
@@ -139,9 +142,10 @@ fn step_lanes_with<'a>(
 ) -> [Option<StepResult>; WIDTH] {
     let mut lanes: [Option<(&mut Env, Before, ArcStep, Kin)>; WIDTH] = std::array::from_fn(|_| None);
     let mut n = 0;
+    let mut moving = false;
     for (env, turn) in envs {
         assert!(n < WIDTH, "more than {WIDTH} environments");
-        assert_eq!(env.mover_slots(), 0, "the lanes walk a static world");
+        moving |= env.mover_slots() > 0;
         let (before, arc, kin) = env.begin_step(turn);
         lanes[n] = Some((env, before, arc, kin));
         n += 1;
@@ -153,7 +157,14 @@ fn step_lanes_with<'a>(
     let kins: [Kin; WIDTH] = std::array::from_fn(|l| lanes[l].as_ref().map_or(*lead_kin, |l| l.3));
     let (arc, mut kin) = (ArcStep::from_lanes(&arcs), Kin::from_lanes(&kins));
     let live = M8::from_array(std::array::from_fn(|l| l < n));
-    let ended = walk_static(kernel, &mut kin, &arc, &course, live, &first.config().world);
+    let ended = if moving {
+        let mut gaps = LanedGaps::new(lanes.each_mut().map(|l| l.as_mut().map(|(env, ..)| env.mover_gap())));
+        let ended = walk_moving(kernel, &mut kin, &arc, &course, live, &mut gaps);
+        gaps.finish();
+        ended
+    } else {
+        walk_static(kernel, &mut kin, &arc, &course, live, &first.config().world)
+    };
     let (touched_static, touched_mover, reached) =
         (ended.touched_static.to_array(), ended.touched_mover.to_array(), ended.reached.to_array());
     for (l, lane) in lanes.iter_mut().enumerate() {
@@ -165,9 +176,36 @@ fn step_lanes_with<'a>(
     results
 }
 
-// The static world's walk compiled for AVX-512, AVX2 and the baseline: the same bits from each.
+// The walks compiled for AVX-512, AVX2 and the baseline: the same bits from each.
 crate::lane::dispatch_kernels! {
     fn walk_static(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, world: &World) -> Ended<M8> => walk_static_lanes;
+    fn walk_moving(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, gaps: &mut LanedGaps<'_>) -> Ended<M8> => walk_moving_lanes;
+}
+
+/// [`walk`] in a world with movers: the walls and static obstacles as in a static world, each
+/// lane's movers side by side (`sim::movers`).
+#[inline(always)]
+fn walk_moving_lanes(
+    kin: &mut Kin<F64x8>,
+    arc: &ArcStep<F64x8>,
+    course: &Course,
+    live: M8,
+    gaps: &mut LanedGaps<'_>,
+) -> Ended<M8> {
+    walk(kin, arc, course, live, gaps)
+}
+
+/// The surroundings of environments walking in lanes with movers: their shared world (lane 0's),
+/// and each lane's own movers.
+impl Surroundings<F64x8> for LanedGaps<'_> {
+    #[inline(always)]
+    fn clearance(&self, p: V2<F64x8>, _moved: F64x8) -> F64x8 {
+        self.world().clearance_in(p)
+    }
+    #[inline(always)]
+    fn mover_gap(&mut self, kin: &Kin<F64x8>, live: M8) -> F64x8 {
+        self.at(kin, live)
+    }
 }
 
 /// [`walk`] in a static world: every obstacle's distance at each substep (the one-environment
@@ -192,7 +230,7 @@ impl<L: Lane> Surroundings<L> for Static<'_> {
         self.0.clearance_in(p)
     }
     #[inline(always)]
-    fn mover_gap(&mut self, _kin: &Kin<L>) -> L {
+    fn mover_gap(&mut self, _kin: &Kin<L>, _live: L::Mask) -> L {
         L::splat(f64::INFINITY)
     }
 }
@@ -214,7 +252,7 @@ impl Kin<F64x8> {
 
     /// Lane `l`.
     #[inline(always)]
-    fn lane(&self, l: usize) -> Kin {
+    pub(crate) fn lane(&self, l: usize) -> Kin {
         let at = |v: F64x8| v.to_array()[l];
         Kin {
             pos: V2::new(at(self.pos.x), at(self.pos.y)),
@@ -257,7 +295,7 @@ mod tests {
             // Straight ahead (the straight arc), the paper's turns, a spin on the spot.
             actions: deg(&[0.0, 10.0, 30.0, 50.0, -10.0, -30.0, -50.0, 1e-8, 720.0]),
             max_steps: 40,
-            inputs: vec![Input::Sonar, Input::ThetaRt],
+            inputs: vec![Input::Sonar, Input::ThetaRt, Input::DistanceRd, Input::ThetaRd, Input::BearingRd],
             perception: Perception::Seen,
         }
     }
@@ -277,7 +315,29 @@ mod tests {
     /// in different lanes at different substeps.
     #[test]
     fn lanes_walk_as_each_environment_alone_at_every_kernel() {
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let outcomes = walk_cases(5, false);
+        assert_eq!(outcomes.len(), 4, "every outcome, and none, in some lane: {outcomes:?}");
+    }
+
+    /// The same with movers: each environment with up to three of its own (straight, bouncing,
+    /// on a loop; fast enough to meet the robot) at phases of its own, and perhaps a
+    /// course-aimed encounter and a ghost's, that come into view at times of their own, so that
+    /// the lanes' movers differ in number and kind; some lanes touch a mover, and every lane's
+    /// closest approach and movers agree with its environment's alone.
+    #[test]
+    fn lanes_walk_with_their_own_movers_as_each_environment_alone() {
+        let outcomes = walk_cases(9, true);
+        assert!(outcomes.contains("Some(Collision) Some(Moving)"), "a lane touched a mover: {outcomes:?}");
+        assert!(outcomes.contains("Some(Collision) Some(Static)"), "a lane touched a wall: {outcomes:?}");
+        assert!(outcomes.contains("an encounter came into view"), "{outcomes:?}");
+    }
+
+    /// Random cases of [`step_lanes_with`] against `Env::step` on each environment alone (with
+    /// movers when `movers`); returns the outcomes (and what was touched) met.
+    fn walk_cases(seed: u64, movers: bool) -> std::collections::BTreeSet<String> {
+        use crate::sim::crossing::Crossing;
+        use crate::sim::mover::{Motion, Mover};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut outcomes = std::collections::BTreeSet::new();
         for case in 0..60 {
             let (w, h) = (rng.random_range(2.0..12.0), rng.random_range(2.0..12.0));
@@ -304,7 +364,45 @@ mod tests {
                         V2::new(rng.random_range(0.0..w), rng.random_range(0.0..h))
                     };
                     let start = Pose { pos, heading: rng.random_range(-3.2..3.2) };
-                    Env::new(config(world.clone(), start, target))
+                    let mut cfg = config(world.clone(), start, target);
+                    let k = if movers { rng.random_range(0..=3) } else { 0 };
+                    let mover = |rng: &mut rand_chacha::ChaCha8Rng| {
+                        let at = V2::new(rng.random_range(0.5..w - 0.5), rng.random_range(0.5..h - 0.5));
+                        let heading = rng.random_range(-3.2..3.2);
+                        let motion = match rng.random_range(0..4) {
+                            0 | 1 => Motion::Straight { start: at, heading },
+                            2 => Motion::Bounce { start: at, heading },
+                            _ => Motion::Waypoints { points: vec![at, pos, target] },
+                        };
+                        Mover {
+                            radius: rng.random_range(0.1..0.4),
+                            speed: rng.random_range(0.1..0.6),
+                            motion,
+                            phase_jitter: 0.0,
+                            phase_offset: 0.0,
+                        }
+                    };
+                    cfg.movers = (0..k).map(|_| mover(&mut rng)).collect();
+                    let encounter = |rng: &mut rand_chacha::ChaCha8Rng| {
+                        (movers && rng.random_bool(0.5)).then(|| Crossing {
+                            at: rng.random_range(0.0..8.0),
+                            lead: rng.random_range(1.0..4.0),
+                            side: if rng.random_bool(0.5) { 1.0 } else { -1.0 },
+                            angle: rng.random_range(0.5..2.6),
+                            speed: rng.random_range(0.1..0.5),
+                            timing: rng.random_range(-0.5..0.5),
+                            radius: rng.random_range(0.1..0.3),
+                        })
+                    };
+                    cfg.encounter = encounter(&mut rng);
+                    if movers && rng.random_bool(0.3) {
+                        let ghosts = (0..rng.random_range(0..=2)).map(|_| mover(&mut rng)).collect();
+                        cfg.perception = Perception::Ghost { movers: ghosts, encounter: encounter(&mut rng) };
+                    }
+                    let mut env = Env::new(cfg);
+                    let phases: Vec<f64> = (0..k).map(|_| rng.random_range(-5.0..5.0)).collect();
+                    env.reset_with_phases(&phases);
+                    env
                 })
                 .collect();
             for kernel in Kernel::available() {
@@ -329,11 +427,29 @@ mod tests {
                     let got: Vec<String> =
                         running.iter().zip(&results).map(|(&i, r)| bits(&together[i], r)).collect();
                     assert_eq!(got, expected, "case {case}, {kernel:?}");
+                    for &i in &running {
+                        let movers = |e: &Env| {
+                            let mut obs = vec![0.0; e.obs_dim()];
+                            e.observe(&mut obs);
+                            let seen = e.movers_in_view();
+                            format!(
+                                "{:?} {:?} {:?} {:?} {obs:?}",
+                                e.closest_approach(),
+                                e.min_moving_gap(),
+                                seen.0,
+                                seen.1
+                            )
+                        };
+                        assert_eq!(movers(&together[i]), movers(&alone[i]), "case {case}, {kernel:?}");
+                        if together[i].movers_in_view().0.len() > together[i].config().movers.len() {
+                            outcomes.insert("an encounter came into view".into());
+                        }
+                    }
                     running = running
                         .iter()
                         .zip(&results)
                         .filter(|(_, r)| {
-                            outcomes.insert(format!("{:?}", r.outcome));
+                            outcomes.insert(format!("{:?} {:?}", r.outcome, r.collided_with));
                             r.outcome.is_none()
                         })
                         .map(|(&i, _)| i)
@@ -341,6 +457,6 @@ mod tests {
                 }
             }
         }
-        assert_eq!(outcomes.len(), 4, "every outcome, and none, in some lane: {outcomes:?}");
+        outcomes
     }
 }

@@ -1,0 +1,365 @@
+//! The movers of one episode, and their gap to the robot during a walk: written once over
+//! [`Lane`], so that a walk in lanes (`sim::walk::step_lanes`) asks up to eight environments'
+//! movers side by side, each lane rounding as its environment alone does.
+//!
+//! A walk asks, after each substep: bring a due encounter (and its ghost) into view, then the
+//! smallest gap between the robot's disc and any mover's ([`nearest_disc`], the first of
+//! equals), then record the episode's closest approach ([`Approach::record`]). Alone, the
+//! movers are a list; in lanes, the k-th mover of every lane is one slot, its position in
+//! lanes for a straight track ([`straight_at`]) and asked lane by lane otherwise.
+
+use super::crossing::Crossing;
+use super::env::{EnvConfig, RobotConfig, SeenMover};
+use super::geometry::{Arena, V2};
+use super::mover::{straight_at, Mover, MoverState, Straight, Track};
+use super::robot::Pose;
+use super::walk::Kin;
+use super::world::World;
+use crate::lane::{F64x8, Lane, Mask, M8, WIDTH};
+
+/// A set of movers during an episode: some there from the start (at their phases), and perhaps
+/// a course-aimed crossing that comes into view when its time comes and the robot's course is
+/// clear ([`Crossing::course_mover`]).
+#[derive(Clone, Debug, Default)]
+pub(crate) struct Movers {
+    list: Vec<Mover>,
+    /// Each mover's [`Track`] in the arena, asked every substep.
+    tracks: Vec<Track>,
+    phases: Vec<f64>,
+    encounter: Option<Crossing>,
+    /// Whether the encounter's mover has come into view (it is then the last of `list`).
+    launched: bool,
+}
+
+impl Movers {
+    /// Back to the episode's start: `fixed` at `phases` in `arena`, the encounter not yet in
+    /// view. Reuses the buffers.
+    pub(crate) fn restart(
+        &mut self,
+        fixed: &[Mover],
+        phases: &[f64],
+        encounter: Option<Crossing>,
+        arena: &Arena,
+    ) {
+        self.list.clear();
+        self.list.extend_from_slice(fixed);
+        self.tracks.clear();
+        self.tracks.extend(fixed.iter().map(|m| m.track(arena)));
+        self.phases.clear();
+        self.phases.extend_from_slice(phases);
+        self.encounter = encounter;
+        self.launched = false;
+    }
+
+    /// The movers in view, and their phases (s).
+    pub(crate) fn list(&self) -> (&[Mover], &[f64]) {
+        (&self.list, &self.phases)
+    }
+
+    /// From when (s of episode time) the encounter may come into view; infinite once it is in
+    /// view, or without one.
+    fn due_from(&self) -> f64 {
+        match self.encounter {
+            Some(c) if !self.launched => c.at,
+            _ => f64::INFINITY,
+        }
+    }
+
+    /// Brings the encounter's mover into view when its time has come and it can be aimed.
+    pub(crate) fn launch_if_due(&mut self, pose: Pose, robot: &RobotConfig, time: f64, world: &World) {
+        let Some(c) = self.encounter.filter(|c| !self.launched && time >= c.at) else { return };
+        if let Some(m) = c.course_mover(pose, robot.speed, robot.radius, time, world) {
+            self.phases.push(m.phase_offset);
+            self.tracks.push(m.track(&world.arena));
+            self.list.push(m);
+            self.launched = true;
+        }
+    }
+
+    /// Mover `i`'s state at episode time `time`.
+    pub(crate) fn state(&self, i: usize, time: f64) -> MoverState {
+        self.tracks[i].state(time + self.phases[i])
+    }
+
+    /// `self.state(i, time).pos`, without the heading.
+    fn position(&self, i: usize, time: f64) -> V2 {
+        self.tracks[i].position(time + self.phases[i])
+    }
+
+    /// The gap to the movers from `kin` (infinite without movers), recorded in `approach`.
+    fn track_gap(&self, kin: &Kin, robot_radius: f64, approach: &mut Approach) -> f64 {
+        let discs = (0..self.list.len()).map(|i| (true, self.position(i, kin.time), self.list[i].radius));
+        let (gap, at, any) = nearest_disc(kin.pos, robot_radius, discs);
+        approach.record(true, any, gap, kin, at);
+        gap
+    }
+
+    /// The nearest by centre distance from `pose` (the first of equals), as the camera sees it;
+    /// its bearing NaN unless `bearing` ([`SeenMover::of`]).
+    pub(crate) fn nearest(&self, pose: Pose, time: f64, bearing: bool) -> Option<SeenMover> {
+        let (i, st, _) = (0..self.list.len())
+            .map(|i| {
+                let st = self.state(i, time);
+                (i, st, (st.pos - pose.pos).norm())
+            })
+            .min_by(|a, b| a.2.total_cmp(&b.2))?;
+        Some(SeenMover::of(pose, &self.list[i], &st, bearing))
+    }
+}
+
+/// The smallest gap between the robot's disc (centre `robot`, radius `robot_radius`) and the
+/// discs `(present, centre, radius)`, in the lanes each is present in, with that disc's centre
+/// (the first of equals, as `min_by` takes it), and in which lanes any disc was present. The gap
+/// is infinite (and the centre NaN) in a lane without one.
+#[inline(always)]
+fn nearest_disc<L: Lane>(
+    robot: V2<L>,
+    robot_radius: L,
+    discs: impl Iterator<Item = (L::Mask, V2<L>, L)>,
+) -> (L, V2<L>, L::Mask) {
+    let (mut gap, mut at, mut any) =
+        (L::splat(f64::INFINITY), V2::splat(V2::new(f64::NAN, f64::NAN)), L::Mask::splat(false));
+    for (present, centre, radius) in discs {
+        let g = (centre - robot).norm() - radius - robot_radius;
+        // The gaps are finite, never −0 (a norm less a positive radius): `<` is `total_cmp`'s.
+        let nearer = present & g.lt(gap);
+        gap = L::select(nearer, g, gap);
+        at = V2::new(L::select(nearer, centre.x, at.x), L::select(nearer, centre.y, at.y));
+        any = any | present;
+    }
+    (gap, at, any)
+}
+
+/// The episode's closest approach to a mover so far, at substep resolution, in lanes or not.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct Approach<L: Lane = f64> {
+    /// Whether a mover has been in view at a substep (or at the episode's start).
+    pub seen: L::Mask,
+    /// The smallest gap (m, ≥ 0; infinite until `seen`).
+    pub gap: L,
+    /// When it happened (s), where the robot's centre was and where the mover's.
+    pub time: L,
+    pub robot: V2<L>,
+    pub mover: V2<L>,
+}
+
+impl Approach {
+    /// Before any mover is seen.
+    pub(crate) fn none() -> Self {
+        let nan = V2::new(f64::NAN, f64::NAN);
+        Approach { seen: false, gap: f64::INFINITY, time: f64::NAN, robot: nan, mover: nan }
+    }
+
+    /// (time, robot position, mover position) once a mover has been seen.
+    pub(crate) fn closest(&self) -> Option<(f64, V2, V2)> {
+        self.seen.then_some((self.time, self.robot, self.mover))
+    }
+}
+
+impl<L: Lane> Approach<L> {
+    /// Records `gap` (to the mover at `at`, the robot at `kin`) in the lanes `live` where a mover
+    /// is in view (`any`): the first, and then each smaller than the smallest so far.
+    #[inline(always)]
+    fn record(&mut self, live: L::Mask, any: L::Mask, gap: L, kin: &Kin<L>, at: V2<L>) {
+        let gap = gap.max(L::splat(0.0));
+        let closer = live & any & (!self.seen | gap.lt(self.gap));
+        let keep = |a: V2<L>, b: V2<L>| V2::new(L::select(closer, a.x, b.x), L::select(closer, a.y, b.y));
+        self.seen = self.seen | closer;
+        self.gap = L::select(closer, gap, self.gap);
+        self.time = L::select(closer, kin.time, self.time);
+        self.robot = keep(kin.pos, self.robot);
+        self.mover = keep(at, self.mover);
+    }
+}
+
+/// One environment's movers during a walk: brought into view when due, and their gap recorded
+/// (alone, [`MoverGap::at`]; in lanes, [`LanedGaps`]).
+pub(crate) struct MoverGap<'a> {
+    pub cfg: &'a EnvConfig,
+    pub movers: &'a mut Movers,
+    pub ghost: &'a mut Movers,
+    pub approach: &'a mut Approach,
+}
+
+impl MoverGap<'_> {
+    /// Brings a due encounter (and its ghost) into view for the robot at `kin`.
+    fn launch_if_due(&mut self, kin: &Kin) {
+        let (pose, cfg) = (Pose { pos: kin.pos, heading: kin.heading }, self.cfg);
+        self.movers.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
+        self.ghost.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
+    }
+
+    /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
+    /// one), after bringing a due encounter into view; records the episode's closest approach.
+    pub(crate) fn at(&mut self, kin: &Kin) -> f64 {
+        self.launch_if_due(kin);
+        self.movers.track_gap(kin, self.cfg.robot.radius, self.approach)
+    }
+
+    /// From when (s) an encounter, real or ghost, may come into view.
+    fn due_from(&self) -> f64 {
+        self.movers.due_from().min(self.ghost.due_from())
+    }
+}
+
+/// The k-th mover of each lane: a straight track's motion in lanes, and which lanes have one.
+#[derive(Clone, Copy, Debug)]
+struct Slot {
+    /// The lanes with a k-th mover.
+    present: M8,
+    /// Whether some present lane's track is not straight (its position is then asked alone).
+    other: bool,
+    /// The straight tracks (zero in the other lanes).
+    straight: Straight<F64x8>,
+    phase: F64x8,
+    radius: F64x8,
+}
+
+/// Up to eight environments' movers during one walk in lanes: [`MoverGap::at`] in every lane
+/// side by side. [`LanedGaps::finish`] writes each lane's closest approach back.
+pub(crate) struct LanedGaps<'a> {
+    lanes: [Option<MoverGap<'a>>; WIDTH],
+    slots: Vec<Slot>,
+    /// Each lane's [`MoverGap::due_from`].
+    due: F64x8,
+    robot_radius: F64x8,
+    approach: Approach<F64x8>,
+}
+
+impl<'a> LanedGaps<'a> {
+    /// The movers of `lanes` (the walk's lanes, in order; `None` past the last), sharing their
+    /// robot.
+    pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH]) -> Self {
+        let lead = lanes[0].as_ref().expect("lane 0 walks");
+        let robot_radius = F64x8::splat(lead.cfg.robot.radius);
+        let field = |f: &dyn Fn(&Approach) -> f64| {
+            F64x8::from_array(std::array::from_fn(|l| lanes[l].as_ref().map_or(f64::NAN, |g| f(g.approach))))
+        };
+        let approach = Approach {
+            seen: M8::from_array(std::array::from_fn(|l| lanes[l].as_ref().is_some_and(|g| g.approach.seen))),
+            gap: field(&|a| a.gap),
+            time: field(&|a| a.time),
+            robot: V2::new(field(&|a| a.robot.x), field(&|a| a.robot.y)),
+            mover: V2::new(field(&|a| a.mover.x), field(&|a| a.mover.y)),
+        };
+        let due = F64x8::from_array(std::array::from_fn(|l| {
+            lanes[l].as_ref().map_or(f64::INFINITY, |g| g.due_from())
+        }));
+        let mut gaps = LanedGaps { lanes, slots: Vec::new(), due, robot_radius, approach };
+        gaps.build_slots();
+        gaps
+    }
+
+    /// The lanes' world (lane 0's: the walk's lanes share it).
+    #[inline(always)]
+    pub(crate) fn world(&self) -> &World {
+        &self.lanes[0].as_ref().expect("lane 0 walks").cfg.world
+    }
+
+    /// The slots of every lane's movers now.
+    fn build_slots(&mut self) {
+        let k = self.lanes.iter().flatten().map(|g| g.movers.list.len()).max().unwrap_or(0);
+        self.slots.clear();
+        for i in 0..k {
+            let mut present = [false; WIDTH];
+            let mut other = false;
+            let (mut tracks, mut phase, mut radius) = ([None; WIDTH], [0.0; WIDTH], [0.0; WIDTH]);
+            for (l, g) in self.lanes.iter().enumerate() {
+                let Some(g) = g.as_ref().filter(|g| i < g.movers.list.len()) else { continue };
+                present[l] = true;
+                tracks[l] = g.movers.tracks[i].straight();
+                other |= tracks[l].is_none();
+                phase[l] = g.movers.phases[i];
+                radius[l] = g.movers.list[i].radius;
+            }
+            let zero =
+                Straight { start: V2::new(0.0, 0.0), dir: V2::new(0.0, 0.0), min: 0.0, max: 0.0, speed: 0.0 };
+            let part = |f: fn(&Straight) -> f64| {
+                F64x8::from_array(std::array::from_fn(|l| f(&tracks[l].unwrap_or(zero))))
+            };
+            let straight = Straight {
+                start: V2::new(part(|s| s.start.x), part(|s| s.start.y)),
+                dir: V2::new(part(|s| s.dir.x), part(|s| s.dir.y)),
+                min: part(|s| s.min),
+                max: part(|s| s.max),
+                speed: part(|s| s.speed),
+            };
+            let (phase, radius) = (F64x8::from_array(phase), F64x8::from_array(radius));
+            self.slots.push(Slot { present: M8::from_array(present), other, straight, phase, radius });
+        }
+    }
+
+    /// Brings a due encounter into view in each lane `due` (out of line: it is rare), and the
+    /// slots up to date.
+    #[inline(never)]
+    fn launch(&mut self, kin: &Kin<F64x8>, due: M8) {
+        let due = due.to_array();
+        let mut due_from = self.due.to_array();
+        for (l, g) in self.lanes.iter_mut().enumerate() {
+            let Some(g) = g.as_mut().filter(|_| due[l]) else { continue };
+            g.launch_if_due(&kin.lane(l));
+            due_from[l] = g.due_from();
+        }
+        self.due = F64x8::from_array(due_from);
+        self.build_slots();
+    }
+
+    /// Slot `i`'s position at the lanes' episode time `time`: in lanes for straight tracks, lane
+    /// by lane for the others.
+    #[inline(always)]
+    fn position(&self, i: usize, time: F64x8) -> V2<F64x8> {
+        let slot = &self.slots[i];
+        let at = straight_at(&slot.straight, time + slot.phase);
+        if !slot.other {
+            return at;
+        }
+        self.others(i, time, at)
+    }
+
+    /// [`LanedGaps::position`]'s lanes whose track is not straight.
+    #[inline(never)]
+    fn others(&self, i: usize, time: F64x8, at: V2<F64x8>) -> V2<F64x8> {
+        let (time, mut x, mut y) = (time.to_array(), at.x.to_array(), at.y.to_array());
+        for (l, g) in self.lanes.iter().enumerate() {
+            let Some(g) = g.as_ref().filter(|g| i < g.movers.list.len()) else { continue };
+            if g.movers.tracks[i].straight().is_none() {
+                let p = g.movers.position(i, time[l]);
+                (x[l], y[l]) = (p.x, p.y);
+            }
+        }
+        V2::new(F64x8::from_array(x), F64x8::from_array(y))
+    }
+
+    /// [`MoverGap::at`] in the lanes `live` (the others' gaps are not used, and nothing of
+    /// theirs changes).
+    #[inline(always)]
+    pub(crate) fn at(&mut self, kin: &Kin<F64x8>, live: M8) -> F64x8 {
+        let due = live & kin.time.ge(self.due);
+        if !(!due).all() {
+            self.launch(kin, due);
+        }
+        let discs = (0..self.slots.len())
+            .map(|i| (self.slots[i].present, self.position(i, kin.time), self.slots[i].radius));
+        let (gap, at, any) = nearest_disc(kin.pos, self.robot_radius, discs);
+        self.approach.record(live, any, gap, kin, at);
+        gap
+    }
+
+    /// Writes each lane's closest approach back to its environment.
+    pub(crate) fn finish(self) {
+        let a = &self.approach;
+        let (seen, gap, time) = (a.seen.to_array(), a.gap.to_array(), a.time.to_array());
+        let (rx, ry, mx, my) =
+            (a.robot.x.to_array(), a.robot.y.to_array(), a.mover.x.to_array(), a.mover.y.to_array());
+        for (l, g) in self.lanes.into_iter().enumerate() {
+            let Some(g) = g else { continue };
+            *g.approach = Approach {
+                seen: seen[l],
+                gap: gap[l],
+                time: time[l],
+                robot: V2::new(rx[l], ry[l]),
+                mover: V2::new(mx[l], my[l]),
+            };
+        }
+    }
+}
