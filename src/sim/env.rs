@@ -541,6 +541,9 @@ pub struct Env {
     min_clearance: f64,
     /// The episode's closest approach to a mover.
     approach: Approach,
+    /// The nearest real mover now, its bearing NaN ([`Env::sight`]): brought up to date wherever
+    /// the pose, the time or the movers change (`restart`, `place`, `end_step`).
+    sighted: Option<SeenMover>,
     /// With `Perception::Frozen`: what the camera saw at the episode's start.
     frozen: Option<SeenMover>,
     done: bool,
@@ -564,6 +567,7 @@ impl Env {
             path_length: 0.0,
             min_clearance: f64::INFINITY,
             approach: Approach::none(),
+            sighted: None,
             frozen: None,
             done: false,
         };
@@ -622,6 +626,7 @@ impl Env {
     pub fn place(&mut self, pose: Pose, time: f64) {
         self.pose = pose;
         self.time = time;
+        self.sight();
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
     }
 
@@ -654,6 +659,7 @@ impl Env {
         self.min_clearance = self.surface_clearance().max(0.0);
         self.approach = Approach::none();
         self.track_moving_gap();
+        self.sight();
         self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
         self.frozen = None;
         self.freeze_if_seen();
@@ -742,7 +748,26 @@ impl Env {
     /// The nearest real mover by centre distance, as the camera sees it (its bearing NaN unless
     /// `bearing`, [`SeenMover::of`]).
     fn nearest_mover(&self, bearing: bool) -> Option<SeenMover> {
-        self.movers.nearest(self.pose, self.time, bearing)
+        if bearing {
+            return self.movers.nearest(self.pose, self.time, true);
+        }
+        debug_assert!(
+            {
+                let fresh = self.movers.nearest(self.pose, self.time, false);
+                let bits = |m: Option<SeenMover>| {
+                    m.map(|m| [m.distance, m.heading, m.speed, m.radius].map(f64::to_bits))
+                };
+                bits(fresh) == bits(self.sighted)
+            },
+            "the kept nearest mover is out of date"
+        );
+        self.sighted
+    }
+
+    /// Brings [`Env::nearest_mover`]'s kept answer (without the bearing) up to date: after the
+    /// pose, the time or the movers change.
+    fn sight(&mut self) {
+        self.sighted = self.movers.nearest(self.pose, self.time, false);
     }
     /// The mover the learner's observation shows (see [`Perception`]), with its bearing when an
     /// input reads it.
@@ -957,6 +982,7 @@ impl Env {
     pub(crate) fn end_step(&mut self, before: Before, kin: Kin, ended: Ended<bool>) -> StepResult {
         self.pose = Pose { pos: kin.pos, heading: kin.heading };
         self.time = kin.time;
+        self.sight();
         self.path_length = kin.path_length;
         self.min_clearance = kin.min_clearance;
         let collided_with = if ended.touched_static {
