@@ -1,7 +1,8 @@
 //! Criterion benches of the simulator and the online learner: an env step on the static (fig7),
 //! dynamic (fig8) and combined scenarios, the 7-18-7 per-sample forward pass, one online NN-Q
 //! update, eight 7-18-7 networks stepped one by one against the same eight in lanes, and one
-//! whole fig7 seed in env steps per second, beside eight seeds in lanes. Batched inference is in
+//! whole fig7 seed and one fig8 seed in env steps per second, each beside eight seeds in lanes.
+//! Batched inference is in
 //! `benches/inference.rs`. Quick mode: `cargo bench --bench sim -- --quick`.
 
 use std::path::Path;
@@ -105,44 +106,61 @@ fn network_lanes(c: &mut Criterion) {
     g.finish();
 }
 
-/// One whole fig7 seed (300 training epochs and the greedy evaluations), throughput in env
-/// steps: online NN-Q training with the environment included.
-fn whole_seed(c: &mut Criterion) {
-    let plan = fig7();
-    // Seed 1: seed 0 also draws the Q maps.
-    let log = run_seed(&plan, 1, &|| ());
-    let steps: u64 =
-        log.train.iter().chain(log.eval.iter().map(|e| &e.stats)).map(|e| u64::from(e.steps)).sum();
-    let mut g = c.benchmark_group("fig7_seed");
+/// The env steps of a seed's logs: its training episodes and its greedy evaluations.
+fn env_steps<'a>(logs: impl IntoIterator<Item = &'a qavoid::experiment::log::SeedLog>) -> u64 {
+    logs.into_iter()
+        .flat_map(|log| log.train.iter().chain(log.eval.iter().map(|e| &e.stats)))
+        .map(|e| u64::from(e.steps))
+        .sum()
+}
+
+/// One whole seed of `id` (its training epochs and the greedy evaluations), throughput in env
+/// steps: online NN-Q training with the environment included, one seed at a time. Seed 1: seed 0
+/// also draws the Q maps.
+fn one_seed(c: &mut Criterion, id: &str) {
+    let plan = load_plan(id);
+    let steps = env_steps([&run_seed(&plan, 1, &|| ())]);
+    let mut g = c.benchmark_group(format!("{id}_seed"));
     g.sample_size(10);
     g.throughput(Throughput::Elements(steps));
-    g.bench_function("300_epochs_env_steps", |b| {
+    g.bench_function(format!("{}_epochs_env_steps", plan.epochs), |b| {
         b.iter_batched(|| (), |()| run_seed(&plan, 1, &|| ()), BatchSize::SmallInput)
     });
     g.finish();
 }
 
-/// Eight fig7 seeds trained in lockstep, one per lane (`experiment::lockstep`), throughput in
-/// env steps summed over the lanes: beside `fig7_seed`, the same training one seed at a time.
-fn lane_seeds(c: &mut Criterion) {
-    let plan = fig7();
+/// Eight seeds of `id` trained in lockstep, one per lane (`experiment::lockstep`), throughput in
+/// env steps summed over the lanes: beside `{id}_seed`, the same training one seed at a time.
+fn eight_lanes(c: &mut Criterion, id: &str) {
+    let plan = load_plan(id);
     let seeds: Vec<u32> = (1..=8).collect();
     // The steps counted from one laned run (each seed's log is its one-seed log, bit for bit).
-    let steps: u64 = train_seeds(&plan, &seeds, &|| ())
-        .into_iter()
-        .flat_map(|(log, _)| {
-            log.train.into_iter().chain(log.eval.into_iter().map(|e| e.stats)).collect::<Vec<_>>()
-        })
-        .map(|e| u64::from(e.steps))
-        .sum();
-    let mut g = c.benchmark_group("fig7_lanes");
+    let steps = env_steps(train_seeds(&plan, &seeds, &|| ()).iter().map(|(log, _)| log));
+    let mut g = c.benchmark_group(format!("{id}_lanes"));
     g.sample_size(10);
     g.throughput(Throughput::Elements(steps));
-    g.bench_function("8_seeds_300_epochs_env_steps", |b| {
+    g.bench_function(format!("8_seeds_{}_epochs_env_steps", plan.epochs), |b| {
         b.iter_batched(|| (), |()| train_seeds(&plan, &seeds, &|| ()), BatchSize::SmallInput)
     });
     g.finish();
 }
 
-criterion_group!(benches, env_step, network, network_lanes, whole_seed, lane_seeds);
+/// A fig7 seed alone (the static world).
+fn whole_seed(c: &mut Criterion) {
+    one_seed(c, "fig7");
+}
+
+/// Eight fig7 seeds in lanes.
+fn lane_seeds(c: &mut Criterion) {
+    eight_lanes(c, "fig7");
+}
+
+/// A fig8 seed alone (a moving obstacle), beside eight in lanes: each lane walks with its own
+/// mover (`sim::movers`).
+fn moving_seeds(c: &mut Criterion) {
+    one_seed(c, "fig8");
+    eight_lanes(c, "fig8");
+}
+
+criterion_group!(benches, env_step, network, network_lanes, whole_seed, lane_seeds, moving_seeds);
 criterion_main!(benches);
