@@ -234,15 +234,14 @@ impl<'a> LanedGaps<'a> {
     pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH]) -> Self {
         let lead = lanes[0].as_ref().expect("lane 0 walks");
         let robot_radius = F64x8::splat(lead.cfg.robot.radius);
-        let field = |f: &dyn Fn(&Approach) -> f64| {
-            F64x8::from_array(std::array::from_fn(|l| lanes[l].as_ref().map_or(f64::NAN, |g| f(g.approach))))
-        };
+        let each: [Option<Approach>; WIDTH] = std::array::from_fn(|l| lanes[l].as_ref().map(|g| *g.approach));
+        let field = |f: fn(&Approach) -> f64| F64x8::from_array(each.map(|a| a.as_ref().map_or(f64::NAN, f)));
         let approach = Approach {
-            seen: M8::from_array(std::array::from_fn(|l| lanes[l].as_ref().is_some_and(|g| g.approach.seen))),
-            gap: field(&|a| a.gap),
-            time: field(&|a| a.time),
-            robot: V2::new(field(&|a| a.robot.x), field(&|a| a.robot.y)),
-            mover: V2::new(field(&|a| a.mover.x), field(&|a| a.mover.y)),
+            seen: M8::from_array(each.map(|a| a.is_some_and(|a| a.seen))),
+            gap: field(|a| a.gap),
+            time: field(|a| a.time),
+            robot: V2::new(field(|a| a.robot.x), field(|a| a.robot.y)),
+            mover: V2::new(field(|a| a.mover.x), field(|a| a.mover.y)),
         };
         let due = F64x8::from_array(std::array::from_fn(|l| {
             lanes[l].as_ref().map_or(f64::INFINITY, |g| g.due_from())
