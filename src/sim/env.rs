@@ -541,6 +541,12 @@ pub struct Env {
     min_clearance: f64,
     /// The episode's closest approach to a mover.
     approach: Approach,
+    /// (cos, sin) of the pose's heading (`V2::from_angle`), kept with the pose ([`Env::sense`]):
+    /// the sonar's, and the next walk's start.
+    facing: V2,
+    /// The step of each basic action (by the turn's bits), worked out once: the wheel speeds
+    /// and the rotation per substep.
+    arcs: Vec<(u64, ArcStep)>,
     /// The nearest real mover now, its bearing NaN ([`Env::sight`]): brought up to date wherever
     /// the pose, the time or the movers change (`restart`, `place`, `end_step`).
     sighted: Option<SeenMover>,
@@ -568,9 +574,12 @@ impl Env {
             min_clearance: f64::INFINITY,
             approach: Approach::none(),
             sighted: None,
+            facing: V2::new(1.0, 0.0),
+            arcs: Vec::new(),
             frozen: None,
             done: false,
         };
+        env.arcs = env.cfg.actions.iter().map(|&turn| (turn.to_bits(), env.arc(turn))).collect();
         env.restart();
         env
     }
@@ -627,7 +636,7 @@ impl Env {
         self.pose = pose;
         self.time = time;
         self.sight();
-        self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
+        self.sense();
     }
 
     /// Starts a new episode with the given mover phases (s), one per configured mover (the
@@ -660,7 +669,7 @@ impl Env {
         self.approach = Approach::none();
         self.track_moving_gap();
         self.sight();
-        self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
+        self.sense();
         self.frozen = None;
         self.freeze_if_seen();
     }
@@ -958,7 +967,7 @@ impl Env {
         Kin {
             pos: self.pose.pos,
             heading: self.pose.heading,
-            facing: V2::from_angle(self.pose.heading),
+            facing: self.facing,
             time: self.time,
             path_length: self.path_length,
             min_clearance: self.min_clearance,
@@ -969,12 +978,24 @@ impl Env {
     /// where the walk starts. Panics if the episode has already ended.
     pub(crate) fn begin_step(&mut self, turn: f64) -> (Before, ArcStep, Kin) {
         assert!(!self.done, "step after the episode ended; call reset()");
-        let robot = self.cfg.robot;
-        let (vl, vr) = wheel_speeds(robot.speed, turn, robot.control_step, robot.wheel_base);
-        let h = self.course().h;
+        let arc = self.arcs.iter().find(|a| a.0 == turn.to_bits()).map_or_else(|| self.arc(turn), |a| a.1);
         let before =
             Before { d_rt: self.d_rt(), statics: self.static_distance(), moving: self.dynamic_distance() };
-        (before, ArcStep::new(vl, vr, robot.wheel_base, h), self.kin())
+        debug_assert!(self.facing == V2::from_angle(self.pose.heading), "the kept facing is out of date");
+        (before, arc, self.kin())
+    }
+
+    /// The step of a turn of `turn` (rad) over one control step.
+    fn arc(&self, turn: f64) -> ArcStep {
+        let robot = self.cfg.robot;
+        let (vl, vr) = wheel_speeds(robot.speed, turn, robot.control_step, robot.wheel_base);
+        ArcStep::new(vl, vr, robot.wheel_base, self.course().h)
+    }
+
+    /// The facing of the pose now, and the sonar read there: after the pose changes.
+    fn sense(&mut self) {
+        self.facing = V2::from_angle(self.pose.heading);
+        self.cfg.sonar.read_facing(&self.cfg.world, self.pose, self.facing, &mut self.sonar);
     }
 
     /// A step's end, after the walk that left the robot at `kin` and ended as `ended`: the
@@ -994,7 +1015,7 @@ impl Env {
         };
         let reached = ended.reached;
         self.steps += 1;
-        self.cfg.sonar.read(&self.cfg.world, self.pose, &mut self.sonar);
+        self.sense();
         self.freeze_if_seen();
 
         let rcfg = &self.cfg.reward;

@@ -88,14 +88,20 @@ impl Sonar {
     /// If `min_range > max_range` or either is NaN (`f64::clamp`). A wrong `out` length is caught
     /// only by a `debug_assert!`: in release builds the extra slots (or transducers) are skipped.
     pub fn read(&self, world: &World, pose: Pose, out: &mut [f64]) {
+        self.read_facing(world, pose, V2::from_angle(pose.heading), out);
+    }
+
+    /// [`Sonar::read`] with `facing`, the unit vector of `pose.heading` (`V2::from_angle`),
+    /// known already (the environment keeps it with the pose).
+    pub(crate) fn read_facing(&self, world: &World, pose: Pose, facing: V2, out: &mut [f64]) {
         debug_assert_eq!(out.len(), self.headings.len());
-        read_with(Kernel::current(), self, world, pose, out);
+        read_with(Kernel::current(), self, world, pose.pos, facing, out);
     }
 }
 
 // The reading compiled for AVX-512, AVX2 and the baseline: the same bits from each.
 crate::lane::dispatch_kernels! {
-    fn read_with(sonar: &Sonar, world: &World, pose: Pose, out: &mut [f64]) => read_lanes;
+    fn read_with(sonar: &Sonar, world: &World, pos: V2, facing: V2, out: &mut [f64]) => read_lanes;
 }
 
 /// [`Sonar::read`] up to eight beams at a time, one per lane of an [`F64x8`] (a ring of six
@@ -103,8 +109,7 @@ crate::lane::dispatch_kernels! {
 /// what a one-beam scalar query would: the beam's axis, its apex on the rim, the cone, and the
 /// world's nearest echo below the maximum range.
 #[inline(always)]
-fn read_lanes(sonar: &Sonar, world: &World, pose: Pose, out: &mut [f64]) {
-    let facing = V2::from_angle(pose.heading);
+fn read_lanes(sonar: &Sonar, world: &World, pos: V2, facing: V2, out: &mut [f64]) {
     let (fx, fy) = (F64x8::splat(facing.x), F64x8::splat(facing.y));
     let (cos_half, sin_half) = (F64x8::splat(sonar.half_trig.0), F64x8::splat(sonar.half_trig.1));
     let max_range = F64x8::splat(sonar.max_range);
@@ -116,7 +121,7 @@ fn read_lanes(sonar: &Sonar, world: &World, pose: Pose, out: &mut [f64]) {
         let (c, s) = (F64x8::from_array(c), F64x8::from_array(s));
         // The beam's axis: the robot's heading rotated by the transducer's heading.
         let axis = V2::new(fx * c - fy * s, fx * s + fy * c);
-        let apex = V2::splat(pose.pos) + axis * F64x8::splat(sonar.mount_radius);
+        let apex = V2::splat(pos) + axis * F64x8::splat(sonar.mount_radius);
         let cone = Cone::with_trig(apex, axis, cos_half, sin_half);
         let hit = world.cone_below_in(&cone, max_range);
         let ranges = F64x8::select(hit.hit, hit.t, max_range).to_array();
@@ -210,7 +215,7 @@ mod tests {
                 .collect();
             for kernel in Kernel::available() {
                 let mut lanes = vec![0.0; n];
-                read_with(kernel, &sonar, &world, pose, &mut lanes);
+                read_with(kernel, &sonar, &world, pose.pos, V2::from_angle(pose.heading), &mut lanes);
                 let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
                 assert_eq!(bits(&lanes), bits(&scalar), "case {case}, {kernel:?}: {lanes:?} vs {scalar:?}");
             }
