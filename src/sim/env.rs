@@ -1167,17 +1167,22 @@ pub(crate) mod tests {
         let start = Pose { pos: V2::new(2.0, 5.0), heading: 0.0 };
         let mut cfg = config(vec![], start, V2::new(8.0, 5.0), 100);
         cfg.movers = vec![crossing(2.0, 0.0)];
-        cfg.inputs = vec![Input::DistanceRd, Input::ThetaRd, Input::ThetaRt, Input::SpeedDo];
+        cfg.inputs =
+            vec![Input::DistanceRd, Input::ThetaRd, Input::ThetaRt, Input::SpeedDo, Input::BearingRd];
         let env = Env::new(cfg);
         let (d, th, v) = env.moving_percepts().unwrap();
         assert!((d - 18f64.sqrt()).abs() < 1e-12);
         assert!((th - std::f64::consts::FRAC_PI_2).abs() < 1e-12);
         assert_eq!(v, 0.15);
-        let mut obs = [0.0; 4];
+        // The mover is at (3, −3) from the robot: bearing −45°.
+        let seen = env.percepts().mover.unwrap();
+        assert!((seen.bearing + std::f64::consts::FRAC_PI_4).abs() < 1e-12, "{seen:?}");
+        let mut obs = [0.0; 5];
         env.observe(&mut obs);
-        // d_rd / 5 m = 0.848528; θ_rd / π = 0.5; θ_rt = 0; v_do / v = 0.5.
+        // d_rd / 5 m = 0.848528; θ_rd / π = 0.5; θ_rt = 0; v_do / v = 0.5; bearing / π = −0.25.
         assert!((obs[0] - 18f64.sqrt() / 5.0).abs() < 1e-12 && (obs[1] - 0.5).abs() < 1e-12);
         assert!(obs[2].abs() < 1e-12 && (obs[3] - 0.5).abs() < 1e-12);
+        assert!((obs[4] + 0.25).abs() < 1e-12, "{obs:?}");
     }
 
     #[test]
