@@ -1,6 +1,8 @@
 //! Atomic file output: every file is written to a temporary sibling and renamed into place, so an
 //! interrupted or failed run never leaves a partial file under its final name, and a finished
-//! folder replaces the previous one in one step.
+//! folder replaces the previous one in one step. Each file is flushed to the disk before its
+//! rename, and an output folder's entries before and after its swap ([`replace_dir`]), so a
+//! finished output folder also survives a crash of the machine.
 
 use std::fs;
 use std::io::Write;
@@ -79,7 +81,10 @@ pub fn tmp_path(path: &Path) -> PathBuf {
     }
 }
 
-/// Renames a finished temporary file onto its final name.
+/// Renames a finished temporary file onto its final name. The rename is atomic; it is durable
+/// (it survives a crash of the machine, not only of the process) once the folder is flushed,
+/// which [`replace_dir`] does for an output folder. A cache entry is left unflushed: losing one
+/// costs its recomputation, and a folder flush per entry would cost seconds over a whole run.
 pub fn commit(tmp: &Path, path: &Path) -> Result<(), FileError> {
     fs::rename(tmp, path).map_err(|source| FileError::Rename {
         from: tmp.to_owned(),
@@ -88,9 +93,39 @@ pub fn commit(tmp: &Path, path: &Path) -> Result<(), FileError> {
     })
 }
 
-/// Writes `bytes` to `path` atomically (temporary file, fsync, rename): afterwards `path` holds
-/// exactly `bytes` and no temporary is left beside it; on error the temporary is removed and
-/// `path` is untouched.
+/// The folder that holds `path` (`.` for a bare name).
+fn parent(path: &Path) -> &Path {
+    path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."))
+}
+
+/// `dir` and every folder inside it flushed ([`sync_dir`]): a finished output folder's entries.
+fn sync_tree(dir: &Path) -> Result<(), FileError> {
+    for entry in fs::read_dir(dir).map_err(FileError::io("reading", dir))? {
+        let entry = entry.map_err(FileError::io("reading", dir))?;
+        if entry.file_type().map_err(FileError::io("reading", &entry.path()))?.is_dir() {
+            sync_tree(&entry.path())?;
+        }
+    }
+    sync_dir(dir)
+}
+
+/// Flushes `dir`'s entries to the disk (an fsync of the folder: what makes a rename into it
+/// durable). A filesystem that cannot sync a folder (it answers "invalid" or "unsupported") is
+/// left as it is; any other failure is an error.
+fn sync_dir(dir: &Path) -> Result<(), FileError> {
+    #[cfg(unix)]
+    if let Err(e) = fs::File::open(dir).and_then(|d| d.sync_all()) {
+        use std::io::ErrorKind::{InvalidInput, Unsupported};
+        if !matches!(e.kind(), InvalidInput | Unsupported) {
+            return Err(FileError::io("syncing", dir)(e));
+        }
+    }
+    Ok(())
+}
+
+/// Writes `bytes` to `path` atomically (temporary file, fsync, rename; see [`commit`] on the
+/// folder's flush): afterwards `path` holds exactly `bytes` and no temporary is left beside it;
+/// on error the temporary is removed and `path` is untouched.
 ///
 /// ```
 /// use std::fs;
@@ -118,15 +153,19 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
     commit(&tmp, path)
 }
 
-/// Runs `render` against the temporary sibling of `path`, then renames it into place; on error the
-/// temporary file is removed and `path` is untouched. `render`'s error type must hold a
-/// `FileError` (for the rename).
+/// Runs `render` against the temporary sibling of `path`, flushes what it wrote to the disk, then
+/// renames it into place as [`write`] does; on error the temporary file is removed and `path` is
+/// untouched. `render`'s error type must hold a `FileError` (for the flush and the rename).
 pub fn write_with<E: From<FileError>>(
     path: &Path,
     render: impl FnOnce(&Path) -> Result<(), E>,
 ) -> Result<(), E> {
     let tmp = tmp_path(path);
-    if let Err(e) = render(&tmp) {
+    let rendered = render(&tmp).and_then(|()| {
+        let synced = fs::File::open(&tmp).and_then(|f| f.sync_all());
+        Ok(synced.map_err(FileError::io("syncing", &tmp))?)
+    });
+    if let Err(e) = rendered {
         let _ = fs::remove_file(&tmp);
         return Err(e);
     }
@@ -200,17 +239,23 @@ pub fn check_output_dir(dir: &Path) -> Result<(), FileError> {
 /// the new ones, never a mix; elsewhere (or on a filesystem without the exchange) the old folder
 /// is renamed aside first. The old outputs are then removed.
 pub fn replace_dir(staging: &Path, dir: &Path) -> Result<(), FileError> {
+    // The files were flushed as they were written (`write`, `write_with`); their folders' entries
+    // now, and after the swap the folder that holds `dir`, so the swap is durable.
+    sync_tree(staging)?;
     if !dir.exists() {
-        return commit(staging, dir);
+        commit(staging, dir)?;
+        return sync_dir(parent(dir));
     }
     if exchange(staging, dir).is_ok() {
         // `staging` now holds the previous outputs.
+        sync_dir(parent(dir))?;
         return fs::remove_dir_all(staging).map_err(FileError::io("removing", staging));
     }
     let old = sibling(dir, &format!("old-{}", std::process::id()));
     let _ = fs::remove_dir_all(&old);
     commit(dir, &old)?;
     commit(staging, dir)?;
+    sync_dir(parent(dir))?;
     fs::remove_dir_all(&old).map_err(FileError::io("removing", &old))
 }
 

@@ -388,11 +388,12 @@ mod tests {
         assert!(matches!(&err, PlotError::Draw { file: f, .. } if *f == file), "{err:?}");
         assert_eq!(err.to_string(), format!("drawing {}: no room for the axis", file.display()));
         assert!(!file.exists() && !atomic::tmp_path(&file).exists());
-        // Drawing nothing leaves no temporary file to rename: a write error, with the cause as
-        // its source.
-        let err = write_figure(&file, |_| Ok(())).expect_err("rename fails");
-        assert!(matches!(&err, PlotError::Write(FileError::Rename { to, .. }) if *to == file), "{err:?}");
-        assert!(err.to_string().starts_with("renaming "), "{err}");
+        // Drawing nothing leaves no temporary file to flush and rename: a write error, with the
+        // cause as its source.
+        let err = write_figure(&file, |_| Ok(())).expect_err("the flush fails");
+        let tmp = atomic::tmp_path(&file);
+        assert!(matches!(&err, PlotError::Write(FileError::Io { path, .. }) if *path == tmp), "{err:?}");
+        assert!(err.to_string().starts_with("syncing "), "{err}");
         assert!(std::error::Error::source(&err).is_some(), "the io::Error is kept as the source");
         // A drawing that writes its file succeeds.
         write_figure(&file, |tmp| fs::write(tmp, b"png").map_err(|e| e.to_string())).expect("writes");
