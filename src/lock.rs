@@ -12,11 +12,18 @@
 //!
 //! The lock file is left in place when the lock is released (removing it would let a third run
 //! lock a new file while a second still holds the old one); while held exclusively, it holds
-//! the holder's pid.
+//! the holder's pid. An exclusive holder writes its pid just after taking the lock and clears it
+//! just before letting go, so a refused run that finds no pid waits a moment ([`PID_WAIT`]) for
+//! one to appear, and tries the lock once more if none does: the holder may have just let go.
 
 use std::fs::{File, OpenOptions, TryLockError};
-use std::io::{Read, Write};
+use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+/// How long a refused run waits for the exclusive holder's pid to appear in the lock file (a
+/// shared holder writes none) before it tries the lock once more.
+pub const PID_WAIT: Duration = Duration::from_millis(200);
 
 /// Why a folder could not be locked.
 #[derive(Debug, thiserror::Error)]
@@ -75,14 +82,21 @@ impl FolderLock {
     /// folder would), and records this process's pid in the lock file.
     pub fn exclusive(dir: &Path, hint: &'static str) -> Result<FolderLock, LockError> {
         let (path, mut file) = open(dir)?;
-        match file.try_lock() {
+        let taken = match file.try_lock() {
+            Err(TryLockError::WouldBlock) => match holder(&mut file) {
+                Some(pid) => return Err(LockError::Held { dir: dir.to_owned(), holder: Some(pid), hint }),
+                None => file.try_lock(),
+            },
+            first => first,
+        };
+        match taken {
             Ok(()) => {
                 let io = |source| LockError::Io { path: path.clone(), source };
                 file.set_len(0).map_err(io)?;
                 file.write_all(std::process::id().to_string().as_bytes()).map_err(io)?;
                 Ok(FolderLock { file, exclusive: true })
             }
-            Err(TryLockError::WouldBlock) => Err(held(dir, &mut file, hint)),
+            Err(TryLockError::WouldBlock) => Err(LockError::Held { dir: dir.to_owned(), holder: None, hint }),
             Err(TryLockError::Error(source)) => Err(LockError::Io { path, source }),
         }
     }
@@ -90,9 +104,16 @@ impl FolderLock {
     /// Locks `dir` shared: other shared holders may use it too, an exclusive one may not.
     pub fn shared(dir: &Path, hint: &'static str) -> Result<FolderLock, LockError> {
         let (path, mut file) = open(dir)?;
-        match file.try_lock_shared() {
+        let taken = match file.try_lock_shared() {
+            Err(TryLockError::WouldBlock) => match holder(&mut file) {
+                Some(pid) => return Err(LockError::Held { dir: dir.to_owned(), holder: Some(pid), hint }),
+                None => file.try_lock_shared(),
+            },
+            first => first,
+        };
+        match taken {
             Ok(()) => Ok(FolderLock { file, exclusive: false }),
-            Err(TryLockError::WouldBlock) => Err(held(dir, &mut file, hint)),
+            Err(TryLockError::WouldBlock) => Err(LockError::Held { dir: dir.to_owned(), holder: None, hint }),
             Err(TryLockError::Error(source)) => Err(LockError::Io { path, source }),
         }
     }
@@ -113,13 +134,22 @@ fn open(dir: &Path) -> Result<(PathBuf, File), LockError> {
     Ok((path, file))
 }
 
-/// The error for a lock another process holds, naming its pid when the file records one (an
-/// exclusive holder writes it; a shared holder, or a holder that has not written it yet, is
-/// unnamed).
-fn held(dir: &Path, file: &mut File, hint: &'static str) -> LockError {
-    let mut text = String::new();
-    let holder = file.read_to_string(&mut text).ok().and_then(|_| text.trim().parse().ok());
-    LockError::Held { dir: dir.to_owned(), holder, hint }
+/// The pid the lock file records, waited for up to [`PID_WAIT`] (an exclusive holder writes it
+/// just after taking the lock); `None` when none appears (a shared holder, or a holder that has
+/// just let go).
+fn holder(file: &mut File) -> Option<u32> {
+    let start = Instant::now();
+    loop {
+        let mut text = String::new();
+        let read = file.rewind().and_then(|()| file.read_to_string(&mut text));
+        if let Some(pid) = read.ok().and_then(|_| text.trim().parse().ok()) {
+            return Some(pid);
+        }
+        if start.elapsed() >= PID_WAIT {
+            return None;
+        }
+        std::thread::sleep(Duration::from_millis(2));
+    }
 }
 
 #[cfg(test)]
@@ -151,6 +181,37 @@ mod tests {
         FolderLock::exclusive(&dir, "x").expect("free at last");
         assert!(!dir.exists(), "locking creates no folder, only the sibling lock file");
         assert!(lock_path(&dir).is_file());
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// A refused run finds the lock file empty while the holder is between taking the lock and
+    /// writing its pid, or between clearing it and letting go: it waits for the pid, and takes a
+    /// lock let go meanwhile. (Without the wait the first refusal names no one, and the second
+    /// run is refused a free folder.)
+    #[test]
+    fn a_refusal_waits_for_the_holders_pid_and_takes_a_lock_let_go_meanwhile() {
+        use std::time::Duration;
+        let root = std::env::temp_dir().join(format!("qavoid-lock-wait-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&root);
+        let dir = root.join("out");
+        let first = FolderLock::exclusive(&dir, "x").expect("free");
+        first.file.set_len(0).unwrap();
+        let path = lock_path(&dir);
+        let writer = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(40));
+            std::fs::write(path, "4242").unwrap();
+        });
+        let err = FolderLock::exclusive(&dir, "x").expect_err("held");
+        assert!(matches!(err, LockError::Held { holder: Some(4242), .. }), "{err}");
+        writer.join().unwrap();
+        first.file.set_len(0).unwrap();
+        let letting_go = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(40));
+            drop(first);
+        });
+        let second = FolderLock::exclusive(&dir, "x").expect("let go while the second waited");
+        letting_go.join().unwrap();
+        drop(second);
         std::fs::remove_dir_all(&root).unwrap();
     }
 }
