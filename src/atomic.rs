@@ -154,7 +154,7 @@ pub fn write(path: &Path, bytes: &[u8]) -> Result<(), FileError> {
 }
 
 /// Runs `render` against the temporary sibling of `path`, flushes what it wrote to the disk, then
-/// renames it into place as [`write`] does; on error the temporary file is removed and `path` is
+/// renames it into place as [`write()`] does; on error the temporary file is removed and `path` is
 /// untouched. `render`'s error type must hold a `FileError` (for the flush and the rename).
 pub fn write_with<E: From<FileError>>(
     path: &Path,
