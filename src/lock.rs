@@ -19,11 +19,15 @@
 use std::fs::{File, OpenOptions, TryLockError};
 use std::io::{Read, Seek, Write};
 use std::path::{Path, PathBuf};
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-/// How long a refused run waits for the exclusive holder's pid to appear in the lock file (a
-/// shared holder writes none) before it tries the lock once more.
-pub const PID_WAIT: Duration = Duration::from_millis(200);
+/// How a refused run waits for the exclusive holder's pid to appear in the lock file (a shared
+/// holder writes none) before it tries the lock once more: this many looks, [`PID_POLL`] apart
+/// (counted, not timed: the library reads no clock), about 200 ms in all.
+pub const PID_WAIT: u32 = 100;
+
+/// The pause between two looks for the holder's pid.
+pub const PID_POLL: Duration = Duration::from_millis(2);
 
 /// Why a folder could not be locked.
 #[derive(Debug, thiserror::Error)]
@@ -82,40 +86,43 @@ impl FolderLock {
     /// folder would), and records this process's pid in the lock file.
     pub fn exclusive(dir: &Path, hint: &'static str) -> Result<FolderLock, LockError> {
         let (path, mut file) = open(dir)?;
-        let taken = match file.try_lock() {
-            Err(TryLockError::WouldBlock) => match holder(&mut file) {
-                Some(pid) => return Err(LockError::Held { dir: dir.to_owned(), holder: Some(pid), hint }),
-                None => file.try_lock(),
-            },
-            first => first,
-        };
-        match taken {
-            Ok(()) => {
-                let io = |source| LockError::Io { path: path.clone(), source };
-                file.set_len(0).map_err(io)?;
-                file.write_all(std::process::id().to_string().as_bytes()).map_err(io)?;
-                Ok(FolderLock { file, exclusive: true })
-            }
-            Err(TryLockError::WouldBlock) => Err(LockError::Held { dir: dir.to_owned(), holder: None, hint }),
-            Err(TryLockError::Error(source)) => Err(LockError::Io { path, source }),
-        }
+        take(dir, &path, &mut file, hint, File::try_lock)?;
+        let io = |source| LockError::Io { path: path.clone(), source };
+        file.set_len(0).map_err(io)?;
+        file.write_all(std::process::id().to_string().as_bytes()).map_err(io)?;
+        Ok(FolderLock { file, exclusive: true })
     }
 
     /// Locks `dir` shared: other shared holders may use it too, an exclusive one may not.
     pub fn shared(dir: &Path, hint: &'static str) -> Result<FolderLock, LockError> {
         let (path, mut file) = open(dir)?;
-        let taken = match file.try_lock_shared() {
-            Err(TryLockError::WouldBlock) => match holder(&mut file) {
-                Some(pid) => return Err(LockError::Held { dir: dir.to_owned(), holder: Some(pid), hint }),
-                None => file.try_lock_shared(),
-            },
-            first => first,
-        };
-        match taken {
-            Ok(()) => Ok(FolderLock { file, exclusive: false }),
-            Err(TryLockError::WouldBlock) => Err(LockError::Held { dir: dir.to_owned(), holder: None, hint }),
-            Err(TryLockError::Error(source)) => Err(LockError::Io { path, source }),
+        take(dir, &path, &mut file, hint, File::try_lock_shared)?;
+        Ok(FolderLock { file, exclusive: false })
+    }
+}
+
+/// Takes the lock of `dir` (its file `file` at `path`) by `attempt`, not waiting for a holder to
+/// finish: refused, with the holder's pid when the file records one ([`holder`]); tried once
+/// more when none appears, since the holder may have just let go.
+fn take(
+    dir: &Path,
+    path: &Path,
+    file: &mut File,
+    hint: &'static str,
+    attempt: fn(&File) -> Result<(), TryLockError>,
+) -> Result<(), LockError> {
+    let held = |holder| LockError::Held { dir: dir.to_owned(), holder, hint };
+    let mut taken = attempt(file);
+    if matches!(taken, Err(TryLockError::WouldBlock)) {
+        if let Some(pid) = holder(file) {
+            return Err(held(Some(pid)));
         }
+        taken = attempt(file);
+    }
+    match taken {
+        Ok(()) => Ok(()),
+        Err(TryLockError::WouldBlock) => Err(held(None)),
+        Err(TryLockError::Error(source)) => Err(LockError::Io { path: path.to_owned(), source }),
     }
 }
 
@@ -134,22 +141,21 @@ fn open(dir: &Path) -> Result<(PathBuf, File), LockError> {
     Ok((path, file))
 }
 
-/// The pid the lock file records, waited for up to [`PID_WAIT`] (an exclusive holder writes it
+/// The pid the lock file records, looked for [`PID_WAIT`] times (an exclusive holder writes it
 /// just after taking the lock); `None` when none appears (a shared holder, or a holder that has
 /// just let go).
 fn holder(file: &mut File) -> Option<u32> {
-    let start = Instant::now();
-    loop {
+    for look in 0..PID_WAIT {
+        if look > 0 {
+            std::thread::sleep(PID_POLL);
+        }
         let mut text = String::new();
         let read = file.rewind().and_then(|()| file.read_to_string(&mut text));
         if let Some(pid) = read.ok().and_then(|_| text.trim().parse().ok()) {
             return Some(pid);
         }
-        if start.elapsed() >= PID_WAIT {
-            return None;
-        }
-        std::thread::sleep(Duration::from_millis(2));
     }
+    None
 }
 
 #[cfg(test)]
