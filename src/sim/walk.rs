@@ -159,11 +159,11 @@ fn step_lanes_with<'a>(
     let live = M8::from_array(std::array::from_fn(|l| l < n));
     let ended = if moving {
         let mut gaps = LanedGaps::new(lanes.each_mut().map(|l| l.as_mut().map(|(env, ..)| env.mover_gap())));
-        let ended = walk_moving(kernel, &mut kin, &arc, &course, live, &mut gaps);
+        let ended = walk_in(kernel, &mut kin, &arc, &course, live, &mut gaps);
         gaps.finish();
         ended
     } else {
-        walk_static(kernel, &mut kin, &arc, &course, live, &first.config().world)
+        walk_in(kernel, &mut kin, &arc, &course, live, &mut Static(&first.config().world))
     };
     let (touched_static, touched_mover, reached) =
         (ended.touched_static.to_array(), ended.touched_mover.to_array(), ended.reached.to_array());
@@ -176,23 +176,22 @@ fn step_lanes_with<'a>(
     results
 }
 
-// The walks compiled for AVX-512, AVX2 and the baseline: the same bits from each.
+// The walk in lanes compiled for AVX-512, AVX2 and the baseline: the same bits from each.
 crate::lane::dispatch_kernels! {
-    fn walk_static(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, world: &World) -> Ended<M8> => walk_static_lanes;
-    fn walk_moving(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, gaps: &mut LanedGaps<'_>) -> Ended<M8> => walk_moving_lanes;
+    fn walk_in<S: Surroundings<F64x8>>(kin: &mut Kin<F64x8>, arc: &ArcStep<F64x8>, course: &Course, live: M8, around: &mut S) -> Ended<M8> => walk_lanes;
 }
 
-/// [`walk`] in a world with movers: the walls and static obstacles as in a static world, each
-/// lane's movers side by side (`sim::movers`).
+/// [`walk`] over [`F64x8`] in `around`: a static world's ([`Static`]) or one with each lane's
+/// movers ([`LanedGaps`]).
 #[inline(always)]
-fn walk_moving_lanes(
+fn walk_lanes<S: Surroundings<F64x8>>(
     kin: &mut Kin<F64x8>,
     arc: &ArcStep<F64x8>,
     course: &Course,
     live: M8,
-    gaps: &mut LanedGaps<'_>,
+    around: &mut S,
 ) -> Ended<M8> {
-    walk(kin, arc, course, live, gaps)
+    walk(kin, arc, course, live, around)
 }
 
 /// The surroundings of environments walking in lanes with movers: their shared world (lane 0's),
@@ -208,20 +207,9 @@ impl Surroundings<F64x8> for LanedGaps<'_> {
     }
 }
 
-/// [`walk`] in a static world: every obstacle's distance at each substep (the one-environment
-/// walk skips the ones that cannot be nearest, to the same bits), and no mover.
-#[inline(always)]
-fn walk_static_lanes(
-    kin: &mut Kin<F64x8>,
-    arc: &ArcStep<F64x8>,
-    course: &Course,
-    live: M8,
-    world: &World,
-) -> Ended<M8> {
-    walk(kin, arc, course, live, &mut Static(world))
-}
-
-/// A static world's surroundings: walls and static obstacles, no mover.
+/// A static world's surroundings: walls and static obstacles, every obstacle's distance at each
+/// substep (the one-environment walk skips the ones that cannot be nearest, to the same bits),
+/// and no mover.
 struct Static<'a>(&'a World);
 
 impl<L: Lane> Surroundings<L> for Static<'_> {
