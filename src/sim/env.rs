@@ -547,7 +547,7 @@ pub struct Env {
     /// The step of each basic action (by the turn's bits), worked out once: the wheel speeds
     /// and the rotation per substep.
     arcs: Vec<(u64, ArcStep)>,
-    /// The nearest real mover now, its bearing NaN ([`Env::sight`]): brought up to date wherever
+    /// The nearest real mover now, its bearing NaN ([`Env::sense`]): brought up to date wherever
     /// the pose, the time or the movers change (`restart`, `place`, `end_step`).
     sighted: Option<SeenMover>,
     /// With `Perception::Frozen`: what the camera saw at the episode's start.
@@ -635,7 +635,6 @@ impl Env {
     pub fn place(&mut self, pose: Pose, time: f64) {
         self.pose = pose;
         self.time = time;
-        self.sight();
         self.sense();
     }
 
@@ -668,7 +667,6 @@ impl Env {
         self.min_clearance = self.surface_clearance().max(0.0);
         self.approach = Approach::none();
         self.track_moving_gap();
-        self.sight();
         self.sense();
         self.frozen = None;
         self.freeze_if_seen();
@@ -773,11 +771,6 @@ impl Env {
         self.sighted
     }
 
-    /// Brings [`Env::nearest_mover`]'s kept answer (without the bearing) up to date: after the
-    /// pose, the time or the movers change.
-    fn sight(&mut self) {
-        self.sighted = self.movers.nearest(self.pose, self.time, false);
-    }
     /// The mover the learner's observation shows (see [`Perception`]), with its bearing when an
     /// input reads it.
     fn perceived_mover(&self) -> Option<SeenMover> {
@@ -794,11 +787,10 @@ impl Env {
     pub fn closest_approach(&self) -> Option<(f64, V2, V2)> {
         self.approach.closest()
     }
-    /// Brings a due encounter into view and records the current gap to the movers; returns it
-    /// (infinite without movers).
-    fn track_moving_gap(&mut self) -> f64 {
+    /// Brings a due encounter into view and records the current gap to the movers.
+    fn track_moving_gap(&mut self) {
         let kin = self.kin();
-        self.mover_gap().at(&kin)
+        self.mover_gap().at(&kin);
     }
     /// Camera percepts of the nearest real moving obstacle: d_rd (centre distance, m), θ_rd (rad)
     /// and v_do (m/s). `None` while no mover is in view.
@@ -992,10 +984,13 @@ impl Env {
         ArcStep::new(vl, vr, robot.wheel_base, self.course().h)
     }
 
-    /// The facing of the pose now, and the sonar read there: after the pose changes.
+    /// What is kept with the pose, brought up to date after the pose, the time or the movers
+    /// change: the facing, the sonar read there, and the camera's nearest mover (without its
+    /// bearing, [`Env::nearest_mover`]).
     fn sense(&mut self) {
         self.facing = V2::from_angle(self.pose.heading);
         self.cfg.sonar.read_facing(&self.cfg.world, self.pose, self.facing, &mut self.sonar);
+        self.sighted = self.movers.nearest(self.pose, self.time, false);
     }
 
     /// A step's end, after the walk that left the robot at `kin` and ended as `ended`: the
@@ -1003,7 +998,6 @@ impl Env {
     pub(crate) fn end_step(&mut self, before: Before, kin: Kin, ended: Ended<bool>) -> StepResult {
         self.pose = Pose { pos: kin.pos, heading: kin.heading };
         self.time = kin.time;
-        self.sight();
         self.path_length = kin.path_length;
         self.min_clearance = kin.min_clearance;
         let collided_with = if ended.touched_static {
