@@ -162,11 +162,17 @@ fn holder(file: &mut File) -> Option<u32> {
 mod tests {
     use super::*;
 
-    #[test]
-    fn a_second_exclusive_lock_is_refused_naming_the_holder_and_granted_after_release() {
-        let root = std::env::temp_dir().join(format!("qavoid-lock-{}", std::process::id()));
+    /// A fresh scratch folder of this process, and the output folder `out` in it.
+    fn scratch(name: &str) -> (PathBuf, PathBuf) {
+        let root = std::env::temp_dir().join(format!("qavoid-{name}-{}", std::process::id()));
         let _ = std::fs::remove_dir_all(&root);
         let dir = root.join("out");
+        (root, dir)
+    }
+
+    #[test]
+    fn a_second_exclusive_lock_is_refused_naming_the_holder_and_granted_after_release() {
+        let (root, dir) = scratch("lock");
         let first = FolderLock::exclusive(&dir, "wait").expect("free");
         // flock locks belong to the open file description: a second open in this process
         // conflicts just as another process's would.
@@ -197,9 +203,7 @@ mod tests {
     #[test]
     fn a_refusal_waits_for_the_holders_pid_and_takes_a_lock_let_go_meanwhile() {
         use std::time::Duration;
-        let root = std::env::temp_dir().join(format!("qavoid-lock-wait-{}", std::process::id()));
-        let _ = std::fs::remove_dir_all(&root);
-        let dir = root.join("out");
+        let (root, dir) = scratch("lock-wait");
         let first = FolderLock::exclusive(&dir, "x").expect("free");
         first.file.set_len(0).unwrap();
         let path = lock_path(&dir);
