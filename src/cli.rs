@@ -117,7 +117,8 @@ pub struct RunOpts {
     #[arg(long)]
     pub threads: Option<usize>,
     /// Recompute every seed instead of reusing the ones a previous run of the same
-    /// configuration finished.
+    /// configuration finished (a seed that this run computed already, for an earlier study of
+    /// `reproduce all`, is still reused: the same configuration, seed and build).
     #[arg(long)]
     pub fresh: bool,
     /// Folder of finished seeds that later runs reuse [default: .qavoid-cache beside the output

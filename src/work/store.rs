@@ -8,6 +8,7 @@
 
 use std::collections::BTreeSet;
 use std::path::{Path, PathBuf};
+use std::sync::{Arc, Mutex};
 
 use rayon::prelude::*;
 use serde::de::DeserializeOwned;
@@ -121,13 +122,16 @@ pub struct Store {
     /// The fingerprint of the build whose units this store reads and writes (the caller's: FNV-1a
     /// of the executable, so that units of other code are never taken for this one's).
     pub build: u64,
+    /// The units saved through this store (or a clone of it) since it was opened: those that
+    /// this run computed, which a fresh [`gather`] reads back rather than computing again.
+    saved: Arc<Mutex<BTreeSet<UnitKey>>>,
 }
 
 impl Store {
     /// A store in `dir`, created if missing.
     pub fn open(dir: &Path, build: u64) -> Result<Store, StoreError> {
         std::fs::create_dir_all(dir).map_err(FileError::io("creating", dir))?;
-        Ok(Store { dir: dir.to_owned(), build })
+        Ok(Store { dir: dir.to_owned(), build, saved: Arc::default() })
     }
 
     /// The path of unit `key`'s file.
@@ -146,7 +150,14 @@ impl Store {
 
     /// Saves a finished unit (atomically).
     pub fn save<T: Serialize>(&self, key: &UnitKey, unit: &T) -> Result<(), StoreError> {
-        Ok(atomic::write(&self.path(key), &encode(self.build, key, unit)?)?)
+        atomic::write(&self.path(key), &encode(self.build, key, unit)?)?;
+        self.saved.lock().expect("no thread panicked saving a unit").insert(*key);
+        Ok(())
+    }
+
+    /// Whether unit `key` was saved through this store since it was opened: computed in this run.
+    pub fn saved_here(&self, key: &UnitKey) -> bool {
+        self.saved.lock().expect("no thread panicked saving a unit").contains(key)
     }
 
     /// What the folder holds: unit files of this build, of other builds (which this build never
@@ -292,6 +303,12 @@ impl Reuse {
                 dir.display()
             ));
         }
+        if self.this_run > 0 {
+            lines.push(format!(
+                "reused {} of {} {what}s that this run computed already, for an earlier study",
+                self.this_run, self.wanted
+            ));
+        }
         if self.other_build > 0 {
             lines.push(format!(
                 "  {} computed by another build of qavoid: computing again",
@@ -310,8 +327,11 @@ impl Reuse {
 pub struct Reuse {
     /// Units asked for.
     pub wanted: usize,
-    /// Units read back.
+    /// Units read back that an earlier run computed.
     pub reused: usize,
+    /// Units read back that this run computed already, for an earlier study (read back even when
+    /// fresh: a unit is a function of its configuration, its seed and the build).
+    pub this_run: usize,
     /// Unit files left aside because another build of qavoid computed them.
     pub other_build: usize,
     /// Unit files left aside because they are damaged.
@@ -320,8 +340,8 @@ pub struct Reuse {
     pub episodes: u64,
 }
 
-/// The units at `positions` of `work`: those `store` already holds are read back (unless
-/// `fresh`), the others computed in parallel in the calls `batches` cuts, each unit saved to the
+/// The units at `positions` of `work`: those `store` already holds are read back (when
+/// `fresh`, only those this run saved through `store`, for an earlier study), the others computed in parallel in the calls `batches` cuts, each unit saved to the
 /// store as soon as its call is done (the seeds of one call of lanes finish together), so that
 /// an interrupted run keeps every unit it finished. `start` is told what was reused once,
 /// before computing; `progress` is called once per training episode. Returns the units in
@@ -338,8 +358,10 @@ pub fn gather<W: Work>(
     let mut reuse = Reuse { wanted: positions.len(), ..Reuse::default() };
     let mut units: Vec<Option<W::Unit>> = Vec::with_capacity(positions.len());
     for &p in positions {
-        let loaded = if fresh { Ok(None) } else { store.load(&keys[p]) };
+        let this_run = store.saved_here(&keys[p]);
+        let loaded = if fresh && !this_run { Ok(None) } else { store.load(&keys[p]) };
         match &loaded {
+            Ok(Some(_)) if this_run => reuse.this_run += 1,
             Ok(Some(_)) => reuse.reused += 1,
             Ok(None) | Err(Unusable::OtherUnit) => {}
             Err(Unusable::OtherBuild) => reuse.other_build += 1,
@@ -511,7 +533,7 @@ pub fn merge_shards<W: Work>(
         .enumerate()
         .map(|(p, key)| {
             let dir = dir_of(Shard::owner(p, count));
-            let store = Store { dir: dir.clone(), build };
+            let store = Store { dir: dir.clone(), build, saved: Arc::default() };
             match store.load(key) {
                 Ok(Some(u)) => Ok(u),
                 Ok(None) => Err(StoreError::Mismatch(format!(
@@ -547,6 +569,76 @@ mod tests {
         flipped[40] ^= 1;
         assert!(matches!(decode::<Vec<f64>>(&flipped, 9, &key), Err(Unusable::Corrupt(_))));
         assert!(matches!(decode::<Vec<f64>>(&bytes[..bytes.len() - 3], 9, &key), Err(Unusable::Corrupt(_))));
+    }
+
+    /// Units `seeds` of configuration `fingerprint`, each its seed times ten; `computed`
+    /// counts the units computed.
+    struct Toy {
+        keys: Vec<UnitKey>,
+        computed: std::sync::atomic::AtomicUsize,
+    }
+
+    impl Toy {
+        fn new(keys: impl IntoIterator<Item = (u64, u32)>) -> Toy {
+            let keys = keys.into_iter().map(|(fingerprint, seed)| UnitKey { fingerprint, seed }).collect();
+            Toy { keys, computed: Default::default() }
+        }
+        fn computed(&self) -> usize {
+            self.computed.load(std::sync::atomic::Ordering::Relaxed)
+        }
+    }
+
+    impl Work for Toy {
+        type Unit = u64;
+        fn units(&self) -> Vec<UnitKey> {
+            self.keys.clone()
+        }
+        fn episodes(&self, _: usize) -> u64 {
+            1
+        }
+        fn compute(&self, u: usize, _: &(dyn Fn() + Sync)) -> u64 {
+            self.computed.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+            u64::from(self.keys[u].seed) * 10
+        }
+    }
+
+    /// What `gather` of every unit of `work` reused, and the units.
+    fn gather_all(work: &Toy, store: &Store, fresh: bool) -> (Reuse, Vec<u64>) {
+        let reuse = Mutex::new(Reuse::default());
+        let all: Vec<usize> = (0..work.keys.len()).collect();
+        let units = gather(work, &all, store, fresh, &|r| *reuse.lock().unwrap() = *r, &|| {}).unwrap();
+        (reuse.into_inner().unwrap(), units)
+    }
+
+    #[test]
+    fn a_fresh_run_reuses_only_the_units_it_computed_itself() {
+        let dir = std::env::temp_dir().join(format!("qavoid-this-run-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        // Two studies of one run sharing two units (configuration 1, seeds 2 and 3).
+        let first = Toy::new([(1, 0), (1, 1), (1, 2), (1, 3)]);
+        let second = || Toy::new([(1, 2), (1, 3), (2, 0), (1, 4)]);
+        let run = Store::open(&dir, 9).unwrap();
+        let (reuse, units) = gather_all(&first, &run, true);
+        assert_eq!((reuse.reused, reuse.this_run, first.computed()), (0, 0, 4));
+        assert_eq!(units, [0, 10, 20, 30]);
+        let study = second();
+        let (reuse, units) = gather_all(&study, &run, true);
+        assert_eq!((reuse.reused, reuse.this_run, study.computed()), (0, 2, 2));
+        assert_eq!(units, [20, 30, 0, 40]);
+        assert_eq!(
+            reuse.lines("seed", &dir),
+            ["reused 2 of 4 seeds that this run computed already, for an earlier study"]
+        );
+        // Another run, fresh, on the same folder: it reads back nothing an earlier run computed.
+        let (study, later) = (second(), Store::open(&dir, 9).unwrap());
+        let (reuse, units) = gather_all(&study, &later, true);
+        assert_eq!((reuse.reused, reuse.this_run, study.computed()), (0, 0, 4));
+        assert_eq!(units, [20, 30, 0, 40]);
+        // And not fresh: everything, from the earlier runs.
+        let (study, later) = (second(), Store::open(&dir, 9).unwrap());
+        let (reuse, _) = gather_all(&study, &later, false);
+        assert_eq!((reuse.reused, reuse.this_run, study.computed()), (4, 0, 0));
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]
