@@ -249,7 +249,7 @@ impl Cache {
 /// holds; `lines` is what it has said so far.
 struct Gathered {
     study: Study,
-    units: Vec<qavoid::experiment::study::Unit>,
+    units: Vec<qavoid::experiment::log::SeedLog>,
     out: PathBuf,
     _lock: FolderLock,
     command: String,

@@ -55,6 +55,37 @@ fn a_bad_controller_names_its_key() {
     );
 }
 
+/// A learned contender on a scenario that trains a table is refused: a trained seed keeps its
+/// network for the baselines to run, not a table.
+#[test]
+fn a_learned_contender_on_a_tabular_scenario_is_refused() {
+    let dir = common::scratch("baselines-tabular");
+    for s in ["fig7", "fig8", "combined", "crossing", "generalise_fig7", "generalise_combined"] {
+        let text = std::fs::read_to_string(common::root().join(format!("experiments/{s}.toml"))).unwrap();
+        let text = if s == "fig8" { text.replacen("kind = \"nn\"", "kind = \"tabular\"\nbins = 6", 1) } else { text };
+        std::fs::write(dir.join(format!("{s}.toml")), text).unwrap();
+    }
+    let file = dir.join("baselines.toml");
+    std::fs::copy(path(), &file).unwrap();
+    let e = baselines::load(&file, &Overrides::default()).expect_err("must fail").to_string();
+    assert!(
+        !e.contains('\n') && e.contains("controllers[0].kind") && e.contains("\"fig8\" trains a table"),
+        "{e}"
+    );
+}
+
+/// The learned contenders' units are their scenarios' own trained seeds, under the experiments'
+/// keys: a run that computes one study's reuses them for the other.
+#[test]
+fn the_learned_contenders_units_are_the_scenarios_own() {
+    use qavoid::work::Work;
+    let plan = baselines::load(&path(), &Overrides::default()).unwrap();
+    let theirs: std::collections::BTreeSet<_> = plan.scenarios.iter().flat_map(|(_, p)| p.units()).collect();
+    let ours = plan.units();
+    assert_eq!(ours.len(), 300, "30 seeds of each scenario's learner and of its blind control");
+    assert!(ours.iter().all(|k| theirs.contains(k)));
+}
+
 /// Reduced (each scenario's `[quick]` section): same bytes twice and on 1 vs 2 threads, and the
 /// planners' numbers are those of deterministic controllers on the scenario's episodes.
 #[test]

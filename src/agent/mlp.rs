@@ -48,8 +48,9 @@ impl Activation {
 
 /// A one-hidden-layer MLP. Weights are row-major: `w1[j * inputs + i]` from input `i` to hidden
 /// unit `j`, `w2[k * hidden + j]` from hidden unit `j` to output `k`. With `L = F64x8`, eight
-/// networks of this shape, one per lane ([`Mlp::from_lanes`]).
-#[derive(Clone, Debug, PartialEq)]
+/// networks of this shape, one per lane ([`Mlp::from_lanes`]). One network serialises (a trained
+/// seed's policy is kept in its log, [`crate::experiment::log::SeedLog::policy`]).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Mlp<L = f64> {
     /// Input width (the observation's length).
     pub inputs: usize,

@@ -268,7 +268,14 @@ impl NnQ {
     /// A network with `inputs` inputs and `actions` outputs, weights drawn from `rng` (Step 1 of
     /// the paper's algorithm).
     pub fn new(inputs: usize, actions: usize, cfg: &NnQConfig, rng: &mut impl Rng) -> Self {
-        let net = Mlp::new(inputs, cfg.hidden, actions, cfg.activation, cfg.init_range, rng);
+        NnQ::with_net(Mlp::new(inputs, cfg.hidden, actions, cfg.activation, cfg.init_range, rng), cfg)
+    }
+
+    /// A learner with the network `net` (of `cfg`'s hidden width and activation), its buffers
+    /// sized to it: a trained network run again.
+    pub fn with_net(net: Mlp, cfg: &NnQConfig) -> Self {
+        let (inputs, actions) = (net.inputs, net.outputs);
+        assert_eq!((net.hidden, net.activation), (cfg.hidden, cfg.activation), "a network of another shape");
         NnQ {
             learning_rate: cfg.learning_rate,
             gamma: cfg.gamma,

@@ -12,12 +12,13 @@ use serde::{Deserialize, Serialize};
 
 use super::generalisation::{episode_metrics, mean_metric, HeldoutMetric};
 use super::log::{Diverged, EpisodeStats, SeedLog, Trace};
-use super::run::plan_fingerprint;
-use super::run::{episode, heldout_episode, train_seed, Mode, Policy};
+use super::run::{episode, heldout_episode, run_seed, seed_keys, seeds_together, Mode, Policy};
 use super::spec::{self, Overrides, Plan, SpecError, VariantKind};
 use crate::agent::controller::Controller;
 use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
+use crate::agent::nnq::{NnQ, NnQConfig};
 use crate::agent::Learner;
+use rayon::prelude::*;
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Env, Outcome};
 use crate::sim::layout::Layout;
@@ -300,6 +301,15 @@ pub(crate) fn from_table(
         if !scenarios.iter().any(|(_, p)| contender.runs_on(p)) {
             return Err(fail(&key("control"), "names a control that no scenario has".into()));
         }
+        // A trained seed keeps its network (`SeedLog::policy`), not a table.
+        if let Some((stem, _)) =
+            scenarios.iter().find(|(_, s)| contender.plan(s).is_some_and(|p| p.learner.nn().is_none()))
+        {
+            return Err(fail(
+                &key("kind"),
+                format!("a learned contender needs an NN-Q learner, and scenario {stem:?} trains a table"),
+            ));
+        }
         controllers.push((c.name().to_owned(), contender));
     }
     for (i, name) in b.draws_figure.iter().enumerate() {
@@ -371,7 +381,7 @@ pub struct Outcomes {
 
 /// One trained seed of the learned contender on one scenario: the greedy policy's evaluation
 /// episodes and the trace of its first. A seed whose learner diverged has none.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct LearnedSeed {
     /// The epoch at which the learner diverged (as
     /// [`SeedLog::diverged`](super::log::SeedLog::diverged)); `None` if it did not.
@@ -382,30 +392,24 @@ pub struct LearnedSeed {
     pub first: Trace,
 }
 
-/// Trains seed `seed` of `plan` through the one loop, then runs its greedy policy on the
-/// scenario's evaluation episodes.
-pub(crate) fn learned_seed(
-    plan: &Plan,
-    episodes: u32,
-    seed: u32,
-    progress: &(dyn Fn() + Sync),
-) -> LearnedSeed {
-    evaluate_learned(plan, episodes, seed, train_seed(plan, seed, progress))
-}
-
-/// The greedy policy of seed `seed`'s trained learner (and its log) on the scenario's
-/// evaluation episodes.
-fn evaluate_learned(
-    plan: &Plan,
-    episodes: u32,
-    seed: u32,
-    (log, mut agent): (SeedLog, Learner),
-) -> LearnedSeed {
+/// The greedy policy of a trained seed of `plan` (its log, [`SeedLog::policy`]) on the
+/// scenario's `episodes` evaluation episodes.
+///
+/// # Panics
+/// If the seed did not diverge and its log holds no policy (the plan's learner is not NN-Q:
+/// [`from_table`] refuses such a file).
+fn evaluate_learned(plan: &Plan, episodes: u32, log: &SeedLog) -> LearnedSeed {
     let diverged = |at| LearnedSeed { diverged: Some(at), stats: Vec::new(), first: Trace::default() };
     if let Some(at) = log.diverged {
         return diverged(at);
     }
-    let mut rng = stream(plan.master_seed, u64::from(seed), Purpose::Behaviour);
+    let (Some(net), Some(cfg)) = (&log.policy, plan.learner.nn()) else {
+        panic!("a learned contender's seed that did not diverge keeps its NN-Q policy")
+    };
+    // Greedy: the network alone (no replay buffer or target network to build).
+    let cfg = NnQConfig { replay: None, target: None, ..cfg.clone() };
+    let mut agent = Learner::Nn(Box::new(NnQ::with_net(net.clone(), &cfg)));
+    let mut rng = stream(plan.master_seed, u64::from(log.index), Purpose::Behaviour);
     let mut env = Env::new(plan.env.clone());
     let mut first = Trace::default();
     let mut stats = Vec::new();
@@ -452,38 +456,28 @@ pub(crate) fn learned_outcomes(controller: usize, seeds: &[LearnedSeed]) -> Outc
 }
 
 /// The baselines' work units: for every scenario, every seed of each learned contender that runs
-/// on it, scenario by scenario, contender by contender.
+/// on it, scenario by scenario, contender by contender. Each is the trained seed of the
+/// scenario's plan (or its control's), the very unit that plan's experiment computes
+/// ([`seed_keys`]): a run that has one reuses it for the other. The greedy evaluation runs when
+/// the units are assembled.
 impl Work for BaselinesPlan {
-    type Unit = LearnedSeed;
+    type Unit = SeedLog;
     fn units(&self) -> Vec<UnitKey> {
-        let kind = format!("learned greedy evaluation, {} episodes", self.episodes);
-        self.learned()
-            .flat_map(|p| {
-                let fingerprint = plan_fingerprint(p, &kind);
-                (0..p.seeds).map(move |seed| UnitKey { fingerprint, seed })
-            })
-            .collect()
+        self.learned().flat_map(seed_keys).collect()
     }
     fn episodes(&self, u: usize) -> u64 {
         u64::from(self.locate(u).0.epochs)
     }
-    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> LearnedSeed {
+    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> SeedLog {
         let (p, seed) = self.locate(u);
-        learned_seed(p, self.episodes, seed, progress)
+        run_seed(p, seed, progress)
     }
     fn together(&self, u: usize) -> Option<(usize, usize)> {
         let (k, _) = units::locate(self.learned().map(|p| p.seeds), u);
         super::lockstep::laneable(self.locate(u).0).then_some((k, crate::lane::WIDTH))
     }
-    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<LearnedSeed> {
-        let trained = super::run::train_together(us.iter().map(|&u| self.locate(u)), progress);
-        us.iter()
-            .zip(trained)
-            .map(|(&u, t)| {
-                let (plan, seed) = self.locate(u);
-                evaluate_learned(plan, self.episodes, seed, t)
-            })
-            .collect()
+    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<SeedLog> {
+        seeds_together(us.iter().map(|&u| self.locate(u)), progress)
     }
 }
 
@@ -501,8 +495,9 @@ impl BaselinesPlan {
     }
 
     /// Every controller's outcomes on every scenario it runs on (in controller order), from the
-    /// learned units (in unit order); the controllers that need no training run here.
-    pub(crate) fn assemble(&self, learned: &[LearnedSeed]) -> Vec<Vec<Outcomes>> {
+    /// learned contenders' trained seeds (in unit order), each run greedily here (the seeds in
+    /// parallel); the controllers that need no training run here too.
+    pub(crate) fn assemble(&self, learned: &[SeedLog]) -> Vec<Vec<Outcomes>> {
         let mut next = 0;
         self.scenarios
             .iter()
@@ -513,9 +508,14 @@ impl BaselinesPlan {
                     .filter(|(_, (_, c))| c.runs_on(p))
                     .map(|(i, (_, c))| match c {
                         Contender::Learned { .. } => {
-                            let n = c.plan(p).expect("runs on it").seeds as usize;
+                            let plan = c.plan(p).expect("runs on it");
+                            let n = plan.seeds as usize;
                             next += n;
-                            learned_outcomes(i, &learned[next - n..next])
+                            let seeds: Vec<LearnedSeed> = learned[next - n..next]
+                                .par_iter()
+                                .map(|log| evaluate_learned(plan, self.episodes, log))
+                                .collect();
+                            learned_outcomes(i, &seeds)
                         }
                         Contender::Fixed(c) => evaluate_fixed_as(p, self.episodes, c, i),
                     })

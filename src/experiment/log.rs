@@ -5,6 +5,7 @@
 
 use std::borrow::Cow;
 
+use crate::agent::mlp::Mlp;
 use crate::sim::env::{Body, Outcome, Perception, RewardTerms};
 use crate::sim::geometry::V2;
 use crate::sim::layout::Layout;
@@ -144,6 +145,10 @@ pub struct SeedLog {
     pub counterfactuals: Vec<CounterfactualRun>,
     /// Seed 0's final policy over the arena (empty for the other seeds).
     pub q_maps: Vec<QMap>,
+    /// The trained network, for an NN-Q learner that did not diverge (`None` otherwise): what
+    /// the baselines run greedily, so that they evaluate the experiment's own trained seeds
+    /// rather than train them again.
+    pub policy: Option<Mlp>,
     /// The training epoch in which the learner's parameters or Q-values stopped being finite
     /// (0: before training, at the first evaluation). Training stopped there: `train` and
     /// `eval` end at it, and there are no held-out episodes or Q maps.

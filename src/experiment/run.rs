@@ -78,16 +78,18 @@ pub fn plan_fingerprint(plan: &Plan, kind: &str) -> u64 {
     fnv1a64(format!("{text}\n# unit: {kind}\n").as_bytes())
 }
 
+/// The keys of `plan`'s trained seeds, one [`SeedLog`] each: an experiment's units, and the
+/// baselines' learned contenders' (the same plan gives the same units, whichever study asks).
+pub(crate) fn seed_keys(plan: &Plan) -> impl Iterator<Item = UnitKey> {
+    let fingerprint = plan_fingerprint(plan, "seed log");
+    (0..plan.seeds).map(move |seed| UnitKey { fingerprint, seed })
+}
+
 /// An experiment's work units: its seeds, then its variants' seeds.
 impl Work for Plan {
     type Unit = SeedLog;
     fn units(&self) -> Vec<UnitKey> {
-        self.parts()
-            .flat_map(|p| {
-                let fingerprint = plan_fingerprint(p, "seed log");
-                (0..p.seeds).map(move |seed| UnitKey { fingerprint, seed })
-            })
-            .collect()
+        self.parts().flat_map(seed_keys).collect()
     }
     fn episodes(&self, u: usize) -> u64 {
         u64::from(self.locate(u).0.epochs)
@@ -218,6 +220,7 @@ impl Seat {
             heldout_traces: Vec::new(),
             counterfactuals: Vec::new(),
             q_maps: Vec::new(),
+            policy: None,
             diverged: None,
         };
         Seat {
@@ -371,6 +374,9 @@ impl Seat {
         if index == 0 {
             let (phases, time) = qmap::frozen_moment(plan, &log);
             log.q_maps = qmap::compute(plan, &mut agent, qmap::Frozen { phases: &phases, time });
+        }
+        if let Learner::Nn(q) = &agent {
+            log.policy = Some(q.net().clone());
         }
         (log, agent)
     }

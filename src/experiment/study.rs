@@ -5,10 +5,9 @@
 
 use std::path::Path;
 
-use serde::{Deserialize, Serialize};
 
 use super::ablation::{self, AblationPlan, AblationSummary};
-use super::baselines::{self, BaselinesPlan, BaselinesSummary, LearnedSeed, Outcomes};
+use super::baselines::{self, BaselinesPlan, BaselinesSummary, Outcomes};
 use super::log::{RunLog, SeedLog};
 use super::spec::{self, Overrides, Plan, SpecError};
 use super::summary::{summarize, Summary};
@@ -68,16 +67,6 @@ impl From<BaselinesPlan> for Study {
     }
 }
 
-/// One finished work unit of any study: a seed's log (experiments and ablations) or a learned
-/// contender's seed (baselines).
-#[derive(Clone, Debug, Serialize, Deserialize)]
-pub enum Unit {
-    /// A seed of an experiment or of an ablation's condition.
-    Seed(SeedLog),
-    /// A learned contender's trained seed and its evaluation episodes.
-    Learned(LearnedSeed),
-}
-
 impl Study {
     /// Reads, parses and validates the file at `path` (once), telling its kind from its keys.
     pub fn load(path: &Path, overrides: &Overrides) -> Result<Study, SpecError> {
@@ -134,41 +123,18 @@ impl Study {
     }
 
     /// Summarises every finished unit (in unit order) into the study's results.
-    ///
-    /// # Panics
-    /// If a unit is of another kind of study than this one (units come from this study's
-    /// `compute`, a store keyed by its fingerprints, or its shards).
-    pub fn finish(&self, units: Vec<Unit>) -> Finished {
+    pub fn finish(&self, units: Vec<SeedLog>) -> Finished {
         match self {
-            Study::Experiment(plan) => Finished::experiment(plan, seeds(units)),
-            Study::Ablation(plan) => Finished::ablation(plan, seeds(units)),
-            Study::Baselines(plan) => {
-                let learned: Vec<LearnedSeed> = units
-                    .into_iter()
-                    .map(|u| match u {
-                        Unit::Learned(l) => l,
-                        Unit::Seed(_) => panic!("a seed log among a baselines study's units"),
-                    })
-                    .collect();
-                Finished::baselines(plan, &learned)
-            }
+            Study::Experiment(plan) => Finished::experiment(plan, units),
+            Study::Ablation(plan) => Finished::ablation(plan, units),
+            Study::Baselines(plan) => Finished::baselines(plan, &units),
         }
     }
 }
 
-fn seeds(units: Vec<Unit>) -> Vec<SeedLog> {
-    units
-        .into_iter()
-        .map(|u| match u {
-            Unit::Seed(s) => s,
-            Unit::Learned(_) => panic!("a baselines unit among a seed-log study's units"),
-        })
-        .collect()
-}
-
 /// Every study's work units, through its kind's own [`Work`].
 impl Work for Study {
-    type Unit = Unit;
+    type Unit = SeedLog;
     fn units(&self) -> Vec<UnitKey> {
         match self {
             Study::Experiment(p) => p.units(),
@@ -183,11 +149,11 @@ impl Work for Study {
             Study::Baselines(p) => p.episodes(u),
         }
     }
-    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> Unit {
+    fn compute(&self, u: usize, progress: &(dyn Fn() + Sync)) -> SeedLog {
         match self {
-            Study::Experiment(p) => Unit::Seed(p.compute(u, progress)),
-            Study::Ablation(p) => Unit::Seed(p.compute(u, progress)),
-            Study::Baselines(p) => Unit::Learned(p.compute(u, progress)),
+            Study::Experiment(p) => p.compute(u, progress),
+            Study::Ablation(p) => p.compute(u, progress),
+            Study::Baselines(p) => p.compute(u, progress),
         }
     }
     fn together(&self, u: usize) -> Option<(usize, usize)> {
@@ -197,11 +163,11 @@ impl Work for Study {
             Study::Baselines(p) => p.together(u),
         }
     }
-    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<Unit> {
+    fn compute_together(&self, us: &[usize], progress: &(dyn Fn() + Sync)) -> Vec<SeedLog> {
         match self {
-            Study::Experiment(p) => p.compute_together(us, progress).into_iter().map(Unit::Seed).collect(),
-            Study::Ablation(p) => p.compute_together(us, progress).into_iter().map(Unit::Seed).collect(),
-            Study::Baselines(p) => p.compute_together(us, progress).into_iter().map(Unit::Learned).collect(),
+            Study::Experiment(p) => p.compute_together(us, progress),
+            Study::Ablation(p) => p.compute_together(us, progress),
+            Study::Baselines(p) => p.compute_together(us, progress),
         }
     }
 }
@@ -247,9 +213,9 @@ impl Finished {
         Finished::Ablation { logs, summary }
     }
 
-    /// The baselines' results from the learned contenders' seeds (in unit order); the
-    /// controllers that need no training run here.
-    pub fn baselines(plan: &BaselinesPlan, learned: &[LearnedSeed]) -> Finished {
+    /// The baselines' results from the learned contenders' trained seeds (in unit order), run
+    /// greedily here; the controllers that need no training run here too.
+    pub fn baselines(plan: &BaselinesPlan, learned: &[SeedLog]) -> Finished {
         let outcomes = plan.assemble(learned);
         let summary = baselines::summarize(plan, &outcomes);
         Finished::Baselines { outcomes, summary }
