@@ -2,6 +2,8 @@
 //! and camera), and the shaped reward of the paper's eq. 6 (target), eq. 7 (moving obstacle) and
 //! eq. 8 (static obstacles).
 
+use std::cell::OnceCell;
+
 use rand::Rng;
 
 use super::crossing::Crossing;
@@ -534,7 +536,12 @@ pub struct Env {
     movers: Movers,
     /// With `Perception::Ghost`: the movers the observation shows instead.
     ghost: Movers,
-    sonar: Vec<f64>,
+    /// The sonar's readings at the pose: read with the pose when the observation shows them
+    /// (`Input::Sonar`), else only when first asked for ([`Env::sonar`]). Eq. 8 alone asks
+    /// nothing far from every surface ([`Env::static_distance`]).
+    sonar: OnceCell<Vec<f64>>,
+    /// The last readings' buffer, for the next pose's.
+    spare: Vec<f64>,
     /// Scratch: each static obstacle's distance from where the current step started.
     step_start_distances: Vec<f64>,
     path_length: f64,
@@ -568,7 +575,8 @@ impl Env {
             cfg,
             steps: 0,
             time: 0.0,
-            sonar: vec![0.0; n],
+            sonar: OnceCell::new(),
+            spare: vec![0.0; n],
             step_start_distances: Vec::new(),
             path_length: 0.0,
             min_clearance: f64::INFINITY,
@@ -697,9 +705,16 @@ impl Env {
     pub fn phases(&self) -> &[f64] {
         &self.phases
     }
-    /// Current sonar ranges (m).
+    /// Current sonar ranges (m), read now if they were not yet at this pose.
     pub fn sonar(&self) -> &[f64] {
-        &self.sonar
+        self.sonar.get_or_init(|| self.read_sonar())
+    }
+
+    /// The sonar read at the pose, kept nowhere.
+    fn read_sonar(&self) -> Vec<f64> {
+        let mut out = vec![0.0; self.cfg.sonar.headings.len()];
+        self.cfg.sonar.read_facing(&self.cfg.world, self.pose, self.facing, &mut out);
+        out
     }
     /// Distance travelled by the robot's centre in this episode (m).
     pub fn path_length(&self) -> f64 {
@@ -803,7 +818,7 @@ impl Env {
     pub fn percepts(&self) -> Percepts<'_> {
         let mover = self.nearest_mover(true);
         Percepts {
-            sonar: &self.sonar,
+            sonar: self.sonar(),
             sonar_headings: &self.cfg.sonar.headings,
             sonar_half_width: self.cfg.sonar.half_width,
             sonar_max: self.cfg.sonar.max_range,
@@ -817,7 +832,7 @@ impl Env {
     }
     /// Length of the observation vector: the sum of the inputs' widths.
     pub fn obs_dim(&self) -> usize {
-        self.cfg.inputs.iter().map(|i| i.width(self.sonar.len())).sum()
+        self.cfg.inputs.iter().map(|i| i.width(self.cfg.sonar.headings.len())).sum()
     }
 
     /// The range of each normalised observation input, in order (what a discretiser cuts). These
@@ -827,7 +842,7 @@ impl Env {
         let mut out = Vec::with_capacity(self.obs_dim());
         for input in &self.cfg.inputs {
             match input {
-                Input::Sonar => out.extend(self.sonar.iter().map(|_| (0.0, 1.0))),
+                Input::Sonar => out.extend(self.cfg.sonar.headings.iter().map(|_| (0.0, 1.0))),
                 Input::ThetaRt | Input::ThetaRd | Input::BearingRd => out.push((-1.0, 1.0)),
                 Input::DistanceRt | Input::DistanceRd => out.push((0.0, 1.0)),
                 Input::SpeedDo => out.push((0.0, 2.0)),
@@ -853,7 +868,7 @@ impl Env {
             let v = match input {
                 Input::Sonar => {
                     let blind = matches!(self.cfg.perception, Perception::Constant);
-                    for &r in &self.sonar {
+                    for &r in self.sonar() {
                         out[k] = if blind { 1.0 } else { r / self.cfg.sonar.max_range };
                         k += 1;
                     }
@@ -884,9 +899,23 @@ impl Env {
     }
 
     /// The obstacle distance that eq. 8 compares: the minimum sonar range, clamped to the sensing
-    /// range.
+    /// range. Without reading the sonar where every reading is beyond that range: the same value.
     fn static_distance(&self) -> f64 {
-        self.sonar.iter().copied().fold(self.cfg.reward.static_sense_range, f64::min)
+        let range = self.cfg.reward.static_sense_range;
+        if self.sonar.get().is_none() && self.echoes_beyond(range) {
+            debug_assert!(self.read_sonar().iter().all(|&r| r >= range), "a reading within {range} m");
+            return range;
+        }
+        self.sonar().iter().copied().fold(range, f64::min)
+    }
+
+    /// Whether every sonar reading at the pose is at least `range` without reading it: the
+    /// nearest surface lies beyond `range` (and a margin of 1 nm, for rounding) of every
+    /// transducer, which sits `mount_radius` from the centre, and `range` is not beyond what the
+    /// sonar reports (a reading is clamped to `[min_range, max_range]`).
+    fn echoes_beyond(&self, range: f64) -> bool {
+        let sonar = &self.cfg.sonar;
+        range <= sonar.max_range && self.cfg.world.clearance(self.pose.pos) - sonar.mount_radius > range + 1e-9
     }
 
     /// The distance that eq. 7 compares: d_rd clamped to the sensing range (the range itself
@@ -985,11 +1014,20 @@ impl Env {
     }
 
     /// What is kept with the pose, brought up to date after the pose, the time or the movers
-    /// change: the facing, the sonar read there, and the camera's nearest mover (without its
+    /// change: the facing, the sonar read there (when the observation shows it; else it is read
+    /// when first asked for, [`Env::sonar`]), and the camera's nearest mover (without its
     /// bearing, [`Env::nearest_mover`]).
     fn sense(&mut self) {
         self.facing = V2::from_angle(self.pose.heading);
-        self.cfg.sonar.read_facing(&self.cfg.world, self.pose, self.facing, &mut self.sonar);
+        if let Some(last) = self.sonar.take() {
+            self.spare = last;
+        }
+        if self.cfg.inputs.contains(&Input::Sonar) {
+            let mut out = std::mem::take(&mut self.spare);
+            out.resize(self.cfg.sonar.headings.len(), 0.0);
+            self.cfg.sonar.read_facing(&self.cfg.world, self.pose, self.facing, &mut out);
+            self.sonar = OnceCell::from(out);
+        }
         self.sighted = self.movers.nearest(self.pose, self.time, false);
     }
 
@@ -1121,6 +1159,49 @@ pub(crate) mod tests {
             perception: Perception::Seen,
             encounter: None,
         }
+    }
+
+    /// An environment whose observation does not show the sonar reads it only where eq. 8 could
+    /// see an echo within its range, and its rewards and readings are those of one that reads it
+    /// at every pose, bit for bit; eq. 8's sensing range below, at and beyond the sonar's range.
+    #[test]
+    fn the_sonar_unread_far_from_every_surface_gives_the_same_bits() {
+        use rand::SeedableRng;
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let obstacles = vec![
+            Shape::Circle { center: V2::new(4.0, 5.0), radius: 0.6 },
+            Shape::Rect { min: V2::new(6.5, 2.0), max: V2::new(7.5, 6.0) },
+        ];
+        let (mut skipped, mut read) = (0, 0);
+        for (sense_range, max_range) in [(0.5, 5.0), (1.0, 5.0), (5.0, 5.0), (1.0, 0.8)] {
+            let start = Pose { pos: V2::new(1.0, 5.0), heading: 0.0 };
+            let mut seeing = config(obstacles.clone(), start, V2::new(9.0, 5.0), 40);
+            seeing.reward.static_sense_range = sense_range;
+            seeing.sonar.max_range = max_range;
+            let mut blind = seeing.clone();
+            blind.inputs = vec![Input::ThetaRt];
+            let (mut a, mut b) = (Env::new(seeing), Env::new(blind));
+            for _ in 0..2000 {
+                if a.done {
+                    a.reset(&mut rng.clone());
+                    b.reset(&mut rng);
+                }
+                let action = rng.random_range(0..a.cfg.actions.len());
+                let (ra, rb) = (a.step(action), b.step(action));
+                assert_eq!(ra.reward.to_bits(), rb.reward.to_bits());
+                assert_eq!(ra.terms.rs.to_bits(), rb.terms.rs.to_bits());
+                let unread = b.sonar.get().is_none();
+                assert_eq!(a.static_distance().to_bits(), b.static_distance().to_bits());
+                if unread && b.sonar.get().is_none() {
+                    skipped += 1;
+                } else {
+                    read += 1;
+                }
+                let bits = |e: &Env| e.sonar().iter().map(|r| r.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&a), bits(&b));
+            }
+        }
+        assert!(skipped > 500 && read > 500, "skipped {skipped}, read {read}");
     }
 
     #[test]
