@@ -228,3 +228,23 @@ fn an_output_folder_of_other_files_is_refused_before_any_work() {
     assert_eq!(std::fs::read_to_string(out.join("notes.txt")).unwrap(), "keep me");
     assert!(!dir.join(".qavoid-cache").exists(), "no work was done");
 }
+
+/// A unit's key leaves out only what no unit depends on (the id, the title, the plot): fig9,
+/// fig8's run drawn at the arrival, asks for fig8's units, which a run that has them reuses,
+/// while a number that changes the training (fig8's γ) changes every key.
+#[test]
+fn fig9_asks_for_fig8s_units_and_a_number_that_matters_changes_them() {
+    use qavoid::experiment::spec::{self, Overrides};
+    use qavoid::work::Work;
+    let load = |path: &Path| spec::load(path, &Overrides::default()).unwrap();
+    let fig8 = load(&common::root().join("experiments/fig8.toml"));
+    assert_eq!(fig8.units(), load(&common::root().join("experiments/fig9.toml")).units());
+    let dir = common::scratch("resume-keys");
+    let other = dir.join("fig8.toml");
+    let text = std::fs::read_to_string(common::root().join("experiments/fig8.toml")).unwrap();
+    assert!(text.contains("gamma = 0.7"));
+    std::fs::write(&other, text.replace("gamma = 0.7", "gamma = 0.8")).unwrap();
+    let (a, b) = (fig8.units(), load(&other).units());
+    assert_eq!(a.len(), b.len());
+    assert!(a.iter().all(|k| !b.contains(k)));
+}

@@ -69,11 +69,16 @@ impl Plan {
 }
 
 /// The fingerprint of a plan's seeds of kind `kind`: FNV-1a of the resolved configuration (with
-/// the seed count left out, since one seed's result does not depend on how many others run) and
-/// of the kind. Two plans with the same fingerprint compute the same units.
+/// the seed count left out, since one seed's result does not depend on how many others run, and
+/// the id, the title and the plot's presentation, which no unit depends on: fig9 is fig8's run
+/// drawn at the arrival) and of the kind. Two plans with the same fingerprint compute the same
+/// units.
 pub fn plan_fingerprint(plan: &Plan, kind: &str) -> u64 {
     let mut spec = plan.spec.clone();
     spec.run.seeds = 0;
+    spec.id.clear();
+    spec.title.clear();
+    spec.plot = Default::default();
     let text = toml::to_string(&spec).expect("a validated spec serialises");
     fnv1a64(format!("{text}\n# unit: {kind}\n").as_bytes())
 }
