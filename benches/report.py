@@ -152,7 +152,7 @@ def main():
         lines.append("")
     lines += ["## Simulator and learner", "", "| bench | per second | per element |", "|---|---|---|"]
     for k in sorted(r):
-        if k.split("/")[0] in ("env_step", "nnq_7_18_7", "nnq_7_18_7_x8", "fig7_seed", "fig7_lanes"):
+        if k.split("/")[0] in ("env_step", "nnq_7_18_7", "nnq_7_18_7_x8", "fig7_seed", "fig7_lanes", "fig8_seed", "fig8_lanes"):
             ns, n = r[k]
             lines.append(f"| `{k}` | {fmt(rate(r[k]))} | {ns / n:.0f} ns |")
     lines.append("")
@@ -243,7 +243,8 @@ def reference_section(r, ref, cpu_name):
         lines.append("")
     numpy_loop = res.get("numpy_loop/fig7_seed_env_steps")
     lanes = {k: v for k, v in res.items() if k.startswith("jax_lanes/")}
-    ours = {k: v for k, v in r.items() if k.startswith("fig7_seed/") or "lane" in k.split("/")[0]}
+    # The reference trains fig7: only fig7's benches stand beside it.
+    ours = {k: v for k, v in r.items() if k.split("/")[0] in ("fig7_seed", "fig7_lanes")}
     if ours and (numpy_loop or lanes):
         lines += [
             "Online NN-Q training of fig7, environment included (env-steps/s): qavoid's criterion",
