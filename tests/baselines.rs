@@ -62,7 +62,11 @@ fn a_learned_contender_on_a_tabular_scenario_is_refused() {
     let dir = common::scratch("baselines-tabular");
     for s in ["fig7", "fig8", "combined", "crossing", "generalise_fig7", "generalise_combined"] {
         let text = std::fs::read_to_string(common::root().join(format!("experiments/{s}.toml"))).unwrap();
-        let text = if s == "fig8" { text.replacen("kind = \"nn\"", "kind = \"tabular\"\nbins = 6", 1) } else { text };
+        let text = if s == "fig8" {
+            text.replacen("kind = \"nn\"", "kind = \"tabular\"\nbins = 6", 1)
+        } else {
+            text
+        };
         std::fs::write(dir.join(format!("{s}.toml")), text).unwrap();
     }
     let file = dir.join("baselines.toml");

@@ -15,15 +15,15 @@ use super::log::{Diverged, EpisodeStats, SeedLog, Trace};
 use super::run::{episode, heldout_episode, run_seed, seed_keys, seeds_together, Mode, Policy};
 use super::spec::{self, Overrides, Plan, SpecError, VariantKind};
 use crate::agent::controller::Controller;
-use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
 use crate::agent::nnq::{NnQ, NnQConfig};
+use crate::agent::planners::{Dwa, Planner, PotentialField, Vfh};
 use crate::agent::Learner;
-use rayon::prelude::*;
 use crate::seed::{stream, Purpose};
 use crate::sim::env::{Env, Outcome};
 use crate::sim::layout::Layout;
 use crate::stats::{Ci, Comparison};
 use crate::work::{self as units, compute_all, UnitKey, Work};
+use rayon::prelude::*;
 
 /// A baselines file as written.
 #[derive(Clone, Debug, Deserialize, Serialize, PartialEq)]
@@ -458,7 +458,7 @@ pub(crate) fn learned_outcomes(controller: usize, seeds: &[LearnedSeed]) -> Outc
 /// The baselines' work units: for every scenario, every seed of each learned contender that runs
 /// on it, scenario by scenario, contender by contender. Each is the trained seed of the
 /// scenario's plan (or its control's), the very unit that plan's experiment computes
-/// ([`seed_keys`]): a run that has one reuses it for the other. The greedy evaluation runs when
+/// (`run::seed_keys`): a run that has one reuses it for the other. The greedy evaluation runs when
 /// the units are assembled.
 impl Work for BaselinesPlan {
     type Unit = SeedLog;

@@ -5,7 +5,6 @@
 
 use std::path::Path;
 
-
 use super::ablation::{self, AblationPlan, AblationSummary};
 use super::baselines::{self, BaselinesPlan, BaselinesSummary, Outcomes};
 use super::log::{RunLog, SeedLog};

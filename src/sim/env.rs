@@ -915,7 +915,8 @@ impl Env {
     /// sonar reports (a reading is clamped to `[min_range, max_range]`).
     fn echoes_beyond(&self, range: f64) -> bool {
         let sonar = &self.cfg.sonar;
-        range <= sonar.max_range && self.cfg.world.clearance(self.pose.pos) - sonar.mount_radius > range + 1e-9
+        range <= sonar.max_range
+            && self.cfg.world.clearance(self.pose.pos) - sonar.mount_radius > range + 1e-9
     }
 
     /// The distance that eq. 7 compares: d_rd clamped to the sensing range (the range itself
