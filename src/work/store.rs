@@ -341,11 +341,11 @@ pub struct Reuse {
 }
 
 /// The units at `positions` of `work`: those `store` already holds are read back (when
-/// `fresh`, only those this run saved through `store`, for an earlier study), the others computed in parallel in the calls `batches` cuts, each unit saved to the
-/// store as soon as its call is done (the seeds of one call of lanes finish together), so that
-/// an interrupted run keeps every unit it finished. `start` is told what was reused once,
-/// before computing; `progress` is called once per training episode. Returns the units in
-/// `positions` order.
+/// `fresh`, only those this run saved through `store`, for an earlier study), the others
+/// computed in parallel in the calls `batches` cuts, each unit saved to the store as soon as its
+/// call is done (the seeds of one call of lanes finish together), so that an interrupted run
+/// keeps every unit it finished. `start` is told what was reused once, before computing;
+/// `progress` is called once per training episode. Returns the units in `positions` order.
 pub fn gather<W: Work>(
     work: &W,
     positions: &[usize],
