@@ -638,8 +638,9 @@ impl Env {
     }
 
     /// Puts the robot at `pose` at simulated time `time` (the movers where they are then, with
-    /// this episode's phases) and reads the sonar: for querying a policy over the arena (Q maps),
-    /// not for running an episode (call `reset` before stepping again).
+    /// this episode's phases), its sonar read there when the observation shows it (else when
+    /// asked for): for querying a policy over the arena (Q maps), not for running an episode
+    /// (call `reset` before stepping again).
     pub fn place(&mut self, pose: Pose, time: f64) {
         self.pose = pose;
         self.time = time;
