@@ -156,6 +156,20 @@ def main():
             ns, n = r[k]
             lines.append(f"| `{k}` | {fmt(rate(r[k]))} | {ns / n:.0f} ns |")
     lines.append("")
+    boot = {k.split("/")[-1]: v for k, v in r.items() if k.startswith("bootstrap_")}
+    if boot:
+        lines += [
+            "## The bootstrap (one curve point's interval: 30 seeds, 2000 replicates)",
+            "",
+            "| route | time | per draw | one by one ÷ this |",
+            "|---|---|---|---|",
+        ]
+        for k in sorted(boot):
+            ns, n = boot[k]
+            alone = boot.get(k.replace("many_at_once", "one_by_one"))
+            ratio = f"{alone[0] / ns:.2f}×" if alone and "many_at_once" in k else ""
+            lines.append(f"| `{k}` | {ns / 1e3:.0f} µs | {ns / n:.2f} ns | {ratio} |")
+        lines.append("")
     ref = load_reference()
     lines += reference_section(r, ref, name)
     lines += targets(r, peak_flops, ref)

@@ -7,10 +7,10 @@
 //! # Conventions a caller must know
 //!
 //! * **Purity and determinism.** Nothing here does I/O, reads a clock or touches a
-//!   global RNG. All randomness comes from the caller's `&mut impl rand::Rng`
-//!   (the project passes a `rand_chacha::ChaCha8Rng`), so the same RNG state gives
-//!   bit-identical results. Resample indices are drawn as
-//!   `rng.random_range(0..n)` draws them, one per resampled value, in order.
+//!   global RNG. All randomness comes from the caller's `&mut ChaCha8Rng`, so the
+//!   same RNG state gives bit-identical results. Resample indices are drawn as
+//!   `rng.random_range(0..n)` draws them, one per resampled value, in order, and the
+//!   stream is left where those calls would leave it.
 //! * **Empty input** gives `NaN` from every statistic (and a [`Ci`] whose `point`,
 //!   `lo` and `hi` are `NaN`).
 //! * **Infinities are allowed.** They are how censored "never happened" values
@@ -35,6 +35,8 @@
 
 #![warn(missing_docs)]
 
+use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 /// Arithmetic mean (plain left-to-right sum divided by `n`).
@@ -376,11 +378,134 @@ impl Default for BootstrapConfig {
     }
 }
 
+/// A statistic the bootstrap computes on every replicate: [`Mean`], [`Median`], [`Iqm`], or any
+/// `Fn(&[f64]) -> f64` (a closure, or a function such as [`mean`]).
+///
+/// The bootstrap hands a statistic its replicates as resample indices into the pooled sample,
+/// many replicates at once ([`Statistic::of_replicates`]). Any implementation must give, for
+/// each replicate, exactly the bits of [`Statistic::of`] on that replicate's values in the order
+/// they were drawn; [`Mean`], [`Median`] and [`Iqm`] do so faster than copying each replicate
+/// out, and a test holds each to the bits of its function.
+pub trait Statistic {
+    /// The statistic of `xs`.
+    fn of(&self, xs: &[f64]) -> f64;
+
+    /// Pushes onto `out` the statistic of each replicate in `draws`, in order. `draws` holds
+    /// whole replicates one after another, each `pooled.len()` indices into `pooled` in the
+    /// order drawn. The default copies each replicate's values out and calls [`Statistic::of`].
+    fn of_replicates(&self, pooled: &[f64], draws: &[usize], out: &mut Vec<f64>) {
+        let mut buf = vec![0.0; pooled.len()];
+        for replicate in draws.chunks_exact(pooled.len()) {
+            for (slot, &i) in buf.iter_mut().zip(replicate) {
+                *slot = pooled[i];
+            }
+            out.push(self.of(&buf));
+        }
+    }
+}
+
+impl<F: Fn(&[f64]) -> f64> Statistic for F {
+    fn of(&self, xs: &[f64]) -> f64 {
+        self(xs)
+    }
+}
+
+/// [`mean`] as a bootstrap [`Statistic`]: eight replicates' sums at once, each in its draw order.
+#[derive(Clone, Copy, Debug)]
+pub struct Mean;
+
+impl Statistic for Mean {
+    fn of(&self, xs: &[f64]) -> f64 {
+        mean(xs)
+    }
+
+    /// Each replicate's sum runs left to right over its draws, as [`mean`]'s does, from the
+    /// value `Sum` starts from; eight replicates are summed side by side, so that their
+    /// additions, each waiting on the one before in its own replicate, overlap.
+    fn of_replicates(&self, pooled: &[f64], draws: &[usize], out: &mut Vec<f64>) {
+        const SIDE_BY_SIDE: usize = 8;
+        let n = pooled.len();
+        let start = std::iter::empty::<f64>().sum::<f64>();
+        let mut groups = draws.chunks_exact(SIDE_BY_SIDE * n);
+        for group in &mut groups {
+            let mut sums = [start; SIDE_BY_SIDE];
+            for j in 0..n {
+                for (r, sum) in sums.iter_mut().enumerate() {
+                    *sum += pooled[group[r * n + j]];
+                }
+            }
+            out.extend(sums.map(|s| s / n as f64));
+        }
+        for replicate in groups.remainder().chunks_exact(n) {
+            out.push(replicate.iter().map(|&i| pooled[i]).sum::<f64>() / n as f64);
+        }
+    }
+}
+
+/// [`median`] as a bootstrap [`Statistic`]: each replicate sorted by counting its draws of
+/// each rank of the pooled sample, sorted once (`sort_replicates`), instead of by comparison.
+#[derive(Clone, Copy, Debug)]
+pub struct Median;
+
+impl Statistic for Median {
+    fn of(&self, xs: &[f64]) -> f64 {
+        median(xs)
+    }
+
+    fn of_replicates(&self, pooled: &[f64], draws: &[usize], out: &mut Vec<f64>) {
+        sort_replicates(pooled, draws, |sorted| out.push(median_sorted(sorted)));
+    }
+}
+
+/// [`iqm`] as a bootstrap [`Statistic`]: each replicate sorted by counting its draws of each
+/// rank of the pooled sample, sorted once (`sort_replicates`), instead of by comparison.
+#[derive(Clone, Copy, Debug)]
+pub struct Iqm;
+
+impl Statistic for Iqm {
+    fn of(&self, xs: &[f64]) -> f64 {
+        iqm(xs)
+    }
+
+    fn of_replicates(&self, pooled: &[f64], draws: &[usize], out: &mut Vec<f64>) {
+        sort_replicates(pooled, draws, |sorted| out.push(iqm_sorted(sorted)));
+    }
+}
+
+/// Calls `each` with every replicate of `draws` (as in [`Statistic::of_replicates`]) sorted
+/// ascending with [`f64::total_cmp`], the order [`median`] and [`iqm`] sort a copy into.
+///
+/// The pooled sample is sorted once; a replicate is then the count of draws of each of its
+/// ranks, written out rank by rank. Values that `total_cmp` finds equal have the same bits, so
+/// this is the replicate's sorted copy bit for bit, in `O(n)` instead of `O(n log n)`.
+fn sort_replicates(pooled: &[f64], draws: &[usize], mut each: impl FnMut(&[f64])) {
+    let n = pooled.len();
+    let mut by_rank: Vec<usize> = (0..n).collect();
+    by_rank.sort_unstable_by(|&a, &b| pooled[a].total_cmp(&pooled[b]));
+    let mut rank = vec![0; n];
+    for (r, &i) in by_rank.iter().enumerate() {
+        rank[i] = r;
+    }
+    let mut count = vec![0u32; n];
+    let mut sorted = Vec::with_capacity(n);
+    for replicate in draws.chunks_exact(n) {
+        for &i in replicate {
+            count[rank[i]] += 1;
+        }
+        sorted.clear();
+        for (c, &i) in count.iter_mut().zip(&by_rank) {
+            sorted.extend(std::iter::repeat_n(pooled[i], *c as usize));
+            *c = 0;
+        }
+        each(&sorted);
+    }
+}
+
 /// Percentile bootstrap CI over one sample.
 ///
 /// Each of `cfg.reps` replicates resamples `n = xs.len()` values with replacement
-/// (indices `rng.random_range(0..n)`, in order, into one reusable buffer) and
-/// applies `stat`; the CI is
+/// (indices `rng.random_range(0..n)`, in order) and applies `stat` (a [`Statistic`]: [`Mean`],
+/// [`Median`], [`Iqm`] or any `Fn(&[f64]) -> f64`); the CI is
 /// `[quantile(r, (1 - level) / 2), quantile(r, (1 + level) / 2)]` of the sorted
 /// replicate statistics `r` (see [`quantile`]); `point = stat(xs)`.
 ///
@@ -390,27 +515,27 @@ impl Default for BootstrapConfig {
 /// with [`f64::total_cmp`], so a NaN replicate statistic sorts above `+inf`.
 /// NaN in `xs` or a level outside `[0, 1]` is a caller error (`debug_assert!`).
 ///
-/// Allocations: the replicate vector and one resample buffer, none per replicate
-/// (apart from whatever `stat` itself allocates, e.g. [`median`] sorts a copy).
+/// Allocations: the replicate vector and one block of resample indices, none per replicate
+/// (apart from whatever `stat` itself allocates, e.g. the function [`median`] sorts a copy,
+/// where [`Median`] counts).
 ///
 /// ```
-/// use qavoid::stats::{bootstrap_ci, mean, BootstrapConfig, Ci};
+/// use qavoid::stats::{bootstrap_ci, mean, BootstrapConfig, Ci, Mean};
 /// use rand::SeedableRng;
 ///
 /// let cfg = BootstrapConfig::default(); // 2000 replicates, 95 %
 /// let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
 /// // A constant sample: every replicate's mean is 5, so the interval is [5, 5].
-/// assert_eq!(bootstrap_ci(&[5.0; 10], mean, &cfg, &mut rng), Ci::degenerate(5.0, 0.95));
+/// assert_eq!(bootstrap_ci(&[5.0; 10], Mean, &cfg, &mut rng), Ci::degenerate(5.0, 0.95));
 /// // Two values: replicate means lie in [1, 3] and the point is 2.
-/// let ci = bootstrap_ci(&[1.0, 3.0], mean, &cfg, &mut rng);
+/// let ci = bootstrap_ci(&[1.0, 3.0], Mean, &cfg, &mut rng);
 /// assert!(ci.point == 2.0 && 1.0 <= ci.lo && ci.lo < 2.0 && 2.0 < ci.hi && ci.hi <= 3.0);
+/// // The function `mean` gives the same interval from the same draws, one replicate at a time.
+/// let mut again = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+/// bootstrap_ci(&[5.0; 10], mean, &cfg, &mut again);
+/// assert_eq!(bootstrap_ci(&[1.0, 3.0], mean, &cfg, &mut again), ci);
 /// ```
-pub fn bootstrap_ci(
-    xs: &[f64],
-    stat: impl Fn(&[f64]) -> f64,
-    cfg: &BootstrapConfig,
-    rng: &mut impl rand::Rng,
-) -> Ci {
+pub fn bootstrap_ci(xs: &[f64], stat: impl Statistic, cfg: &BootstrapConfig, rng: &mut ChaCha8Rng) -> Ci {
     stratified_impl(std::slice::from_ref(&xs), stat, cfg, rng)
 }
 
@@ -420,8 +545,8 @@ pub fn bootstrap_ci(
 /// `matrix[c]` is the vector of per-seed scores of condition/task `c`; lengths may
 /// differ and empty strata are skipped. Each replicate resamples, independently
 /// within each stratum `c` (in order `c = 0, 1, ...`), `matrix[c].len()` values with
-/// replacement (indices `rng.random_range(0..n_c)`), writes them into one reusable
-/// buffer holding all strata back to back, and applies `stat` to that pooled buffer.
+/// replacement (indices `rng.random_range(0..n_c)`), all strata back to back, and applies
+/// `stat` to that pooled replicate.
 /// `point = stat(concatenation of all strata)`. The CI is the percentile interval of
 /// the replicate statistics as in [`bootstrap_ci`].
 ///
@@ -430,66 +555,156 @@ pub fn bootstrap_ci(
 /// of size `<= 1` or `reps = 0` ⇒ `lo = hi = point` with no random numbers drawn.
 pub fn stratified_bootstrap_ci(
     matrix: &[Vec<f64>],
-    stat: impl Fn(&[f64]) -> f64,
+    stat: impl Statistic,
     cfg: &BootstrapConfig,
-    rng: &mut impl rand::Rng,
+    rng: &mut ChaCha8Rng,
 ) -> Ci {
     stratified_impl(matrix, stat, cfg, rng)
 }
 
-/// `rng.random_range(0..n)`, the same draw bit for bit, written out so that the resampling loops
-/// inline it (the library's generic call was a third of a summary's time). For `n` that fits in
-/// `u32`, rand 0.9 draws one 32-bit word and widens it by `n`: the high half is the index, and
-/// when the low half lands in the last `n − 1` values of the word, one more word decides
-/// whether the index carries up by one. Larger `n` go through `random_range` itself. Panics
-/// if `n` is 0, as `random_range` does.
-#[inline(always)]
-fn resample_index(rng: &mut impl rand::Rng, n: usize) -> usize {
-    let Ok(range) = u32::try_from(n) else { return rng.random_range(0..n) };
-    assert!(range > 0, "cannot resample from an empty sample");
-    let wide = u64::from(rng.next_u32()) * u64::from(range);
-    let (mut hi, lo) = ((wide >> 32) as u32, wide as u32);
-    if lo > range.wrapping_neg() {
-        let carry = (u64::from(rng.next_u32()) * u64::from(range)) >> 32;
-        hi += u32::from(lo.checked_add(carry as u32).is_none());
-    }
-    hi as usize
+/// Where one draw of a replicate resamples from: the offset of its stratum in the pooled sample,
+/// and the stratum's size.
+#[derive(Clone, Copy, PartialEq)]
+struct Source {
+    offset: usize,
+    size: u32,
 }
+
+/// The draws of one replicate, stratum by stratum: `matrix[c].len()` draws from stratum `c`.
+/// Panics if a stratum holds more than `u32::MAX` values.
+fn sources<S: AsRef<[f64]>>(matrix: &[S]) -> Vec<Source> {
+    let mut offset = 0;
+    let mut draws = Vec::new();
+    for s in matrix {
+        let n = s.as_ref().len();
+        let size = u32::try_from(n).expect("a stratum of at most u32::MAX values");
+        draws.extend(std::iter::repeat_n(Source { offset, size }, n));
+        offset += n;
+    }
+    draws
+}
+
+/// Fills `out` with resample indices into the pooled sample: `out[d]` is `offset + i` of draw
+/// `d`'s source (`replicate[d % replicate.len()]`), where `i` is `rng.random_range(0..size)`,
+/// the same draw bit for bit, and the stream is left where those calls would leave it.
+///
+/// rand 0.9 draws such an index from one 32-bit word widened by `size`: the high half is the
+/// index, and when the low half lands in the last `size − 1` values of the word, one more word
+/// decides whether the index carries up by one. The words are fetched in bulk (`fill`, which
+/// takes a ChaCha stream's words in the order `next_u32` would), as many as the draws left are
+/// sure to take, one each: the library's call per draw kept the stream's position in memory and
+/// was most of a summary's time. `words` is scratch space.
+fn draw_indices(rng: &mut ChaCha8Rng, replicate: &[Source], out: &mut [usize], words: &mut Vec<u32>) {
+    debug_assert!(!replicate.is_empty() && out.len().is_multiple_of(replicate.len()));
+    // With one stratum every draw has the same source, and eight draws are widened at once.
+    let one = replicate.iter().all(|s| *s == replicate[0]).then_some(replicate[0]);
+    let (mut d, mut k) = (0, 0);
+    // A draw whose second word is still to come: its source, index and low half.
+    let mut waiting: Option<(Source, u32, u32)> = None;
+    while d < out.len() {
+        // As many words as the draws left take at the least: one each.
+        words.resize(out.len() - d, 0);
+        rng.fill(&mut words[..]);
+        let mut at = 0;
+        if let Some((source, hi, lo)) = waiting.take() {
+            out[d] = source.offset + carry(hi, lo, source.size, words[0]);
+            (d, k, at) = (d + 1, next_source(k, replicate.len()), 1);
+        }
+        loop {
+            if let Some(source) = one {
+                // Eight draws at a time while none of them needs a second word. (There are at
+                // least as many draws left as words.)
+                while let Some(eight) = words.get(at..at + 8) {
+                    let mut index = [0; 8];
+                    let mut second = false;
+                    for (i, &word) in index.iter_mut().zip(eight) {
+                        let wide = u64::from(word) * u64::from(source.size);
+                        *i = source.offset + (wide >> 32) as usize;
+                        second |= wide as u32 > source.size.wrapping_neg();
+                    }
+                    if second {
+                        break;
+                    }
+                    out[d..d + 8].copy_from_slice(&index);
+                    (d, at) = (d + 8, at + 8);
+                }
+            }
+            // One draw.
+            let Some(&word) = words.get(at) else { break };
+            at += 1;
+            let source = replicate[k];
+            let wide = u64::from(word) * u64::from(source.size);
+            let (hi, lo) = ((wide >> 32) as u32, wide as u32);
+            out[d] = source.offset
+                + if lo > source.size.wrapping_neg() {
+                    let Some(&second) = words.get(at) else {
+                        waiting = Some((source, hi, lo));
+                        break;
+                    };
+                    at += 1;
+                    carry(hi, lo, source.size, second)
+                } else {
+                    hi as usize
+                };
+            (d, k) = (d + 1, next_source(k, replicate.len()));
+        }
+    }
+}
+
+/// The index of a draw whose low half `lo` needed the second word `second`.
+#[cold]
+fn carry(hi: u32, lo: u32, size: u32, second: u32) -> usize {
+    let carry = (u64::from(second) * u64::from(size)) >> 32;
+    (hi + u32::from(lo.checked_add(carry as u32).is_none())) as usize
+}
+
+#[inline(always)]
+fn next_source(k: usize, len: usize) -> usize {
+    if k + 1 == len {
+        0
+    } else {
+        k + 1
+    }
+}
+
+/// Replicates drawn before their statistics are computed: whole replicates, a multiple of the
+/// eight that [`Mean`] sums side by side, and few enough that their indices stay in the
+/// nearest cache.
+const REPLICATES_PER_BLOCK: usize = 64;
 
 /// Shared implementation of [`bootstrap_ci`] and [`stratified_bootstrap_ci`] over any
 /// slice of strata (so the one-sample case needs no copy of the data).
+///
+/// The replicates are drawn a block at a time ([`REPLICATES_PER_BLOCK`]), each replicate's
+/// indices stratum by stratum as the functions above say, and the block is then handed to
+/// [`Statistic::of_replicates`]: the same draws in the same order as one replicate at a time.
 fn stratified_impl<S: AsRef<[f64]>>(
     matrix: &[S],
-    stat: impl Fn(&[f64]) -> f64,
+    stat: impl Statistic,
     cfg: &BootstrapConfig,
-    rng: &mut impl rand::Rng,
+    rng: &mut ChaCha8Rng,
 ) -> Ci {
     debug_assert_level(cfg.level);
     let total: usize = matrix.iter().map(|s| s.as_ref().len()).sum();
     if total == 0 {
         return Ci::nan(cfg.level);
     }
-    let mut buf = Vec::with_capacity(total);
+    let mut pooled = Vec::with_capacity(total);
     for s in matrix {
         debug_assert_no_nan(s.as_ref());
-        buf.extend_from_slice(s.as_ref());
+        pooled.extend_from_slice(s.as_ref());
     }
-    let point = stat(&buf);
+    let point = stat.of(&pooled);
     if cfg.reps == 0 || matrix.iter().all(|s| s.as_ref().len() <= 1) {
         return Ci::degenerate(point, cfg.level);
     }
+    let replicate = sources(matrix);
     let mut replicates = Vec::with_capacity(cfg.reps);
-    for _ in 0..cfg.reps {
-        let mut off = 0;
-        for s in matrix {
-            let s = s.as_ref();
-            let n = s.len();
-            for slot in &mut buf[off..off + n] {
-                *slot = s[resample_index(rng, n)];
-            }
-            off += n;
-        }
-        replicates.push(stat(&buf));
+    let (mut draws, mut words) = (Vec::new(), Vec::new());
+    while replicates.len() < cfg.reps {
+        draws.resize(REPLICATES_PER_BLOCK.min(cfg.reps - replicates.len()) * total, 0);
+        draw_indices(rng, &replicate, &mut draws, &mut words);
+        stat.of_replicates(&pooled, &draws, &mut replicates);
     }
     percentile_ci(point, &mut replicates, cfg.level)
 }
@@ -508,7 +723,7 @@ pub fn two_sample_bootstrap_ci(
     y: &[f64],
     stat: impl Fn(&[f64], &[f64]) -> f64,
     cfg: &BootstrapConfig,
-    rng: &mut impl rand::Rng,
+    rng: &mut ChaCha8Rng,
 ) -> Ci {
     debug_assert_level(cfg.level);
     debug_assert_no_nan(x);
@@ -520,23 +735,27 @@ pub fn two_sample_bootstrap_ci(
     if cfg.reps == 0 || (x.len() <= 1 && y.len() <= 1) {
         return Ci::degenerate(point, cfg.level);
     }
-    let mut bx = x.to_vec();
-    let mut by = y.to_vec();
+    let pooled = [x, y].concat();
+    let replicate = sources(&[x, y]);
+    let (mut bx, mut by) = (x.to_vec(), y.to_vec());
     let mut replicates = Vec::with_capacity(cfg.reps);
-    for _ in 0..cfg.reps {
-        for slot in bx.iter_mut() {
-            *slot = x[resample_index(rng, x.len())];
+    let (mut draws, mut words) = (Vec::new(), Vec::new());
+    while replicates.len() < cfg.reps {
+        draws.resize(REPLICATES_PER_BLOCK.min(cfg.reps - replicates.len()) * pooled.len(), 0);
+        draw_indices(rng, &replicate, &mut draws, &mut words);
+        for r in draws.chunks_exact(pooled.len()) {
+            let (rx, ry) = r.split_at(x.len());
+            bx.iter_mut().zip(rx).for_each(|(slot, &i)| *slot = pooled[i]);
+            by.iter_mut().zip(ry).for_each(|(slot, &i)| *slot = pooled[i]);
+            replicates.push(stat(&bx, &by));
         }
-        for slot in by.iter_mut() {
-            *slot = y[resample_index(rng, y.len())];
-        }
-        replicates.push(stat(&bx, &by));
     }
     percentile_ci(point, &mut replicates, cfg.level)
 }
 
-/// Percentile interval from bootstrap replicate statistics (sorted in place with
-/// [`f64::total_cmp`]): `lo = quantile((1 - level) / 2)`, `hi = quantile((1 + level) / 2)`,
+/// Percentile interval from bootstrap replicate statistics (ordered in place with
+/// [`f64::total_cmp`], as far as the quantiles read: the values near each end of the interval
+/// sorted, the rest only on their side of them): `lo = quantile((1 - level) / 2)`, `hi = quantile((1 + level) / 2)`,
 /// with each end's Monte-Carlo band from [`quantile_band`].
 /// An empty `replicates` gives a degenerate interval at `point`.
 ///
@@ -554,16 +773,58 @@ pub fn percentile_ci(point: f64, replicates: &mut [f64], level: f64) -> Ci {
     if replicates.is_empty() {
         return Ci::degenerate(point, level);
     }
-    replicates.sort_unstable_by(f64::total_cmp);
     let (qlo, qhi) = ((1.0 - level) / 2.0, (1.0 + level) / 2.0);
-    Ci {
+    let (lo_ranks, hi_ranks) = (ranks_read(replicates.len(), qlo), ranks_read(replicates.len(), qhi));
+    #[cfg(debug_assertions)]
+    let whole = sorted_copy(replicates);
+    if lo_ranks.1 < hi_ranks.0 {
+        let rest = sort_ranks(replicates, lo_ranks);
+        sort_ranks(rest, (hi_ranks.0 - lo_ranks.1 - 1, hi_ranks.1 - lo_ranks.1 - 1));
+    } else {
+        replicates.sort_unstable_by(f64::total_cmp);
+    }
+    let ci = Ci {
         point,
         lo: quantile_unchecked(replicates, qlo),
         hi: quantile_unchecked(replicates, qhi),
         level,
         lo_band: quantile_band(replicates, qlo),
         hi_band: quantile_band(replicates, qhi),
+    };
+    #[cfg(debug_assertions)]
+    {
+        let full = |f: fn(&[f64], f64) -> f64, q| f(&whole, q).to_bits();
+        assert!(
+            full(quantile_unchecked, qlo) == ci.lo.to_bits()
+                && full(quantile_unchecked, qhi) == ci.hi.to_bits()
+        );
+        assert!(quantile_band(&whole, qlo) == ci.lo_band && quantile_band(&whole, qhi) == ci.hi_band);
     }
+    ci
+}
+
+/// The ranks, first and last, of a window of `n` sorted values that holds every rank
+/// [`quantile`] and [`quantile_band`] read for quantile `q`: the band's ends, B·q ∓
+/// 1.96·√(B·q·(1 − q)), widened by two, which holds the quantile's two neighbours at
+/// (B − 1)·q and one above (debug builds check each interval against a whole sort).
+fn ranks_read(n: usize, q: f64) -> (usize, usize) {
+    let b = n as f64;
+    let half = 1.96 * (b * q * (1.0 - q)).sqrt();
+    let first = (b * q - half).floor() - 2.0;
+    let last = (b * q + half).ceil() + 2.0;
+    ((first.max(0.0) as usize).min(n - 1), (last.max(0.0) as usize).min(n - 1))
+}
+
+/// Puts in `v[first..=last]` what a whole sort with [`f64::total_cmp`] puts there (values it
+/// finds equal have the same bits), and the rest below or above them; returns `v[last + 1..]`.
+fn sort_ranks(v: &mut [f64], (first, last): (usize, usize)) -> &mut [f64] {
+    let (_, _, above) = v.select_nth_unstable_by(first, f64::total_cmp);
+    let within = last - first;
+    if within > 0 {
+        above.select_nth_unstable_by(within - 1, f64::total_cmp);
+        above[..within - 1].sort_unstable_by(f64::total_cmp);
+    }
+    &mut v[last + 1..]
 }
 
 /// The Monte-Carlo band of the `q` quantile of `sorted` (B replicates): the order statistics at
@@ -659,27 +920,73 @@ mod tests {
     use rand_chacha::ChaCha8Rng;
     use std::cmp::Ordering;
 
-    /// The resampling loops' index is `random_range(0..n)`'s, draw by draw, and leaves the
-    /// stream where `random_range` leaves it: small and large samples, and `n` above 2³¹, where
-    /// the second word is drawn often.
+    /// The resampling loops' indices are `random_range(0..n)`'s, draw by draw, and leave the
+    /// stream where `random_range` leaves it: small and large samples, one stratum (drawn eight
+    /// at a time) and two, and `n` above 2³¹, where the second word is drawn often (so that the
+    /// words fetched run out in the middle of a draw); runs of every length up to seven
+    /// replicates, 20 and 20,000.
     #[test]
-    fn resample_index_is_random_range_draw_for_draw() {
-        let big = u32::MAX as usize;
-        for (k, n) in [1, 2, 3, 7, 30, 90, 1000, 65_537, 1 << 31, (1 << 31) + 1, big - 1, big, big + 1]
-            .into_iter()
-            .enumerate()
+    fn resample_indices_are_random_range_draw_for_draw() {
+        let big = u32::MAX;
+        let mut words = Vec::new();
+        for (k, n) in
+            [1, 2, 3, 7, 30, 90, 1000, 65_537, 1 << 31, (1 << 31) + 1, big - 1, big].into_iter().enumerate()
         {
-            let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(k as u64), ChaCha8Rng::seed_from_u64(k as u64));
-            let mut seconds = 0;
-            for draw in 0..20_000 {
-                let before = b.get_word_pos();
-                assert_eq!(resample_index(&mut a, n), b.random_range(0..n), "n {n}, draw {draw}");
-                seconds += usize::from(b.get_word_pos() - before > 1);
+            let (one, other) = (Source { offset: 5, size: n }, Source { offset: 100, size: 3 });
+            for (strata, len) in [vec![one], vec![one, other]]
+                .iter()
+                .flat_map(|s| (1..=7).chain([20, 20_000]).map(move |l| (s, l)))
+            {
+                let seed = (k * 100 + len) as u64;
+                let (mut a, mut b) = (ChaCha8Rng::seed_from_u64(seed), ChaCha8Rng::seed_from_u64(seed));
+                let mut out = vec![0; len * strata.len()];
+                let mut seconds = 0;
+                draw_indices(&mut a, &strata, &mut out, &mut words);
+                for (d, &got) in out.iter().enumerate() {
+                    let source = strata[d % strata.len()];
+                    let before = b.get_word_pos();
+                    let want = source.offset + b.random_range(0..source.size as usize);
+                    assert_eq!(got, want, "n {n}, {len} replicates, draw {d}");
+                    seconds += usize::from(b.get_word_pos() - before > 1);
+                }
+                assert_eq!(a.next_u64(), b.next_u64(), "n {n}, {len} replicates: the streams part");
+                // (A power of two never lands in the biased zone.)
+                if n > 1 << 31 && len == 20_000 {
+                    assert!(seconds > 1000, "n {n}: the second word drawn {seconds} times");
+                }
             }
-            assert_eq!(a.next_u64(), b.next_u64(), "n {n}: the streams part");
-            // (A power of two never lands in the biased zone.)
-            if n > 1 << 31 && n <= big {
-                assert!(seconds > 1000, "n {n}: the second word drawn {seconds} times");
+        }
+    }
+
+    /// The statistics that compute many replicates at once give the bits of their functions
+    /// on each replicate copied out, over samples with ties, infinities and negative zeros
+    /// (a sum starting from +0 instead of −0 would fail on the last), in blocks that end in a
+    /// partial group of eight.
+    #[test]
+    fn mean_median_and_iqm_of_replicates_are_their_functions_bit_for_bit() {
+        let samples: [Vec<f64>; 5] = [
+            normalish(30, 4),
+            vec![-0.0; 5],
+            vec![1.0, 2.0, 2.0, INF, 0.5, -3.0, 2.0],
+            vec![f64::NEG_INFINITY, 0.0, -0.0, 1e300, -1e300, 7.0],
+            vec![3.0],
+        ];
+        for (k, xs) in samples.iter().enumerate() {
+            let replicate = sources(&[xs]);
+            let mut draws = vec![0; 21 * xs.len()];
+            draw_indices(&mut ChaCha8Rng::seed_from_u64(k as u64), &replicate, &mut draws, &mut Vec::new());
+            let stats: [(&dyn Fn(&[f64], &[usize], &mut Vec<f64>), fn(&[f64]) -> f64); 3] = [
+                (&|p, d, o| Mean.of_replicates(p, d, o), mean),
+                (&|p, d, o| Median.of_replicates(p, d, o), median),
+                (&|p, d, o| Iqm.of_replicates(p, d, o), iqm),
+            ];
+            for (j, (fast, f)) in stats.into_iter().enumerate() {
+                let mut got = Vec::new();
+                fast(xs, &draws, &mut got);
+                let mut want = Vec::new();
+                f.of_replicates(xs, &draws, &mut want);
+                let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+                assert_eq!(bits(&got), bits(&want), "sample {k}, statistic {j}");
             }
         }
     }

@@ -16,8 +16,8 @@ use super::summary::{first_success_epoch, greedy_curve, training_curve, CurvePoi
 use crate::seed::{ConditionCurveStat, ConditionStat, Stat, Streams, MAX_CONDITIONS};
 use crate::sim::env::Outcome;
 use crate::stats::{
-    bootstrap_ci, iqm, mean, median, probability_of_improvement, stratified_bootstrap_ci,
-    two_sample_bootstrap_ci, Ci, Comparison,
+    bootstrap_ci, mean, median, probability_of_improvement, stratified_bootstrap_ci, two_sample_bootstrap_ci,
+    Ci, Comparison, Iqm, Mean, Median,
 };
 use crate::work::{self as units, compute_all, UnitKey, Work};
 
@@ -360,7 +360,7 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
             let condition = k as u32;
             let stat = |stat: ConditionStat| Stat::Condition { condition, stat };
             let mut rng = st.rng(stat(ConditionStat::Iqm));
-            let iqm_ci = stratified_bootstrap_ci(std::slice::from_ref(xs), iqm, &cfg, &mut rng);
+            let iqm_ci = stratified_bootstrap_ci(std::slice::from_ref(xs), Iqm, &cfg, &mut rng);
             let poi = (k != plan.reference).then(|| {
                 let mut rng = st.rng(stat(ConditionStat::Improvement));
                 two_sample_bootstrap_ci(
@@ -383,10 +383,10 @@ pub fn summarize(plan: &AblationPlan, runs: &[RunLog]) -> AblationSummary {
                 })
                 .collect();
             let mut rng = st.rng(stat(ConditionStat::FinalSuccess));
-            let final_success = bootstrap_ci(&fin, mean, &cfg, &mut rng);
+            let final_success = bootstrap_ci(&fin, Mean, &cfg, &mut rng);
             let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
             let mut rng = st.rng(stat(ConditionStat::FirstSuccess));
-            let epochs_ci = bootstrap_ci(&first, median, &cfg, &mut rng);
+            let epochs_ci = bootstrap_ci(&first, Median, &cfg, &mut rng);
             ConditionSummary {
                 name: name.clone(),
                 reference: k == plan.reference,

@@ -11,7 +11,7 @@ use crate::agent::controller::Controller;
 use crate::seed::{Stat, Streams};
 use crate::sim::env::Env;
 use crate::sim::env::Outcome;
-use crate::stats::{bootstrap_ci, mean, BootstrapConfig, Ci};
+use crate::stats::{bootstrap_ci, mean, BootstrapConfig, Ci, Mean};
 
 /// One metric over seeds.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -165,7 +165,7 @@ pub fn mean_metric(
 ) -> HeldoutMetric {
     let xs: Vec<f64> = values.iter().copied().filter(|x| x.is_finite()).collect();
     let r6 = |x: f64| x.is_finite().then(|| (x * 1e6).round() / 1e6);
-    let ci = (!xs.is_empty()).then(|| bootstrap_ci(&xs, mean, cfg, &mut s.rng(stat)));
+    let ci = (!xs.is_empty()).then(|| bootstrap_ci(&xs, Mean, cfg, &mut s.rng(stat)));
     HeldoutMetric {
         name: name.into(),
         measure: measure.into(),

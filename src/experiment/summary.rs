@@ -11,7 +11,7 @@ use super::spec::{Plan, VariantKind};
 use crate::seed::{ClaimStat, CurveStat, Stat, Streams};
 use crate::sim::env::{Body, Outcome};
 use crate::sim::geometry::V2;
-use crate::stats::{bootstrap_ci, mean, median, Ci, Decision};
+use crate::stats::{bootstrap_ci, mean, Ci, Decision, Mean, Median, Statistic};
 
 /// Width of the trailing window over which training outcomes are averaged for the curve.
 pub const TRAIN_WINDOW: u32 = 10;
@@ -167,12 +167,12 @@ pub(crate) fn streams(plan: &Plan) -> Streams {
 }
 
 /// The bootstrap CI of `f` over `xs`, on statistic `k`'s stream.
-fn ci(plan: &Plan, s: &Streams, k: Stat, xs: &[f64], f: impl Fn(&[f64]) -> f64) -> Ci {
+fn ci(plan: &Plan, s: &Streams, k: Stat, xs: &[f64], f: impl Statistic) -> Ci {
     bootstrap_ci(xs, f, &plan.bootstrap, &mut s.rng(k))
 }
 
 /// `ci` with the replicates of a statistic that decides a criterion (`stats.decision_reps`).
-fn decided_ci(plan: &Plan, s: &Streams, k: Stat, xs: &[f64], f: impl Fn(&[f64]) -> f64) -> Ci {
+fn decided_ci(plan: &Plan, s: &Streams, k: Stat, xs: &[f64], f: impl Statistic) -> Ci {
     bootstrap_ci(xs, f, &plan.bootstrap.for_decisions(), &mut s.rng(k))
 }
 
@@ -226,7 +226,7 @@ pub(crate) fn greedy_curve(
                 .iter()
                 .map(|s| indicator(s.eval_at(epoch).is_some_and(|e| pred(&e.stats))))
                 .collect();
-            let c = ci(plan, s, stat(i as u32), &xs, mean);
+            let c = ci(plan, s, stat(i as u32), &xs, Mean);
             CurvePoint { epoch, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect()
@@ -247,7 +247,7 @@ pub(crate) fn training_curve(
         .map(|epoch| {
             let lo = epoch.saturating_sub(TRAIN_WINDOW) as usize;
             let xs: Vec<f64> = log.seeds.iter().map(|s| rate(&s.train[lo..epoch as usize], &pred)).collect();
-            let c = ci(plan, s, stat(epoch), &xs, mean);
+            let c = ci(plan, s, stat(epoch), &xs, Mean);
             CurvePoint { epoch, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect()
@@ -411,7 +411,7 @@ fn measure(plan: &Plan, run: &RunLog, st: &Streams) -> Summary {
     };
     let late: Vec<f64> = log.seeds.iter().map(|s| rate(&late_evals(s), is_goal)).collect();
     let n_late = log.seeds.first().map_or(0, |s| late_evals(s).len());
-    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::LateSuccess), &late, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::LateSuccess), &late, Mean);
     claims.push(
         "late_greedy_success",
         quote,
@@ -427,7 +427,7 @@ fn measure(plan: &Plan, run: &RunLog, st: &Streams) -> Summary {
     // How long learning takes: the first greedy success.
     let first: Vec<f64> = log.seeds.iter().map(first_success_epoch).collect();
     let never = first.iter().filter(|x| x.is_infinite()).count();
-    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::FirstSuccess), &first, median);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::FirstSuccess), &first, Median);
     claims.push(
         "epochs_to_first_greedy_success",
         quote,
@@ -469,7 +469,7 @@ fn measure(plan: &Plan, run: &RunLog, st: &Streams) -> Summary {
     let early = TRAIN_WINDOW.min(last) as usize;
     let early_collisions: Vec<f64> =
         log.seeds.iter().map(|s| rate(&s.train[..early], |e| e.outcome == Outcome::Collision)).collect();
-    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::EarlyCollisions), &early_collisions, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::EarlyCollisions), &early_collisions, Mean);
     claims.push(
         "early_training_collisions",
         "At the beginning ... the robot moves randomly because the Q values are initialized at random. Thus the robot often collides with obstacles without arriving at the target point.",
@@ -615,7 +615,7 @@ fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims<'_>) {
         hits as f64 / n_must.max(1) as f64
     };
     let xs: Vec<f64> = log.seeds.iter().map(|s| on_must(&s.heldout)).collect();
-    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::AvoidsThenArrives), &xs, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::AvoidsThenArrives), &xs, Mean);
     claims.push(
         "avoids_then_arrives",
         "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
@@ -643,7 +643,7 @@ fn crossing_claims(plan: &Plan, log: &RunLog, claims: &mut Claims<'_>) {
             claims.streams,
             Stat::Claim(ClaimStat::CounterfactualDrop(k as u32)),
             &drops,
-            mean,
+            Mean,
         );
         let (what, paper) = match kind {
             Counterfactual::Frozen => (
@@ -691,12 +691,12 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims<'_>) -> Vec<Curv
         .enumerate()
         .map(|(k, &(_, hi))| {
             let xs: Vec<f64> = rates.iter().map(|r| r[k]).collect();
-            let c = ci(plan, claims.streams, Stat::Curve(CurveStat::MovingByTenth, k as u32), &xs, mean);
+            let c = ci(plan, claims.streams, Stat::Curve(CurveStat::MovingByTenth, k as u32), &xs, Mean);
             CurvePoint { epoch: hi as u32, mean: r6(c.point), lo: r6(c.lo), hi: r6(c.hi) }
         })
         .collect();
     let slopes: Vec<f64> = rates.iter().map(|r| slope(r)).collect();
-    let c = decided_ci(plan, claims.streams, Stat::Claim(ClaimStat::MovingTrend), &slopes, mean);
+    let c = decided_ci(plan, claims.streams, Stat::Claim(ClaimStat::MovingTrend), &slopes, Mean);
     let shown: Vec<String> = by_tenth.iter().map(|p| format!("{:.3}", p.mean)).collect();
     claims.push(
         "moving_collisions_fall",
@@ -726,7 +726,7 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims<'_>) -> Vec<Curv
         .iter()
         .map(|s| indicator(final_eval(s).is_some_and(|e| is_goal(&e) && e.min_moving_gap <= reach)))
         .collect();
-    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::MeetsAvoidsArrives), &met, mean);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::MeetsAvoidsArrives), &met, Mean);
     claims.push(
         "meets_avoids_arrives",
         "When the mobile robot meets the dynamic obstacle on the way to the target, it avoids the obstacle at first (Fig. 8). After avoiding the dynamic obstacle, the robot moves to the target point (Fig. 9).",
@@ -743,7 +743,7 @@ fn moving_claims(plan: &Plan, log: &RunLog, claims: &mut Claims<'_>) -> Vec<Curv
     // reached the target.
     let gaps: Vec<f64> =
         log.seeds.iter().filter_map(final_eval).filter(is_goal).map(|e| e.min_moving_gap).collect();
-    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::ClosestApproach), &gaps, median);
+    let c = ci(plan, claims.streams, Stat::Claim(ClaimStat::ClosestApproach), &gaps, Median);
     claims.push(
         "closest_approach",
         "... it avoids the obstacle at first ...",
