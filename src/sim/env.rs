@@ -559,6 +559,10 @@ pub struct Env {
     sighted: Option<SeenMover>,
     /// With `Perception::Frozen`: what the camera saw at the episode's start.
     frozen: Option<SeenMover>,
+    /// The distances eq. 6–8 compare at the pose, as the last step's end computed them for its
+    /// reward, for the next step's start; cleared wherever the pose, the time or the movers
+    /// change ([`Env::sense`]).
+    at_pose: Option<Before>,
     done: bool,
 }
 
@@ -585,6 +589,7 @@ impl Env {
             facing: V2::new(1.0, 0.0),
             arcs: Vec::new(),
             frozen: None,
+            at_pose: None,
             done: false,
         };
         env.arcs = env.cfg.actions.iter().map(|&turn| (turn.to_bits(), env.arc(turn))).collect();
@@ -1002,10 +1007,15 @@ impl Env {
     pub(crate) fn begin_step(&mut self, turn: f64) -> (Before, ArcStep, Kin) {
         assert!(!self.done, "step after the episode ended; call reset()");
         let arc = self.arcs.iter().find(|a| a.0 == turn.to_bits()).map_or_else(|| self.arc(turn), |a| a.1);
-        let before =
-            Before { d_rt: self.d_rt(), statics: self.static_distance(), moving: self.dynamic_distance() };
+        let before = self.at_pose.take().unwrap_or_else(|| self.distances());
+        debug_assert!(before.same_bits(&self.distances()), "the kept distances are out of date");
         debug_assert!(self.facing == V2::from_angle(self.pose.heading), "the kept facing is out of date");
         (before, arc, self.kin())
+    }
+
+    /// The distances eq. 6–8 compare, at the pose.
+    fn distances(&self) -> Before {
+        Before { d_rt: self.d_rt(), statics: self.static_distance(), moving: self.dynamic_distance() }
     }
 
     /// The step of a turn of `turn` (rad) over one control step.
@@ -1020,6 +1030,7 @@ impl Env {
     /// when first asked for, [`Env::sonar`]), and the camera's nearest mover (without its
     /// bearing, [`Env::nearest_mover`]).
     fn sense(&mut self) {
+        self.at_pose = None;
         self.facing = V2::from_angle(self.pose.heading);
         if let Some(last) = self.sonar.take() {
             self.spare = last;
@@ -1052,27 +1063,19 @@ impl Env {
         self.sense();
         self.freeze_if_seen();
 
+        let now = self.distances();
         let rcfg = &self.cfg.reward;
         let terms = RewardTerms {
-            rt: target_reward(before.d_rt, self.d_rt(), rcfg),
+            rt: target_reward(before.d_rt, now.d_rt, rcfg),
             rd: if self.mover_slots() == 0 {
                 0.0
             } else {
-                dynamic_reward(
-                    before.moving,
-                    self.dynamic_distance(),
-                    collided_with == Some(Body::Moving),
-                    rcfg,
-                )
+                dynamic_reward(before.moving, now.moving, collided_with == Some(Body::Moving), rcfg)
             },
-            rs: static_reward(
-                before.statics,
-                self.static_distance(),
-                collided_with == Some(Body::Static),
-                rcfg,
-            ),
+            rs: static_reward(before.statics, now.statics, collided_with == Some(Body::Static), rcfg),
             goal: if reached { rcfg.goal } else { 0.0 },
         };
+        self.at_pose = Some(now);
         let terminated = collided_with.is_some() || reached;
         let truncated = !terminated && self.steps >= self.cfg.max_steps;
         let outcome = if collided_with.is_some() {
@@ -1112,6 +1115,14 @@ pub(crate) struct Before {
     d_rt: f64,
     statics: f64,
     moving: f64,
+}
+
+impl Before {
+    /// Whether both hold the same three numbers, bit for bit.
+    fn same_bits(&self, other: &Before) -> bool {
+        let bits = |b: &Before| [b.d_rt.to_bits(), b.statics.to_bits(), b.moving.to_bits()];
+        bits(self) == bits(other)
+    }
 }
 
 #[cfg(test)]
