@@ -194,7 +194,14 @@ impl MoverGap<'_> {
     /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
     /// one), after bringing a due encounter into view; records the episode's closest approach.
     pub(crate) fn at(&mut self, kin: &Kin) -> f64 {
-        self.launch_if_due(kin);
+        if kin.time >= self.due_from() {
+            self.launch_if_due(kin);
+        }
+        // No mover in view: the gap is infinite and nothing is recorded, as `track_gap` finds
+        // over no discs (most steps of a static world, or before an encounter is due).
+        if self.movers.list.is_empty() {
+            return f64::INFINITY;
+        }
         self.movers.track_gap(kin, self.cfg.robot.radius, self.approach)
     }
 
