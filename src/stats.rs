@@ -672,12 +672,27 @@ fn next_source(k: usize, len: usize) -> usize {
 /// nearest cache.
 const REPLICATES_PER_BLOCK: usize = 64;
 
+/// Draws `reps` replicates of `replicate`'s draws ([`draw_indices`]) a block of
+/// [`REPLICATES_PER_BLOCK`] at a time, and hands each block to `each`: the same draws in the
+/// same order as one replicate at a time.
+fn in_blocks(rng: &mut ChaCha8Rng, replicate: &[Source], reps: usize, mut each: impl FnMut(&[usize])) {
+    let (mut draws, mut words) = (Vec::new(), Vec::new());
+    let mut done = 0;
+    while done < reps {
+        let block = REPLICATES_PER_BLOCK.min(reps - done);
+        draws.resize(block * replicate.len(), 0);
+        draw_indices(rng, replicate, &mut draws, &mut words);
+        each(&draws);
+        done += block;
+    }
+}
+
 /// Shared implementation of [`bootstrap_ci`] and [`stratified_bootstrap_ci`] over any
 /// slice of strata (so the one-sample case needs no copy of the data).
 ///
-/// The replicates are drawn a block at a time ([`REPLICATES_PER_BLOCK`]), each replicate's
-/// indices stratum by stratum as the functions above say, and the block is then handed to
-/// [`Statistic::of_replicates`]: the same draws in the same order as one replicate at a time.
+/// The replicates are drawn a block at a time ([`in_blocks`]), each replicate's indices stratum
+/// by stratum as the functions above say, and each block is handed to
+/// [`Statistic::of_replicates`].
 fn stratified_impl<S: AsRef<[f64]>>(
     matrix: &[S],
     stat: impl Statistic,
@@ -698,14 +713,8 @@ fn stratified_impl<S: AsRef<[f64]>>(
     if cfg.reps == 0 || matrix.iter().all(|s| s.as_ref().len() <= 1) {
         return Ci::degenerate(point, cfg.level);
     }
-    let replicate = sources(matrix);
     let mut replicates = Vec::with_capacity(cfg.reps);
-    let (mut draws, mut words) = (Vec::new(), Vec::new());
-    while replicates.len() < cfg.reps {
-        draws.resize(REPLICATES_PER_BLOCK.min(cfg.reps - replicates.len()) * total, 0);
-        draw_indices(rng, &replicate, &mut draws, &mut words);
-        stat.of_replicates(&pooled, &draws, &mut replicates);
-    }
+    in_blocks(rng, &sources(matrix), cfg.reps, |draws| stat.of_replicates(&pooled, draws, &mut replicates));
     percentile_ci(point, &mut replicates, cfg.level)
 }
 
@@ -736,27 +745,23 @@ pub fn two_sample_bootstrap_ci(
         return Ci::degenerate(point, cfg.level);
     }
     let pooled = [x, y].concat();
-    let replicate = sources(&[x, y]);
     let (mut bx, mut by) = (x.to_vec(), y.to_vec());
     let mut replicates = Vec::with_capacity(cfg.reps);
-    let (mut draws, mut words) = (Vec::new(), Vec::new());
-    while replicates.len() < cfg.reps {
-        draws.resize(REPLICATES_PER_BLOCK.min(cfg.reps - replicates.len()) * pooled.len(), 0);
-        draw_indices(rng, &replicate, &mut draws, &mut words);
+    in_blocks(rng, &sources(&[x, y]), cfg.reps, |draws| {
         for r in draws.chunks_exact(pooled.len()) {
             let (rx, ry) = r.split_at(x.len());
             bx.iter_mut().zip(rx).for_each(|(slot, &i)| *slot = pooled[i]);
             by.iter_mut().zip(ry).for_each(|(slot, &i)| *slot = pooled[i]);
             replicates.push(stat(&bx, &by));
         }
-    }
+    });
     percentile_ci(point, &mut replicates, cfg.level)
 }
 
 /// Percentile interval from bootstrap replicate statistics (ordered in place with
-/// [`f64::total_cmp`], as far as the quantiles read: the values near each end of the interval
-/// sorted, the rest only on their side of them): `lo = quantile((1 - level) / 2)`, `hi = quantile((1 + level) / 2)`,
-/// with each end's Monte-Carlo band from [`quantile_band`].
+/// [`f64::total_cmp`] as far as the quantiles read: the values near each end of the interval
+/// sorted, the rest only on their side of them): `lo = quantile((1 - level) / 2)`,
+/// `hi = quantile((1 + level) / 2)`, with each end's Monte-Carlo band from [`quantile_band`].
 /// An empty `replicates` gives a degenerate interval at `point`.
 ///
 /// ```
@@ -793,12 +798,12 @@ pub fn percentile_ci(point: f64, replicates: &mut [f64], level: f64) -> Ci {
     };
     #[cfg(debug_assertions)]
     {
-        let full = |f: fn(&[f64], f64) -> f64, q| f(&whole, q).to_bits();
-        assert!(
-            full(quantile_unchecked, qlo) == ci.lo.to_bits()
-                && full(quantile_unchecked, qhi) == ci.hi.to_bits()
-        );
-        assert!(quantile_band(&whole, qlo) == ci.lo_band && quantile_band(&whole, qhi) == ci.hi_band);
+        // Bits, since a replicate statistic may be NaN.
+        let bits = |(a, b): (f64, f64)| (a.to_bits(), b.to_bits());
+        let ends = |r: &[f64]| bits((quantile_unchecked(r, qlo), quantile_unchecked(r, qhi)));
+        assert!(ends(&whole) == ends(replicates), "the interval's ends differ from a whole sort's");
+        let bands = |r: &[f64]| (bits(quantile_band(r, qlo)), bits(quantile_band(r, qhi)));
+        assert!(bands(&whole) == bands(replicates), "the bands differ from a whole sort's");
     }
     ci
 }
