@@ -2,8 +2,8 @@
 //! learning curve point's interval (30 seeds, 2000 replicates) of the mean and of the median,
 //! each through the statistic that computes many replicates at once (`Mean`, `Median`) beside
 //! the same function called on each replicate copied out (`mean`, `median`): the same draws and
-//! the same bits, so the pair is the ratio of the two routes. The bare draws (ChaCha words and
-//! the indices, 60,000 of each) are measured alone too. Quick mode:
+//! the same bits, so the pair is the ratio of the two routes. The 60,000 ChaCha words such an
+//! interval draws are measured alone too: the floor of every route. Quick mode:
 //! `cargo bench --bench stats -- --quick`.
 
 use criterion::{criterion_group, criterion_main, Criterion, Throughput};
