@@ -84,44 +84,51 @@ impl Float for f32 {
 
     #[inline(always)]
     fn exp(x: f32) -> f32 {
-        // x = k·ln2 + r, |r| ≤ ln2/2; e^x = 2^k · e^r (Cephes expf polynomial for e^r).
-        const SHIFT: f32 = 12_582_912.0; // 1.5·2^23: adding it rounds to an integer in the low bits.
-        const LOG2E: f32 = std::f32::consts::LOG2_E;
-        const C1: f32 = 355.0 / 512.0; // ln2 = C1 + C2, C1 with few bits so k·C1 is exact.
-        const C2: f32 = -2.121_944_4e-4;
         let below = x < -87.0;
-        let x = clamp(x, -87.0, 88.0);
-        let t = x * LOG2E + SHIFT;
-        let k = t - SHIFT;
-        let r = x - k * C1;
-        let r = r - k * C2;
-        let mut p = 1.987_569_1e-4;
-        p = p * r + 1.398_199_9e-3;
-        p = p * r + 8.333_452e-3;
-        p = p * r + 4.166_579_6e-2;
-        p = p * r + 1.666_666_5e-1;
-        p = p * r + 0.5;
-        let e = p * (r * r) + r + 1.0;
-        // t's mantissa holds 2^22 + k; shifting (k + 127) into the exponent field builds 2^k.
-        let scale = f32::from_bits(t.to_bits().wrapping_add(127) << 23);
+        let e = exp_in_range_f32(clamp(x, -87.0, 88.0));
         if below {
             0.0
         } else {
-            e * scale
+            e
         }
     }
     #[inline(always)]
     fn sigmoid(z: f32) -> f32 {
         let z = clamp(z, -Self::SIGMOID_CLAMP, Self::SIGMOID_CLAMP);
-        // `<f32 as Float>::exp`, the project's: `Self::exp` would name the inherent `f32::exp`,
-        // the platform's libm.
-        1.0 / (1.0 + <f32 as Float>::exp(-z))
+        // −z is inside exp's range, where `exp` is `exp_in_range_f32` (no clamp to apply).
+        1.0 / (1.0 + exp_in_range_f32(-z))
     }
     #[inline(always)]
     fn tanh(z: f32) -> f32 {
         let z = clamp(z, -Self::TANH_CLAMP, Self::TANH_CLAMP);
-        1.0 - 2.0 / (<f32 as Float>::exp(z + z) + 1.0)
+        1.0 - 2.0 / (exp_in_range_f32(z + z) + 1.0)
     }
+}
+
+/// f32's [`exp`] for x in [−87, 88], where it neither clamps nor flushes: [`sigmoid`] and
+/// [`tanh`] clamp their arguments well inside that range, so they call this and skip exp's own
+/// clamp (the same bits as `exp` there).
+#[inline(always)]
+fn exp_in_range_f32(x: f32) -> f32 {
+    // x = k·ln2 + r, |r| ≤ ln2/2; e^x = 2^k · e^r (Cephes expf polynomial for e^r).
+    const SHIFT: f32 = 12_582_912.0; // 1.5·2^23: adding it rounds to an integer in the low bits.
+    const LOG2E: f32 = std::f32::consts::LOG2_E;
+    const C1: f32 = 355.0 / 512.0; // ln2 = C1 + C2, C1 with few bits so k·C1 is exact.
+    const C2: f32 = -2.121_944_4e-4;
+    let t = x * LOG2E + SHIFT;
+    let k = t - SHIFT;
+    let r = x - k * C1;
+    let r = r - k * C2;
+    let mut p = 1.987_569_1e-4;
+    p = p * r + 1.398_199_9e-3;
+    p = p * r + 8.333_452e-3;
+    p = p * r + 4.166_579_6e-2;
+    p = p * r + 1.666_666_5e-1;
+    p = p * r + 0.5;
+    let e = p * (r * r) + r + 1.0;
+    // t's mantissa holds 2^22 + k; shifting (k + 127) into the exponent field builds 2^k.
+    let scale = f32::from_bits(t.to_bits().wrapping_add(127) << 23);
+    e * scale
 }
 
 impl Float for f64 {
@@ -157,6 +164,16 @@ pub fn clamp_lanes<L: Lane>(x: L, lo: f64, hi: f64) -> L {
 /// code. x = k·ln2 + r, |r| ≤ ln2/2; e^r by its Taylor series to r^12 (truncation < 3e-16).
 #[inline(always)]
 pub fn exp_lanes<L: Lane>(x: L) -> L {
+    let below = x.lt(L::splat(-708.0));
+    let e = exp_in_range_lanes(clamp_lanes(x, -708.0, 709.0));
+    L::select(below, L::splat(0.0), e)
+}
+
+/// [`exp_lanes`] for x in [−708, 709], where it neither clamps nor flushes: the sigmoid and tanh
+/// clamp their arguments well inside that range, so they call this and skip exp's own clamp
+/// (the same bits as `exp_lanes` there).
+#[inline(always)]
+fn exp_in_range_lanes<L: Lane>(x: L) -> L {
     const SHIFT: f64 = 6_755_399_441_055_744.0; // 1.5·2^52
     const LOG2E: f64 = std::f64::consts::LOG2_E;
     const C1: f64 = 6.931_457_519_531_25e-1; // ln2 = C1 + C2 (Cody–Waite)
@@ -174,8 +191,6 @@ pub fn exp_lanes<L: Lane>(x: L) -> L {
         1.0 / 6.0,
         1.0 / 2.0,
     ];
-    let below = x.lt(L::splat(-708.0));
-    let x = clamp_lanes(x, -708.0, 709.0);
     let t = x * L::splat(LOG2E) + L::splat(SHIFT);
     let k = t - L::splat(SHIFT);
     let r = x - k * L::splat(C1);
@@ -185,7 +200,7 @@ pub fn exp_lanes<L: Lane>(x: L) -> L {
         p = p * r + L::splat(c);
     }
     let e = p * (r * r) + r + L::splat(1.0);
-    L::select(below, L::splat(0.0), e * L::pow2_of_shifted(t))
+    e * L::pow2_of_shifted(t)
 }
 
 /// f64's [`sigmoid`] lane by lane (the one-lane case is `sigmoid::<f64>`).
@@ -193,7 +208,7 @@ pub fn exp_lanes<L: Lane>(x: L) -> L {
 pub fn sigmoid_lanes<L: Lane>(z: L) -> L {
     let c = <f64 as Float>::SIGMOID_CLAMP;
     let z = clamp_lanes(z, -c, c);
-    L::splat(1.0) / (L::splat(1.0) + exp_lanes(-z))
+    L::splat(1.0) / (L::splat(1.0) + exp_in_range_lanes(-z))
 }
 
 /// f64's [`tanh`] lane by lane (the one-lane case is `tanh::<f64>`).
@@ -201,7 +216,7 @@ pub fn sigmoid_lanes<L: Lane>(z: L) -> L {
 pub fn tanh_lanes<L: Lane>(z: L) -> L {
     let c = <f64 as Float>::TANH_CLAMP;
     let z = clamp_lanes(z, -c, c);
-    L::splat(1.0) - L::splat(2.0) / (exp_lanes(z + z) + L::splat(1.0))
+    L::splat(1.0) - L::splat(2.0) / (exp_in_range_lanes(z + z) + L::splat(1.0))
 }
 
 /// e^x (see [`Float::exp`]): a Cody–Waite range reduction x = k·ln 2 + r, |r| ≤ ln 2 / 2, then a
@@ -375,19 +390,25 @@ mod tests {
     /// which once slipped in: it rounds differently and is 30× slower in the batch kernels).
     #[test]
     fn sigmoid_and_tanh_use_the_projects_exp() {
+        // Their formulas over the public, clamping exp, bit for bit, past their clamps and at
+        // NaN too (they call exp's core without its clamp, which their own clamps make a no-op).
+        let (sc, tc) = (<f64 as Float>::SIGMOID_CLAMP, <f64 as Float>::TANH_CLAMP);
+        let (sc32, tc32) = (<f32 as Float>::SIGMOID_CLAMP, <f32 as Float>::TANH_CLAMP);
+        let zs = (-120_000..=120_000).map(|i| i as f64 * 1e-2).chain([0.0, -0.0, 1e300, -1e300, f64::NAN]);
         let mut platform_differs = 0;
-        for k in -2000..=2000 {
-            let z = k as f32 * 0.0371;
-            let e = <f32 as Float>::exp(-z);
-            assert_eq!(sigmoid(z).to_bits(), (1.0 / (1.0 + e)).to_bits(), "f32 sigmoid({z})");
-            let e2 = <f32 as Float>::exp(z + z);
-            assert_eq!(tanh(z).to_bits(), (1.0 - 2.0 / (e2 + 1.0)).to_bits(), "f32 tanh({z})");
-            platform_differs += usize::from(e.to_bits() != (-z).exp().to_bits());
-            let z = f64::from(k) * 0.0371;
-            let e = <f64 as Float>::exp(-z);
+        for z in zs {
+            let (c, t) = (clamp(z, -sc, sc), clamp(z, -tc, tc));
+            let e = <f64 as Float>::exp(-c);
             assert_eq!(sigmoid(z).to_bits(), (1.0 / (1.0 + e)).to_bits(), "f64 sigmoid({z})");
-            let e2 = <f64 as Float>::exp(z + z);
+            let e2 = <f64 as Float>::exp(t + t);
             assert_eq!(tanh(z).to_bits(), (1.0 - 2.0 / (e2 + 1.0)).to_bits(), "f64 tanh({z})");
+            let z = z as f32;
+            let (c, t) = (clamp(z, -sc32, sc32), clamp(z, -tc32, tc32));
+            let e = <f32 as Float>::exp(-c);
+            assert_eq!(sigmoid(z).to_bits(), (1.0 / (1.0 + e)).to_bits(), "f32 sigmoid({z})");
+            let e2 = <f32 as Float>::exp(t + t);
+            assert_eq!(tanh(z).to_bits(), (1.0 - 2.0 / (e2 + 1.0)).to_bits(), "f32 tanh({z})");
+            platform_differs += usize::from(z.abs() < sc32 && e.to_bits() != (-z).exp().to_bits());
         }
         // The check can fail: here the two exps differ in the last bit somewhere.
         assert!(platform_differs > 0, "the project's f32 exp equals the platform's everywhere sampled");
