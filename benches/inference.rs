@@ -1,5 +1,6 @@
 //! Criterion benches of Q inference over a batch of states: the per-sample `Mlp::forward` loop
-//! (f64) against the batched faer path (`BatchMlp`, f32 and f64, states as columns or as rows),
+//! (f64) against the batched paths (`BatchMlp`, f32 and f64): faer's products with states as
+//! columns or as rows, and the project's portable kernel (`portable`, states as rows),
 //! and the activation pass alone right after a matmul (catches the AVX upper-state trap of
 //! DEPENDENCIES.md: glibc `exp` ran ~70× slower after a faer matmul).
 //!
@@ -71,7 +72,7 @@ fn batched<T: Real>(c: &mut Criterion, precision: &str) {
         let m = net(shape);
         let mut bm = BatchMlp::<T>::from_mlp(&m);
         let (ni, no) = (shape.0, shape.2);
-        for layout in ["cols", "rows"] {
+        for layout in ["cols", "rows", "portable"] {
             let mut g = c.benchmark_group(format!("{layout}_{precision}/{}", name(shape)));
             config(&mut g);
             for n in BATCHES {
@@ -86,8 +87,12 @@ fn batched<T: Real>(c: &mut Criterion, precision: &str) {
                 } else {
                     let x = Mat::from_fn(n, ni, |j, i| T::from_f64(s[j * ni + i]));
                     let mut q = Mat::<T>::zeros(n, no);
+                    let portable = layout == "portable";
                     g.bench_function(BenchmarkId::from_parameter(n), |b| {
-                        b.iter(|| bm.forward_rows(black_box(x.as_ref()), q.as_mut()))
+                        b.iter(|| match portable {
+                            true => bm.forward(black_box(x.as_ref()), q.as_mut()),
+                            false => bm.forward_rows(black_box(x.as_ref()), q.as_mut()),
+                        })
                     });
                 }
             }

@@ -1,12 +1,14 @@
 //! Batched Q inference, two ways:
-//! - the portable kernel ([`BatchMlp::q_values`], [`BatchMlp::greedy_and_max`]): the per-sample
-//!   forward pass of `agent::mlp` written across a batch, the same sums in the same order with
-//!   the same `num` activations, so that a batched Q is the per-sample Q bit for bit, on every
-//!   CPU. Everything that enters a result (held-out lockstep episodes, Q maps, replay minibatch
-//!   targets) runs it;
-//! - faer's matrix products ([`BatchMlp::forward_rows`], [`BatchMlp::forward_cols`]), faster at
-//!   large batches but not bit-portable: faer picks its microkernels (and so its summation order
-//!   and its use of fused multiply-adds) by CPU. The benches run both.
+//! - the portable kernel ([`BatchMlp::q_values`], [`BatchMlp::greedy_and_max`],
+//!   [`BatchMlp::forward`]): the per-sample forward pass of `agent::mlp` written across a batch,
+//!   the same sums in the same order with the same `num` activations, so that a batched Q is the
+//!   per-sample Q bit for bit, on every CPU. It runs in tiles of [`TILE`] states: a tile's sums
+//!   for a few units at once stay in vector registers from the first input to the activation,
+//!   and a tile's hidden layer stays in L1 cache until the output layer has read it. Everything
+//!   that enters a result (held-out lockstep episodes, Q maps, replay minibatch targets) runs it;
+//! - faer's matrix products ([`BatchMlp::forward_rows`], [`BatchMlp::forward_cols`]), a
+//!   comparison the benches run beside the portable kernel, not bit-portable: faer picks its
+//!   microkernels (and so its summation order and its use of fused multiply-adds) by CPU.
 //!
 //! The vectorised loops are compiled three times (AVX-512, AVX2, baseline SSE2) and picked at run
 //! time, so the crate needs no `target-cpu` flag; none fuses a multiply-add, so all three give
@@ -69,16 +71,106 @@ fn exp_body<T: Real>(z: &mut [T]) {
     z.iter_mut().for_each(|v| *v = num::exp(*v));
 }
 
-/// acc ← acc + w·x over a slice (one input's contribution to one unit across the batch).
-#[inline(always)]
-fn axpy_body<T: Real>(acc: &mut [T], w: T, x: &[T]) {
-    acc.iter_mut().zip(x).for_each(|(a, &v)| *a += w * v);
+/// States per tile of the portable kernel: each tile's sums stay in vector registers (16 f32 are
+/// one AVX-512 register or two AVX2 ones; 16 f64, two or four).
+pub const TILE: usize = 16;
+
+/// One value per state of a tile.
+type Tile<T> = [T; TILE];
+
+/// The network's weights in the per-sample layout (`Mlp`'s rows) and its activation: what the
+/// portable kernel reads.
+struct Rows<'a, T> {
+    act: Activation,
+    inputs: usize,
+    /// hidden × inputs, row-major: unit j's weights at `j·inputs ..`.
+    w1: &'a [T],
+    b1: &'a [T],
+    /// outputs × hidden, row-major.
+    w2: &'a [T],
+    b2: &'a [T],
 }
 
-/// acc ← w·x over a slice (the first term of a sum).
+/// `U` sums over a tile at once, sum u being Σᵢ w[u·stride + i]·xᵢ, each in index order: the
+/// first product alone, then each next one added (the order of `lane::dot`, which
+/// `Mlp::forward` sums in). Side by side, the U sums are independent chains of additions that
+/// the CPU overlaps.
 #[inline(always)]
-fn scale_body<T: Real>(acc: &mut [T], w: T, x: &[T]) {
-    acc.iter_mut().zip(x).for_each(|(a, &v)| *a = w * v);
+fn dots<T: Real, const U: usize>(w: &[T], stride: usize, x: &[Tile<T>]) -> [Tile<T>; U] {
+    let n = x.len();
+    let rows: [&[T]; U] = std::array::from_fn(|u| &w[u * stride..u * stride + n]);
+    let mut acc = [[T::ZERO; TILE]; U];
+    for u in 0..U {
+        let wu = rows[u][0];
+        for l in 0..TILE {
+            acc[u][l] = wu * x[0][l];
+        }
+    }
+    for i in 1..n {
+        let xi = &x[i];
+        for u in 0..U {
+            let wu = rows[u][i];
+            for l in 0..TILE {
+                acc[u][l] += wu * xi[l];
+            }
+        }
+    }
+    acc
+}
+
+/// Hidden units per group of [`dots`] in the hidden layer, and outputs per group in the output
+/// layer: a group's sums fit the 16 AVX2 registers in f64 too (3 × 4 for a tile of 16 f64).
+/// Measured side by side on an AMD EPYC (AVX2), batch 4096, against faer's rows: 3 and 4 gave
+/// 7-18-7 f32 1.00×, f64 1.14×; 6 and 7, 0.91× and 1.06×; 2 and 4, 0.91× and 1.11×.
+const UNITS: usize = 3;
+const OUTS: usize = 4;
+
+/// One layer over one tile: `out[u]` = act(Σᵢ w[u·stride + i]·xᵢ + bias[u]) for each unit u of
+/// `out` (no activation: the sum plus the bias), the sums [`dots`] of `G` units at a time and
+/// the last few singly.
+#[inline(always)]
+fn layer<T: Real, const G: usize>(
+    w: &[T],
+    stride: usize,
+    x: &[Tile<T>],
+    out: &mut [Tile<T>],
+    bias: &[T],
+    act: Option<Activation>,
+) {
+    #[inline(always)]
+    fn finish<T: Real>(act: Option<Activation>, mut z: Tile<T>, bias: T) -> Tile<T> {
+        match act {
+            Some(act) => map_body(act, &mut z, bias),
+            None => z.iter_mut().for_each(|v| *v += bias),
+        }
+        z
+    }
+    let mut groups = out.chunks_exact_mut(G);
+    let mut u0 = 0;
+    for group in &mut groups {
+        for (u, (o, z)) in group.iter_mut().zip(dots::<T, G>(&w[u0 * stride..], stride, x)).enumerate() {
+            *o = finish(act, z, bias[u0 + u]);
+        }
+        u0 += G;
+    }
+    for (u, o) in groups.into_remainder().iter_mut().enumerate() {
+        let [z] = dots::<T, 1>(&w[(u0 + u) * stride..], stride, x);
+        *o = finish(act, z, bias[u0 + u]);
+    }
+}
+
+/// The forward pass of `x.len() / inputs` tiles: tile t's input i is `x[t·inputs + i]`, and its
+/// output k goes to `q[t·outputs + k]`. Per state, `Mlp::forward`'s arithmetic in its order:
+/// hⱼ = act(Σ w1·x + b1), q = Σ w2·h + b2, each sum as [`dots`]; a tile's hidden layer stays
+/// in `h` (hidden tiles, a few KiB) between the two layers.
+#[inline(always)]
+fn tiles_body<T: Real>(net: &Rows<'_, T>, x: &[Tile<T>], h: &mut [Tile<T>], q: &mut [Tile<T>]) {
+    let (ni, nh, no) = (net.inputs, net.b1.len(), net.b2.len());
+    let h = &mut h[..nh];
+    for (xt, qt) in x.chunks_exact(ni).zip(q.chunks_exact_mut(no)) {
+        layer::<T, UNITS>(net.w1, ni, xt, h, net.b1, Some(net.act));
+        layer::<T, OUTS>(net.w2, nh, h, qt, net.b2, None);
+    }
 }
 
 // The loops, each compiled for AVX-512, for AVX2 and for the baseline, as one dispatching
@@ -86,8 +178,7 @@ fn scale_body<T: Real>(acc: &mut [T], w: T, x: &[T]) {
 crate::lane::dispatch_kernels! {
     fn map_with<T: Real>(act: Activation, z: &mut [T], bias: T) => map_body;
     fn exp_with<T: Real>(z: &mut [T]) => exp_body;
-    fn axpy_with<T: Real>(acc: &mut [T], w: T, x: &[T]) => axpy_body;
-    fn scale_with<T: Real>(acc: &mut [T], w: T, x: &[T]) => scale_body;
+    fn tiles_with<T: Real>(net: &Rows<'_, T>, x: &[Tile<T>], h: &mut [Tile<T>], q: &mut [Tile<T>]) => tiles_body;
 }
 
 /// z ← act(z + bias) in place with the given kernel. Panics if the CPU lacks `kernel`.
@@ -131,6 +222,13 @@ fn ensure_len<T: Real>(v: &mut Vec<T>, len: usize) {
     }
 }
 
+/// [`ensure_len`] for tiles.
+fn ensure_tiles<T: Real>(v: &mut Vec<Tile<T>>, len: usize) {
+    if v.len() < len {
+        v.resize(len, [T::ZERO; TILE]);
+    }
+}
+
 /// A column-major matrix in a tight buffer (column stride = rows). Not a faer `Mat`: `Mat` pads
 /// each column to the SIMD width and leaves the padding uninitialised, and faer's microkernels
 /// multiply the padding rows of the left operand into discarded lanes. Measured here: padding
@@ -153,9 +251,13 @@ impl<T: Real> Dense<T> {
     }
 }
 
-/// States per block of a forward pass: the hidden buffer (hidden × BLOCK) stays in L2 cache
+/// States per block of a faer forward pass: the hidden buffer (hidden × BLOCK) stays in L2 cache
 /// (18 × 4096 f64 = 576 KiB), and the buffers never grow past it.
 const BLOCK: usize = 4096;
+
+/// States per call of the portable kernel: the block's input and output tiles (512 × 7 values
+/// each for the 7-18-7 net, 28 KiB in f64) stay in cache, and the buffers never grow past it.
+const TILED_BLOCK: usize = 32 * TILE;
 
 /// The network's weights copied into faer matrices in precision T, for batched forward passes.
 #[derive(Clone, Debug)]
@@ -170,11 +272,14 @@ pub struct BatchMlp<T: Real> {
     w2: Dense<T>,
     w2t: Dense<T>,
     b2: Vec<T>,
-    /// Hidden activations of the last batch, contiguous column-major (no padding).
+    /// Hidden activations of the last faer batch, contiguous column-major (no padding).
     hid: Vec<T>,
-    /// States and Q values of the last `greedy_and_max` call (cols layout).
-    xbuf: Vec<T>,
-    qbuf: Vec<T>,
+    /// The portable kernel's tiles: the states of the block being run (tile t's input i at
+    /// `t·inputs + i`), one tile's hidden layer, and the block's Q (tile t's output k at
+    /// `t·outputs + k`).
+    xt: Vec<Tile<T>>,
+    ht: Vec<Tile<T>>,
+    qt: Vec<Tile<T>>,
 }
 
 impl<T: Real> BatchMlp<T> {
@@ -193,8 +298,9 @@ impl<T: Real> BatchMlp<T> {
             w2t: Dense::from_fn(nh, no, |j, k| c(m.w2[k * nh + j])),
             b2: m.b2.iter().map(|&b| c(b)).collect(),
             hid: Vec::new(),
-            xbuf: Vec::new(),
-            qbuf: Vec::new(),
+            xt: Vec::new(),
+            ht: vec![[T::ZERO; TILE]; nh],
+            qt: Vec::new(),
         }
     }
 
@@ -223,53 +329,88 @@ impl<T: Real> BatchMlp<T> {
     /// Q of `n` row-major states into `q` (n × outputs, row-major, in f64), by the portable
     /// kernel: in f64, each row is `Mlp::forward`'s Q bit for bit.
     pub fn q_values(&mut self, states: &[f64], n: usize, q: &mut [f64]) {
-        let no = self.outputs();
+        let (ni, no) = (self.inputs(), self.outputs());
         assert!(q.len() >= n * no, "q needs n × outputs slots");
-        for (b0, len) in blocks(n) {
-            self.portable_block(&states[b0 * self.inputs()..(b0 + len) * self.inputs()], len);
-            for j in 0..len {
-                for k in 0..no {
-                    q[(b0 + j) * no + k] = self.qbuf[k * len + j].to_f64();
+        for (b0, len) in blocks(n, TILED_BLOCK) {
+            self.tiles_from_rows(&states[b0 * ni..(b0 + len) * ni], len);
+            self.run_tiles(len);
+            for (j, q) in q[b0 * no..(b0 + len) * no].chunks_exact_mut(no).enumerate() {
+                let tile = &self.qt[j / TILE * no..][..no];
+                q.iter_mut().zip(tile).for_each(|(q, t)| *q = t[j % TILE].to_f64());
+            }
+        }
+    }
+
+    /// The portable forward pass, states as rows: `states` is n × inputs (row j = state j), and
+    /// `out` gets n × outputs Q. The same arithmetic as [`q_values`](Self::q_values), so in f64
+    /// each row is `Mlp::forward`'s Q bit for bit, and in f32 the same bits on every CPU and at
+    /// every kernel level; the layout the benches give faer's [`forward_rows`](Self::forward_rows).
+    /// Column-major `states` and `out` (each input's and each output's values contiguous over
+    /// the batch) are copied a tile at a time.
+    pub fn forward(&mut self, states: MatRef<'_, T>, mut out: MatMut<'_, T>) {
+        let (ni, no, n) = (self.inputs(), self.outputs(), states.nrows());
+        assert_eq!(states.ncols(), ni, "states must be n × inputs");
+        assert_eq!((out.nrows(), out.ncols()), (n, no), "out must be n × outputs");
+        for (b0, len) in blocks(n, TILED_BLOCK) {
+            let tiles = len.div_ceil(TILE);
+            ensure_tiles(&mut self.xt, tiles * ni);
+            for i in 0..ni {
+                let col = states.col(i).subrows(b0, len);
+                for (t, x) in self.xt[..tiles * ni].iter_mut().skip(i).step_by(ni).enumerate() {
+                    let part = col.subrows(t * TILE, TILE.min(len - t * TILE));
+                    match part.try_as_col_major() {
+                        Some(c) => x[..part.nrows()].copy_from_slice(c.as_slice()),
+                        None => x.iter_mut().zip(part.iter()).for_each(|(x, &v)| *x = v),
+                    }
+                    x[part.nrows()..].fill(T::ZERO);
+                }
+            }
+            self.run_tiles(len);
+            for k in 0..no {
+                let mut col = out.as_mut().col_mut(k).subrows_mut(b0, len);
+                for (t, q) in self.qt.iter().skip(k).step_by(no).take(tiles).enumerate() {
+                    let rows = TILE.min(len - t * TILE);
+                    let mut part = col.as_mut().subrows_mut(t * TILE, rows);
+                    match part.as_mut().try_as_col_major_mut() {
+                        Some(c) => c.as_slice_mut().copy_from_slice(&q[..rows]),
+                        None => part.iter_mut().zip(q).for_each(|(o, &v)| *o = v),
+                    }
                 }
             }
         }
     }
 
-    /// The portable forward pass of `m` ≤ [`BLOCK`] row-major f64 states: `Mlp::forward` across
-    /// the batch, the same sums in the same order (each unit's first product, then the others
-    /// added in input order, then the bias; the `num` activation), vectorised along the batch.
-    /// Leaves Q in `qbuf`, output k over the batch at `k·m ..`.
-    fn portable_block(&mut self, states: &[f64], m: usize) {
+    /// The tiles of `len` ≤ [`TILED_BLOCK`] row-major f64 states (n × inputs), rounded to T; the
+    /// last tile's lanes past the last state hold 0.
+    fn tiles_from_rows(&mut self, states: &[f64], len: usize) {
+        let ni = self.inputs();
+        assert_eq!(states.len(), len * ni, "states must hold n × inputs values");
+        let tiles = len.div_ceil(TILE);
+        ensure_tiles(&mut self.xt, tiles * ni);
+        for (t, x) in self.xt[..tiles * ni].chunks_exact_mut(ni).enumerate() {
+            for (l, s) in states[t * TILE * ni..].chunks_exact(ni).take(TILE).enumerate() {
+                x.iter_mut().zip(s).for_each(|(x, &v)| x[l] = T::from_f64(v));
+            }
+            let filled = TILE.min(len - t * TILE);
+            x.iter_mut().for_each(|x| x[filled..].fill(T::ZERO));
+        }
+    }
+
+    /// The portable kernel over the tiles of `len` states in `xt`: Q into `qt`.
+    fn run_tiles(&mut self, len: usize) {
         let (ni, nh, no) = (self.inputs(), self.hidden(), self.outputs());
-        assert_eq!(states.len(), m * ni, "states must hold n × inputs values");
         assert!(ni > 0 && nh > 0 && no > 0, "the network needs inputs, hidden units and outputs");
-        ensure_len(&mut self.xbuf, m * ni);
-        ensure_len(&mut self.hid, m * nh);
-        ensure_len(&mut self.qbuf, m * no);
-        for (j, s) in states.chunks_exact(ni).enumerate() {
-            for (i, &v) in s.iter().enumerate() {
-                self.xbuf[i * m + j] = T::from_f64(v);
-            }
-        }
-        let kernel = self.kernel;
-        let (x, hid, q) = (&self.xbuf[..m * ni], &mut self.hid[..m * nh], &mut self.qbuf[..m * no]);
-        for (j, h) in hid.chunks_exact_mut(m).enumerate() {
-            let w = |i: usize| self.w1.data[i * nh + j];
-            scale_with(kernel, h, w(0), &x[..m]);
-            for i in 1..ni {
-                axpy_with(kernel, h, w(i), &x[i * m..(i + 1) * m]);
-            }
-            map_with(kernel, self.activation, h, self.b1[j]);
-        }
-        for (k, out) in q.chunks_exact_mut(m).enumerate() {
-            let w = |j: usize| self.w2.data[j * no + k];
-            scale_with(kernel, out, w(0), &hid[..m]);
-            for j in 1..nh {
-                axpy_with(kernel, out, w(j), &hid[j * m..(j + 1) * m]);
-            }
-            let b = self.b2[k];
-            out.iter_mut().for_each(|v| *v += b);
-        }
+        let tiles = len.div_ceil(TILE);
+        ensure_tiles(&mut self.qt, tiles * no);
+        let net = Rows {
+            act: self.activation,
+            inputs: ni,
+            w1: &self.w1t.data,
+            b1: &self.b1,
+            w2: &self.w2t.data,
+            b2: &self.b2,
+        };
+        tiles_with(self.kernel, &net, &self.xt[..tiles * ni], &mut self.ht, &mut self.qt[..tiles * no]);
     }
 
     /// Input width.
@@ -371,19 +512,18 @@ impl<T: Real> BatchMlp<T> {
     pub fn greedy_and_max(&mut self, states: &[f64], n: usize, actions: &mut [usize], max_q: &mut [f64]) {
         let (ni, no) = (self.inputs(), self.outputs());
         assert!(actions.len() >= n && max_q.len() >= n, "actions and max_q need n slots");
-        for (b0, len) in blocks(n) {
-            self.portable_block(&states[b0 * ni..(b0 + len) * ni], len);
-            // Column-wise running argmax; `>` keeps the lowest index among ties, as
+        for (b0, len) in blocks(n, TILED_BLOCK) {
+            self.tiles_from_rows(&states[b0 * ni..(b0 + len) * ni], len);
+            self.run_tiles(len);
+            // A running argmax per state; `>` keeps the lowest index among ties, as
             // explore::greedy. (f32 → f64 is exact, so comparing in f64 orders exactly as in T.)
-            let (actions, max_q) = (&mut actions[b0..b0 + len], &mut max_q[b0..b0 + len]);
-            actions.fill(0);
-            max_q.iter_mut().zip(&self.qbuf[..len]).for_each(|(m, &v)| *m = v.to_f64());
-            for (k, col) in self.qbuf[..len * no].chunks_exact(len).enumerate().skip(1) {
-                for ((a, m), &v) in actions.iter_mut().zip(max_q.iter_mut()).zip(col) {
-                    let v = v.to_f64();
+            for (j, (a, m)) in actions[b0..b0 + len].iter_mut().zip(&mut max_q[b0..b0 + len]).enumerate() {
+                let tile = &self.qt[j / TILE * no..][..no];
+                (*a, *m) = (0, tile[0][j % TILE].to_f64());
+                for (k, q) in tile.iter().enumerate().skip(1) {
+                    let v = q[j % TILE].to_f64();
                     if v > *m {
-                        *m = v;
-                        *a = k;
+                        (*a, *m) = (k, v);
                     }
                 }
             }
@@ -391,9 +531,9 @@ impl<T: Real> BatchMlp<T> {
     }
 }
 
-/// `(first state, length)` of each block of at most [`BLOCK`] states of a batch of `n`.
-fn blocks(n: usize) -> impl Iterator<Item = (usize, usize)> {
-    (0..n).step_by(BLOCK).map(move |b0| (b0, BLOCK.min(n - b0)))
+/// `(first state, length)` of each block of at most `block` states of a batch of `n`.
+fn blocks(n: usize, block: usize) -> impl Iterator<Item = (usize, usize)> {
+    (0..n).step_by(block).map(move |b0| (b0, block.min(n - b0)))
 }
 
 #[cfg(test)]
@@ -494,7 +634,7 @@ mod tests {
                     let m = Mlp::new(ni, nh, no, act, 2.0, &mut rng);
                     let mut b = BatchMlp::<f64>::from_mlp(&m);
                     b.set_kernel(kernel);
-                    for n in [1, 5, 64, BLOCK + 3] {
+                    for n in [1, 5, TILE, TILE + 1, 64, TILED_BLOCK + 3] {
                         let s = states(&mut rng, n, ni);
                         let want = reference(&m, &s, n);
                         let mut got = vec![0.0; n * no];
@@ -511,6 +651,64 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The portable `forward` over a faer matrix gives `q_values`' bits, from column-major and
+    /// row-major (strided) states, across tiles and blocks; and in f32 the same bits at every
+    /// kernel level (and `Mlp::forward`'s Q to f32's precision).
+    fn forward_is_q_values<T: Real>() {
+        let mut rng = ChaCha8Rng::seed_from_u64(17);
+        for act in ACTS {
+            for (ni, nh, no) in SHAPES {
+                let m = Mlp::new(ni, nh, no, act, 2.0, &mut rng);
+                for n in [1, TILE - 1, TILE + 1, TILED_BLOCK + 5] {
+                    let s = states(&mut rng, n, ni);
+                    let mut want: Option<Vec<u64>> = None;
+                    for kernel in Kernel::available() {
+                        let mut b = BatchMlp::<T>::from_mlp(&m);
+                        b.set_kernel(kernel);
+                        let mut q = vec![0.0; n * no];
+                        b.q_values(&s, n, &mut q);
+                        let bits: Vec<u64> = q.iter().map(|v| v.to_bits()).collect();
+                        let cols = Mat::from_fn(n, ni, |j, i| T::from_f64(s[j * ni + i]));
+                        let rows: Vec<T> = s.iter().map(|&v| T::from_f64(v)).collect();
+                        let rows = MatRef::from_row_major_slice(&rows, n, ni);
+                        let (mut a, mut c) = (Mat::<T>::zeros(n, no), Mat::<T>::zeros(no, n));
+                        b.forward(cols.as_ref(), a.as_mut());
+                        b.forward(rows, c.as_mut().transpose_mut());
+                        for j in 0..n {
+                            for k in 0..no {
+                                let (x, y) = (a[(j, k)].to_f64().to_bits(), c[(k, j)].to_f64().to_bits());
+                                assert!(
+                                    x == bits[j * no + k] && y == x,
+                                    "{kernel:?} {act:?} n {n} state {j} q{k}"
+                                );
+                            }
+                        }
+                        match &want {
+                            None => want = Some(bits),
+                            Some(w) => {
+                                assert!(*w == bits, "{kernel:?} {act:?} {ni}-{nh}-{no} n {n}: other bits")
+                            }
+                        }
+                    }
+                    let reference = reference(&m, &s, n);
+                    let got: Vec<f64> = want.unwrap().into_iter().map(f64::from_bits).collect();
+                    for (g, r) in got.iter().zip(&reference) {
+                        assert!(
+                            (g - r).abs() <= 1e-3 * r.abs().max(1.0),
+                            "{act:?} {ni}-{nh}-{no}: {g} vs {r}"
+                        );
+                    }
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn portable_forward_is_q_values_in_both_layouts_and_precisions() {
+        forward_is_q_values::<f64>();
+        forward_is_q_values::<f32>();
     }
 
     #[test]
