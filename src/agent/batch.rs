@@ -119,7 +119,7 @@ fn dots<T: Real, const U: usize>(w: &[T], stride: usize, x: &[Tile<T>]) -> [Tile
 }
 
 /// Hidden units per group of [`dots`] in the hidden layer, and outputs per group in the output
-/// layer: a group's sums fit the 16 AVX2 registers in f64 too (3 × 4 for a tile of 16 f64).
+/// layer: three sums of a tile of 16 f64 take 12 of the 16 AVX2 registers (four outputs, all 16).
 /// Measured side by side on an AMD EPYC (AVX2), batch 4096, against faer's rows: 3 and 4 gave
 /// 7-18-7 f32 1.00×, f64 1.14×; 6 and 7, 0.91× and 1.06×; 2 and 4, 0.91× and 1.11×.
 const UNITS: usize = 3;
