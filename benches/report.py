@@ -115,7 +115,9 @@ def main():
         "## Batched Q inference (states/s)",
         "",
         "Per-sample is the f64 `Mlp::forward` loop (the path the learner uses); cols and rows are",
-        "the faer batch with states as columns or as rows. Ratios are against per-sample.",
+        "the faer batch with states as columns or as rows; portable is the project's own kernel",
+        "(`BatchMlp::forward`, states as rows; the bits of per-sample on every CPU, and what every",
+        "result runs). Ratios are against per-sample.",
         f"Peak: {fmt(peak_flops)}FLOP/s f32 estimated as clock × {lanes} lanes × 2 FMA ports × 2 flops,",
         "so a 7-18-7 state (252 multiply-adds, sigmoid not counted) peaks at "
         f"{fmt(peak_flops / (2 * SHAPES['7-18-7']))}states/s.",
@@ -125,18 +127,21 @@ def main():
         lines += [
             f"**{shape}**",
             "",
-            "| batch | per-sample f64 | cols f32 | rows f32 | cols f64 | rows f64 | rows f32 / per-sample | rows f32 / peak |",
-            "|---|---|---|---|---|---|---|---|",
+            "| batch | per-sample f64 | cols f32 | rows f32 | portable f32 | cols f64 | rows f64 | portable f64 "
+            "| rows f32 / per-sample | portable f32 / per-sample | rows f32 / peak | portable f32 / peak |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
         for n in (1, 64, 1024, 4096, 65536):
             get = lambda kind: r.get(f"{kind}/{shape}/{n}")
-            cells = [get(k) for k in ("per_sample_f64", "cols_f32", "rows_f32", "cols_f64", "rows_f64")]
+            kinds = ("per_sample_f64", "cols_f32", "rows_f32", "portable_f32", "cols_f64", "rows_f64", "portable_f64")
+            cells = [get(k) for k in kinds]
             if not all(cells):
                 continue
-            base, best = rate(cells[0]), rate(cells[2])
+            base, faer, own = rate(cells[0]), rate(cells[2]), rate(cells[3])
             peak = peak_flops / (2 * madds) if peak_flops else float("nan")
             lines.append(
-                f"| {n} | " + " | ".join(fmt(rate(c)) for c in cells) + f" | {best / base:.1f}× | {best / peak:.0%} |"
+                f"| {n} | " + " | ".join(fmt(rate(c)) for c in cells)
+                + f" | {faer / base:.1f}× | {own / base:.1f}× | {faer / peak:.0%} | {own / peak:.0%} |"
             )
         lines.append("")
     trap = {k.split("/")[-1]: v for k, v in r.items() if k.startswith("sigmoid_after_matmul")}
@@ -285,23 +290,27 @@ def targets(r, peak_flops, ref=None):
     def add(what, target, value, ok):
         rows.append(f"| {what} | {target} | {value} | {'yes' if ok else '**no**'} |")
 
-    b = r.get("rows_f32/7-18-7/4096")
     p = r.get("per_sample_f64/7-18-7/4096")
-    if b and p:
-        add("batched 7-18-7 f32 forward, batch 4096", "≥ 40 M states/s", f"{fmt(rate(b))}states/s", rate(b) >= 40e6)
-        add("… against the per-sample loop", "≥ 4×", f"{rate(b) / rate(p):.1f}×", rate(b) / rate(p) >= 4)
+    best = faster_reference(ref, "f32/7-18-7/4096") if ref else None
+    for kind, label in (("rows", "faer rows"), ("portable", "portable")):
+        b = r.get(f"{kind}_f32/7-18-7/4096")
+        if not b:
+            continue
+        what = f"batched 7-18-7 f32 forward, batch 4096 ({label})"
+        add(what, "≥ 40 M states/s", f"{fmt(rate(b))}states/s", rate(b) >= 40e6)
+        if p:
+            add("… against the per-sample loop", "≥ 4×", f"{rate(b) / rate(p):.1f}×", rate(b) / rate(p) >= 4)
         if peak_flops:
             frac = rate(b) / (peak_flops / (2 * SHAPES["7-18-7"]))
             add("… as a fraction of the FMA peak", "≥ 30 %", f"{frac:.0%}", frac >= 0.3)
-    best = faster_reference(ref, "f32/7-18-7/4096") if ref else None
-    if b and best:
-        ratio = rate(b) / best[0]
-        add(
-            "Batched 7-18-7 f32 forward @ 4096, against the faster of NumPy and JAX",
-            "≥ 5×",
-            f"{ratio:.1f}× ({best[1]}: {fmt(best[0])}states/s)",
-            ratio >= 5,
-        )
+        if best:
+            ratio = rate(b) / best[0]
+            add(
+                "… against the faster of NumPy and JAX",
+                "≥ 5×",
+                f"{ratio:.1f}× ({best[1]}: {fmt(best[0])}states/s)",
+                ratio >= 5,
+            )
     lane_runs = {k: v for k, v in r.items() if "lane" in k.split("/")[0] and "fig7" in k}
     res = ref["results"] if ref else {}
     loop = res.get("numpy_loop/fig7_seed_env_steps")
