@@ -653,7 +653,12 @@ impl Arena {
             let normal = V2::splat(normal);
             let direct = c.axis.dot(normal).ge(c.cos_half);
             let (left, right) = (c.left.dot(normal), c.right.dot(normal));
-            let edge = Hit::when(left.gt(zero), dist / left).or_min(Hit::when(right.gt(zero), dist / right));
+            // The nearer edge ray's hit, min(dist/left, dist/right) over the rays heading into the
+            // wall, with one division: for dist ≥ 0 a rounded quotient never grows with its
+            // divisor, so the larger component gives the smaller quotient, bit for bit (dist < 0
+            // is an apex beyond the wall, where the answer is 0 whatever this gives).
+            let into = left.max(right);
+            let edge = Hit::when(into.gt(zero), dist / into);
             let hit = Hit::when(direct | edge.hit, L::select(direct, dist, edge.t));
             best = best.or_min(hit);
         }
@@ -796,6 +801,50 @@ mod tests {
         // edge at 15° enters the bottom face y = 0.8 at t = 0.8 / sin 15° = 3.0910, x = 2.986.
         let edge = Shape::Rect { min: V2::new(2.0, 0.8), max: V2::new(3.0, 2.0) };
         close(edge.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)).unwrap(), 0.8 / half.sin());
+    }
+
+    /// The walls' cone query divides once per wall: it must give what the two edge rays' own
+    /// quotients give (the nearer of dist/left and dist/right over the rays heading into the
+    /// wall), bit for bit, from apexes inside, on and beyond the walls, with cones of any width.
+    #[test]
+    fn arena_cone_is_the_nearer_edge_quotient_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let two_divisions = |a: &Arena, c: &Cone| -> Hit<f64> {
+            let walls = [
+                (V2::new(1.0, 0.0), a.width - c.apex.x),
+                (V2::new(-1.0, 0.0), c.apex.x),
+                (V2::new(0.0, 1.0), a.height - c.apex.y),
+                (V2::new(0.0, -1.0), c.apex.y),
+            ];
+            let mut best = Hit::when(false, 0.0);
+            for (n, dist) in walls {
+                let direct = c.axis.dot(n) >= c.cos_half;
+                let (l, r) = (c.left.dot(n), c.right.dot(n));
+                let edge = Hit::when(l > 0.0, dist / l).or_min(Hit::when(r > 0.0, dist / r));
+                best = best.or_min(Hit::when(direct | edge.hit, if direct { dist } else { edge.t }));
+            }
+            let on_wall = a.clearance(c.apex) == 0.0;
+            Hit::when(on_wall | best.hit, if on_wall { 0.0 } else { best.t })
+        };
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(29);
+        let mut both_rays = 0;
+        for case in 0..20_000 {
+            let a = Arena { width: rng.random_range(0.5..20.0), height: rng.random_range(0.5..20.0) };
+            let mut apex =
+                V2::new(rng.random_range(-1.0..a.width + 1.0), rng.random_range(-1.0..a.height + 1.0));
+            if case % 10 == 0 {
+                apex.x = [0.0, a.width][case / 10 % 2];
+            }
+            let c = Cone::new(apex, V2::from_angle(rng.random_range(-3.2..3.2)), rng.random_range(0.01..1.5));
+            let (got, want) = (a.cone_in(&c), two_divisions(&a, &c));
+            let bits = |h: Hit<f64>| (h.hit, h.hit.then_some(h.t.to_bits()));
+            assert_eq!(bits(got), bits(want), "case {case}: {c:?} in {a:?}");
+            both_rays += [V2::new(1.0, 0.0), V2::new(0.0, 1.0)]
+                .iter()
+                .filter(|n| c.left.dot(**n) > 0.0 && c.right.dot(**n) > 0.0)
+                .count();
+        }
+        assert!(both_rays > 1000, "few cones had both edge rays heading into a wall: {both_rays}");
     }
 
     #[test]
