@@ -215,17 +215,11 @@ fn clear_upper_state() {
     }
 }
 
-/// Grows `v` to at least `len` elements (never shrinks, so a smaller batch allocates nothing).
-fn ensure_len<T: Real>(v: &mut Vec<T>, len: usize) {
+/// Grows `v` to at least `len` elements, new ones zero (`Default`: 0.0 for f32 and f64, and a
+/// tile of them); never shrinks, so a smaller batch allocates nothing.
+fn ensure_len<V: Clone + Default>(v: &mut Vec<V>, len: usize) {
     if v.len() < len {
-        v.resize(len, T::ZERO);
-    }
-}
-
-/// [`ensure_len`] for tiles.
-fn ensure_tiles<T: Real>(v: &mut Vec<Tile<T>>, len: usize) {
-    if v.len() < len {
-        v.resize(len, [T::ZERO; TILE]);
+        v.resize(len, V::default());
     }
 }
 
@@ -353,7 +347,7 @@ impl<T: Real> BatchMlp<T> {
         assert_eq!((out.nrows(), out.ncols()), (n, no), "out must be n × outputs");
         for (b0, len) in blocks(n, TILED_BLOCK) {
             let tiles = len.div_ceil(TILE);
-            ensure_tiles(&mut self.xt, tiles * ni);
+            ensure_len(&mut self.xt, tiles * ni);
             for i in 0..ni {
                 let col = states.col(i).subrows(b0, len);
                 for (t, x) in self.xt[..tiles * ni].iter_mut().skip(i).step_by(ni).enumerate() {
@@ -386,7 +380,7 @@ impl<T: Real> BatchMlp<T> {
         let ni = self.inputs();
         assert_eq!(states.len(), len * ni, "states must hold n × inputs values");
         let tiles = len.div_ceil(TILE);
-        ensure_tiles(&mut self.xt, tiles * ni);
+        ensure_len(&mut self.xt, tiles * ni);
         for (t, x) in self.xt[..tiles * ni].chunks_exact_mut(ni).enumerate() {
             for (l, s) in states[t * TILE * ni..].chunks_exact(ni).take(TILE).enumerate() {
                 x.iter_mut().zip(s).for_each(|(x, &v)| x[l] = T::from_f64(v));
@@ -401,7 +395,7 @@ impl<T: Real> BatchMlp<T> {
         let (ni, nh, no) = (self.inputs(), self.hidden(), self.outputs());
         assert!(ni > 0 && nh > 0 && no > 0, "the network needs inputs, hidden units and outputs");
         let tiles = len.div_ceil(TILE);
-        ensure_tiles(&mut self.qt, tiles * no);
+        ensure_len(&mut self.qt, tiles * no);
         let net = Rows {
             act: self.activation,
             inputs: ni,
