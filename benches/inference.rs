@@ -89,9 +89,12 @@ fn batched<T: Real>(c: &mut Criterion, precision: &str) {
                     let mut q = Mat::<T>::zeros(n, no);
                     let portable = layout == "portable";
                     g.bench_function(BenchmarkId::from_parameter(n), |b| {
-                        b.iter(|| match portable {
-                            true => bm.forward(black_box(x.as_ref()), q.as_mut()),
-                            false => bm.forward_rows(black_box(x.as_ref()), q.as_mut()),
+                        b.iter(|| {
+                            if portable {
+                                bm.forward(black_box(x.as_ref()), q.as_mut())
+                            } else {
+                                bm.forward_rows(black_box(x.as_ref()), q.as_mut())
+                            }
                         })
                     });
                 }

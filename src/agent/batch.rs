@@ -326,11 +326,9 @@ impl<T: Real> BatchMlp<T> {
         let (ni, no) = (self.inputs(), self.outputs());
         assert!(q.len() >= n * no, "q needs n × outputs slots");
         for (b0, len) in blocks(n, TILED_BLOCK) {
-            self.tiles_from_rows(&states[b0 * ni..(b0 + len) * ni], len);
-            self.run_tiles(len);
+            self.run_rows(&states[b0 * ni..(b0 + len) * ni], len);
             for (j, q) in q[b0 * no..(b0 + len) * no].chunks_exact_mut(no).enumerate() {
-                let tile = &self.qt[j / TILE * no..][..no];
-                q.iter_mut().zip(tile).for_each(|(q, t)| *q = t[j % TILE].to_f64());
+                q.iter_mut().zip(self.block_q(j)).for_each(|(q, v)| *q = v);
             }
         }
     }
@@ -372,6 +370,19 @@ impl<T: Real> BatchMlp<T> {
                 }
             }
         }
+    }
+
+    /// The portable kernel over `len` ≤ [`TILED_BLOCK`] row-major f64 states: Q into `qt`, read
+    /// back per state by [`block_q`](Self::block_q).
+    fn run_rows(&mut self, states: &[f64], len: usize) {
+        self.tiles_from_rows(states, len);
+        self.run_tiles(len);
+    }
+
+    /// State j's Q (of the block last run), output by output, in f64 (exact from f32).
+    fn block_q(&self, j: usize) -> impl Iterator<Item = f64> + '_ {
+        let no = self.outputs();
+        self.qt[j / TILE * no..][..no].iter().map(move |t| t[j % TILE].to_f64())
     }
 
     /// The tiles of `len` ≤ [`TILED_BLOCK`] row-major f64 states (n × inputs), rounded to T; the
@@ -504,18 +515,16 @@ impl<T: Real> BatchMlp<T> {
     /// greedy action (lowest index among ties, as `explore::greedy`) and the max Q per state. In
     /// f64 these are what `Mlp::forward` and `explore::greedy` give, bit for bit.
     pub fn greedy_and_max(&mut self, states: &[f64], n: usize, actions: &mut [usize], max_q: &mut [f64]) {
-        let (ni, no) = (self.inputs(), self.outputs());
+        let ni = self.inputs();
         assert!(actions.len() >= n && max_q.len() >= n, "actions and max_q need n slots");
         for (b0, len) in blocks(n, TILED_BLOCK) {
-            self.tiles_from_rows(&states[b0 * ni..(b0 + len) * ni], len);
-            self.run_tiles(len);
+            self.run_rows(&states[b0 * ni..(b0 + len) * ni], len);
             // A running argmax per state; `>` keeps the lowest index among ties, as
             // explore::greedy. (f32 → f64 is exact, so comparing in f64 orders exactly as in T.)
             for (j, (a, m)) in actions[b0..b0 + len].iter_mut().zip(&mut max_q[b0..b0 + len]).enumerate() {
-                let tile = &self.qt[j / TILE * no..][..no];
-                (*a, *m) = (0, tile[0][j % TILE].to_f64());
-                for (k, q) in tile.iter().enumerate().skip(1) {
-                    let v = q[j % TILE].to_f64();
+                let mut q = self.block_q(j).enumerate();
+                (*a, *m) = q.next().expect("the network has outputs");
+                for (k, v) in q {
                     if v > *m {
                         (*a, *m) = (k, v);
                     }
