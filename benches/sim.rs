@@ -94,14 +94,19 @@ fn network_lanes(c: &mut Criterion) {
         })
     });
     let (mut h, mut q) = (vec![F64x8::splat(0.0); 18], vec![F64x8::splat(0.0); 7]);
+    // Every lane learning (most training steps), and all but one (a lane whose seed is in a
+    // greedy evaluation, or past the last seed: the masked step).
+    let some = M8::from_array(std::array::from_fn(|l| l != WIDTH - 1));
     for kernel in Kernel::available() {
-        g.bench_function(format!("forward_and_backprop_in_lanes_{kernel:?}"), |b| {
-            b.iter(|| {
-                forward_lanes(kernel, &lanes, std::hint::black_box(&x), &mut h, &mut q);
-                let error = F64x8::splat(0.5) - F64x8::gather(&q, k, 1, 0);
-                backprop_lanes(kernel, &mut lanes, &x, &h, k, error, lr, M8::splat(true));
-            })
-        });
+        for (learning, mask) in [("", M8::splat(true)), ("_7_of_8_learning", some)] {
+            g.bench_function(format!("forward_and_backprop_in_lanes_{kernel:?}{learning}"), |b| {
+                b.iter(|| {
+                    forward_lanes(kernel, &lanes, std::hint::black_box(&x), &mut h, &mut q);
+                    let error = F64x8::splat(0.5) - F64x8::gather(&q, k, 1, 0);
+                    backprop_lanes(kernel, &mut lanes, &x, &h, k, error, lr, std::hint::black_box(mask));
+                })
+            });
+        }
     }
     g.finish();
 }

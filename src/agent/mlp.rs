@@ -9,7 +9,7 @@
 use rand::Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::lane::{dot, F64x8, Lane, WIDTH};
+use crate::lane::{dot, F64x8, Lane, Mask, WIDTH};
 
 /// Hidden-layer activation, written in experiment files as `"sigmoid"`, `"tanh"` or `"relu"`.
 /// The paper uses the sigmoid.
@@ -112,9 +112,15 @@ impl<L: Lane> Mlp<L> {
     pub fn forward(&self, x: &[L], h: &mut [L], q: &mut [L]) {
         debug_assert_eq!(x.len(), self.inputs);
         // The batch kernels (`agent::batch`) compute these sums in this order, bit for bit.
+        // All the sums first, then the activations: each sigmoid is a long chain of dependent
+        // operations, and with the sums out of the way the chains of consecutive units overlap
+        // (measured in `benches/sim.rs`' `nnq_7_18_7_x8`; the values are the same).
         for (j, hj) in h.iter_mut().enumerate() {
             let row = &self.w1[j * self.inputs..(j + 1) * self.inputs];
-            *hj = self.activation.apply(self.b1[j] + dot(row, x));
+            *hj = self.b1[j] + dot(row, x);
+        }
+        for hj in h.iter_mut() {
+            *hj = self.activation.apply(*hj);
         }
         for (k, qk) in q.iter_mut().enumerate() {
             let row = &self.w2[k * self.hidden..(k + 1) * self.hidden];
@@ -126,6 +132,20 @@ impl<L: Lane> Mlp<L> {
     /// (one per lane), and only the lanes where `learn` holds change.
     #[inline(always)]
     pub fn backprop_chosen(&mut self, x: &[L], h: &[L], k: L::Index, error: L, lr: f64, learn: L::Mask) {
+        // When every lane learns, a copy whose mask is a constant: its selects fold away (the
+        // same values either way; 1.5× faster in `benches/sim.rs`' `nnq_7_18_7_x8` on an AVX2
+        // host). About a third of the laned steps of a `reproduce all` take it: a group of
+        // fewer than eight seeds, or a lane in a greedy evaluation, masks the others.
+        if learn.all() {
+            self.backprop_masked(x, h, k, error, lr, L::Mask::splat(true));
+        } else {
+            self.backprop_masked(x, h, k, error, lr, learn);
+        }
+    }
+
+    /// [`Mlp::backprop_chosen`]'s step, written once for both of its masks.
+    #[inline(always)]
+    fn backprop_masked(&mut self, x: &[L], h: &[L], k: L::Index, error: L, lr: f64, learn: L::Mask) {
         let step = L::splat(lr) * error;
         for (j, &hj) in h.iter().enumerate() {
             let w2 = L::gather(&self.w2, k, self.hidden, j);
@@ -263,10 +283,11 @@ mod tests {
     }
 
     /// Eight networks in lanes train exactly as each alone: forward passes and backprop steps
-    /// with a different output and input per lane, some lanes not learning, at every kernel.
+    /// with a different output and input per lane, on some steps every lane learning and on the
+    /// others not all, at every kernel.
     #[test]
     fn lanes_train_bit_for_bit_as_each_network_alone() {
-        use crate::lane::{Kernel, Mask, M8};
+        use crate::lane::{Kernel, M8};
         let mut rng = ChaCha8Rng::seed_from_u64(7);
         for act in [Activation::Sigmoid, Activation::Tanh, Activation::Relu] {
             // Weights big enough to saturate the sigmoid and to zero some ReLUs.
@@ -283,7 +304,8 @@ mod tests {
                     let x: Vec<F64x8> =
                         (0..7).map(|i| F64x8::from_array(std::array::from_fn(|l| xs[l][i]))).collect();
                     let k: [usize; WIDTH] = std::array::from_fn(|_| rng.random_range(0..7));
-                    let learn: [bool; WIDTH] = std::array::from_fn(|l| (l + step) % 5 != 0);
+                    // Every third step all lanes learn (the step whose mask is a constant).
+                    let learn: [bool; WIDTH] = std::array::from_fn(|l| step % 3 == 0 || (l + step) % 5 != 0);
                     let error = F64x8::from_array(std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
                     forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
                     let mask = M8::from_array(learn);
