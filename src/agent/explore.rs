@@ -137,11 +137,12 @@ pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
 #[inline(always)]
 pub fn boltzmann_lanes<L: Lane>(q: &[L], temperature: L, probs: &mut [L]) {
     let m = q.iter().fold(L::splat(f64::NEG_INFINITY), |m, &v| m.max(v));
-    let mut sum = L::splat(0.0);
+    // The exponentials first, then their sum in index order: apart, the exponentials of one
+    // state run side by side in vector registers (the same values).
     for (p, &v) in probs.iter_mut().zip(q) {
         *p = crate::num::exp_lanes((v - m) / temperature);
-        sum = sum + *p;
     }
+    let sum = probs.iter().fold(L::splat(0.0), |sum, &p| sum + p);
     // sum ≥ 1 because the maximal term is exp(0) = 1.
     for p in probs.iter_mut() {
         *p = *p / sum;
