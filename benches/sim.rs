@@ -94,8 +94,8 @@ fn network_lanes(c: &mut Criterion) {
         })
     });
     let (mut h, mut q) = (vec![F64x8::splat(0.0); 18], vec![F64x8::splat(0.0); 7]);
-    // Every lane learning (most training steps), and all but one (a lane whose seed is in a
-    // greedy evaluation, or past the last seed: the masked step).
+    // Every lane learning (about a third of a `reproduce all`'s laned updates), and all but one
+    // (a lane in a greedy evaluation, or past a group's last seed: the masked step).
     let some = M8::from_array(std::array::from_fn(|l| l != WIDTH - 1));
     for kernel in Kernel::available() {
         for (learning, mask) in [("", M8::splat(true)), ("_7_of_8_learning", some)] {

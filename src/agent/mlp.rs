@@ -112,9 +112,10 @@ impl<L: Lane> Mlp<L> {
     pub fn forward(&self, x: &[L], h: &mut [L], q: &mut [L]) {
         debug_assert_eq!(x.len(), self.inputs);
         // The batch kernels (`agent::batch`) compute these sums in this order, bit for bit.
-        // All the sums first, then the activations: each sigmoid is a long chain of dependent
-        // operations, and with the sums out of the way the chains of consecutive units overlap
-        // (measured in `benches/sim.rs`' `nnq_7_18_7_x8`; the values are the same).
+        // All the sums first, then the activations (the same values): in lanes, the sigmoids'
+        // long chains of dependent operations then overlap from one unit to the next; for one
+        // network, the compiler runs two units' activations at once in vector registers
+        // (measured in `benches/sim.rs`: `nnq_7_18_7_x8`, `nnq_7_18_7`).
         for (j, hj) in h.iter_mut().enumerate() {
             let row = &self.w1[j * self.inputs..(j + 1) * self.inputs];
             *hj = self.b1[j] + dot(row, x);
@@ -134,8 +135,8 @@ impl<L: Lane> Mlp<L> {
     pub fn backprop_chosen(&mut self, x: &[L], h: &[L], k: L::Index, error: L, lr: f64, learn: L::Mask) {
         // When every lane learns, a copy whose mask is a constant: its selects fold away (the
         // same values either way; 1.5× faster in `benches/sim.rs`' `nnq_7_18_7_x8` on an AVX2
-        // host). About a third of the laned steps of a `reproduce all` take it: a group of
-        // fewer than eight seeds, or a lane in a greedy evaluation, masks the others.
+        // host). About a third of a `reproduce all`'s laned updates take it; the others mask a
+        // lane in a greedy evaluation, or past the last seed of a group of fewer than eight.
         if learn.all() {
             self.backprop_masked(x, h, k, error, lr, L::Mask::splat(true));
         } else {
