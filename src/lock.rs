@@ -8,7 +8,11 @@
 //! write the same bytes). Clearing or pruning the cache takes it exclusively. A lock that is held
 //! is not waited for: the second run stops at once with one line naming the holder's pid, since
 //! two runs into one folder are a mistake the user should hear about, not a queue; waiting
-//! would hide that one run's outputs are about to be replaced by the other's.
+//! would hide that one run's outputs are about to be replaced by the other's. The one exception
+//! is a run's shared lock of its cache ([`FolderLock::shared_after_cleanup`]): sharing a cache is
+//! intended, and its only exclusive holder is a short cleanup (another run pruning as it ends,
+//! or `qavoid cache`), so a run that starts meanwhile waits for it, for up to about ten seconds
+//! ([`CLEANUP_WAIT`]), instead of failing for what the user did not do.
 //!
 //! The lock file is left in place when the lock is released (removing it would let a third run
 //! lock a new file while a second still holds the old one); while held exclusively, it holds
@@ -28,6 +32,14 @@ pub const PID_WAIT: u32 = 100;
 
 /// The pause between two looks for the holder's pid.
 pub const PID_POLL: Duration = Duration::from_millis(2);
+
+/// How a run waits for its cache while another process holds it exclusively (pruning or
+/// clearing it) before it is refused: this many attempts, [`CLEANUP_POLL`] apart (counted, not
+/// timed), about ten seconds in all.
+pub const CLEANUP_WAIT: u32 = 1000;
+
+/// The pause between two attempts on a cache being cleaned up.
+pub const CLEANUP_POLL: Duration = Duration::from_millis(10);
 
 /// Why a folder could not be locked.
 #[derive(Debug, thiserror::Error)]
@@ -98,6 +110,27 @@ impl FolderLock {
         let (path, mut file) = open(dir)?;
         take(dir, &path, &mut file, hint, File::try_lock_shared)?;
         Ok(FolderLock { file, exclusive: false })
+    }
+
+    /// [`FolderLock::shared`], tried `attempts` more times, [`CLEANUP_POLL`] apart, while an
+    /// exclusive holder keeps it: how a run takes its cache, whose exclusive holders are short
+    /// cleanups ([`CLEANUP_WAIT`] attempts). Refused as `shared` is when the holder outlasts
+    /// them; any other error at once.
+    pub fn shared_after_cleanup(
+        dir: &Path,
+        hint: &'static str,
+        attempts: u32,
+    ) -> Result<FolderLock, LockError> {
+        let mut left = attempts;
+        loop {
+            match FolderLock::shared(dir, hint) {
+                Err(LockError::Held { .. }) if left > 0 => {
+                    left -= 1;
+                    std::thread::sleep(CLEANUP_POLL);
+                }
+                taken => return taken,
+            }
+        }
     }
 }
 
@@ -222,6 +255,31 @@ mod tests {
         let second = FolderLock::exclusive(&dir, "x").expect("let go while the second waited");
         letting_go.join().unwrap();
         drop(second);
+        std::fs::remove_dir_all(&root).unwrap();
+    }
+
+    /// A run's cache lock waits out a cleanup (an exclusive holder that lets go within the
+    /// attempts), and is refused, naming the holder, by one that outlasts them; with no attempts
+    /// it is `shared`, refused at once. (Without the wait, a run that starts while another prunes
+    /// the shared cache fails: the race `tests/plans.rs` met with runs sharing one cache.)
+    #[test]
+    fn a_cache_lock_waits_out_a_cleanup_and_is_refused_by_a_longer_one() {
+        use std::time::Duration;
+        let (root, dir) = scratch("lock-cleanup");
+        let pid = std::process::id();
+        let cleanup = FolderLock::exclusive(&dir, "x").expect("free");
+        let refused = |attempts| FolderLock::shared_after_cleanup(&dir, "x", attempts);
+        assert!(matches!(refused(0), Err(LockError::Held { holder: Some(p), .. }) if p == pid));
+        // 5 attempts, 10 ms apart: a cleanup that lasts them out is still refused.
+        assert!(matches!(refused(5), Err(LockError::Held { holder: Some(p), .. }) if p == pid));
+        let done = std::thread::spawn(move || {
+            std::thread::sleep(Duration::from_millis(60));
+            drop(cleanup);
+        });
+        let run = FolderLock::shared_after_cleanup(&dir, "x", CLEANUP_WAIT).expect("waited out the cleanup");
+        done.join().unwrap();
+        let other = FolderLock::shared_after_cleanup(&dir, "x", 0).expect("shared with another run");
+        drop((run, other));
         std::fs::remove_dir_all(&root).unwrap();
     }
 }

@@ -224,7 +224,7 @@ struct Cache {
 
 impl Cache {
     fn open(dir: PathBuf) -> Result<Cache> {
-        let lock = FolderLock::shared(&dir, CACHE_HINT)?;
+        let lock = FolderLock::shared_after_cleanup(&dir, CACHE_HINT, qavoid::lock::CLEANUP_WAIT)?;
         let store = Store::open(&dir, build_fingerprint()?)?;
         Ok(Cache { dir, store, lock })
     }

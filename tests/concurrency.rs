@@ -1,7 +1,8 @@
 //! One writer per folder. Several runs started at once into one output folder: afterwards the
 //! folder holds exactly one whole run (its files agree on the seeds), every run either wrote it
 //! or said in one line why not (the folder is in use, by which pid), and nothing temporary is
-//! left. A held lock is refused at once, naming its holder, and the folder is left untouched.
+//! left. A held lock is refused at once, naming its holder, and the folder is left untouched;
+//! only a cache being cleaned up (pruned by a run that ends, or cleared) is waited for.
 
 mod common;
 
@@ -123,4 +124,20 @@ fn a_folder_in_use_is_refused_at_once_naming_the_holder_and_left_untouched() {
     let o = reproduce(&out, &cache, 3).output().unwrap();
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     assert_eq!(seeds_in(&out), (3, 3, 3));
+}
+
+/// A run that starts while its cache is held exclusively (as another run holds it while pruning
+/// it at its end, or `qavoid cache --clear`) waits for the cleanup and runs, instead of failing
+/// for a cache that runs are meant to share.
+#[test]
+fn a_run_waits_for_its_cache_to_be_cleaned_up() {
+    let dir = common::scratch("cache-cleanup");
+    let (out, cache) = (dir.join("out"), dir.join("cache"));
+    let cleanup = FolderLock::exclusive(&cache, "test").expect("the test holds the cache");
+    let child = reproduce(&out, &cache, 2).stdout(Stdio::null()).stderr(Stdio::piped()).spawn().unwrap();
+    std::thread::sleep(std::time::Duration::from_millis(500));
+    drop(cleanup);
+    let o = child.wait_with_output().unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(seeds_in(&out), (2, 2, 2));
 }
