@@ -108,24 +108,28 @@ impl Float for f32 {
 /// f32's [`exp`] for x in [−87, 88], where it neither clamps nor flushes: [`sigmoid`] and
 /// [`tanh`] clamp their arguments well inside that range, so they call this and skip exp's own
 /// clamp (the same bits as `exp` there).
+///
+/// x = k·ln2 + r, |r| ≤ ln2/2; e^x = 2^k · e^r, with e^r = 1 + r + r²·q(r) and q of degree 4,
+/// fitted for the least maximum relative error of e^r on [−ln2/2, ln2/2] (3.1e-9 before
+/// rounding, against f32's half ulp of 6e-8). Checked once over every f32 in [−87, 88]: within
+/// one ulp of the correctly rounded e^x, as Cephes' degree-7 polynomial that it replaced, and
+/// the sigmoid within three ulp (Cephes': two). q is taken in Estrin's order,
+/// (q₀ + q₁r) + r²(q₂ + q₃r) + r⁴q₄, whose chain of dependent operations is shorter than
+/// Horner's (the f32 batch kernels 1.13–1.2× faster, `results/bench/GAPS.md`). No committed
+/// result computes in f32, so this changed no result.
 #[inline(always)]
 fn exp_in_range_f32(x: f32) -> f32 {
-    // x = k·ln2 + r, |r| ≤ ln2/2; e^x = 2^k · e^r (Cephes expf polynomial for e^r).
     const SHIFT: f32 = 12_582_912.0; // 1.5·2^23: adding it rounds to an integer in the low bits.
     const LOG2E: f32 = std::f32::consts::LOG2_E;
     const C1: f32 = 355.0 / 512.0; // ln2 = C1 + C2, C1 with few bits so k·C1 is exact.
     const C2: f32 = -2.121_944_4e-4;
+    const Q: [f32; 5] = [0.499_999_94, 0.166_665_21, 0.041_668_39, 0.008_368_71, 0.001_381_461_3];
     let t = x * LOG2E + SHIFT;
     let k = t - SHIFT;
-    let r = x - k * C1;
-    let r = r - k * C2;
-    let mut p = 1.987_569_1e-4;
-    p = p * r + 1.398_199_9e-3;
-    p = p * r + 8.333_452e-3;
-    p = p * r + 4.166_579_6e-2;
-    p = p * r + 1.666_666_5e-1;
-    p = p * r + 0.5;
-    let e = p * (r * r) + r + 1.0;
+    let r = (x - k * C1) - k * C2;
+    let r2 = r * r;
+    let q = (Q[0] + Q[1] * r) + r2 * (Q[2] + Q[3] * r) + (r2 * r2) * Q[4];
+    let e = (1.0 + r) + r2 * q;
     // t's mantissa holds 2^22 + k; shifting (k + 127) into the exponent field builds 2^k.
     let scale = f32::from_bits(t.to_bits().wrapping_add(127) << 23);
     e * scale
@@ -220,7 +224,7 @@ pub fn tanh_lanes<L: Lane>(z: L) -> L {
 }
 
 /// e^x (see [`Float::exp`]): a Cody–Waite range reduction x = k·ln 2 + r, |r| ≤ ln 2 / 2, then a
-/// polynomial for e^r (Cephes' for f32, Taylor to r¹² for f64) scaled by 2^k.
+/// polynomial for e^r (degree 6 fitted for f32, Taylor to r¹² for f64) scaled by 2^k.
 ///
 /// ```
 /// use qavoid::num::exp;
@@ -365,6 +369,20 @@ mod tests {
             worst = worst.max(((got - want) / want).abs());
         }
         assert!(worst < 2e-7, "f32 worst relative error {worst:e}");
+        // f32 within one ulp of the correctly rounded value (libm's f64 exp rounded to f32) and
+        // the sigmoid within three, on a million evenly spaced f32 of [−87, 88] (every f32 there
+        // was checked once, with the same bounds; a degree-3 q fails the first).
+        let ulps = |a: f32, b: f32| (i64::from(a.to_bits() as i32) - i64::from(b.to_bits() as i32)).abs();
+        let (mut exp_ulps, mut sigmoid_ulps) = (0, 0);
+        for k in 0..=1_000_000 {
+            let x = -87.0 + 175.0 * k as f32 / 1e6;
+            exp_ulps = exp_ulps.max(ulps(exp(x), libm::exp(f64::from(x)) as f32));
+            if x.abs() <= <f32 as Float>::SIGMOID_CLAMP {
+                let want = (1.0 / (1.0 + libm::exp(-f64::from(x)))) as f32;
+                sigmoid_ulps = sigmoid_ulps.max(ulps(sigmoid(x), want));
+            }
+        }
+        assert!(exp_ulps <= 1 && sigmoid_ulps <= 3, "f32 exp {exp_ulps} ulp, sigmoid {sigmoid_ulps} ulp");
         // Below the normal range: 0, not a subnormal.
         assert_eq!(exp(-710.0f64), 0.0);
         assert_eq!(exp(-1e300f64), 0.0);
@@ -392,6 +410,12 @@ mod tests {
     fn sigmoid_and_tanh_use_the_projects_exp() {
         // Their formulas over the public, clamping exp, bit for bit, past their clamps and at
         // NaN too (they call exp's core without its clamp, which their own clamps make a no-op).
+        // A NaN only as a NaN: its sign is not fixed (the compiler may swap the operands of an
+        // addition, and x86 returns the first operand's NaN), and no result holds one.
+        fn same<T: Float + Into<f64>>(a: T, b: T, what: &str) {
+            let (a, b): (f64, f64) = (a.into(), b.into());
+            assert!(a.to_bits() == b.to_bits() || (a.is_nan() && b.is_nan()), "{what}: {a:e} vs {b:e}");
+        }
         let (sc, tc) = (<f64 as Float>::SIGMOID_CLAMP, <f64 as Float>::TANH_CLAMP);
         let (sc32, tc32) = (<f32 as Float>::SIGMOID_CLAMP, <f32 as Float>::TANH_CLAMP);
         let zs = (-120_000..=120_000).map(|i| i as f64 * 1e-2).chain([0.0, -0.0, 1e300, -1e300, f64::NAN]);
@@ -399,15 +423,15 @@ mod tests {
         for z in zs {
             let (c, t) = (clamp(z, -sc, sc), clamp(z, -tc, tc));
             let e = <f64 as Float>::exp(-c);
-            assert_eq!(sigmoid(z).to_bits(), (1.0 / (1.0 + e)).to_bits(), "f64 sigmoid({z})");
+            same(sigmoid(z), 1.0 / (1.0 + e), &format!("f64 sigmoid({z})"));
             let e2 = <f64 as Float>::exp(t + t);
-            assert_eq!(tanh(z).to_bits(), (1.0 - 2.0 / (e2 + 1.0)).to_bits(), "f64 tanh({z})");
+            same(tanh(z), 1.0 - 2.0 / (e2 + 1.0), &format!("f64 tanh({z})"));
             let z = z as f32;
             let (c, t) = (clamp(z, -sc32, sc32), clamp(z, -tc32, tc32));
             let e = <f32 as Float>::exp(-c);
-            assert_eq!(sigmoid(z).to_bits(), (1.0 / (1.0 + e)).to_bits(), "f32 sigmoid({z})");
+            same(sigmoid(z), 1.0 / (1.0 + e), &format!("f32 sigmoid({z})"));
             let e2 = <f32 as Float>::exp(t + t);
-            assert_eq!(tanh(z).to_bits(), (1.0 - 2.0 / (e2 + 1.0)).to_bits(), "f32 tanh({z})");
+            same(tanh(z), 1.0 - 2.0 / (e2 + 1.0), &format!("f32 tanh({z})"));
             platform_differs += usize::from(z.abs() < sc32 && e.to_bits() != (-z).exp().to_bits());
         }
         // The check can fail: here the two exps differ in the last bit somewhere.
