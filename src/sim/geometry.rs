@@ -414,6 +414,34 @@ impl Shape {
             }
         }
     }
+
+    /// Whether every point of the shape lies more than `margin` (m) to the left of the line
+    /// through `p` along the unit direction `dir` (the side `dir` turned by +90° points to):
+    /// cross(dir, x − p) > `margin` for every x of the shape. The disc's centre clears it by
+    /// more than its radius; the box's corner nearest the line clears it (the cross product is
+    /// linear in x, so its minimum over the box is at a corner, taken axis by axis).
+    ///
+    /// ```
+    /// use qavoid::sim::geometry::{Shape, V2};
+    ///
+    /// let (p, north) = (V2::new(0.0, 0.0), V2::new(0.0, 1.0));
+    /// // Left of a line heading north is west (x < 0).
+    /// let disc = Shape::Circle { center: V2::new(-2.0, 5.0), radius: 1.5 };
+    /// assert!(disc.left_of(p, north, 0.0) && !disc.left_of(p, north, 0.6));
+    /// let square = Shape::Rect { min: V2::new(-3.0, -1.0), max: V2::new(-0.5, 1.0) };
+    /// assert!(square.left_of(p, north, 0.4) && !square.left_of(p, north, 0.5));
+    /// ```
+    pub fn left_of(&self, p: V2, dir: V2, margin: f64) -> bool {
+        match *self {
+            Shape::Circle { center, radius } => dir.cross(center - p) > radius + margin,
+            Shape::Rect { min, max } => {
+                // cross(dir, x − p) = dir.x·(x.y − p.y) − dir.y·(x.x − p.x).
+                let y = if dir.x >= 0.0 { min.y } else { max.y };
+                let x = if dir.y >= 0.0 { max.x } else { min.x };
+                dir.x * (y - p.y) - dir.y * (x - p.x) > margin
+            }
+        }
+    }
 }
 
 /// A cone of half-angle `half` (< π/2) around the unit direction `axis` from `apex`, with its

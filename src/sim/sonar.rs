@@ -48,6 +48,10 @@ pub struct Sonar {
     /// cosine (of the robot's heading), not one per beam.
     trig: Vec<(f64, f64)>,
     half_trig: (f64, f64),
+    /// (cos, sin) of the half-angle of the ring's wedge: the cone from the robot's centre,
+    /// around its heading, that holds every beam ([`Sonar::wedge`]); `None` when that half-angle
+    /// is not below 90° (a ring reaching sideways or back), and then no obstacle is skipped.
+    wedge_trig: Option<(f64, f64)>,
 }
 
 impl Sonar {
@@ -66,15 +70,29 @@ impl Sonar {
             let (s, c) = crate::num::sin_cos(a);
             (c, s)
         };
+        let wedge = Sonar::wedge(&headings, half_width);
         Sonar {
             trig: headings.iter().map(|&h| cs(h)).collect(),
             half_trig: cs(half_width),
+            wedge_trig: (wedge < std::f64::consts::FRAC_PI_2 - WEDGE_SLACK).then(|| cs(wedge)),
             headings,
             half_width,
             min_range,
             max_range,
             mount_radius,
         }
+    }
+
+    /// The half-angle (rad) of the ring's wedge: the largest |heading| (wrapped to [0, π]) plus
+    /// the half width, plus a slack of 1e-6 rad. Every beam lies in the wedge of this half-angle
+    /// at the robot's centre around its heading, when it is below 90°: a point a beam sees is
+    /// its apex, `mount_radius` out along its axis, plus a distance along a direction of its
+    /// cone; both directions are within the half-angle of the heading, and a sum of two vectors
+    /// of a wedge narrower than a half-plane stays in it. So an obstacle outside the wedge
+    /// (`World::beside`) is echoed by no beam, and the reading skips it.
+    fn wedge(headings: &[f64], half_width: f64) -> f64 {
+        let widest = headings.iter().map(|&h| super::geometry::wrap_angle(h).abs()).fold(0.0, f64::max);
+        widest + half_width + WEDGE_SLACK
     }
 
     /// Writes one range per transducer into `out` (length = number of transducers, in the order
@@ -99,6 +117,10 @@ impl Sonar {
     }
 }
 
+/// The slack (rad) of the ring's wedge beyond its beams ([`Sonar::wedge`]), for the rounding of
+/// the beams' directions; far beyond it, far below any beam width.
+const WEDGE_SLACK: f64 = 1e-6;
+
 // The reading compiled for AVX-512, AVX2 and the baseline: the same bits from each.
 crate::lane::dispatch_kernels! {
     fn read_with(sonar: &Sonar, world: &World, pos: V2, facing: V2, out: &mut [f64]) => read_lanes;
@@ -107,9 +129,15 @@ crate::lane::dispatch_kernels! {
 /// [`Sonar::read`] up to eight beams at a time, one per lane of an [`F64x8`] (a ring of six
 /// fills six lanes; the spare lanes repeat the first beam and are dropped). Each lane computes
 /// what a one-beam scalar query would: the beam's axis, its apex on the rim, the cone, and the
-/// world's nearest echo below the maximum range.
+/// world's nearest echo below the maximum range. The obstacles beside the ring's wedge, which no
+/// beam can echo, are skipped (`World::beside`).
 #[inline(always)]
 fn read_lanes(sonar: &Sonar, world: &World, pos: V2, facing: V2, out: &mut [f64]) {
+    let unseen = sonar.wedge_trig.map_or(0, |(c, s)| {
+        let left = V2::new(facing.x * c - facing.y * s, facing.x * s + facing.y * c);
+        let right = V2::new(facing.x * c + facing.y * s, facing.y * c - facing.x * s);
+        world.beside(pos, left, right)
+    });
     let (fx, fy) = (F64x8::splat(facing.x), F64x8::splat(facing.y));
     let (cos_half, sin_half) = (F64x8::splat(sonar.half_trig.0), F64x8::splat(sonar.half_trig.1));
     let max_range = F64x8::splat(sonar.max_range);
@@ -123,7 +151,7 @@ fn read_lanes(sonar: &Sonar, world: &World, pos: V2, facing: V2, out: &mut [f64]
         let axis = V2::new(fx * c - fy * s, fx * s + fy * c);
         let apex = V2::splat(pos) + axis * F64x8::splat(sonar.mount_radius);
         let cone = Cone::with_trig(apex, axis, cos_half, sin_half);
-        let hit = world.cone_below_in(&cone, max_range);
+        let hit = world.cone_below_in(&cone, max_range, unseen);
         let ranges = F64x8::select(hit.hit, hit.t, max_range).to_array();
         for (r, hit) in out.iter_mut().zip(ranges) {
             *r = hit.clamp(sonar.min_range, sonar.max_range);
@@ -172,16 +200,22 @@ mod tests {
 
     /// The lanes' reading equals the scalar query beam by beam, bit for bit, at every kernel
     /// level: random rings (1 to 11 beams, so one or two lane chunks), boxes and discs, and
-    /// poses anywhere in the arena, touching walls and inside obstacles included.
+    /// poses anywhere in the arena, touching walls and inside obstacles included. Half the rings
+    /// face forward within a wedge narrower than 90°, where the reading skips the obstacles
+    /// beside it (`World::beside`), as it does for the paper's ring: the scalar queries skip
+    /// nothing, so a skip of an obstacle some beam echoes fails the test.
     #[test]
     fn lanes_read_what_the_scalar_query_reads_at_every_kernel() {
         use rand::{Rng, SeedableRng};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(7);
-        for case in 0..400 {
+        let (mut skipped, mut narrow) = (0, 0);
+        for case in 0..800 {
             let n = rng.random_range(1..12);
-            let headings = (0..n).map(|_| rng.random_range(-3.2..3.2)).collect();
-            let sonar =
-                Sonar::new(headings, rng.random_range(0.05..1.5), 0.1, rng.random_range(0.5..8.0), 0.15);
+            let forward = case % 2 == 0;
+            let reach = if forward { 1.2 } else { 3.2 };
+            let headings: Vec<f64> = (0..n).map(|_| rng.random_range(-reach..reach)).collect();
+            let half = if forward { rng.random_range(0.02..0.35) } else { rng.random_range(0.05..1.5) };
+            let sonar = Sonar::new(headings, half, 0.1, rng.random_range(0.5..8.0), 0.15);
             let (w, h) = (rng.random_range(2.0..20.0), rng.random_range(2.0..20.0));
             let mut obstacles = Vec::new();
             for _ in 0..rng.random_range(0..6) {
@@ -198,6 +232,12 @@ mod tests {
             let pos = V2::new(rng.random_range(-0.2..w + 0.2), rng.random_range(-0.2..h + 0.2));
             let pose = Pose { pos, heading: rng.random_range(-3.2..3.2) };
             let facing = V2::from_angle(pose.heading);
+            if let Some((c, s)) = sonar.wedge_trig {
+                narrow += 1;
+                let left = V2::new(facing.x * c - facing.y * s, facing.x * s + facing.y * c);
+                let right = V2::new(facing.x * c + facing.y * s, facing.y * c - facing.x * s);
+                skipped += world.beside(pos, left, right).count_ones();
+            }
             let scalar: Vec<f64> = sonar
                 .trig
                 .iter()
@@ -220,6 +260,37 @@ mod tests {
                 assert_eq!(bits(&lanes), bits(&scalar), "case {case}, {kernel:?}: {lanes:?} vs {scalar:?}");
             }
         }
+        // The skip ran, and often.
+        assert!(narrow > 200 && skipped > 200, "{narrow} narrow rings, {skipped} obstacles skipped");
+    }
+
+    /// The paper's ring of six (±50°, 30° beams) reaches 65° to each side: a disc just beyond
+    /// that, or behind the robot, is skipped; one just inside it is not, and a beam echoes it.
+    #[test]
+    fn the_wedge_skips_what_no_beam_can_echo() {
+        let ring = sonar();
+        assert!((Sonar::wedge(&ring.headings, ring.half_width) - 65f64.to_radians()).abs() < 1e-5);
+        let at = |deg: f64, radius: f64| -> World {
+            let c = V2::from_angle(deg.to_radians()) * 3.0 + V2::new(10.0, 10.0);
+            World {
+                arena: Arena { width: 20.0, height: 20.0 },
+                obstacles: vec![Shape::Circle { center: c, radius }],
+            }
+        };
+        let pose = Pose { pos: V2::new(10.0, 10.0), heading: 0.0 };
+        let (c, s) = ring.wedge_trig.expect("the paper's ring is narrower than 90°");
+        let (left, right) = (V2::new(c, s), V2::new(c, -s));
+        // A disc of radius 0.2 at 3 m subtends asin(0.2 / 3) = 3.82°.
+        for (deg, skipped) in
+            [(70.0, true), (-70.0, true), (180.0, true), (67.0, false), (-67.0, false), (0.0, false)]
+        {
+            let world = at(deg, 0.2);
+            assert_eq!(world.beside(pose.pos, left, right) == 1, skipped, "disc at {deg}°");
+        }
+        // At 67° the disc reaches into the 65° edge of the outermost beam, which echoes it.
+        let mut out = [0.0; 6];
+        ring.read(&at(67.0, 0.2), pose, &mut out);
+        assert!(out[0] < 3.0, "{out:?}");
     }
 
     #[test]

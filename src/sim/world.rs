@@ -101,16 +101,39 @@ impl World {
     /// [`World::cone`] when it is strictly below `bound` (m, a sonar's maximum range), `None`
     /// otherwise; shapes farther than the nearest hit so far are skipped cheaply.
     pub fn cone_below(&self, c: &Cone, bound: f64) -> Option<f64> {
-        let best = self.cone_below_in(c, bound);
+        let best = self.cone_below_in(c, bound, 0);
         best.hit.then_some(best.t)
     }
 
-    /// [`World::cone_below`] per lane: each lane's bound tightens to its nearest hit so far.
+    /// The obstacles beside a wedge: bit i (for the first 64 obstacles) is set when obstacle i
+    /// lies wholly more than 1 µm to the left of the line through `p` along the unit direction
+    /// `left`, or wholly more than 1 µm to the right of the line through `p` along `right`
+    /// ([`Shape::left_of`]). With `left` and `right` the edges of a wedge of half-angle below
+    /// 90° at `p`, the wedge is the intersection of the two other sides, so such an obstacle has
+    /// no point in it: every cone inside the wedge misses it. The margin is far beyond the
+    /// rounding of a cone query, so the queries it spares would not have hit either.
+    pub(crate) fn beside(&self, p: V2, left: V2, right: V2) -> u64 {
+        const MARGIN: f64 = 1e-6;
+        let mut unseen = 0;
+        for (i, s) in self.obstacles.iter().take(64).enumerate() {
+            if s.left_of(p, left, MARGIN) || s.left_of(p, -right, MARGIN) {
+                unseen |= 1 << i;
+            }
+        }
+        unseen
+    }
+
+    /// [`World::cone_below`] per lane: each lane's bound tightens to its nearest hit so far. The
+    /// obstacles whose bit is set in `unseen` (bit i for obstacle i, [`World::beside`]) are known
+    /// to lie outside every lane's cone, so they are skipped: a query of theirs would not hit.
     #[inline(always)]
-    pub(crate) fn cone_below_in<L: Lane>(&self, c: &Cone<L>, bound: L) -> Hit<L> {
+    pub(crate) fn cone_below_in<L: Lane>(&self, c: &Cone<L>, bound: L, unseen: u64) -> Hit<L> {
         let arena = self.arena.cone_in(c);
         let mut best = Hit { hit: arena.hit & arena.t.lt(bound), t: arena.t };
-        for s in &self.obstacles {
+        for (i, s) in self.obstacles.iter().enumerate() {
+            if i < 64 && unseen >> i & 1 == 1 {
+                continue;
+            }
             let nearer = s.cone_below_in(c, L::select(best.hit, best.t, bound));
             best = Hit { hit: best.hit | nearer.hit, t: L::select(nearer.hit, nearer.t, best.t) };
         }
