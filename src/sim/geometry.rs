@@ -327,8 +327,8 @@ impl Shape {
     /// Nearest distance (m) from the cone's apex to any point of the shape inside the cone (a
     /// sonar echo); `Some(0)` when the apex is inside the shape; `None` when no part of the shape
     /// lies in the cone. Closed form: the shape and the cone are convex, so the minimiser is the
-    /// shape's closest point when that lies in the cone, and otherwise lies on one of the cone's
-    /// two edge rays.
+    /// shape's closest point when that lies in the cone, and otherwise lies on the cone's edge
+    /// ray on the side of the axis where that closest point lies.
     ///
     /// ```
     /// use qavoid::sim::geometry::{Cone, Shape, V2};
@@ -376,9 +376,19 @@ impl Shape {
         if settled.all() {
             return Hit::when(!far & (zero | direct), near);
         }
-        // Written out rather than through a closure: a closure is its own function, compiled
-        // without the caller's vector target features, and took about half the reading's time.
-        let edge = self.ray_in(c.apex, c.left).or_min(self.ray_in(c.apex, c.right)).below(bound);
+        // Of the two edge rays, only the one on the side of the axis where the closest point
+        // lies: the nearest point of the shape in the cone is on that edge. (Say q lies left of
+        // the cone, outside it, and m is the nearest point in the cone, on the right edge. The
+        // segment from m to q is in the shape, and as q is the shape's closest point to the
+        // apex, the segment subtends less than 90° from the apex; from m's angle to q's on the
+        // left it therefore sweeps across the left edge, at a point m'. The distance to the apex
+        // is convex along the segment and least at q, so m' is nearer than m, strictly unless
+        // they coincide.) Written out rather than through a closure: a closure is its own
+        // function, compiled without the caller's vector target features, and took about half
+        // the reading's time.
+        let left = c.axis.cross(v).gt(L::splat(0.0));
+        let side = V2::new(L::select(left, c.left.x, c.right.x), L::select(left, c.left.y, c.right.y));
+        let edge = self.ray_in(c.apex, side).below(bound);
         Hit::when(!far & (zero | direct | edge.hit), L::select(zero | direct, near, edge.t))
     }
 
@@ -813,6 +823,53 @@ mod tests {
         // Outside the cone entirely: miss.
         let far = Shape::Circle { center: V2::new(0.0, 4.0), radius: 0.5 };
         assert_eq!(far.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)), None);
+    }
+
+    /// The cone query asks only the edge ray on the closest point's side: the same bits as
+    /// asking both and taking the nearer hit, on random discs and boxes, apexes (inside shapes
+    /// included), axes, half-angles up to 80° and bounds. Fails with the other side's ray.
+    #[test]
+    fn the_cone_query_on_one_edge_is_the_nearer_of_both() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        let both = |shape: &Shape, c: &Cone, bound: f64| -> Option<f64> {
+            let v = shape.closest_point(c.apex) - c.apex;
+            let d = v.norm();
+            if d >= bound {
+                return None;
+            }
+            if d == 0.0 || v.dot(c.axis) >= d * c.cos_half {
+                return Some(d);
+            }
+            let t = match (shape.ray(c.apex, c.left), shape.ray(c.apex, c.right)) {
+                (Some(a), Some(b)) => Some(a.min(b)),
+                (a, b) => a.or(b),
+            };
+            t.filter(|&t| t < bound)
+        };
+        let mut by_an_edge = 0;
+        for case in 0..200_000 {
+            let at = V2::new(rng.random_range(-5.0..5.0), rng.random_range(-5.0..5.0));
+            let shape = if case % 2 == 0 {
+                Shape::Circle { center: at, radius: rng.random_range(0.01..3.0) }
+            } else {
+                let e = V2::new(rng.random_range(0.0..4.0), rng.random_range(0.0..4.0));
+                Shape::Rect { min: at, max: at + e }
+            };
+            let apex = V2::new(rng.random_range(-6.0..6.0), rng.random_range(-6.0..6.0));
+            let cone =
+                Cone::new(apex, V2::from_angle(rng.random_range(-3.2..3.2)), rng.random_range(0.01..1.4));
+            let bound = if rng.random_bool(0.5) { f64::INFINITY } else { rng.random_range(0.1..8.0) };
+            let (got, want) = (shape.cone_below(&cone, bound), both(&shape, &cone, bound));
+            assert_eq!(
+                got.map(f64::to_bits),
+                want.map(f64::to_bits),
+                "case {case}: {shape:?} {cone:?} {bound}"
+            );
+            let v = shape.closest_point(apex) - apex;
+            by_an_edge += usize::from(want.is_some() && v.dot(cone.axis) < v.norm() * cone.cos_half);
+        }
+        assert!(by_an_edge > 10_000, "only {by_an_edge} answers came from an edge ray");
     }
 
     #[test]
