@@ -954,9 +954,17 @@ impl Env {
         // be nearest (`World::clearance_from`).
         self.cfg.world.distances(kin.pos, &mut self.step_start_distances);
         let course = self.course();
+        // A step that stays farther from every surface than the episode has already come leaves
+        // the smallest clearance as it is and touches nothing: its substeps need no clearance.
+        // Clearance changes by at most the distance moved, and the walk moves at most
+        // `substeps` arc lengths from the start (margin 1 µm, as `World::clearance_from`).
+        let start =
+            self.step_start_distances.iter().copied().fold(self.cfg.world.arena.clearance(kin.pos), f64::min);
+        let reach = arc.length() * f64::from(course.substeps);
+        let clear = start - reach - course.radius - 1e-6 > kin.min_clearance;
         let Env { cfg, movers, ghost, approach, step_start_distances, .. } = self;
         let gap = MoverGap { cfg, movers, ghost, approach };
-        let mut around = Around { gap, from: step_start_distances };
+        let mut around = Around { gap, from: step_start_distances, clear };
         let ended = walk(&mut kin, &arc, &course, true, &mut around);
         self.end_step(before, kin, ended)
     }
@@ -1098,10 +1106,17 @@ struct Around<'a> {
     gap: MoverGap<'a>,
     /// The obstacles' distances from the step's start (`World::clearance_from`).
     from: &'a [f64],
+    /// The step cannot come nearer to a surface than the episode's smallest clearance so far:
+    /// every substep's clearance reads as infinite, which leaves the walk's record and checks as
+    /// the true one would ([`Env::step_turn`]).
+    clear: bool,
 }
 
 impl Surroundings<f64> for Around<'_> {
     fn clearance(&self, p: V2, moved: f64) -> f64 {
+        if self.clear {
+            return f64::INFINITY;
+        }
         self.gap.cfg.world.clearance_from(p, moved, self.from)
     }
     fn mover_gap(&mut self, kin: &Kin, _live: bool) -> f64 {

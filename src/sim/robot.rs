@@ -84,6 +84,12 @@ pub struct ArcStep<L = f64> {
 }
 
 impl ArcStep {
+    /// The length (m) of the arc the centre travels in one application, |v|·dt: no point of it
+    /// is farther than that from where it started.
+    pub(crate) fn length(&self) -> f64 {
+        self.v.abs() * self.dt
+    }
+
     /// The step for wheel speeds `v_left`, `v_right` (m/s) on a `wheel_base` (m, the distance
     /// between the drive wheels) held for `dt` (s). A heading change |ω·dt| below 1e-9 rad is
     /// treated as straight (moved along the mid heading). `wheel_base = 0` gives a NaN or

@@ -303,7 +303,8 @@ mod tests {
     /// in different lanes at different substeps.
     #[test]
     fn lanes_walk_as_each_environment_alone_at_every_kernel() {
-        let outcomes = walk_cases(5, false);
+        let mut outcomes = walk_cases(5, false);
+        assert!(outcomes.remove("a step alone needed no clearance"), "{outcomes:?}");
         assert_eq!(outcomes.len(), 4, "every outcome, and none, in some lane: {outcomes:?}");
     }
 
@@ -404,6 +405,13 @@ mod tests {
                         .iter()
                         .zip(&actions)
                         .map(|(&i, &a)| {
+                            // Alone, a step that cannot come nearer than the episode's smallest
+                            // clearance skips its substeps' clearances (`Env::step_turn`); in
+                            // lanes none does, so the two agree only if the skip is right.
+                            let reach = alone[i].config().robot.speed * alone[i].config().robot.control_step;
+                            if alone[i].surface_clearance() - reach - 1e-5 > alone[i].min_clearance() {
+                                outcomes.insert("a step alone needed no clearance".into());
+                            }
                             let r = alone[i].step(a);
                             bits(&alone[i], &r)
                         })
