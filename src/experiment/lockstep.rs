@@ -23,7 +23,7 @@ use crate::agent::mlp::{backprop_lanes, forward_lanes, Mlp};
 use crate::agent::nnq::{td_target, BootstrapKind, NnQ, Transition};
 use crate::agent::Learner;
 use crate::lane::{F64x8, Kernel, Lane, M8, WIDTH};
-use crate::sim::env::StepResult;
+use crate::sim::env::{Env, StepResult};
 use crate::sim::walk::step_lanes;
 
 /// How a plan's seeds train.
@@ -390,20 +390,20 @@ fn step_envs(
     chosen: &[Option<Chosen>],
 ) -> [Option<StepResult>; WIDTH] {
     let mut results = [None; WIDTH];
-    let mut walking = [0; WIDTH];
-    let mut together = Vec::with_capacity(WIDTH);
+    let (mut walking, mut n) = ([0; WIDTH], 0);
+    // Each lane's environment and turn when it walks with the others (no allocation per step).
+    let mut together: [Option<(&mut Env, f64)>; WIDTH] = std::array::from_fn(|_| None);
     for (l, (seat, e)) in seats.iter_mut().zip(episodes).enumerate() {
         let (Some(e), Some(Chosen::Act(act))) = (e, &chosen[l]) else { continue };
         if e.walks {
             let turn = seat.env.config().actions[act.action];
-            walking[together.len()] = l;
-            together.push((&mut seat.env, turn));
+            (walking[n], together[n]) = (l, Some((&mut seat.env, turn)));
+            n += 1;
         } else {
             results[l] = Some(seat.env.step(act.action));
         }
     }
-    let n = together.len();
-    for (&l, result) in walking[..n].iter().zip(step_lanes(together)) {
+    for (&l, result) in walking[..n].iter().zip(step_lanes(together.into_iter().flatten())) {
         results[l] = result;
     }
     results
