@@ -519,16 +519,10 @@ impl<T: Real> BatchMlp<T> {
         assert!(actions.len() >= n && max_q.len() >= n, "actions and max_q need n slots");
         for (b0, len) in blocks(n, TILED_BLOCK) {
             self.run_rows(&states[b0 * ni..(b0 + len) * ni], len);
-            // A running argmax per state; `>` keeps the lowest index among ties, as
-            // explore::greedy. (f32 → f64 is exact, so comparing in f64 orders exactly as in T.)
+            // explore::greedy's choice, over each state's Q-values as they come. (f32 → f64 is
+            // exact, so comparing in f64 orders exactly as in T.)
             for (j, (a, m)) in actions[b0..b0 + len].iter_mut().zip(&mut max_q[b0..b0 + len]).enumerate() {
-                let mut q = self.block_q(j).enumerate();
-                (*a, *m) = q.next().expect("the network has outputs");
-                for (k, v) in q {
-                    if v > *m {
-                        (*a, *m) = (k, v);
-                    }
-                }
+                (*a, *m) = crate::agent::explore::greedy_and_max(self.block_q(j));
             }
         }
     }

@@ -161,10 +161,17 @@ crate::lane::dispatch_kernels! {
 /// assert_eq!(qavoid::agent::explore::greedy(&[1.0, 3.0, 3.0, -1.0]), 1);
 /// ```
 pub fn greedy(q: &[f64]) -> usize {
-    let mut best = 0;
-    for (i, &v) in q.iter().enumerate() {
-        if v > q[best] {
-            best = i;
+    greedy_and_max(q.iter().copied()).0
+}
+
+/// [`greedy`] over values as they come, with the greatest value: `(index, value)`, ties to the
+/// lowest index (the batch kernels' greedy actions, `agent::batch`). Panics on no values.
+pub(crate) fn greedy_and_max(q: impl IntoIterator<Item = f64>) -> (usize, f64) {
+    let mut q = q.into_iter().enumerate();
+    let mut best = q.next().expect("greedy over no values");
+    for (i, v) in q {
+        if v > best.1 {
+            best = (i, v);
         }
     }
     best
