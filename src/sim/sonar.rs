@@ -50,7 +50,8 @@ pub struct Sonar {
     half_trig: (f64, f64),
     /// (cos, sin) of the half-angle of the ring's wedge: the cone from the robot's centre,
     /// around its heading, that holds every beam ([`Sonar::wedge`]); `None` when that half-angle
-    /// is not below 90° (a ring reaching sideways or back), and then no obstacle is skipped.
+    /// is not below 90° (a ring reaching sideways or back), or the half width or the mount
+    /// radius is negative (the wedge's argument needs both ≥ 0), and then nothing is skipped.
     wedge_trig: Option<(f64, f64)>,
 }
 
@@ -74,7 +75,10 @@ impl Sonar {
         Sonar {
             trig: headings.iter().map(|&h| cs(h)).collect(),
             half_trig: cs(half_width),
-            wedge_trig: (wedge < std::f64::consts::FRAC_PI_2 - WEDGE_SLACK).then(|| cs(wedge)),
+            wedge_trig: (wedge < std::f64::consts::FRAC_PI_2 - WEDGE_SLACK
+                && half_width >= 0.0
+                && mount_radius >= 0.0)
+                .then(|| cs(wedge)),
             headings,
             half_width,
             min_range,
