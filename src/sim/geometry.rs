@@ -360,7 +360,7 @@ impl Shape {
 
     /// [`Shape::cone_below`] per lane: every branch computed, each lane keeping the one the
     /// scalar query takes (far → none, apex inside → 0, closest point in the cone → its
-    /// distance, else the nearer edge ray below `bound`).
+    /// distance, else the edge ray on its side below `bound`).
     #[inline(always)]
     pub(crate) fn cone_below_in<L: Lane>(&self, c: &Cone<L>, bound: L) -> Hit<L> {
         let q = self.closest_point_in(c.apex);
