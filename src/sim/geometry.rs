@@ -70,6 +70,11 @@ impl<L: Lane> V2<L> {
     pub fn norm2(self) -> L {
         self.dot(self)
     }
+    /// Per lane, `a` where `m` holds and `b` elsewhere (both components).
+    #[inline(always)]
+    pub fn select(m: L::Mask, a: Self, b: Self) -> Self {
+        V2::new(L::select(m, a.x, b.x), L::select(m, a.y, b.y))
+    }
 }
 
 impl V2 {
@@ -270,7 +275,7 @@ impl Shape {
                 let n = d.norm();
                 let outside = center + d * (radius / n);
                 let inside = n.le(radius);
-                V2::new(L::select(inside, p.x, outside.x), L::select(inside, p.y, outside.y))
+                V2::select(inside, p, outside)
             }
             Shape::Rect { min, max } => V2::new(
                 clamp(p.x, L::splat(min.x), L::splat(max.x)),
@@ -387,8 +392,7 @@ impl Shape {
         // function, compiled without the caller's vector target features, and took about half
         // the reading's time.
         let left = c.axis.cross(v).gt(L::splat(0.0));
-        let side = V2::new(L::select(left, c.left.x, c.right.x), L::select(left, c.left.y, c.right.y));
-        let edge = self.ray_in(c.apex, side).below(bound);
+        let edge = self.ray_in(c.apex, V2::select(left, c.left, c.right)).below(bound);
         Hit::when(!far & (zero | direct | edge.hit), L::select(zero | direct, near, edge.t))
     }
 

@@ -126,7 +126,7 @@ fn nearest_disc<L: Lane>(
         // The gaps are finite, never −0 (a norm less a positive radius): `<` is `total_cmp`'s.
         let nearer = present & g.lt(gap);
         gap = L::select(nearer, g, gap);
-        at = V2::new(L::select(nearer, centre.x, at.x), L::select(nearer, centre.y, at.y));
+        at = V2::select(nearer, centre, at);
         any = any | present;
     }
     (gap, at, any)
@@ -165,12 +165,11 @@ impl<L: Lane> Approach<L> {
     fn record(&mut self, live: L::Mask, any: L::Mask, gap: L, kin: &Kin<L>, at: V2<L>) {
         let gap = gap.max(L::splat(0.0));
         let closer = live & any & (!self.seen | gap.lt(self.gap));
-        let keep = |a: V2<L>, b: V2<L>| V2::new(L::select(closer, a.x, b.x), L::select(closer, a.y, b.y));
         self.seen = self.seen | closer;
         self.gap = L::select(closer, gap, self.gap);
         self.time = L::select(closer, kin.time, self.time);
-        self.robot = keep(kin.pos, self.robot);
-        self.mover = keep(at, self.mover);
+        self.robot = V2::select(closer, kin.pos, self.robot);
+        self.mover = V2::select(closer, at, self.mover);
     }
 }
 

@@ -151,8 +151,11 @@ impl<L: Lane> ArcStep<L> {
         let r = self.v / self.omega;
         let arc_delta = V2::new(r * (first.y - facing.y), -r * (first.x - facing.x));
         let straight = self.dth.abs().lt(L::splat(STRAIGHT));
-        let pick = |a: V2<L>, b: V2<L>| V2::new(L::select(straight, a.x, b.x), L::select(straight, a.y, b.y));
-        (pos + pick(straight_delta, arc_delta), heading, pick(straight_facing, first))
+        (
+            pos + V2::select(straight, straight_delta, arc_delta),
+            heading,
+            V2::select(straight, straight_facing, first),
+        )
     }
 }
 

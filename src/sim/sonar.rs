@@ -137,11 +137,7 @@ crate::lane::dispatch_kernels! {
 /// beam can echo, are skipped (`World::beside`).
 #[inline(always)]
 fn read_lanes(sonar: &Sonar, world: &World, pos: V2, facing: V2, out: &mut [f64]) {
-    let unseen = sonar.wedge_trig.map_or(0, |(c, s)| {
-        let left = V2::new(facing.x * c - facing.y * s, facing.x * s + facing.y * c);
-        let right = V2::new(facing.x * c + facing.y * s, facing.y * c - facing.x * s);
-        world.beside(pos, left, right)
-    });
+    let unseen = sonar.wedge_trig.map_or(0, |(c, s)| world.beside(&Cone::with_trig(pos, facing, c, s)));
     let (fx, fy) = (F64x8::splat(facing.x), F64x8::splat(facing.y));
     let (cos_half, sin_half) = (F64x8::splat(sonar.half_trig.0), F64x8::splat(sonar.half_trig.1));
     let max_range = F64x8::splat(sonar.max_range);
@@ -238,9 +234,7 @@ mod tests {
             let facing = V2::from_angle(pose.heading);
             if let Some((c, s)) = sonar.wedge_trig {
                 narrow += 1;
-                let left = V2::new(facing.x * c - facing.y * s, facing.x * s + facing.y * c);
-                let right = V2::new(facing.x * c + facing.y * s, facing.y * c - facing.x * s);
-                skipped += world.beside(pos, left, right).count_ones();
+                skipped += world.beside(&Cone::with_trig(pos, facing, c, s)).count_ones();
             }
             let scalar: Vec<f64> = sonar
                 .trig
@@ -283,13 +277,13 @@ mod tests {
         };
         let pose = Pose { pos: V2::new(10.0, 10.0), heading: 0.0 };
         let (c, s) = ring.wedge_trig.expect("the paper's ring is narrower than 90°");
-        let (left, right) = (V2::new(c, s), V2::new(c, -s));
+        let wedge = Cone::with_trig(pose.pos, V2::new(1.0, 0.0), c, s);
         // A disc of radius 0.2 at 3 m subtends asin(0.2 / 3) = 3.82°.
         for (deg, skipped) in
             [(70.0, true), (-70.0, true), (180.0, true), (67.0, false), (-67.0, false), (0.0, false)]
         {
             let world = at(deg, 0.2);
-            assert_eq!(world.beside(pose.pos, left, right) == 1, skipped, "disc at {deg}°");
+            assert_eq!(world.beside(&wedge) == 1, skipped, "disc at {deg}°");
         }
         // At 67° the disc reaches into the 65° edge of the outermost beam, which echoes it.
         let mut out = [0.0; 6];

@@ -90,16 +90,15 @@ pub(crate) fn walk<L: Lane>(
     let (zero, radius, h) = (L::splat(0.0), L::splat(course.radius), L::splat(course.h));
     let (target, goal_radius) = (V2::splat(course.target), L::splat(course.goal_radius));
     let start = kin.pos;
-    let keep = |m: L::Mask, a: V2<L>, b: V2<L>| V2::new(L::select(m, a.x, b.x), L::select(m, a.y, b.y));
     for _ in 0..course.substeps {
         if (!live).all() {
             break;
         }
         let (pos, heading, facing) = arc.advance_in(kin.pos, kin.heading, kin.facing);
         kin.path_length = L::select(live, kin.path_length + (pos - kin.pos).norm(), kin.path_length);
-        kin.pos = keep(live, pos, kin.pos);
+        kin.pos = V2::select(live, pos, kin.pos);
         kin.heading = L::select(live, heading, kin.heading);
-        kin.facing = keep(live, facing, kin.facing);
+        kin.facing = V2::select(live, facing, kin.facing);
         kin.time = L::select(live, kin.time + h, kin.time);
         let moved = (kin.pos - start).norm();
         let gap = around.clearance(kin.pos, moved) - radius;

@@ -105,15 +105,16 @@ impl World {
         best.hit.then_some(best.t)
     }
 
-    /// The obstacles beside a wedge: bit i (for the first 64 obstacles) is set when obstacle i
-    /// lies wholly more than 1 µm to the left of the line through `p` along the unit direction
-    /// `left`, or wholly more than 1 µm to the right of the line through `p` along `right`
-    /// ([`Shape::left_of`]). With `left` and `right` the edges of a wedge of half-angle below
-    /// 90° at `p`, the wedge is the intersection of the two other sides, so such an obstacle has
-    /// no point in it: every cone inside the wedge misses it. The margin is far beyond the
-    /// rounding of a cone query, so the queries it spares would not have hit either.
-    pub(crate) fn beside(&self, p: V2, left: V2, right: V2) -> u64 {
+    /// The obstacles beside a wedge (a [`Cone`] of half-angle below 90°): bit i (for the first 64
+    /// obstacles) is set when obstacle i lies wholly more than 1 µm to the left of the line
+    /// through the apex along the left edge, or wholly more than 1 µm to the right of the line
+    /// along the right edge ([`Shape::left_of`]). The wedge is the intersection of the two other
+    /// sides, so such an obstacle has no point in it: every cone inside the wedge misses it. The
+    /// margin is far beyond the rounding of a cone query, so the queries it spares would not
+    /// have hit either.
+    pub(crate) fn beside(&self, wedge: &Cone) -> u64 {
         const MARGIN: f64 = 1e-6;
+        let (p, left, right) = (wedge.apex, wedge.left, wedge.right);
         let mut unseen = 0;
         for (i, s) in self.obstacles.iter().take(64).enumerate() {
             if s.left_of(p, left, MARGIN) || s.left_of(p, -right, MARGIN) {
