@@ -414,17 +414,22 @@ pub enum Kernel {
 
 /// The kernel level forced for this process (0: none; else 1 + the kernel's index).
 static FORCED: AtomicU8 = AtomicU8::new(0);
+/// [`Kernel::detect`]'s answer (0: not asked yet; else 1 + the kernel's index).
+static DETECTED: AtomicU8 = AtomicU8::new(0);
 
 impl Kernel {
+    /// Every kernel, narrowest first (in the order of their indices).
+    const ALL: [Kernel; 3] = [Kernel::Baseline, Kernel::Avx2, Kernel::Avx512];
+
     /// The kernel the vectorised loops run with: the one forced by [`Kernel::force`], else the
     /// widest this CPU runs. Every kernel gives the same bits; only the speed differs.
     pub fn current() -> Kernel {
-        match FORCED.load(Ordering::Relaxed) {
-            1 => Kernel::Baseline,
-            2 => Kernel::Avx2,
-            3 => Kernel::Avx512,
-            _ => Kernel::detect(),
-        }
+        Kernel::decode(FORCED.load(Ordering::Relaxed)).unwrap_or_else(Kernel::detect)
+    }
+
+    /// The kernel a static holds as 1 + its index; `None` for 0 (unset).
+    fn decode(code: u8) -> Option<Kernel> {
+        Kernel::ALL.get(usize::from(code).checked_sub(1)?).copied()
     }
 
     /// Runs every vectorised loop of this process with `kernel` (the CLI's `QAVOID_KERNEL`; the
@@ -450,8 +455,17 @@ impl Kernel {
         }
     }
 
-    /// The widest kernel this CPU runs.
+    /// The widest kernel this CPU runs (asked of the CPU once per process: every dispatched
+    /// call checks it).
     pub fn detect() -> Kernel {
+        Kernel::decode(DETECTED.load(Ordering::Relaxed)).unwrap_or_else(|| {
+            let best = Kernel::ask_cpu();
+            DETECTED.store(1 + best as u8, Ordering::Relaxed);
+            best
+        })
+    }
+
+    fn ask_cpu() -> Kernel {
         #[cfg(target_arch = "x86_64")]
         {
             if std::arch::is_x86_feature_detected!("avx512f") {
@@ -467,7 +481,7 @@ impl Kernel {
     /// Every kernel this CPU runs, narrowest first.
     pub fn available() -> Vec<Kernel> {
         let best = Kernel::detect();
-        [Kernel::Baseline, Kernel::Avx2, Kernel::Avx512].into_iter().filter(|&k| k <= best).collect()
+        Kernel::ALL.into_iter().filter(|&k| k <= best).collect()
     }
 
     /// Panics unless this CPU runs `self`.

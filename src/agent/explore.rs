@@ -129,7 +129,7 @@ impl Rule {
 pub fn boltzmann(q: &[f64], temperature: f64, probs: &mut [f64]) {
     debug_assert!(temperature > 0.0);
     debug_assert!(q.iter().all(|v| v.is_finite()), "non-finite Q: {q:?}");
-    boltzmann_lanes(q, temperature, probs);
+    boltzmann_one(crate::lane::Kernel::current(), q, temperature, probs);
 }
 
 /// [`boltzmann`] lane by lane, written once: `boltzmann` is its one-lane case, so each lane of an
@@ -149,9 +149,10 @@ pub fn boltzmann_lanes<L: Lane>(q: &[L], temperature: L, probs: &mut [L]) {
     }
 }
 
-// eq. 1 over eight lanes compiled for AVX-512, AVX2 and the baseline: the same bits from each
-// (the seed lanes of `experiment::lockstep`).
+// eq. 1 for one seed and over eight lanes (the seed lanes of `experiment::lockstep`), compiled
+// for AVX-512, AVX2 and the baseline: the same bits from each.
 crate::lane::dispatch_kernels! {
+    fn boltzmann_one(q: &[f64], temperature: f64, probs: &mut [f64]) => boltzmann_lanes;
     pub(crate) fn boltzmann_with(q: &[F64x8], temperature: F64x8, probs: &mut [F64x8]) => boltzmann_lanes;
 }
 

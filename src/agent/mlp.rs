@@ -101,6 +101,7 @@ impl Mlp {
 
     /// One gradient-descent step on ½·(target − q_k)² for the single output `k`, given the input
     /// `x` and the hidden activations `h` of its forward pass. `error` = target − q_k.
+    #[inline(always)]
     pub fn backprop_output(&mut self, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) {
         self.backprop_chosen(x, h, k, error, lr, true);
     }
@@ -231,12 +232,27 @@ impl Mlp<F64x8> {
 }
 
 crate::lane::dispatch_kernels! {
+    /// [`Mlp::forward`] of one network, compiled for `kernel`: the same bits at every level,
+    /// its activations two, four or eight at a time (the baseline's SSE2 holds two f64).
+    pub fn forward_one(net: &Mlp, x: &[f64], h: &mut [f64], q: &mut [f64]) => forward_one_body;
+    /// [`Mlp::backprop_output`] of one network, compiled for `kernel`.
+    pub fn backprop_one(net: &mut Mlp, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) => backprop_one_body;
     /// [`Mlp::forward`] of eight networks, compiled for `kernel`.
     pub fn forward_lanes(net: &Mlp<F64x8>, x: &[F64x8], h: &mut [F64x8], q: &mut [F64x8]) => forward_body;
     /// [`Mlp::backprop_chosen`] of eight networks, compiled for `kernel`.
     pub fn backprop_lanes(
         net: &mut Mlp<F64x8>, x: &[F64x8], h: &[F64x8], k: [usize; WIDTH], error: F64x8, lr: f64, learn: crate::lane::M8
     ) => backprop_body;
+}
+
+#[inline(always)]
+fn forward_one_body(net: &Mlp, x: &[f64], h: &mut [f64], q: &mut [f64]) {
+    net.forward(x, h, q);
+}
+
+#[inline(always)]
+fn backprop_one_body(net: &mut Mlp, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) {
+    net.backprop_output(x, h, k, error, lr);
 }
 
 #[inline(always)]
@@ -285,7 +301,8 @@ mod tests {
 
     /// Eight networks in lanes train exactly as each alone: forward passes and backprop steps
     /// with a different output and input per lane, on some steps every lane learning and on the
-    /// others not all, at every kernel.
+    /// others not all, at every kernel; half the networks alone through the one-network kernels
+    /// at that level, half through the generic code.
     #[test]
     fn lanes_train_bit_for_bit_as_each_network_alone() {
         use crate::lane::{Kernel, M8};
@@ -312,7 +329,12 @@ mod tests {
                     let mask = M8::from_array(learn);
                     backprop_lanes(kernel, &mut lanes, &x, &h, k, error, 0.3, mask);
                     for (l, net) in alone_now.iter_mut().enumerate() {
-                        net.forward(&xs[l], &mut h1, &mut q1);
+                        // The even lanes' networks alone step through the one-network kernels.
+                        if l % 2 == 0 {
+                            forward_one(kernel, net, &xs[l], &mut h1, &mut q1);
+                        } else {
+                            net.forward(&xs[l], &mut h1, &mut q1);
+                        }
                         for (a, b) in q1.iter().zip(&q) {
                             assert_eq!(
                                 a.to_bits(),
@@ -320,7 +342,9 @@ mod tests {
                                 "{act:?} {kernel:?} step {step}"
                             );
                         }
-                        if learn[l] {
+                        if learn[l] && l % 2 == 0 {
+                            backprop_one(kernel, net, &xs[l], &h1, k[l], error.to_array()[l], 0.3);
+                        } else if learn[l] {
                             net.backprop_output(&xs[l], &h1, k[l], error.to_array()[l], 0.3);
                         }
                     }

@@ -8,7 +8,8 @@ use std::num::{NonZeroU32, NonZeroUsize};
 use rand::Rng;
 
 use super::batch::BatchMlp;
-use super::mlp::{Activation, Mlp};
+use super::mlp::{backprop_one, forward_one, Activation, Mlp};
+use crate::lane::Kernel;
 
 /// The learner's knobs (all named in the experiment file's `[learner]`).
 #[derive(Clone, Debug, PartialEq)]
@@ -379,7 +380,7 @@ impl NnQ {
 
     /// Q(s, ·) for every action.
     pub fn q_values(&mut self, state: &[f64]) -> &[f64] {
-        self.net.forward(state, &mut self.h, &mut self.q);
+        forward_one(Kernel::current(), &self.net, state, &mut self.h, &mut self.q);
         self.cached.copy_from_slice(state);
         self.cache_valid = true;
         &self.q
@@ -387,7 +388,7 @@ impl NnQ {
 
     /// max_a of `net`'s outputs at `state`, and their argmax, through the scratch buffers.
     fn best_of(net: &Mlp, state: &[f64], h: &mut [f64], q: &mut [f64]) -> (usize, f64) {
-        net.forward(state, h, q);
+        forward_one(Kernel::current(), net, state, h, q);
         let a = crate::agent::explore::greedy(q);
         (a, q[a])
     }
@@ -402,7 +403,7 @@ impl NnQ {
             Bootstrap::Target(target) => Self::best_of(&target.net, next_state, h, q).1,
             Bootstrap::Double(target) => {
                 let (best, _) = Self::best_of(&self.net, next_state, h, q);
-                target.net.forward(next_state, h, q);
+                forward_one(Kernel::current(), &target.net, next_state, h, q);
                 q[best]
             }
         }
@@ -425,13 +426,13 @@ impl NnQ {
         // Q(s_t, ·) and the hidden layer: from the forward pass the action was chosen on when
         // that is still valid (same state, weights unchanged), else computed now.
         if !(self.cache_valid && self.cached[..] == t.state[..]) {
-            self.net.forward(t.state, &mut self.h, &mut self.q);
+            forward_one(Kernel::current(), &self.net, t.state, &mut self.h, &mut self.q);
         }
         self.cache_valid = false;
         // eq. 4 as a gradient step: Q(s_t, a_t) ← Q(s_t, a_t) + α·(target − Q(s_t, a_t)),
         // back-propagated through the network.
         let error = target - self.q[t.action];
-        self.net.backprop_output(t.state, &self.h, t.action, error, self.learning_rate);
+        backprop_one(Kernel::current(), &mut self.net, t.state, &self.h, t.action, error, self.learning_rate);
         error
     }
 
