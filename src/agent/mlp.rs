@@ -103,7 +103,7 @@ impl Mlp {
     /// `x` and the hidden activations `h` of its forward pass. `error` = target − q_k.
     #[inline(always)]
     pub fn backprop_output(&mut self, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) {
-        self.backprop_chosen(x, h, k, error, lr, true);
+        self.backprop_masked((self.inputs, self.hidden, self.outputs), x, h, k, error, lr, true);
     }
 }
 
@@ -111,22 +111,29 @@ impl<L: Lane> Mlp<L> {
     /// Forward pass for one input: writes hidden activations to `h` and outputs to `q`.
     #[inline(always)]
     pub fn forward(&self, x: &[L], h: &mut [L], q: &mut [L]) {
-        debug_assert_eq!(x.len(), self.inputs);
+        self.forward_shaped((self.inputs, self.hidden, self.outputs), x, h, q);
+    }
+
+    /// [`Mlp::forward`], given the network's (inputs, hidden, outputs): a caller that passes
+    /// constants lets the compiler unroll the loops for that shape.
+    #[inline(always)]
+    fn forward_shaped(&self, (ni, nh, no): (usize, usize, usize), x: &[L], h: &mut [L], q: &mut [L]) {
+        debug_assert_eq!((ni, nh, no), (self.inputs, self.hidden, self.outputs));
+        let (x, h, q) = (&x[..ni], &mut h[..nh], &mut q[..no]);
+        let (w1, b1, w2, b2) = (&self.w1[..nh * ni], &self.b1[..nh], &self.w2[..no * nh], &self.b2[..no]);
         // The batch kernels (`agent::batch`) compute these sums in this order, bit for bit.
         // All the sums first, then the activations (the same values): in lanes, the sigmoids'
         // long chains of dependent operations then overlap from one unit to the next; for one
-        // network, the compiler runs two units' activations at once in vector registers
+        // network, the compiler runs several units' activations at once in vector registers
         // (measured in `benches/sim.rs`: `nnq_7_18_7_x8`, `nnq_7_18_7`).
         for (j, hj) in h.iter_mut().enumerate() {
-            let row = &self.w1[j * self.inputs..(j + 1) * self.inputs];
-            *hj = self.b1[j] + dot(row, x);
+            *hj = b1[j] + dot(&w1[j * ni..(j + 1) * ni], x);
         }
         for hj in h.iter_mut() {
             *hj = self.activation.apply(*hj);
         }
         for (k, qk) in q.iter_mut().enumerate() {
-            let row = &self.w2[k * self.hidden..(k + 1) * self.hidden];
-            *qk = self.b2[k] + dot(row, h);
+            *qk = b2[k] + dot(&w2[k * nh..(k + 1) * nh], h);
         }
     }
 
@@ -138,23 +145,37 @@ impl<L: Lane> Mlp<L> {
         // same values either way; 1.5× faster in `benches/sim.rs`' `nnq_7_18_7_x8` on an AVX2
         // host). About a third of a `reproduce all`'s laned updates take it; the others mask a
         // lane in a greedy evaluation, or past the last seed of a group of fewer than eight.
+        let shape = (self.inputs, self.hidden, self.outputs);
         if learn.all() {
-            self.backprop_masked(x, h, k, error, lr, L::Mask::splat(true));
+            self.backprop_masked(shape, x, h, k, error, lr, L::Mask::splat(true));
         } else {
-            self.backprop_masked(x, h, k, error, lr, learn);
+            self.backprop_masked(shape, x, h, k, error, lr, learn);
         }
     }
 
-    /// [`Mlp::backprop_chosen`]'s step, written once for both of its masks.
+    /// [`Mlp::backprop_chosen`]'s step, written once for both of its masks, given the network's
+    /// (inputs, hidden, outputs) as [`Mlp::forward_shaped`] is.
     #[inline(always)]
-    fn backprop_masked(&mut self, x: &[L], h: &[L], k: L::Index, error: L, lr: f64, learn: L::Mask) {
+    #[allow(clippy::too_many_arguments)]
+    fn backprop_masked(
+        &mut self,
+        (ni, nh, _): (usize, usize, usize),
+        x: &[L],
+        h: &[L],
+        k: L::Index,
+        error: L,
+        lr: f64,
+        learn: L::Mask,
+    ) {
+        debug_assert_eq!((ni, nh), (self.inputs, self.hidden));
+        let (x, h) = (&x[..ni], &h[..nh]);
         let step = L::splat(lr) * error;
         for (j, &hj) in h.iter().enumerate() {
-            let w2 = L::gather(&self.w2, k, self.hidden, j);
+            let w2 = L::gather(&self.w2, k, nh, j);
             // Hidden delta uses the output weight before its own update.
             let delta = step * w2 * self.activation.derivative_from_output(hj);
-            L::scatter(&mut self.w2, k, self.hidden, j, L::select(learn, w2 + step * hj, w2));
-            let row = &mut self.w1[j * self.inputs..(j + 1) * self.inputs];
+            L::scatter(&mut self.w2, k, nh, j, L::select(learn, w2 + step * hj, w2));
+            let row = &mut self.w1[j * ni..(j + 1) * ni];
             for (w, &xi) in row.iter_mut().zip(x) {
                 *w = L::select(learn, *w + delta * xi, *w);
             }
@@ -245,14 +266,28 @@ crate::lane::dispatch_kernels! {
     ) => backprop_body;
 }
 
+/// The paper's two shapes (7-18-7 static, 3-10-3 dynamic) with their sizes known to the
+/// compiler, which unrolls the loops of one network: 1.3–1.7× faster in a side-by-side loop on
+/// an AVX2 host. (In lanes the unrolled code ran slower, 0.6–0.9×: `forward_body` keeps the
+/// loops.)
+const UNROLLED: [(usize, usize, usize); 2] = [(7, 18, 7), (3, 10, 3)];
+
 #[inline(always)]
 fn forward_one_body(net: &Mlp, x: &[f64], h: &mut [f64], q: &mut [f64]) {
-    net.forward(x, h, q);
+    match (net.inputs, net.hidden, net.outputs) {
+        s if s == UNROLLED[0] => net.forward_shaped(UNROLLED[0], x, h, q),
+        s if s == UNROLLED[1] => net.forward_shaped(UNROLLED[1], x, h, q),
+        _ => net.forward(x, h, q),
+    }
 }
 
 #[inline(always)]
 fn backprop_one_body(net: &mut Mlp, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) {
-    net.backprop_output(x, h, k, error, lr);
+    match (net.inputs, net.hidden, net.outputs) {
+        s if s == UNROLLED[0] => net.backprop_masked(UNROLLED[0], x, h, k, error, lr, true),
+        s if s == UNROLLED[1] => net.backprop_masked(UNROLLED[1], x, h, k, error, lr, true),
+        _ => net.backprop_output(x, h, k, error, lr),
+    }
 }
 
 #[inline(always)]
@@ -307,21 +342,26 @@ mod tests {
     fn lanes_train_bit_for_bit_as_each_network_alone() {
         use crate::lane::{Kernel, M8};
         let mut rng = ChaCha8Rng::seed_from_u64(7);
-        for act in [Activation::Sigmoid, Activation::Tanh, Activation::Relu] {
+        // The two shapes the one-network kernels unroll, and one they do not.
+        let shapes = [UNROLLED[0], UNROLLED[1], (4, 5, 2)];
+        for ((ni, nh, no), act) in shapes
+            .into_iter()
+            .flat_map(|s| [Activation::Sigmoid, Activation::Tanh, Activation::Relu].map(|a| (s, a)))
+        {
             // Weights big enough to saturate the sigmoid and to zero some ReLUs.
-            let mut alone: Vec<Mlp> = (0..WIDTH).map(|_| Mlp::new(7, 18, 7, act, 3.0, &mut rng)).collect();
+            let mut alone: Vec<Mlp> = (0..WIDTH).map(|_| Mlp::new(ni, nh, no, act, 3.0, &mut rng)).collect();
             for kernel in Kernel::available() {
                 let refs: Vec<&Mlp> = alone.iter().collect();
                 let mut lanes = Mlp::<F64x8>::from_lanes(&refs);
-                let (mut h, mut q) = (vec![F64x8::splat(0.0); 18], vec![F64x8::splat(0.0); 7]);
-                let (mut h1, mut q1) = (vec![0.0; 18], vec![0.0; 7]);
+                let (mut h, mut q) = (vec![F64x8::splat(0.0); nh], vec![F64x8::splat(0.0); no]);
+                let (mut h1, mut q1) = (vec![0.0; nh], vec![0.0; no]);
                 let mut alone_now = alone.clone();
                 for step in 0..40 {
-                    let xs: Vec<[f64; 7]> =
-                        (0..WIDTH).map(|_| std::array::from_fn(|_| rng.random_range(-2.0..2.0))).collect();
+                    let xs: Vec<Vec<f64>> =
+                        (0..WIDTH).map(|_| (0..ni).map(|_| rng.random_range(-2.0..2.0)).collect()).collect();
                     let x: Vec<F64x8> =
-                        (0..7).map(|i| F64x8::from_array(std::array::from_fn(|l| xs[l][i]))).collect();
-                    let k: [usize; WIDTH] = std::array::from_fn(|_| rng.random_range(0..7));
+                        (0..ni).map(|i| F64x8::from_array(std::array::from_fn(|l| xs[l][i]))).collect();
+                    let k: [usize; WIDTH] = std::array::from_fn(|_| rng.random_range(0..no));
                     // Every third step all lanes learn (the step whose mask is a constant).
                     let learn: [bool; WIDTH] = std::array::from_fn(|l| step % 3 == 0 || (l + step) % 5 != 0);
                     let error = F64x8::from_array(std::array::from_fn(|_| rng.random_range(-1.0..1.0)));
@@ -339,7 +379,7 @@ mod tests {
                             assert_eq!(
                                 a.to_bits(),
                                 b.to_array()[l].to_bits(),
-                                "{act:?} {kernel:?} step {step}"
+                                "{ni}-{nh}-{no} {act:?} {kernel:?} step {step}"
                             );
                         }
                         if learn[l] && l % 2 == 0 {
@@ -356,7 +396,7 @@ mod tests {
                             .flat_map(|v| v.iter().map(|x| x.to_bits()))
                             .collect()
                     };
-                    assert_eq!(bits(&lanes.lane(l)), bits(net), "{act:?} {kernel:?} lane {l}");
+                    assert_eq!(bits(&lanes.lane(l)), bits(net), "{ni}-{nh}-{no} {act:?} {kernel:?} lane {l}");
                 }
                 assert!(M8::splat(true).all());
             }
