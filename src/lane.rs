@@ -423,11 +423,13 @@ impl Kernel {
 
     /// The kernel the vectorised loops run with: the one forced by [`Kernel::force`], else the
     /// widest this CPU runs. Every kernel gives the same bits; only the speed differs.
+    #[inline]
     pub fn current() -> Kernel {
         Kernel::decode(FORCED.load(Ordering::Relaxed)).unwrap_or_else(Kernel::detect)
     }
 
     /// The kernel a static holds as 1 + its index; `None` for 0 (unset).
+    #[inline]
     fn decode(code: u8) -> Option<Kernel> {
         Kernel::ALL.get(usize::from(code).checked_sub(1)?).copied()
     }
@@ -457,6 +459,7 @@ impl Kernel {
 
     /// The widest kernel this CPU runs (asked of the CPU once per process: every dispatched
     /// call checks it).
+    #[inline]
     pub fn detect() -> Kernel {
         Kernel::decode(DETECTED.load(Ordering::Relaxed)).unwrap_or_else(|| {
             let best = Kernel::ask_cpu();
@@ -485,6 +488,7 @@ impl Kernel {
     }
 
     /// Panics unless this CPU runs `self`.
+    #[inline]
     pub fn assert_available(self) {
         assert!(self <= Kernel::detect(), "{self:?} kernel is not supported by this CPU");
     }

@@ -149,10 +149,21 @@ pub fn boltzmann_lanes<L: Lane>(q: &[L], temperature: L, probs: &mut [L]) {
     }
 }
 
+/// [`boltzmann_lanes`] for one seed, the paper's two action counts (7 static, 3 dynamic) with
+/// their lengths known to the compiler, which then unrolls the loops.
+#[inline(always)]
+fn boltzmann_one_body(q: &[f64], temperature: f64, probs: &mut [f64]) {
+    match q.len() {
+        7 => boltzmann_lanes(&q[..7], temperature, &mut probs[..7]),
+        3 => boltzmann_lanes(&q[..3], temperature, &mut probs[..3]),
+        _ => boltzmann_lanes(q, temperature, probs),
+    }
+}
+
 // eq. 1 for one seed and over eight lanes (the seed lanes of `experiment::lockstep`), compiled
 // for AVX-512, AVX2 and the baseline: the same bits from each.
 crate::lane::dispatch_kernels! {
-    fn boltzmann_one(q: &[f64], temperature: f64, probs: &mut [f64]) => boltzmann_lanes;
+    fn boltzmann_one(q: &[f64], temperature: f64, probs: &mut [f64]) => boltzmann_one_body;
     pub(crate) fn boltzmann_with(q: &[F64x8], temperature: F64x8, probs: &mut [F64x8]) => boltzmann_lanes;
 }
 
