@@ -35,10 +35,16 @@ impl World {
         self.obstacles.iter().map(|s| s.distance(p)).fold(self.arena.clearance(p), f64::min)
     }
 
-    /// [`World::clearance`] per lane, the same bits.
+    /// [`World::clearance`] per lane, the same bits. A loop, not an iterator's `fold`: the
+    /// compiler left that fold out of line, compiled for the baseline rather than for the
+    /// walk's kernel (4.6 % of `fig7_lanes`).
     #[inline(always)]
     pub(crate) fn clearance_in<L: Lane>(&self, p: V2<L>) -> L {
-        self.obstacles.iter().map(|s| s.distance_in(p)).fold(self.arena.clearance_in(p), L::min)
+        let mut nearest = self.arena.clearance_in(p);
+        for s in &self.obstacles {
+            nearest = nearest.min(s.distance_in(p));
+        }
+        nearest
     }
 
     /// Each obstacle's distance (m) from `p` ([`Shape::distance`]), in order, into `out`
