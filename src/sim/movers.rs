@@ -88,8 +88,8 @@ impl Movers {
 
     /// The gap to the movers from `kin` (infinite without movers), recorded in `approach`.
     fn track_gap(&self, kin: &Kin, robot_radius: f64, approach: &mut Approach) -> f64 {
-        let discs = (0..self.list.len()).map(|i| (true, self.position(i, kin.time), self.list[i].radius));
-        let (gap, at, any) = nearest_disc(kin.pos, robot_radius, discs);
+        let disc = |i: usize| (true, self.position(i, kin.time), self.list[i].radius);
+        let (gap, at, any) = nearest_disc(kin.pos, robot_radius, self.list.len(), disc);
         approach.record(true, any, gap, kin, at);
         gap
     }
@@ -108,7 +108,7 @@ impl Movers {
 }
 
 /// The smallest gap between the robot's disc (centre `robot`, radius `robot_radius`) and the
-/// discs `(present, centre, radius)`, in the lanes each is present in, with that disc's centre
+/// `discs` discs `disc(i)` = (present, centre, radius), in the lanes each is present in, with that disc's centre
 /// (the first of equals, as `min_by` takes it), and in which lanes any disc was present. The gap
 /// is infinite (and the centre NaN) in a lane without one. By surface, not by centre (what
 /// collisions and clearances use): a large mover can be nearer by surface than the mover
@@ -117,11 +117,15 @@ impl Movers {
 fn nearest_disc<L: Lane>(
     robot: V2<L>,
     robot_radius: L,
-    discs: impl Iterator<Item = (L::Mask, V2<L>, L)>,
+    discs: usize,
+    disc: impl Fn(usize) -> (L::Mask, V2<L>, L),
 ) -> (L, V2<L>, L::Mask) {
     let (mut gap, mut at, mut any) =
         (L::splat(f64::INFINITY), V2::splat(V2::new(f64::NAN, f64::NAN)), L::Mask::splat(false));
-    for (present, centre, radius) in discs {
+    // Disc by index, not an iterator: the compiler left the iterator's `next` out of line,
+    // compiled for the baseline rather than for the walk's kernel.
+    for i in 0..discs {
+        let (present, centre, radius) = disc(i);
         let g = (centre - robot).norm() - radius - robot_radius;
         // The gaps are finite, never −0 (a norm less a positive radius): `<` is `total_cmp`'s.
         let nearer = present & g.lt(gap);
@@ -345,9 +349,8 @@ impl<'a> LanedGaps<'a> {
         if !(!due).all() {
             self.launch(kin, due);
         }
-        let discs = (0..self.slots.len())
-            .map(|i| (self.slots[i].present, self.position(i, kin.time), self.slots[i].radius));
-        let (gap, at, any) = nearest_disc(kin.pos, self.robot_radius, discs);
+        let disc = |i: usize| (self.slots[i].present, self.position(i, kin.time), self.slots[i].radius);
+        let (gap, at, any) = nearest_disc(kin.pos, self.robot_radius, self.slots.len(), disc);
         self.approach.record(live, any, gap, kin, at);
         gap
     }
