@@ -230,6 +230,12 @@ impl F64x8 {
     pub fn to_array(self) -> [f64; WIDTH] {
         self.0
     }
+    /// Lane `l`, read in place: `to_array()[l]` copied all eight lanes to the stack to read one
+    /// (in the lockstep driver's per-lane reads).
+    #[inline(always)]
+    pub fn get(&self, l: usize) -> f64 {
+        self.0[l]
+    }
     #[inline(always)]
     fn map(self, f: impl Fn(f64) -> f64) -> Self {
         F64x8(each_lane!(|i| f(self.0[i])))

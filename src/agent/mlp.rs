@@ -216,7 +216,7 @@ impl Mlp<F64x8> {
     /// Whether every weight and bias of lane `l`'s network is finite ([`Mlp::is_finite`] of
     /// [`Mlp::lane`], without the copy).
     pub fn lane_is_finite(&self, l: usize) -> bool {
-        [&self.w1, &self.b1, &self.w2, &self.b2].iter().all(|v| v.iter().all(|x| x.to_array()[l].is_finite()))
+        [&self.w1, &self.b1, &self.w2, &self.b2].iter().all(|v| v.iter().all(|x| x.get(l).is_finite()))
     }
 
     /// Copies lane `l`'s network from `from` (of the same shape), leaving the other lanes: a
@@ -238,7 +238,7 @@ impl Mlp<F64x8> {
 
     /// Lane `l`'s network.
     pub fn lane(&self, l: usize) -> Mlp {
-        let one = |v: &Vec<F64x8>| v.iter().map(|x| x.to_array()[l]).collect();
+        let one = |v: &Vec<F64x8>| v.iter().map(|x| x.get(l)).collect();
         Mlp {
             inputs: self.inputs,
             hidden: self.hidden,

@@ -192,8 +192,7 @@ pub fn train_seeds(
                     for l in (0..n).filter_map(learners) {
                         let s = stepped[l].expect("a learning lane stepped");
                         k[l] = s.choice;
-                        error[l] =
-                            td_target(s.reward, gamma, s.terminated, || max[l]) - q[s.choice].to_array()[l];
+                        error[l] = td_target(s.reward, gamma, s.terminated, || max[l]) - q[s.choice].get(l);
                     }
                     backprop_lanes(kernel, &mut lanes, &x, &h, k, F64x8::from_array(error), lr, mask);
                 }
@@ -238,7 +237,7 @@ pub fn train_seeds(
                         gather(&mut x, ts.map(|t| t.map(|t| t.state)));
                         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
                         let k = ts.map(|t| t.map_or(0, |t| t.action));
-                        let error = std::array::from_fn(|l| targets[l] - q[k[l]].to_array()[l]);
+                        let error = std::array::from_fn(|l| targets[l] - q[k[l]].get(l));
                         backprop_lanes(kernel, &mut lanes, &x, &h, k, F64x8::from_array(error), lr, mask);
                     }
                 }
@@ -319,7 +318,7 @@ fn bootstrap(
     if kind == BootstrapKind::Double {
         forward_lanes(kernel, target(), x, h, q);
     }
-    std::array::from_fn(|l| q[best[l]].to_array()[l])
+    std::array::from_fn(|l| q[best[l]].get(l))
 }
 
 /// Starts the seat's episode `next` (reset, first observation, trace), or `None` when the seat
@@ -425,7 +424,7 @@ fn finish(seat: &mut Seat, e: &mut Episode, act: Act, result: StepResult) -> Ste
 /// Lane `l` of the laned values `v`, into `out`.
 fn lane_values(v: &[F64x8], l: usize, out: &mut [f64]) {
     for (o, x) in out.iter_mut().zip(v) {
-        *o = x.to_array()[l];
+        *o = x.get(l);
     }
 }
 

@@ -240,14 +240,14 @@ impl Kin<F64x8> {
     /// Lane `l`.
     #[inline(always)]
     pub(crate) fn lane(&self, l: usize) -> Kin {
-        let at = |v: F64x8| v.to_array()[l];
+        let at = |v: &F64x8| v.get(l);
         Kin {
-            pos: V2::new(at(self.pos.x), at(self.pos.y)),
-            heading: at(self.heading),
-            facing: V2::new(at(self.facing.x), at(self.facing.y)),
-            time: at(self.time),
-            path_length: at(self.path_length),
-            min_clearance: at(self.min_clearance),
+            pos: V2::new(at(&self.pos.x), at(&self.pos.y)),
+            heading: at(&self.heading),
+            facing: V2::new(at(&self.facing.x), at(&self.facing.y)),
+            time: at(&self.time),
+            path_length: at(&self.path_length),
+            min_clearance: at(&self.min_clearance),
         }
     }
 }
