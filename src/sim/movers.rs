@@ -188,6 +188,7 @@ pub(crate) struct MoverGap<'a> {
 
 impl MoverGap<'_> {
     /// Brings a due encounter (and its ghost) into view for the robot at `kin`.
+    #[inline(never)]
     fn launch_if_due(&mut self, kin: &Kin) {
         let (pose, cfg) = (Pose { pos: kin.pos, heading: kin.heading }, self.cfg);
         self.movers.launch_if_due(pose, &cfg.robot, kin.time, &cfg.world);
@@ -196,6 +197,7 @@ impl MoverGap<'_> {
 
     /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
     /// one), after bringing a due encounter into view; records the episode's closest approach.
+    #[inline]
     pub(crate) fn at(&mut self, kin: &Kin) -> f64 {
         if kin.time >= self.due_from() {
             self.launch_if_due(kin);
