@@ -272,22 +272,35 @@ crate::lane::dispatch_kernels! {
 /// loops.)
 const UNROLLED: [(usize, usize, usize); 2] = [(7, 18, 7), (3, 10, 3)];
 
+/// `run(shape)`, with `shape` a constant where it is one of [`UNROLLED`]. Callers mark `run`
+/// `#[inline(always)]`: a closure the compiler leaves out of line is compiled for the baseline,
+/// not for the calling kernel.
 #[inline(always)]
-fn forward_one_body(net: &Mlp, x: &[f64], h: &mut [f64], q: &mut [f64]) {
-    match (net.inputs, net.hidden, net.outputs) {
-        s if s == UNROLLED[0] => net.forward_shaped(UNROLLED[0], x, h, q),
-        s if s == UNROLLED[1] => net.forward_shaped(UNROLLED[1], x, h, q),
-        _ => net.forward(x, h, q),
+fn unrolled<R>(shape: (usize, usize, usize), run: impl FnOnce((usize, usize, usize)) -> R) -> R {
+    match shape {
+        s if s == UNROLLED[0] => run(UNROLLED[0]),
+        s if s == UNROLLED[1] => run(UNROLLED[1]),
+        s => run(s),
     }
 }
 
 #[inline(always)]
+fn forward_one_body(net: &Mlp, x: &[f64], h: &mut [f64], q: &mut [f64]) {
+    unrolled(
+        (net.inputs, net.hidden, net.outputs),
+        #[inline(always)]
+        |s| net.forward_shaped(s, x, h, q),
+    );
+}
+
+#[inline(always)]
 fn backprop_one_body(net: &mut Mlp, x: &[f64], h: &[f64], k: usize, error: f64, lr: f64) {
-    match (net.inputs, net.hidden, net.outputs) {
-        s if s == UNROLLED[0] => net.backprop_masked(UNROLLED[0], x, h, k, error, lr, true),
-        s if s == UNROLLED[1] => net.backprop_masked(UNROLLED[1], x, h, k, error, lr, true),
-        _ => net.backprop_output(x, h, k, error, lr),
-    }
+    let shape = (net.inputs, net.hidden, net.outputs);
+    unrolled(
+        shape,
+        #[inline(always)]
+        |s| net.backprop_masked(s, x, h, k, error, lr, true),
+    );
 }
 
 #[inline(always)]
