@@ -108,11 +108,11 @@ impl Movers {
 }
 
 /// The smallest gap between the robot's disc (centre `robot`, radius `robot_radius`) and the
-/// `discs` discs `disc(i)` = (present, centre, radius), in the lanes each is present in, with that disc's centre
-/// (the first of equals, as `min_by` takes it), and in which lanes any disc was present. The gap
-/// is infinite (and the centre NaN) in a lane without one. By surface, not by centre (what
-/// collisions and clearances use): a large mover can be nearer by surface than the mover
-/// nearest by centre, which the camera sees ([`Movers::nearest`]).
+/// discs `disc(i)` = (present, centre, radius) for i below `discs`, in the lanes each is present
+/// in, with that disc's centre (the first of equals, as `min_by` takes it), and in which lanes
+/// any disc was present. The gap is infinite (and the centre NaN) in a lane without one. By
+/// surface, not by centre (what collisions and clearances use): a large mover can be nearer by
+/// surface than the mover nearest by centre, which the camera sees ([`Movers::nearest`]).
 #[inline(always)]
 fn nearest_disc<L: Lane>(
     robot: V2<L>,
