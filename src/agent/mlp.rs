@@ -142,15 +142,20 @@ impl<L: Lane> Mlp<L> {
     #[inline(always)]
     pub fn backprop_chosen(&mut self, x: &[L], h: &[L], k: L::Index, error: L, lr: f64, learn: L::Mask) {
         // When every lane learns, a copy whose mask is a constant: its selects fold away (the
-        // same values either way; 1.5× faster in `benches/sim.rs`' `nnq_7_18_7_x8` on an AVX2
-        // host). About a third of a `reproduce all`'s laned updates take it; the others mask a
-        // lane in a greedy evaluation, or past the last seed of a group of fewer than eight.
-        let shape = (self.inputs, self.hidden, self.outputs);
-        if learn.all() {
-            self.backprop_masked(shape, x, h, k, error, lr, L::Mask::splat(true));
-        } else {
-            self.backprop_masked(shape, x, h, k, error, lr, learn);
-        }
+        // same values either way). About a third of a `reproduce all`'s laned updates take it;
+        // the others mask a lane in a greedy evaluation, or past the last seed of a group of
+        // fewer than eight. Both copies unroll the paper's shapes: with the loops kept, the
+        // compiler vectorised the masked step's inner loop across the inputs, transposing the
+        // lanes there and back, and the masked forward and step took 1.5× the unmasked ones'
+        // time (`benches/sim.rs`' `nnq_7_18_7_x8` on an AVX2 host); unrolled, about 1.15×.
+        unrolled(
+            (self.inputs, self.hidden, self.outputs),
+            #[inline(always)]
+            |shape| match learn.all() {
+                true => self.backprop_masked(shape, x, h, k, error, lr, L::Mask::splat(true)),
+                false => self.backprop_masked(shape, x, h, k, error, lr, learn),
+            },
+        );
     }
 
     /// [`Mlp::backprop_chosen`]'s step, written once for both of its masks, given the network's
