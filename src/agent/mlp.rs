@@ -273,8 +273,8 @@ crate::lane::dispatch_kernels! {
 
 /// The paper's two shapes (7-18-7 static, 3-10-3 dynamic) with their sizes known to the
 /// compiler, which unrolls the loops of one network: 1.3–1.7× faster in a side-by-side loop on
-/// an AVX2 host. (In lanes the unrolled code ran slower, 0.6–0.9×: `forward_body` keeps the
-/// loops.)
+/// an AVX2 host. In lanes the unrolled forward ran slower, 0.6–0.9× (`forward_body` keeps the
+/// loops), and the unrolled backprop step faster ([`Mlp::backprop_chosen`]).
 const UNROLLED: [(usize, usize, usize); 2] = [(7, 18, 7), (3, 10, 3)];
 
 /// `run(shape)`, with `shape` a constant where it is one of [`UNROLLED`]. Callers mark `run`
