@@ -1,5 +1,6 @@
-//! Criterion benches of Q inference over a batch of states: the per-sample `Mlp::forward` loop
-//! (f64) against the batched paths (`BatchMlp`, f32 and f64): faer's products with states as
+//! Criterion benches of Q inference over a batch of states: the per-sample loop (f64) of one
+//! seed's learner (`mlp::forward_one`, compiled for the CPU's kernel and unrolled for the
+//! paper's shapes) against the batched paths (`BatchMlp`, f32 and f64): faer's products with states as
 //! columns or as rows, and the project's portable kernel (`portable`, states as rows),
 //! and the activation pass alone right after a matmul (catches the AVX upper-state trap of
 //! DEPENDENCIES.md: glibc `exp` ran ~70× slower after a faer matmul).
@@ -19,7 +20,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
 use qavoid::agent::batch::{activate_with, BatchMlp, Kernel, Real};
-use qavoid::agent::mlp::{Activation, Mlp};
+use qavoid::agent::mlp::{forward_one, Activation, Mlp};
 
 const SHAPES: [(usize, usize, usize); 2] = [(7, 18, 7), (3, 10, 3)];
 const BATCHES: [usize; 5] = [1, 64, 1024, 4096, 65536];
@@ -45,7 +46,7 @@ fn name(shape: (usize, usize, usize)) -> String {
 
 fn per_sample(c: &mut Criterion) {
     for shape in SHAPES {
-        let m = net(shape);
+        let (m, kernel) = (net(shape), Kernel::current());
         let mut g = c.benchmark_group(format!("per_sample_f64/{}", name(shape)));
         config(&mut g);
         for n in BATCHES {
@@ -56,7 +57,7 @@ fn per_sample(c: &mut Criterion) {
                 b.iter(|| {
                     let mut acc = 0.0;
                     for x in black_box(&s).chunks_exact(shape.0) {
-                        m.forward(x, &mut h, &mut q);
+                        forward_one(kernel, &m, x, &mut h, &mut q);
                         acc += q[0];
                     }
                     acc
