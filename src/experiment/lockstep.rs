@@ -92,14 +92,14 @@ struct Episode {
 }
 
 /// What a lane did this step, for the update and the episode's end.
-#[derive(Clone, Copy)]
 struct Stepped {
     /// The choice (the network output that learns), the reward, whether s' is terminal.
     choice: usize,
     reward: f64,
     terminated: bool,
-    /// The episode ended: with these statistics, or diverged.
-    end: Option<Result<super::log::EpisodeStats, Diverged>>,
+    /// The episode ended: with these statistics, or diverged. Boxed, as an episode ends once
+    /// in hundreds of steps: the lanes' `Stepped`s, moved every step, stay small.
+    end: Option<Box<Result<super::log::EpisodeStats, Diverged>>>,
 }
 
 /// Trains the seeds `indices` (1 to 8) of `plan` in lockstep and returns each seed's log and
@@ -136,7 +136,7 @@ pub fn train_seeds(
     let (mut h2, mut q2) = (h.clone(), q.clone());
     let (mut ql, mut probs) = (vec![0.0; outputs], vec![0.0; outputs]);
     let mut p = vec![F64x8::splat(0.0); outputs];
-    let mut stepped: Vec<Option<Stepped>> = vec![None; WIDTH];
+    let mut stepped: Vec<Option<Stepped>> = (0..WIDTH).map(|_| None).collect();
     let mut chosen: Vec<Option<Chosen>> = (0..WIDTH).map(|_| None).collect();
     while episodes.iter().any(Option::is_some) {
         gather(&mut x, running(&episodes, |e| &e.s));
@@ -166,7 +166,9 @@ pub fn train_seeds(
         for (l, (seat, slot)) in seats.iter_mut().zip(&mut episodes).enumerate() {
             stepped[l] = match (slot.as_mut(), chosen[l].take(), results[l]) {
                 (Some(e), Some(Chosen::Act(act)), Some(result)) => Some(finish(seat, e, act, result)),
-                (Some(_), Some(Chosen::Diverged(s)), None) => Some(s),
+                (Some(_), Some(Chosen::Diverged(d)), None) => {
+                    Some(Stepped { choice: 0, reward: 0.0, terminated: false, end: Some(Box::new(Err(d))) })
+                }
                 (None, None, None) => None,
                 _ => unreachable!("a lane runs, chooses and steps together"),
             };
@@ -178,7 +180,7 @@ pub fn train_seeds(
         let learning: [bool; WIDTH] = std::array::from_fn(|l| {
             let training =
                 episodes.get(l).and_then(Option::as_ref).is_some_and(|e| e.kind == EpisodeKind::Train);
-            training && stepped[l].is_some_and(|s| !matches!(s.end, Some(Err(_))))
+            training && stepped[l].as_ref().is_some_and(|s| !matches!(s.end.as_deref(), Some(Err(_))))
         });
         if learning.iter().any(|&b| b) {
             let mask = M8::from_array(learning);
@@ -190,7 +192,7 @@ pub fn train_seeds(
                     let max = bootstrap(kernel, kind, &lanes, t, &x_next, (&mut h2, &mut q2, &mut ql));
                     let (mut k, mut error) = ([0usize; WIDTH], [0.0; WIDTH]);
                     for l in (0..n).filter_map(learners) {
-                        let s = stepped[l].expect("a learning lane stepped");
+                        let s = stepped[l].as_ref().expect("a learning lane stepped");
                         k[l] = s.choice;
                         error[l] = td_target(s.reward, gamma, s.terminated, || max[l]) - q[s.choice].get(l);
                     }
@@ -200,7 +202,8 @@ pub fn train_seeds(
                     // Each learning lane stores its transition and draws its minibatch from its
                     // own agent stream, as `NnQ::update` does alone.
                     for l in (0..n).filter_map(learners) {
-                        let (s, e) = (stepped[l].expect("a learning lane stepped"), episodes[l].as_ref());
+                        let (s, e) =
+                            (stepped[l].as_ref().expect("a learning lane stepped"), episodes[l].as_ref());
                         let e = e.expect("a learning lane runs");
                         let t = Transition {
                             state: &e.s,
@@ -252,11 +255,12 @@ pub fn train_seeds(
             }
         }
         for l in 0..n {
-            let Some(s) = stepped[l] else { continue };
+            let Some(s) = stepped[l].take() else { continue };
             let e = episodes[l].as_mut().expect("a stepped lane runs");
             match s.end {
                 None => std::mem::swap(&mut e.s, &mut e.s_next),
                 Some(result) => {
+                    let result = *result;
                     let e = episodes[l].take().expect("a stepped lane runs");
                     let finite =
                         lanes.lane_is_finite(l) && target_lanes.as_ref().is_none_or(|t| t.lane_is_finite(l));
@@ -341,7 +345,7 @@ fn begin(plan: &Plan, seat: &mut Seat, next: Next) -> Option<Episode> {
 /// What a lane chose this step.
 enum Chosen {
     /// Its Q-values were not finite: the episode ends here, diverged.
-    Diverged(Stepped),
+    Diverged(Diverged),
     /// It acts.
     Act(Act),
 }
@@ -351,7 +355,8 @@ struct Act {
     choice: usize,
     action: usize,
     /// With a trace: the sonar before the step, the Q-values and the probabilities.
-    seen: Option<(Vec<f64>, Vec<f64>, Vec<f64>)>,
+    /// Boxed, so that the lanes' choices, moved every step, stay small.
+    seen: Option<Box<(Vec<f64>, Vec<f64>, Vec<f64>)>>,
 }
 
 /// Step 2 of one lane, on its Q-values `q`: the choice (from `probs` when `laned`, eq. 1
@@ -368,12 +373,11 @@ fn choose(
 ) -> Chosen {
     let (env, _, mut mode, _) = seat.parts(e.rule);
     if !q.iter().all(|v| v.is_finite()) {
-        let end = Some(Err(Diverged { step: env.steps() }));
-        return Chosen::Diverged(Stepped { choice: 0, reward: 0.0, terminated: false, end });
+        return Chosen::Diverged(Diverged { step: env.steps() });
     }
     let sonar = e.trace.as_ref().map(|_| env.sonar().to_vec());
     let choice = if laned { mode.draw(q, probs) } else { mode.choose(q, probs) };
-    let seen = sonar.map(|sonar| (sonar, q.to_vec(), probs.to_vec()));
+    let seen = sonar.map(|sonar| Box::new((sonar, q.to_vec(), probs.to_vec())));
     let action = match behaviours {
         None => choice,
         Some(b) => b.action(choice, &env.percepts(), turns, mode.rng()),
@@ -414,10 +418,10 @@ fn finish(seat: &mut Seat, e: &mut Episode, act: Act, result: StepResult) -> Ste
     let env = &mut seat.env;
     env.observe(&mut e.s_next);
     e.ret += result.reward;
-    if let (Some(t), Some((sonar, q, probs))) = (e.trace.as_mut(), act.seen) {
+    if let (Some(t), Some((sonar, q, probs))) = (e.trace.as_mut(), act.seen.map(|s| *s)) {
         record_step(t, env, sonar, (q, probs), act.choice, act.action, result.terms);
     }
-    let end = result.outcome.map(|outcome| Ok(finished(env, e.ret, outcome, result.collided_with)));
+    let end = result.outcome.map(|outcome| Box::new(Ok(finished(env, e.ret, outcome, result.collided_with))));
     Stepped { choice: act.choice, reward: result.reward, terminated: result.terminated, end }
 }
 
