@@ -111,13 +111,20 @@ impl<L: Lane> Mlp<L> {
     /// Forward pass for one input: writes hidden activations to `h` and outputs to `q`.
     #[inline(always)]
     pub fn forward(&self, x: &[L], h: &mut [L], q: &mut [L]) {
-        self.forward_shaped((self.inputs, self.hidden, self.outputs), x, h, q);
+        self.forward_shaped::<1>((self.inputs, self.hidden, self.outputs), x, h, q);
     }
 
     /// [`Mlp::forward`], given the network's (inputs, hidden, outputs): a caller that passes
-    /// constants lets the compiler unroll the loops for that shape.
+    /// constants lets the compiler unroll the loops for that shape. Each layer's sums run `G`
+    /// units at a time ([`layer`]; the same values for every `G`).
     #[inline(always)]
-    fn forward_shaped(&self, (ni, nh, no): (usize, usize, usize), x: &[L], h: &mut [L], q: &mut [L]) {
+    fn forward_shaped<const G: usize>(
+        &self,
+        (ni, nh, no): (usize, usize, usize),
+        x: &[L],
+        h: &mut [L],
+        q: &mut [L],
+    ) {
         debug_assert_eq!((ni, nh, no), (self.inputs, self.hidden, self.outputs));
         let (x, h, q) = (&x[..ni], &mut h[..nh], &mut q[..no]);
         let (w1, b1, w2, b2) = (&self.w1[..nh * ni], &self.b1[..nh], &self.w2[..no * nh], &self.b2[..no]);
@@ -126,15 +133,11 @@ impl<L: Lane> Mlp<L> {
         // long chains of dependent operations then overlap from one unit to the next; for one
         // network, the compiler runs several units' activations at once in vector registers
         // (measured in `benches/sim.rs`: `nnq_7_18_7_x8`, `nnq_7_18_7`).
-        for (j, hj) in h.iter_mut().enumerate() {
-            *hj = b1[j] + dot(&w1[j * ni..(j + 1) * ni], x);
-        }
+        layer::<L, G>(w1, b1, x, h);
         for hj in h.iter_mut() {
             *hj = self.activation.apply(*hj);
         }
-        for (k, qk) in q.iter_mut().enumerate() {
-            *qk = b2[k] + dot(&w2[k * nh..(k + 1) * nh], h);
-        }
+        layer::<L, G>(w2, b2, h, q);
     }
 
     /// [`Mlp::backprop_output`] lane by lane: each lane's network steps its own output `k`
@@ -294,7 +297,7 @@ fn forward_one_body(net: &Mlp, x: &[f64], h: &mut [f64], q: &mut [f64]) {
     unrolled(
         (net.inputs, net.hidden, net.outputs),
         #[inline(always)]
-        |s| net.forward_shaped(s, x, h, q),
+        |s| net.forward_shaped::<1>(s, x, h, q),
     );
 }
 
@@ -308,9 +311,36 @@ fn backprop_one_body(net: &mut Mlp, x: &[f64], h: &[f64], k: usize, error: f64, 
     );
 }
 
+/// In lanes, three units' sums side by side: 1.08× the forward and backprop step of eight
+/// 7-18-7 networks with one (`benches/sim.rs`' `nnq_7_18_7_x8`, side by side on an AVX2 host),
+/// 1.02× fig7 in lanes; six units, no better. One network, whose paper shapes unroll, keeps one.
 #[inline(always)]
 fn forward_body(net: &Mlp<F64x8>, x: &[F64x8], h: &mut [F64x8], q: &mut [F64x8]) {
-    net.forward(x, h, q);
+    net.forward_shaped::<3>((net.inputs, net.hidden, net.outputs), x, h, q);
+}
+
+/// out[u] = bias[u] + Σᵢ w[u·n + i]·xᵢ (n = x.len()), each sum in [`dot`]'s order: `G` units at
+/// a time, their chains of additions side by side for the CPU to overlap, the last few (all of
+/// them when `G` is 1) one by one.
+#[inline(always)]
+fn layer<L: Lane, const G: usize>(w: &[L], bias: &[L], x: &[L], out: &mut [L]) {
+    let n = x.len();
+    let grouped = if G > 1 && n > 0 { out.len() / G * G } else { 0 };
+    for u0 in (0..grouped).step_by(G) {
+        let rows: [&[L]; G] = std::array::from_fn(|g| &w[(u0 + g) * n..(u0 + g + 1) * n]);
+        let mut acc: [L; G] = std::array::from_fn(|g| rows[g][0] * x[0]);
+        for i in 1..n {
+            for g in 0..G {
+                acc[g] = acc[g] + rows[g][i] * x[i];
+            }
+        }
+        for g in 0..G {
+            out[u0 + g] = bias[u0 + g] + acc[g];
+        }
+    }
+    for u in grouped..out.len() {
+        out[u] = bias[u] + dot(&w[u * n..(u + 1) * n], x);
+    }
 }
 
 #[inline(always)]
