@@ -24,7 +24,7 @@
 
 #![warn(missing_docs)]
 
-use crate::lane::Lane;
+use crate::lane::{F64x8, Lane, M8, WIDTH};
 
 /// A float type the kernels run in: f32 or f64 (the crate implements it for those two only); the
 /// constants give [`sigmoid`] and [`tanh`] their per-type clamps.
@@ -277,6 +277,102 @@ pub fn sin_cos(a: f64) -> (f64, f64) {
     libm::sincos(a)
 }
 
+/// [`sin_cos`] of each lane, bit for bit: libm's algorithm (FreeBSD's `s_sin.c`) across the lanes
+/// for |a| up to about 5π/4, which holds every heading (−π, π]; a lane outside that, or near
+/// ±π/2 or ±π where libm reduces the argument another way, or below 2⁻²⁷·√2, or not finite,
+/// calls [`sin_cos`] itself. The lanes take each reduction by n·π/2 (n from −2 to 2, libm's
+/// constants in two parts), both of libm's kernels and its quadrant's swap and signs, with the
+/// same operations in the same order; nothing fuses.
+pub fn sin_cos_lanes(a: F64x8) -> (F64x8, F64x8) {
+    sin_cos_lanes_with(crate::lane::Kernel::current(), a)
+}
+
+// The lanes' sine and cosine compiled for AVX-512, AVX2 and the baseline: the same bits from each.
+crate::lane::dispatch_kernels! {
+    fn sin_cos_lanes_with(a: F64x8) -> (F64x8, F64x8) => sin_cos_lanes_body;
+}
+
+#[inline(always)]
+fn sin_cos_lanes_body(a: F64x8) -> (F64x8, F64x8) {
+    // libm's π/2 in two parts (`rem_pio2`) and its kernels' coefficients (`k_sin`, `k_cos`).
+    const PIO2_1: f64 = 1.57079632673412561417e+00;
+    const PIO2_1T: f64 = 6.07710050650619224932e-11;
+    const S: [f64; 6] = [
+        -1.66666666666666324348e-01,
+        8.33333333332248946124e-03,
+        -1.98412698298579493134e-04,
+        2.75573137070700676789e-06,
+        -2.50507602534068634195e-08,
+        1.58969099521155010221e-10,
+    ];
+    const C: [f64; 6] = [
+        4.16666666666666019037e-02,
+        -1.38888888888741095749e-03,
+        2.48015872894767294178e-05,
+        -2.75573143513906633035e-07,
+        2.08757232129817482790e-09,
+        -1.13596475577881948265e-11,
+    ];
+    // Each lane's multiple n of π/2, as libm's `sincos` and `rem_pio2` choose it, and whether
+    // the lanes' path is libm's there. Without branches, as the lanes' quadrants vary at
+    // random; in plain loops, as a closure or an array `map` that the compiler leaves out of
+    // line is compiled for the baseline, not for the calling kernel.
+    let xs = a.to_array();
+    let (mut n, mut ours) = ([0i32; WIDTH], [false; WIDTH]);
+    let (mut c1, mut c1t) = ([0.0; WIDTH], [0.0; WIDTH]);
+    for l in 0..WIDTH {
+        let ix = (xs[l].to_bits() >> 32) as u32 & 0x7fff_ffff;
+        let k = i32::from(ix > 0x3fe9_21fb) + i32::from(ix > 0x4002_d97c);
+        ours[l] = (0x3e46_a09e..=0x400f_6a7a).contains(&ix) && !(k > 0 && ix & 0xfffff == 0x921fb);
+        n[l] = if xs[l].is_sign_negative() { -k } else { k };
+        (c1[l], c1t[l]) = (f64::from(n[l]) * PIO2_1, f64::from(n[l]) * PIO2_1T);
+    }
+    let mut masks = [[false; WIDTH]; 4];
+    for l in 0..WIDTH {
+        masks[0][l] = n[l] == 0;
+        masks[1][l] = n[l] & 1 == 1;
+        masks[2][l] = n[l] & 2 != 0;
+        masks[3][l] = (n[l] + 1) & 2 != 0;
+    }
+    let [unreduced, swap, negate_sin, negate_cos] = masks.map(M8::from_array);
+    // x − n·π/2 as y0 + y1; for n = 0, y0 = x and y1 = +0, what libm's kernels take unreduced
+    // (x − 0 is x, and (x − x) − 0 is +0).
+    let (c1, c1t) = (F64x8::from_array(c1), F64x8::from_array(c1t));
+    let z = a - c1;
+    let y0 = z - c1t;
+    let y1 = (z - y0) - c1t;
+    let sp = F64x8::splat;
+    // k_sin(y0, y1, iy): iy = 0 unreduced, 1 reduced.
+    let zz = y0 * y0;
+    let ww = zz * zz;
+    let r = sp(S[1]) + zz * (sp(S[2]) + zz * sp(S[3])) + zz * ww * (sp(S[4]) + zz * sp(S[5]));
+    let v = zz * y0;
+    let sin = F64x8::select(
+        unreduced,
+        y0 + v * (sp(S[0]) + zz * r),
+        y0 - ((zz * (sp(0.5) * y1 - v * r) - y1) - v * sp(S[0])),
+    );
+    // k_cos(y0, y1).
+    let r = zz * (sp(C[0]) + zz * (sp(C[1]) + zz * sp(C[2])))
+        + ww * ww * (sp(C[3]) + zz * (sp(C[4]) + zz * sp(C[5])));
+    let hz = sp(0.5) * zz;
+    let w = sp(1.0) - hz;
+    let cos = w + (((sp(1.0) - w) - hz) + (zz * r - y0 * y1));
+    // The quadrant n & 3: 0 (s, c), 1 (c, −s), 2 (−s, −c), 3 (−c, s).
+    let (s, c) = (F64x8::select(swap, cos, sin), F64x8::select(swap, sin, cos));
+    let (s, c) = (F64x8::select(negate_sin, -s, s), F64x8::select(negate_cos, -c, c));
+    if ours.iter().all(|&o| o) {
+        return (s, c);
+    }
+    let (mut s, mut c) = (s.to_array(), c.to_array());
+    for l in 0..WIDTH {
+        if !ours[l] {
+            (s[l], c[l]) = sin_cos(xs[l]);
+        }
+    }
+    (F64x8::from_array(s), F64x8::from_array(c))
+}
+
 /// sin a, `a` in radians (`libm::sin`).
 #[inline]
 pub fn sin(a: f64) -> f64 {
@@ -350,6 +446,57 @@ pub fn pow(x: f64, y: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The lanes' sine and cosine are libm's, bit for bit: evenly spaced and random angles over
+    /// [−4, 4] (beyond 5π/4 the lanes call libm), each of libm's thresholds and its neighbours
+    /// (where the reduction or the kernel changes), ±π/2 and ±π (libm's other reduction), tiny,
+    /// zero, huge and non-finite arguments; eight different cases in the lanes at once, at every
+    /// kernel level.
+    #[test]
+    fn sin_cos_lanes_is_libm_bit_for_bit() {
+        use rand::{Rng, SeedableRng};
+        let mut xs: Vec<f64> = (0..=80_000).map(|k| -4.0 + 8.0 * f64::from(k) / 80_000.0).collect();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+        xs.extend((0..200_000).map(|_| rng.random_range(-4.0..4.0)));
+        let pi = std::f64::consts::PI;
+        for high in
+            [0x3e46_a09e_u64, 0x3fe9_21fb, 0x3fe9_21fc, 0x4002_d97c, 0x4002_d97d, 0x400f_6a7a, 0x400f_6a7b]
+        {
+            for low in [0, 1, 0x5444_2d18, 0xffff_ffff] {
+                xs.push(f64::from_bits(high << 32 | low));
+            }
+        }
+        for x in [
+            pi / 4.0,
+            pi / 2.0,
+            3.0 * pi / 4.0,
+            pi,
+            5.0 * pi / 4.0,
+            1e-9,
+            1e-300,
+            0.0,
+            1e6,
+            f64::INFINITY,
+            f64::NAN,
+        ] {
+            xs.extend([x, x.next_up(), x.next_down()]);
+        }
+        xs.extend(xs.clone().iter().map(|x| -x));
+        let bits = |(s, c): (f64, f64)| (s.to_bits(), c.to_bits());
+        let mut reduced = 0;
+        for chunk in xs.chunks(WIDTH) {
+            let a: [f64; WIDTH] = std::array::from_fn(|l| chunk[l % chunk.len()]);
+            for kernel in crate::lane::Kernel::available() {
+                let (s, c) = sin_cos_lanes_with(kernel, F64x8::from_array(a));
+                for (l, &x) in a.iter().enumerate() {
+                    let got = (s.get(l), c.get(l));
+                    assert_eq!(bits(got), bits(sin_cos(x)), "{kernel:?}: sin_cos_lanes({x:e}) = {got:?}");
+                }
+            }
+            reduced += a.iter().filter(|x| x.abs() > 0.8 && x.abs() < 3.9).count();
+        }
+        assert!(reduced > 100_000, "{reduced} lanes took a reduction");
+    }
 
     #[test]
     fn exp_is_accurate_over_its_range() {

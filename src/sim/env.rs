@@ -649,7 +649,7 @@ impl Env {
     pub fn place(&mut self, pose: Pose, time: f64) {
         self.pose = pose;
         self.time = time;
-        self.sense();
+        self.sense(V2::from_angle(self.pose.heading));
     }
 
     /// Starts a new episode with the given mover phases (s), one per configured mover (the
@@ -681,7 +681,7 @@ impl Env {
         self.min_clearance = self.surface_clearance().max(0.0);
         self.approach = Approach::none();
         self.track_moving_gap();
-        self.sense();
+        self.sense(V2::from_angle(self.pose.heading));
         self.frozen = None;
         self.freeze_if_seen();
     }
@@ -966,7 +966,7 @@ impl Env {
         let gap = MoverGap { cfg, movers, ghost, approach };
         let mut around = Around { gap, from: step_start_distances, clear };
         let ended = walk(&mut kin, &arc, &course, true, &mut around);
-        self.end_step(before, kin, ended)
+        self.end_step(before, kin, ended, V2::from_angle(kin.heading))
     }
 
     /// This environment's movers for a walk (alone or in lanes, `sim::movers`).
@@ -1034,12 +1034,13 @@ impl Env {
     }
 
     /// What is kept with the pose, brought up to date after the pose, the time or the movers
-    /// change: the facing, the sonar read there (when the observation shows it; else it is read
+    /// change: the facing (`V2::from_angle` of the pose's heading, from the caller), the sonar
+    /// read there (when the observation shows it; else it is read
     /// when first asked for, [`Env::sonar`]), and the camera's nearest mover (without its
     /// bearing, [`Env::nearest_mover`]).
-    fn sense(&mut self) {
+    fn sense(&mut self, facing: V2) {
         self.at_pose = None;
-        self.facing = V2::from_angle(self.pose.heading);
+        self.facing = facing;
         if let Some(last) = self.sonar.take() {
             self.spare = last;
         }
@@ -1053,8 +1054,15 @@ impl Env {
     }
 
     /// A step's end, after the walk that left the robot at `kin` and ended as `ended`: the
-    /// sonar, the reward (eq. 6–8) and the outcome.
-    pub(crate) fn end_step(&mut self, before: Before, kin: Kin, ended: Ended<bool>) -> StepResult {
+    /// sonar, the reward (eq. 6–8) and the outcome. `facing` is `V2::from_angle(kin.heading)`
+    /// (the lanes compute eight at once, `num::sin_cos_lanes`).
+    pub(crate) fn end_step(
+        &mut self,
+        before: Before,
+        kin: Kin,
+        ended: Ended<bool>,
+        facing: V2,
+    ) -> StepResult {
         self.pose = Pose { pos: kin.pos, heading: kin.heading };
         self.time = kin.time;
         self.path_length = kin.path_length;
@@ -1068,7 +1076,7 @@ impl Env {
         };
         let reached = ended.reached;
         self.steps += 1;
-        self.sense();
+        self.sense(facing);
         self.freeze_if_seen();
 
         let now = self.distances();

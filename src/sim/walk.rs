@@ -166,11 +166,13 @@ fn step_lanes_with<'a>(
     };
     let (touched_static, touched_mover, reached) =
         (ended.touched_static.to_array(), ended.touched_mover.to_array(), ended.reached.to_array());
+    // Each lane's facing at its new heading, eight at once (libm's bits, as `V2::from_angle`).
+    let (sin, cos) = crate::num::sin_cos_lanes(kin.heading);
     for (l, lane) in lanes.iter_mut().enumerate() {
         let Some((env, before, _, _)) = lane.take() else { break };
         let ended =
             Ended { touched_static: touched_static[l], touched_mover: touched_mover[l], reached: reached[l] };
-        results[l] = Some(env.end_step(before, kin.lane(l), ended));
+        results[l] = Some(env.end_step(before, kin.lane(l), ended, V2::new(cos.get(l), sin.get(l))));
     }
     results
 }
