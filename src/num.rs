@@ -10,6 +10,7 @@
 //!   software `fma` on the CPUs without one, which would be needed for the same bits there).
 //! - `sin_cos`, `atan2`, `acos`, `hypot`, `ln` and `pow` come from the `libm` crate, a pure-Rust
 //!   port of musl's libm: no platform libm, whose last bits differ between glibc, musl and macOS.
+//!   `sin_cos_lanes` is its sincos across eight lanes, with libm's bits.
 //! - `sqrt`, `+`, `−`, `×`, `÷` are IEEE 754 operations, exact to the last bit everywhere;
 //!   `lane::dot` sums in a fixed order.
 //!
