@@ -295,24 +295,25 @@ crate::lane::dispatch_kernels! {
 
 #[inline(always)]
 fn sin_cos_lanes_body(a: F64x8) -> (F64x8, F64x8) {
-    // libm's π/2 in two parts (`rem_pio2`) and its kernels' coefficients (`k_sin`, `k_cos`).
-    const PIO2_1: f64 = 1.57079632673412561417e+00;
-    const PIO2_1T: f64 = 6.07710050650619224932e-11;
+    // libm's π/2 in two parts (`rem_pio2`) and its kernels' coefficients (`k_sin`, `k_cos`), by
+    // their bits as libm's source gives them.
+    const PIO2_1: f64 = f64::from_bits(0x3ff9_21fb_5440_0000);
+    const PIO2_1T: f64 = f64::from_bits(0x3dd0_b461_1a62_6331);
     const S: [f64; 6] = [
-        -1.66666666666666324348e-01,
-        8.33333333332248946124e-03,
-        -1.98412698298579493134e-04,
-        2.75573137070700676789e-06,
-        -2.50507602534068634195e-08,
-        1.58969099521155010221e-10,
+        f64::from_bits(0xbfc5_5555_5555_5549),
+        f64::from_bits(0x3f81_1111_1110_f8a6),
+        f64::from_bits(0xbf2a_01a0_19c1_61d5),
+        f64::from_bits(0x3ec7_1de3_57b1_fe7d),
+        f64::from_bits(0xbe5a_e5e6_8a2b_9ceb),
+        f64::from_bits(0x3de5_d93a_5acf_d57c),
     ];
     const C: [f64; 6] = [
-        4.16666666666666019037e-02,
-        -1.38888888888741095749e-03,
-        2.48015872894767294178e-05,
-        -2.75573143513906633035e-07,
-        2.08757232129817482790e-09,
-        -1.13596475577881948265e-11,
+        f64::from_bits(0x3fa5_5555_5555_554c),
+        f64::from_bits(0xbf56_c16c_16c1_5177),
+        f64::from_bits(0x3efa_01a0_19cb_1590),
+        f64::from_bits(0xbe92_7e4f_809c_52ad),
+        f64::from_bits(0x3e21_ee9e_bdb4_b1c4),
+        f64::from_bits(0xbda8_fae9_be88_38d4),
     ];
     // Each lane's multiple n of π/2, as libm's `sincos` and `rem_pio2` choose it, and whether
     // the lanes' path is libm's there. Without branches, as the lanes' quadrants vary at

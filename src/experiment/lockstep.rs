@@ -356,8 +356,11 @@ struct Act {
     action: usize,
     /// With a trace: the sonar before the step, the Q-values and the probabilities.
     /// Boxed, so that the lanes' choices, moved every step, stay small.
-    seen: Option<Box<(Vec<f64>, Vec<f64>, Vec<f64>)>>,
+    seen: Option<Box<Seen>>,
 }
+
+/// What a trace keeps of a step before it is taken: the sonar, the Q-values, the probabilities.
+type Seen = (Vec<f64>, Vec<f64>, Vec<f64>);
 
 /// Step 2 of one lane, on its Q-values `q`: the choice (from `probs` when `laned`, eq. 1
 /// already computed across the lanes) and the action (through the behaviours when the plan has
