@@ -1035,9 +1035,9 @@ impl Env {
 
     /// What is kept with the pose, brought up to date after the pose, the time or the movers
     /// change: the facing (`V2::from_angle` of the pose's heading, from the caller), the sonar
-    /// read there (when the observation shows it; else it is read
-    /// when first asked for, [`Env::sonar`]), and the camera's nearest mover (without its
-    /// bearing, [`Env::nearest_mover`]).
+    /// read there (when the observation shows it; else it is read when first asked for,
+    /// [`Env::sonar`]), and the camera's nearest mover (without its bearing,
+    /// [`Env::nearest_mover`]).
     fn sense(&mut self, facing: V2) {
         self.at_pose = None;
         self.facing = facing;
