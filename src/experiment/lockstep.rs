@@ -315,13 +315,20 @@ fn bootstrap(
     let target = || target.expect("only a learner with a target network bootstraps from one");
     let picks = if kind == BootstrapKind::Target { target() } else { online };
     forward_lanes(kernel, picks, x, h, q);
+    if kind != BootstrapKind::Double {
+        // The greatest value in every lane at once: `greedy`'s value, as a strict comparison
+        // keeps the first of equal values (and a NaN never replaces the best so far).
+        let mut best = q[0];
+        for &v in &q[1..] {
+            best = F64x8::select(v.gt(best), v, best);
+        }
+        return best.to_array();
+    }
     let best: [usize; WIDTH] = std::array::from_fn(|l| {
         lane_values(q, l, ql);
         greedy(ql)
     });
-    if kind == BootstrapKind::Double {
-        forward_lanes(kernel, target(), x, h, q);
-    }
+    forward_lanes(kernel, target(), x, h, q);
     std::array::from_fn(|l| q[best[l]].get(l))
 }
 
