@@ -1,9 +1,9 @@
 //! Criterion benches of Q inference over a batch of states: the per-sample loop (f64) of one
 //! seed's learner (`mlp::forward_one`, compiled for the CPU's kernel and unrolled for the
-//! paper's shapes) against the batched paths (`BatchMlp`, f32 and f64): faer's products with states as
-//! columns or as rows, and the project's portable kernel (`portable`, states as rows),
-//! and the activation pass alone right after a matmul (catches the AVX upper-state trap of
-//! DEPENDENCIES.md: glibc `exp` ran ~70× slower after a faer matmul).
+//! paper's shapes) against the batched paths (`BatchMlp`, f32 and f64): faer's products with
+//! states as columns or as rows, and the project's portable kernel (`portable`, states as
+//! rows), and the activation pass alone right after a matmul (catches the AVX upper-state trap
+//! of DEPENDENCIES.md: glibc `exp` ran ~70× slower after a faer matmul).
 //!
 //! Full run: `cargo bench --no-default-features --bench inference`.
 //! Quick mode: `cargo bench --no-default-features --bench inference -- --quick`.
