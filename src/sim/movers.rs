@@ -246,18 +246,28 @@ impl<'a> LanedGaps<'a> {
     pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH]) -> Self {
         let lead = lanes[0].as_ref().expect("lane 0 walks");
         let robot_radius = F64x8::splat(lead.cfg.robot.radius);
-        let each: [Option<Approach>; WIDTH] = std::array::from_fn(|l| lanes[l].as_ref().map(|g| *g.approach));
-        let field = |f: fn(&Approach) -> f64| F64x8::from_array(each.map(|a| a.as_ref().map_or(f64::NAN, f)));
+        // Each lane's closest approach so far and due time, field by field in one pass (the
+        // lanes past the last: not seen, NaN, never due).
+        let mut seen = [false; WIDTH];
+        let mut f = [[f64::NAN; WIDTH]; 6];
+        let mut due = [f64::INFINITY; WIDTH];
+        for (l, g) in lanes.iter().enumerate() {
+            let Some(g) = g else { continue };
+            let a = &*g.approach;
+            seen[l] = a.seen;
+            [f[0][l], f[1][l], f[2][l], f[3][l], f[4][l], f[5][l]] =
+                [a.gap, a.time, a.robot.x, a.robot.y, a.mover.x, a.mover.y];
+            due[l] = g.due_from();
+        }
+        let [gap, time, rx, ry, mx, my] = f.map(F64x8::from_array);
         let approach = Approach {
-            seen: M8::from_array(each.map(|a| a.is_some_and(|a| a.seen))),
-            gap: field(|a| a.gap),
-            time: field(|a| a.time),
-            robot: V2::new(field(|a| a.robot.x), field(|a| a.robot.y)),
-            mover: V2::new(field(|a| a.mover.x), field(|a| a.mover.y)),
+            seen: M8::from_array(seen),
+            gap,
+            time,
+            robot: V2::new(rx, ry),
+            mover: V2::new(mx, my),
         };
-        let due = F64x8::from_array(std::array::from_fn(|l| {
-            lanes[l].as_ref().map_or(f64::INFINITY, |g| g.due_from())
-        }));
+        let due = F64x8::from_array(due);
         let mut gaps = LanedGaps { lanes, slots: Vec::new(), due, robot_radius, approach };
         gaps.build_slots();
         gaps
@@ -269,35 +279,30 @@ impl<'a> LanedGaps<'a> {
         &self.lanes[0].as_ref().expect("lane 0 walks").cfg.world
     }
 
-    /// The slots of every lane's movers now.
+    /// The slots of every lane's movers now, field by field in one pass over the lanes.
     fn build_slots(&mut self) {
         let k = self.lanes.iter().flatten().map(|g| g.movers.list.len()).max().unwrap_or(0);
         self.slots.clear();
         for i in 0..k {
             let mut present = [false; WIDTH];
             let mut other = false;
-            let (mut tracks, mut phase, mut radius) = ([None; WIDTH], [0.0; WIDTH], [0.0; WIDTH]);
+            // A straight track's start, direction, travel bounds and speed (zero in the other
+            // lanes), then every present mover's phase and radius.
+            let mut f = [[0.0; WIDTH]; 9];
             for (l, g) in self.lanes.iter().enumerate() {
                 let Some(g) = g.as_ref().filter(|g| i < g.movers.list.len()) else { continue };
                 present[l] = true;
-                tracks[l] = g.movers.tracks[i].straight();
-                other |= tracks[l].is_none();
-                phase[l] = g.movers.phases[i];
-                radius[l] = g.movers.list[i].radius;
+                match g.movers.tracks[i].straight() {
+                    Some(s) => {
+                        [f[0][l], f[1][l], f[2][l], f[3][l], f[4][l], f[5][l], f[6][l]] =
+                            [s.start.x, s.start.y, s.dir.x, s.dir.y, s.min, s.max, s.speed];
+                    }
+                    None => other = true,
+                }
+                (f[7][l], f[8][l]) = (g.movers.phases[i], g.movers.list[i].radius);
             }
-            let zero =
-                Straight { start: V2::new(0.0, 0.0), dir: V2::new(0.0, 0.0), min: 0.0, max: 0.0, speed: 0.0 };
-            let part = |f: fn(&Straight) -> f64| {
-                F64x8::from_array(std::array::from_fn(|l| f(&tracks[l].unwrap_or(zero))))
-            };
-            let straight = Straight {
-                start: V2::new(part(|s| s.start.x), part(|s| s.start.y)),
-                dir: V2::new(part(|s| s.dir.x), part(|s| s.dir.y)),
-                min: part(|s| s.min),
-                max: part(|s| s.max),
-                speed: part(|s| s.speed),
-            };
-            let (phase, radius) = (F64x8::from_array(phase), F64x8::from_array(radius));
+            let [sx, sy, dx, dy, min, max, speed, phase, radius] = f.map(F64x8::from_array);
+            let straight = Straight { start: V2::new(sx, sy), dir: V2::new(dx, dy), min, max, speed };
             self.slots.push(Slot { present: M8::from_array(present), other, straight, phase, radius });
         }
     }
