@@ -24,7 +24,7 @@ use crate::agent::nnq::{td_target, BootstrapKind, NnQ, Transition};
 use crate::agent::Learner;
 use crate::lane::{F64x8, Kernel, Lane, M8, WIDTH};
 use crate::sim::env::{Env, StepResult};
-use crate::sim::walk::step_lanes;
+use crate::sim::walk::{step_lanes, Slots};
 
 /// How a plan's seeds train.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -138,6 +138,7 @@ pub fn train_seeds(
     let mut p = vec![F64x8::splat(0.0); outputs];
     let mut stepped: Vec<Option<Stepped>> = (0..WIDTH).map(|_| None).collect();
     let mut chosen: Vec<Option<Chosen>> = (0..WIDTH).map(|_| None).collect();
+    let mut slots = Slots::default();
     while episodes.iter().any(Option::is_some) {
         gather(&mut x, running(&episodes, |e| &e.s));
         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
@@ -162,7 +163,7 @@ pub fn train_seeds(
                 choose(seat, e, &ql, &mut probs, laned, behaviours, &turns)
             });
         }
-        let results = step_envs(&mut seats, &episodes, &chosen);
+        let results = step_envs(&mut seats, &episodes, &chosen, &mut slots);
         for (l, (seat, slot)) in seats.iter_mut().zip(&mut episodes).enumerate() {
             stepped[l] = match (slot.as_mut(), chosen[l].take(), results[l]) {
                 (Some(e), Some(Chosen::Act(act)), Some(result)) => Some(finish(seat, e, act, result)),
@@ -401,6 +402,7 @@ fn step_envs(
     seats: &mut [Seat],
     episodes: &[Option<Episode>],
     chosen: &[Option<Chosen>],
+    slots: &mut Slots,
 ) -> [Option<StepResult>; WIDTH] {
     let mut results = [None; WIDTH];
     let (mut walking, mut n) = ([0; WIDTH], 0);
@@ -416,7 +418,7 @@ fn step_envs(
             results[l] = Some(seat.env.step(act.action));
         }
     }
-    for (&l, result) in walking[..n].iter().zip(step_lanes(together.into_iter().flatten())) {
+    for (&l, result) in walking[..n].iter().zip(step_lanes(together.into_iter().flatten(), slots)) {
         results[l] = result;
     }
     results

@@ -229,11 +229,16 @@ struct Slot {
     radius: F64x8,
 }
 
+/// The slots of walks in lanes ([`LanedGaps`]), kept by the caller from one walk to the next so
+/// that a step allocates nothing (a slot holds vectors, whose alignment `malloc` served slowly).
+#[derive(Debug, Default)]
+pub(crate) struct Slots(Vec<Slot>);
+
 /// Up to eight environments' movers during one walk in lanes: [`MoverGap::at`] in every lane
 /// side by side. [`LanedGaps::finish`] writes each lane's closest approach back.
 pub(crate) struct LanedGaps<'a> {
     lanes: [Option<MoverGap<'a>>; WIDTH],
-    slots: Vec<Slot>,
+    slots: &'a mut Vec<Slot>,
     /// Each lane's [`MoverGap::due_from`].
     due: F64x8,
     robot_radius: F64x8,
@@ -242,8 +247,8 @@ pub(crate) struct LanedGaps<'a> {
 
 impl<'a> LanedGaps<'a> {
     /// The movers of `lanes` (the walk's lanes, in order; `None` past the last), sharing their
-    /// robot.
-    pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH]) -> Self {
+    /// robot; their slots in `slots` (whatever it held before).
+    pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH], slots: &'a mut Slots) -> Self {
         let lead = lanes[0].as_ref().expect("lane 0 walks");
         let robot_radius = F64x8::splat(lead.cfg.robot.radius);
         // Each lane's closest approach so far and due time, field by field in one pass (the
@@ -268,7 +273,7 @@ impl<'a> LanedGaps<'a> {
             mover: V2::new(mx, my),
         };
         let due = F64x8::from_array(due);
-        let mut gaps = LanedGaps { lanes, slots: Vec::new(), due, robot_radius, approach };
+        let mut gaps = LanedGaps { lanes, slots: &mut slots.0, due, robot_radius, approach };
         gaps.build_slots();
         gaps
     }

@@ -11,6 +11,7 @@
 use super::env::{Before, Env, StepResult};
 use super::geometry::V2;
 use super::movers::LanedGaps;
+pub(crate) use super::movers::Slots;
 use super::robot::ArcStep;
 use super::world::World;
 use crate::lane::{F64x8, Kernel, Lane, Mask, M8, WIDTH};
@@ -127,17 +128,20 @@ pub(crate) fn walk<L: Lane>(
 ///
 /// If there are more than eight, or if an episode has ended. The environments must share their
 /// world, robot, target and goal radius ([`Env::walks_in`]: the caller checks); each has its own
-/// movers.
+/// movers. `slots` is the caller's buffer for the movers' slots, kept from one step to the next
+/// (its contents are not read).
 pub(crate) fn step_lanes<'a>(
     envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
+    slots: &mut Slots,
 ) -> [Option<StepResult>; WIDTH] {
-    step_lanes_with(Kernel::current(), envs)
+    step_lanes_with(Kernel::current(), envs, slots)
 }
 
 /// [`step_lanes`] with the walk compiled for `kernel`.
 fn step_lanes_with<'a>(
     kernel: Kernel,
     envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
+    slots: &mut Slots,
 ) -> [Option<StepResult>; WIDTH] {
     let mut lanes: [Option<(&mut Env, Before, ArcStep, Kin)>; WIDTH] = std::array::from_fn(|_| None);
     let mut n = 0;
@@ -157,7 +161,8 @@ fn step_lanes_with<'a>(
     let (arc, mut kin) = (ArcStep::from_lanes(&arcs), Kin::from_lanes(&kins));
     let live = M8::from_array(std::array::from_fn(|l| l < n));
     let ended = if moving {
-        let mut gaps = LanedGaps::new(lanes.each_mut().map(|l| l.as_mut().map(|(env, ..)| env.mover_gap())));
+        let gaps = lanes.each_mut().map(|l| l.as_mut().map(|(env, ..)| env.mover_gap()));
+        let mut gaps = LanedGaps::new(gaps, slots);
         let ended = walk_in(kernel, &mut kin, &arc, &course, live, &mut gaps);
         gaps.finish();
         ended
@@ -329,6 +334,8 @@ mod tests {
         use crate::sim::mover::{Motion, Mover};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut outcomes = std::collections::BTreeSet::new();
+        // One buffer for every case: a step must not read what the last left in it.
+        let mut slots = Slots::default();
         for case in 0..60 {
             let (w, h) = (rng.random_range(2.0..12.0), rng.random_range(2.0..12.0));
             let obstacles = (0..rng.random_range(0..7))
@@ -419,7 +426,7 @@ mod tests {
                         .collect();
                     let turns = actions.iter().map(|&a| envs[0].config().actions[a]);
                     let lanes = together.iter_mut().enumerate().filter(|(i, _)| running.contains(i));
-                    let results = step_lanes_with(kernel, lanes.map(|(_, e)| e).zip(turns));
+                    let results = step_lanes_with(kernel, lanes.map(|(_, e)| e).zip(turns), &mut slots);
                     let results: Vec<StepResult> = results.into_iter().map_while(|r| r).collect();
                     let got: Vec<String> =
                         running.iter().zip(&results).map(|(&i, r)| bits(&together[i], r)).collect();
