@@ -267,6 +267,8 @@ pub fn train_seeds(
                         lanes.lane_is_finite(l) && target_lanes.as_ref().is_none_or(|t| t.lane_is_finite(l));
                     let next = seats[l].after(plan, e.kind, e.epoch, result, e.trace, finite, progress);
                     episodes[l] = begin(plan, &mut seats[l], next);
+                    // The new episode's movers are not the walk's slots'.
+                    slots.invalidate();
                 }
             }
         }
@@ -418,6 +420,7 @@ fn step_envs(
             results[l] = Some(seat.env.step(act.action));
         }
     }
+    slots.walking(&walking[..n]);
     for (&l, result) in walking[..n].iter().zip(step_lanes(together.into_iter().flatten(), slots)) {
         results[l] = result;
     }

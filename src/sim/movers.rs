@@ -229,16 +229,57 @@ struct Slot {
     radius: F64x8,
 }
 
-/// The slots of walks in lanes ([`LanedGaps`]), kept by the caller from one walk to the next so
-/// that a step allocates nothing (a slot holds vectors, whose alignment `malloc` served slowly).
+/// The slots of walks in lanes ([`LanedGaps`]), kept by the caller from one walk to the next:
+/// a step allocates nothing (a slot holds vectors, whose alignment `malloc` serves slowly), and
+/// the slots of the last walk are used again while they hold: while the same environments walk
+/// in the same lanes and no lane's movers changed but in the walk itself (an encounter brought
+/// into view rebuilds them). The caller says when that ends ([`Slots::walking`],
+/// [`Slots::invalidate`]); debug builds check every reuse against slots built afresh.
 #[derive(Debug, Default)]
-pub(crate) struct Slots(Vec<Slot>);
+pub(crate) struct Slots {
+    slots: Vec<Slot>,
+    /// Whether `slots` are those of the lanes' movers now.
+    fresh: bool,
+    /// Who walks in each lane (the caller's numbers, `usize::MAX` past the last), as last said.
+    walkers: [usize; WIDTH],
+}
+
+impl Slots {
+    /// The next walk's lanes hold the walkers `who` (the caller's numbers for its environments,
+    /// in lane order): the slots are built again unless they are the last walk's.
+    pub(crate) fn walking(&mut self, who: &[usize]) {
+        let walkers = std::array::from_fn(|l| who.get(l).copied().unwrap_or(usize::MAX));
+        if walkers != self.walkers {
+            (self.walkers, self.fresh) = (walkers, false);
+        }
+    }
+
+    /// Some walker's movers changed outside a walk (its episode restarted): the slots are built
+    /// again.
+    pub(crate) fn invalidate(&mut self) {
+        self.fresh = false;
+    }
+}
+
+impl Slot {
+    /// Whether both hold the same lanes, bit for bit.
+    fn same_bits(&self, o: &Slot) -> bool {
+        let (a, b) = (&self.straight, &o.straight);
+        let bits = |v: [F64x8; 9]| v.map(|x| x.to_array().map(f64::to_bits));
+        let fields = |s: &Straight<F64x8>, p: F64x8, r: F64x8| {
+            [s.start.x, s.start.y, s.dir.x, s.dir.y, s.min, s.max, s.speed, p, r]
+        };
+        self.present.to_array() == o.present.to_array()
+            && self.other == o.other
+            && bits(fields(a, self.phase, self.radius)) == bits(fields(b, o.phase, o.radius))
+    }
+}
 
 /// Up to eight environments' movers during one walk in lanes: [`MoverGap::at`] in every lane
 /// side by side. [`LanedGaps::finish`] writes each lane's closest approach back.
 pub(crate) struct LanedGaps<'a> {
     lanes: [Option<MoverGap<'a>>; WIDTH],
-    slots: &'a mut Vec<Slot>,
+    slots: &'a mut Slots,
     /// Each lane's [`MoverGap::due_from`].
     due: F64x8,
     robot_radius: F64x8,
@@ -247,7 +288,7 @@ pub(crate) struct LanedGaps<'a> {
 
 impl<'a> LanedGaps<'a> {
     /// The movers of `lanes` (the walk's lanes, in order; `None` past the last), sharing their
-    /// robot; their slots in `slots` (whatever it held before).
+    /// robot; their slots those in `slots` when they still hold ([`Slots`]), else built there.
     pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH], slots: &'a mut Slots) -> Self {
         let lead = lanes[0].as_ref().expect("lane 0 walks");
         let robot_radius = F64x8::splat(lead.cfg.robot.radius);
@@ -273,8 +314,18 @@ impl<'a> LanedGaps<'a> {
             mover: V2::new(mx, my),
         };
         let due = F64x8::from_array(due);
-        let mut gaps = LanedGaps { lanes, slots: &mut slots.0, due, robot_radius, approach };
-        gaps.build_slots();
+        let mut gaps = LanedGaps { lanes, slots, due, robot_radius, approach };
+        if !gaps.slots.fresh {
+            gaps.build_slots();
+        } else if cfg!(debug_assertions) {
+            let kept = std::mem::take(&mut gaps.slots.slots);
+            gaps.build_slots();
+            assert!(
+                kept.len() == gaps.slots.slots.len()
+                    && kept.iter().zip(&gaps.slots.slots).all(|(a, b)| a.same_bits(b)),
+                "the kept slots are out of date"
+            );
+        }
         gaps
     }
 
@@ -287,7 +338,9 @@ impl<'a> LanedGaps<'a> {
     /// The slots of every lane's movers now, field by field in one pass over the lanes.
     fn build_slots(&mut self) {
         let k = self.lanes.iter().flatten().map(|g| g.movers.list.len()).max().unwrap_or(0);
-        self.slots.clear();
+        self.slots.fresh = true;
+        let slots = &mut self.slots.slots;
+        slots.clear();
         for i in 0..k {
             let mut present = [false; WIDTH];
             let mut other = false;
@@ -308,7 +361,7 @@ impl<'a> LanedGaps<'a> {
             }
             let [sx, sy, dx, dy, min, max, speed, phase, radius] = f.map(F64x8::from_array);
             let straight = Straight { start: V2::new(sx, sy), dir: V2::new(dx, dy), min, max, speed };
-            self.slots.push(Slot { present: M8::from_array(present), other, straight, phase, radius });
+            slots.push(Slot { present: M8::from_array(present), other, straight, phase, radius });
         }
     }
 
@@ -331,7 +384,7 @@ impl<'a> LanedGaps<'a> {
     /// by lane for the others.
     #[inline(always)]
     fn position(&self, i: usize, time: F64x8) -> V2<F64x8> {
-        let slot = &self.slots[i];
+        let slot = &self.slots.slots[i];
         let at = straight_at(&slot.straight, time + slot.phase);
         if !slot.other {
             return at;
@@ -361,8 +414,9 @@ impl<'a> LanedGaps<'a> {
         if !(!due).all() {
             self.launch(kin, due);
         }
-        let disc = |i: usize| (self.slots[i].present, self.position(i, kin.time), self.slots[i].radius);
-        let (gap, at, any) = nearest_disc(kin.pos, self.robot_radius, self.slots.len(), disc);
+        let slots = &self.slots.slots;
+        let disc = |i: usize| (slots[i].present, self.position(i, kin.time), slots[i].radius);
+        let (gap, at, any) = nearest_disc(kin.pos, self.robot_radius, slots.len(), disc);
         self.approach.record(live, any, gap, kin, at);
         gap
     }

@@ -334,7 +334,8 @@ mod tests {
         use crate::sim::mover::{Motion, Mover};
         let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(seed);
         let mut outcomes = std::collections::BTreeSet::new();
-        // One buffer for every case: a step must not read what the last left in it.
+        // One buffer for every case, told when its slots may be kept, as the lockstep driver
+        // tells it (debug builds check each reuse against slots built afresh).
         let mut slots = Slots::default();
         for case in 0..60 {
             let (w, h) = (rng.random_range(2.0..12.0), rng.random_range(2.0..12.0));
@@ -406,7 +407,9 @@ mod tests {
                 let (mut alone, mut together) = (envs.clone(), envs.clone());
                 let mut actions_rng = rand_chacha::ChaCha8Rng::seed_from_u64(case);
                 let mut running: Vec<usize> = (0..n).collect();
+                slots.invalidate();
                 while !running.is_empty() {
+                    slots.walking(&running);
                     let actions: Vec<usize> =
                         running.iter().map(|_| actions_rng.random_range(0..9)).collect();
                     let expected: Vec<String> = running
