@@ -229,17 +229,21 @@ struct Slot {
     radius: F64x8,
 }
 
-/// The slots of walks in lanes ([`LanedGaps`]), kept by the caller from one walk to the next:
-/// a step allocates nothing (a slot holds vectors, whose alignment `malloc` serves slowly), and
-/// the slots of the last walk are used again while they hold: while the same environments walk
-/// in the same lanes and no lane's movers changed but in the walk itself (an encounter brought
-/// into view rebuilds them). The caller says when that ends ([`Slots::walking`],
-/// [`Slots::invalidate`]); debug builds check every reuse against slots built afresh.
+/// The slots of walks in lanes ([`LanedGaps`]), and each lane's closest approach and due time
+/// as the last walk left them, kept by the caller from one walk to the next: a step allocates
+/// nothing (a slot holds vectors, whose alignment `malloc` serves slowly), and what the last walk
+/// left is used again while it holds: while the same environments walk in the same lanes and no
+/// lane's movers changed but in the walk itself (an encounter brought into view rebuilds the
+/// slots). The caller says when that ends ([`Slots::walking`], [`Slots::invalidate`]); debug
+/// builds check every reuse against what is gathered afresh.
 #[derive(Debug, Default)]
 pub(crate) struct Slots {
     slots: Vec<Slot>,
     /// Whether `slots` are those of the lanes' movers now.
     fresh: bool,
+    /// The lanes' closest approaches and due times that the last walk wrote back, while they
+    /// are their environments' now.
+    kept: Option<(Approach<F64x8>, F64x8)>,
     /// Who walks in each lane (the caller's numbers, `usize::MAX` past the last), as last said.
     walkers: [usize; WIDTH],
 }
@@ -250,15 +254,45 @@ impl Slots {
     pub(crate) fn walking(&mut self, who: &[usize]) {
         let walkers = std::array::from_fn(|l| who.get(l).copied().unwrap_or(usize::MAX));
         if walkers != self.walkers {
-            (self.walkers, self.fresh) = (walkers, false);
+            self.walkers = walkers;
+            self.invalidate();
         }
     }
 
     /// Some walker's movers changed outside a walk (its episode restarted): the slots are built
-    /// again.
+    /// and the lanes' records gathered again.
     pub(crate) fn invalidate(&mut self) {
-        self.fresh = false;
+        (self.fresh, self.kept) = (false, None);
     }
+}
+
+/// Each lane's closest approach so far and due time ([`MoverGap::due_from`]), field by field in
+/// one pass (the lanes past the last: not seen, NaN, never due).
+fn records(lanes: &[Option<MoverGap<'_>>; WIDTH]) -> (Approach<F64x8>, F64x8) {
+    let mut seen = [false; WIDTH];
+    let mut f = [[f64::NAN; WIDTH]; 6];
+    let mut due = [f64::INFINITY; WIDTH];
+    for (l, g) in lanes.iter().enumerate() {
+        let Some(g) = g else { continue };
+        let a = &*g.approach;
+        seen[l] = a.seen;
+        [f[0][l], f[1][l], f[2][l], f[3][l], f[4][l], f[5][l]] =
+            [a.gap, a.time, a.robot.x, a.robot.y, a.mover.x, a.mover.y];
+        due[l] = g.due_from();
+    }
+    let [gap, time, rx, ry, mx, my] = f.map(F64x8::from_array);
+    let approach =
+        Approach { seen: M8::from_array(seen), gap, time, robot: V2::new(rx, ry), mover: V2::new(mx, my) };
+    (approach, F64x8::from_array(due))
+}
+
+/// Whether two lanes' [`records`] are the same, bit for bit.
+fn same_records(a: &(Approach<F64x8>, F64x8), b: &(Approach<F64x8>, F64x8)) -> bool {
+    let bits = |(a, due): &(Approach<F64x8>, F64x8)| {
+        [a.gap, a.time, a.robot.x, a.robot.y, a.mover.x, a.mover.y, *due]
+            .map(|v| v.to_array().map(f64::to_bits))
+    };
+    a.0.seen.to_array() == b.0.seen.to_array() && bits(a) == bits(b)
 }
 
 impl Slot {
@@ -292,28 +326,13 @@ impl<'a> LanedGaps<'a> {
     pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH], slots: &'a mut Slots) -> Self {
         let lead = lanes[0].as_ref().expect("lane 0 walks");
         let robot_radius = F64x8::splat(lead.cfg.robot.radius);
-        // Each lane's closest approach so far and due time, field by field in one pass (the
-        // lanes past the last: not seen, NaN, never due).
-        let mut seen = [false; WIDTH];
-        let mut f = [[f64::NAN; WIDTH]; 6];
-        let mut due = [f64::INFINITY; WIDTH];
-        for (l, g) in lanes.iter().enumerate() {
-            let Some(g) = g else { continue };
-            let a = &*g.approach;
-            seen[l] = a.seen;
-            [f[0][l], f[1][l], f[2][l], f[3][l], f[4][l], f[5][l]] =
-                [a.gap, a.time, a.robot.x, a.robot.y, a.mover.x, a.mover.y];
-            due[l] = g.due_from();
-        }
-        let [gap, time, rx, ry, mx, my] = f.map(F64x8::from_array);
-        let approach = Approach {
-            seen: M8::from_array(seen),
-            gap,
-            time,
-            robot: V2::new(rx, ry),
-            mover: V2::new(mx, my),
+        let (approach, due) = match slots.kept.take() {
+            Some(kept) => {
+                debug_assert!(same_records(&kept, &records(&lanes)), "the kept records are out of date");
+                kept
+            }
+            None => records(&lanes),
         };
-        let due = F64x8::from_array(due);
         let mut gaps = LanedGaps { lanes, slots, due, robot_radius, approach };
         if !gaps.slots.fresh {
             gaps.build_slots();
@@ -421,8 +440,10 @@ impl<'a> LanedGaps<'a> {
         gap
     }
 
-    /// Writes each lane's closest approach back to its environment.
+    /// Writes each lane's closest approach back to its environment (and keeps it, with the due
+    /// times, for the next walk: [`Slots`]).
     pub(crate) fn finish(self) {
+        self.slots.kept = Some((self.approach, self.due));
         let a = &self.approach;
         let (seen, gap, time) = (a.seen.to_array(), a.gap.to_array(), a.time.to_array());
         let (rx, ry, mx, my) =
