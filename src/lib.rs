@@ -72,3 +72,51 @@ pub use experiment::study::{Finished, Study, StudySummary};
 pub use experiment::summary::{Claim, Summary};
 pub use sim::env::{Env, EnvConfig, Outcome, Percepts, StepResult};
 pub use work::{compute_all, Work};
+
+/// The allocations each thread makes, counted for the library's tests that hold
+/// ARCHITECTURE's "no allocation per step" (this test binary only; the library itself and
+/// every other binary use the system allocator as it is).
+#[cfg(test)]
+pub(crate) mod allocations {
+    use std::alloc::{GlobalAlloc, Layout, System};
+    use std::cell::Cell;
+
+    thread_local! {
+        static COUNT: Cell<u64> = const { Cell::new(0) };
+    }
+
+    /// The system allocator, counting each allocation (and reallocation) on its thread.
+    struct Counting;
+
+    fn count() {
+        // A thread being torn down has no counter left; its allocations are nobody's test.
+        let _ = COUNT.try_with(|c| c.set(c.get() + 1));
+    }
+
+    // SAFETY: every call is passed on to the system allocator unchanged.
+    unsafe impl GlobalAlloc for Counting {
+        unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+            count();
+            unsafe { System.alloc(layout) }
+        }
+        unsafe fn alloc_zeroed(&self, layout: Layout) -> *mut u8 {
+            count();
+            unsafe { System.alloc_zeroed(layout) }
+        }
+        unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+            count();
+            unsafe { System.realloc(ptr, layout, new_size) }
+        }
+        unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+            unsafe { System.dealloc(ptr, layout) }
+        }
+    }
+
+    #[global_allocator]
+    static COUNTING: Counting = Counting;
+
+    /// How many allocations this thread has made so far.
+    pub(crate) fn so_far() -> u64 {
+        COUNT.with(Cell::get)
+    }
+}

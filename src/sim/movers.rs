@@ -246,6 +246,8 @@ pub(crate) struct Slots {
     kept: Option<(Approach<F64x8>, F64x8)>,
     /// Who walks in each lane (the caller's numbers, `usize::MAX` past the last), as last said.
     walkers: [usize; WIDTH],
+    /// Debug builds' check of a reuse: the kept slots, beside those built afresh.
+    checked: Vec<Slot>,
 }
 
 impl Slots {
@@ -337,11 +339,12 @@ impl<'a> LanedGaps<'a> {
         if !gaps.slots.fresh {
             gaps.build_slots();
         } else if cfg!(debug_assertions) {
-            let kept = std::mem::take(&mut gaps.slots.slots);
+            let s = &mut *gaps.slots;
+            std::mem::swap(&mut s.slots, &mut s.checked);
             gaps.build_slots();
+            let (kept, fresh) = (&gaps.slots.checked, &gaps.slots.slots);
             assert!(
-                kept.len() == gaps.slots.slots.len()
-                    && kept.iter().zip(&gaps.slots.slots).all(|(a, b)| a.same_bits(b)),
+                kept.len() == fresh.len() && kept.iter().zip(fresh).all(|(a, b)| a.same_bits(b)),
                 "the kept slots are out of date"
             );
         }
