@@ -50,7 +50,7 @@ impl Activation {
 /// unit `j`, `w2[k * hidden + j]` from hidden unit `j` to output `k`. With `L = F64x8`, eight
 /// networks of this shape, one per lane ([`Mlp::from_lanes`]). One network serialises (a trained
 /// seed's policy is kept in its log, [`crate::experiment::log::SeedLog::policy`]).
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, PartialEq, Serialize, Deserialize)]
 pub struct Mlp<L = f64> {
     /// Input width (the observation's length).
     pub inputs: usize,
@@ -68,6 +68,31 @@ pub struct Mlp<L = f64> {
     pub w2: Vec<L>,
     /// Output biases.
     pub b2: Vec<L>,
+}
+
+impl<L: Clone> Clone for Mlp<L> {
+    fn clone(&self) -> Self {
+        Mlp {
+            inputs: self.inputs,
+            hidden: self.hidden,
+            outputs: self.outputs,
+            activation: self.activation,
+            w1: self.w1.clone(),
+            b1: self.b1.clone(),
+            w2: self.w2.clone(),
+            b2: self.b2.clone(),
+        }
+    }
+
+    /// Into `self`'s own buffers: a target network's sync allocates nothing.
+    fn clone_from(&mut self, o: &Self) {
+        (self.inputs, self.hidden, self.outputs, self.activation) =
+            (o.inputs, o.hidden, o.outputs, o.activation);
+        self.w1.clone_from(&o.w1);
+        self.b1.clone_from(&o.b1);
+        self.w2.clone_from(&o.w2);
+        self.b2.clone_from(&o.b2);
+    }
 }
 
 impl Mlp {

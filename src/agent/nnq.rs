@@ -500,8 +500,11 @@ impl NnQ {
             }
         };
         if self.count_update() {
-            let net = self.net.clone();
-            self.bootstrap.target_mut().expect("a sync is due only with a target network").net = net;
+            self.bootstrap
+                .target_mut()
+                .expect("a sync is due only with a target network")
+                .net
+                .clone_from(&self.net);
         }
         error
     }
@@ -601,6 +604,56 @@ mod tests {
             agent.update(&t, &mut rng);
         }
         assert!((agent.q_values(&s)[0] - 0.8).abs() < 1e-3);
+    }
+}
+
+#[cfg(test)]
+mod allocation_tests {
+    use super::*;
+
+    /// ARCHITECTURE's "no allocation per step", for the learner: once its buffers are sized (a
+    /// replay buffer full), neither eq. 4–5's update nor the Q-values of a state allocate
+    /// (counted on this thread), online, with a target network and double Q, and with replay.
+    #[test]
+    fn updates_allocate_nothing() {
+        use crate::allocations::so_far;
+        use rand::SeedableRng;
+        let nz = |n| NonZeroUsize::new(n).expect("positive");
+        let replay = Some(Replay { capacity: nz(32), batch: nz(4) });
+        let target = Some(TargetNet { sync: NonZeroU32::new(7).expect("positive"), double: true });
+        let states: Vec<Vec<f64>> =
+            (0..50).map(|k| (0..7).map(|i| ((k * 7 + i) as f64 * 0.37).sin()).collect()).collect();
+        for (replay, target) in [(None, None), (None, target), (replay, None), (replay, target)] {
+            let cfg = NnQConfig {
+                hidden: 18,
+                activation: Activation::Sigmoid,
+                learning_rate: 0.1,
+                gamma: 0.9,
+                init_range: 0.5,
+                replay,
+                target,
+            };
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
+            let mut agent = NnQ::new(7, 7, &cfg, &mut rng);
+            let mut counted = 0;
+            for k in 0..300 {
+                let t = Transition {
+                    state: &states[k % 49],
+                    action: k % 7,
+                    reward: 0.3 - 0.01 * (k % 50) as f64,
+                    next_state: &states[k % 49 + 1],
+                    terminated: k % 13 == 0,
+                };
+                let before = so_far();
+                agent.update(&t, &mut rng);
+                std::hint::black_box(agent.q_values(&states[k % 50]));
+                // The first updates fill the replay buffer.
+                if k >= 40 {
+                    counted += so_far() - before;
+                }
+            }
+            assert_eq!(counted, 0, "allocations in 260 updates, replay {replay:?}, target {target:?}");
+        }
     }
 }
 
