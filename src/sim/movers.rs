@@ -239,10 +239,8 @@ struct Slot {
 #[derive(Debug, Default)]
 pub(crate) struct Slots {
     slots: Vec<Slot>,
-    /// Whether `slots` are those of the lanes' movers now.
-    fresh: bool,
     /// The lanes' closest approaches and due times that the last walk wrote back, while they
-    /// are their environments' now.
+    /// and `slots` are their environments' now (`None`: both are gathered again).
     kept: Option<(Approach<F64x8>, F64x8)>,
     /// Who walks in each lane (the caller's numbers, `usize::MAX` past the last), as last said.
     walkers: [usize; WIDTH],
@@ -264,7 +262,7 @@ impl Slots {
     /// Some walker's movers changed outside a walk (its episode restarted): the slots are built
     /// and the lanes' records gathered again.
     pub(crate) fn invalidate(&mut self) {
-        (self.fresh, self.kept) = (false, None);
+        self.kept = None;
     }
 }
 
@@ -288,26 +286,27 @@ fn records(lanes: &[Option<MoverGap<'_>>; WIDTH]) -> (Approach<F64x8>, F64x8) {
     (approach, F64x8::from_array(due))
 }
 
-/// Whether two lanes' [`records`] are the same, bit for bit.
-fn same_records(a: &(Approach<F64x8>, F64x8), b: &(Approach<F64x8>, F64x8)) -> bool {
-    let bits = |(a, due): &(Approach<F64x8>, F64x8)| {
-        [a.gap, a.time, a.robot.x, a.robot.y, a.mover.x, a.mover.y, *due]
-            .map(|v| v.to_array().map(f64::to_bits))
-    };
-    a.0.seen.to_array() == b.0.seen.to_array() && bits(a) == bits(b)
+/// Whether two sets of lanes hold the same masks and values, bit for bit (debug builds' checks
+/// of what [`Slots`] keeps).
+fn same_bits<const M: usize, const N: usize>(a: ([M8; M], [F64x8; N]), b: ([M8; M], [F64x8; N])) -> bool {
+    let bits =
+        |(m, v): ([M8; M], [F64x8; N])| (m.map(M8::to_array), v.map(|x| x.to_array().map(f64::to_bits)));
+    bits(a) == bits(b)
+}
+
+/// A lanes' [`records`], for [`same_bits`].
+fn record_lanes((a, due): &(Approach<F64x8>, F64x8)) -> ([M8; 1], [F64x8; 7]) {
+    ([a.seen], [a.gap, a.time, a.robot.x, a.robot.y, a.mover.x, a.mover.y, *due])
 }
 
 impl Slot {
-    /// Whether both hold the same lanes, bit for bit.
-    fn same_bits(&self, o: &Slot) -> bool {
-        let (a, b) = (&self.straight, &o.straight);
-        let bits = |v: [F64x8; 9]| v.map(|x| x.to_array().map(f64::to_bits));
-        let fields = |s: &Straight<F64x8>, p: F64x8, r: F64x8| {
-            [s.start.x, s.start.y, s.dir.x, s.dir.y, s.min, s.max, s.speed, p, r]
-        };
-        self.present.to_array() == o.present.to_array()
-            && self.other == o.other
-            && bits(fields(a, self.phase, self.radius)) == bits(fields(b, o.phase, o.radius))
+    /// The slot's lanes, for [`same_bits`] (whether some track is not straight as a mask).
+    fn lanes(&self) -> ([M8; 2], [F64x8; 9]) {
+        let s = &self.straight;
+        (
+            [self.present, M8::splat(self.other)],
+            [s.start.x, s.start.y, s.dir.x, s.dir.y, s.min, s.max, s.speed, self.phase, self.radius],
+        )
     }
 }
 
@@ -328,15 +327,18 @@ impl<'a> LanedGaps<'a> {
     pub(crate) fn new(lanes: [Option<MoverGap<'a>>; WIDTH], slots: &'a mut Slots) -> Self {
         let lead = lanes[0].as_ref().expect("lane 0 walks");
         let robot_radius = F64x8::splat(lead.cfg.robot.radius);
-        let (approach, due) = match slots.kept.take() {
+        let kept = slots.kept.take();
+        let reused = kept.is_some();
+        let (approach, due) = match kept {
             Some(kept) => {
-                debug_assert!(same_records(&kept, &records(&lanes)), "the kept records are out of date");
+                let fresh = || record_lanes(&records(&lanes));
+                debug_assert!(same_bits(record_lanes(&kept), fresh()), "the kept records are out of date");
                 kept
             }
             None => records(&lanes),
         };
         let mut gaps = LanedGaps { lanes, slots, due, robot_radius, approach };
-        if !gaps.slots.fresh {
+        if !reused {
             gaps.build_slots();
         } else if cfg!(debug_assertions) {
             let s = &mut *gaps.slots;
@@ -344,7 +346,8 @@ impl<'a> LanedGaps<'a> {
             gaps.build_slots();
             let (kept, fresh) = (&gaps.slots.checked, &gaps.slots.slots);
             assert!(
-                kept.len() == fresh.len() && kept.iter().zip(fresh).all(|(a, b)| a.same_bits(b)),
+                kept.len() == fresh.len()
+                    && kept.iter().zip(fresh).all(|(a, b)| same_bits(a.lanes(), b.lanes())),
                 "the kept slots are out of date"
             );
         }
@@ -360,7 +363,6 @@ impl<'a> LanedGaps<'a> {
     /// The slots of every lane's movers now, field by field in one pass over the lanes.
     fn build_slots(&mut self) {
         let k = self.lanes.iter().flatten().map(|g| g.movers.list.len()).max().unwrap_or(0);
-        self.slots.fresh = true;
         let slots = &mut self.slots.slots;
         slots.clear();
         for i in 0..k {
