@@ -684,17 +684,20 @@ impl Arena {
         let zero = L::splat(0.0);
         let apex = c.apex;
         let (w, h) = (L::splat(self.width), L::splat(self.height));
+        // Each wall's outward normal is ±x or ±y, so a direction's dot with it is one component,
+        // maybe negated: what the dot product gives but for the sign of a zero, which neither
+        // the comparison nor the edge rays' test below tells apart. (The dot product itself
+        // multiplies by 0 and adds, which the compiler must keep: 3 % of training in lanes.)
+        let (axis, l, r) = (c.axis, c.left, c.right);
         let walls = [
-            (V2::new(1.0, 0.0), w - apex.x),
-            (V2::new(-1.0, 0.0), apex.x),
-            (V2::new(0.0, 1.0), h - apex.y),
-            (V2::new(0.0, -1.0), apex.y),
+            (axis.x, l.x, r.x, w - apex.x),
+            (-axis.x, -l.x, -r.x, apex.x),
+            (axis.y, l.y, r.y, h - apex.y),
+            (-axis.y, -l.y, -r.y, apex.y),
         ];
         let mut best = Hit::when(L::Mask::splat(false), zero);
-        for (normal, dist) in walls {
-            let normal = V2::splat(normal);
-            let direct = c.axis.dot(normal).ge(c.cos_half);
-            let (left, right) = (c.left.dot(normal), c.right.dot(normal));
+        for (along, left, right, dist) in walls {
+            let direct = along.ge(c.cos_half);
             // The nearer edge ray's hit, min(dist/left, dist/right) over the rays heading into the
             // wall, with one division: for dist ≥ 0 a rounded quotient never grows with its
             // divisor, so the larger component gives the smaller quotient, bit for bit (dist < 0
@@ -892,9 +895,11 @@ mod tests {
         close(edge.cone(&Cone::new(V2::default(), V2::new(1.0, 0.0), half)).unwrap(), 0.8 / half.sin());
     }
 
-    /// The walls' cone query divides once per wall: it must give what the two edge rays' own
-    /// quotients give (the nearer of dist/left and dist/right over the rays heading into the
-    /// wall), bit for bit, from apexes inside, on and beyond the walls, with cones of any width.
+    /// The walls' cone query divides once per wall and reads each direction's component along
+    /// the wall's normal: it must give what the two edge rays' own quotients give (the nearer of
+    /// dist/left and dist/right over the rays heading into the wall, each a dot product with the
+    /// normal), bit for bit, from apexes inside, on and beyond the walls, with cones of any
+    /// width.
     #[test]
     fn arena_cone_is_the_nearer_edge_quotient_bit_for_bit() {
         use rand::{Rng, SeedableRng};
