@@ -409,12 +409,11 @@ fn step_envs(
     let mut results = [None; WIDTH];
     let (mut walking, mut n) = ([0; WIDTH], 0);
     // Each lane's environment and turn when it walks with the others (no allocation per step).
-    let mut together: [Option<(&mut Env, f64)>; WIDTH] = std::array::from_fn(|_| None);
+    let mut together: [Option<(&mut Env, usize)>; WIDTH] = std::array::from_fn(|_| None);
     for (l, (seat, e)) in seats.iter_mut().zip(episodes).enumerate() {
         let (Some(e), Some(Chosen::Act(act))) = (e, &chosen[l]) else { continue };
         if e.walks {
-            let turn = seat.env.config().actions[act.action];
-            (walking[n], together[n]) = (l, Some((&mut seat.env, turn)));
+            (walking[n], together[n]) = (l, Some((&mut seat.env, act.action)));
             n += 1;
         } else {
             results[l] = Some(seat.env.step(act.action));

@@ -551,8 +551,8 @@ pub struct Env {
     /// (cos, sin) of the pose's heading (`V2::from_angle`), kept with the pose ([`Env::sense`]):
     /// the sonar's, and the next walk's start.
     facing: V2,
-    /// The step of each basic action (by the turn's bits), worked out once: the wheel speeds
-    /// and the rotation per substep.
+    /// The step of each basic action, in the actions' order, with the turn's bits: the wheel
+    /// speeds and the rotation per substep, worked out once.
     arcs: Vec<(u64, ArcStep)>,
     /// The nearest real mover now, its bearing NaN ([`Env::sense`]): brought up to date wherever
     /// the pose, the time or the movers change (`restart`, `place`, `end_step`).
@@ -936,7 +936,7 @@ impl Env {
     /// [`Env::step_turn`]. Panics if the episode has already ended (call `reset`), or if `action`
     /// is out of range.
     pub fn step(&mut self, action: usize) -> StepResult {
-        self.step_turn(self.cfg.actions[action])
+        self.step_arc(self.arcs[action].1)
     }
 
     /// Executes a turn of `turn` rad over one control step at the robot's speed: a continuous
@@ -949,7 +949,12 @@ impl Env {
     /// order). The sonar is read at the end, and the reward compares each distance before and
     /// after the whole step (eq. 6–8); eq. 7 is 0 when the episode has no mover slots.
     pub fn step_turn(&mut self, turn: f64) -> StepResult {
-        let (before, arc, mut kin) = self.begin_step(turn);
+        self.step_arc(self.arc_of(turn))
+    }
+
+    /// [`Env::step_turn`] along the turn's `arc`.
+    fn step_arc(&mut self, arc: ArcStep) -> StepResult {
+        let (before, mut kin) = self.begin_step();
         // The obstacles' distances from the step's start: each substep skips those that cannot
         // be nearest (`World::clearance_from`).
         self.cfg.world.distances(kin.pos, &mut self.step_start_distances);
@@ -1010,15 +1015,26 @@ impl Env {
         }
     }
 
-    /// A step's start, turning by `turn` (rad): the distances eq. 6–8 compare, the arc, and
-    /// where the walk starts. Panics if the episode has already ended.
-    pub(crate) fn begin_step(&mut self, turn: f64) -> (Before, ArcStep, Kin) {
+    /// A step's start: the distances eq. 6–8 compare, and where the walk starts. Panics if the
+    /// episode has already ended.
+    pub(crate) fn begin_step(&mut self) -> (Before, Kin) {
         assert!(!self.done, "step after the episode ended; call reset()");
-        let arc = self.arcs.iter().find(|a| a.0 == turn.to_bits()).map_or_else(|| self.arc(turn), |a| a.1);
         let before = self.at_pose.take().unwrap_or_else(|| self.distances());
         debug_assert!(before.same_bits(&self.distances()), "the kept distances are out of date");
         debug_assert!(self.facing == V2::from_angle(self.pose.heading), "the kept facing is out of date");
-        (before, arc, self.kin())
+        (before, self.kin())
+    }
+
+    /// The step of basic action `action` (an index into `EnvConfig::actions`), worked out once.
+    /// Panics if `action` is out of range.
+    pub(crate) fn action_arc(&self, action: usize) -> ArcStep {
+        self.arcs[action].1
+    }
+
+    /// The step of a turn of `turn` (rad): a basic action's, worked out once, when it is one
+    /// (the same bits as working it out).
+    fn arc_of(&self, turn: f64) -> ArcStep {
+        self.arcs.iter().find(|a| a.0 == turn.to_bits()).map_or_else(|| self.arc(turn), |a| a.1)
     }
 
     /// The distances eq. 6–8 compare, at the pose.

@@ -120,18 +120,18 @@ pub(crate) fn walk<L: Lane>(
     ended
 }
 
-/// Steps up to eight environments by one control step each, turning `envs[i].1` (rad) for
-/// `envs[i].0`, walking them side by side in the lanes of one [`F64x8`]: the same result and
-/// state as `step_turn` on each alone, bit for bit. The results come in the order of `envs`.
+/// Steps up to eight environments by one control step each, `envs[i].0` taking its basic
+/// action `envs[i].1`, walking them side by side in the lanes of one [`F64x8`]: the same result
+/// and state as `Env::step` on each alone, bit for bit. The results come in the order of `envs`.
 ///
 /// # Panics
 ///
-/// If there are more than eight, or if an episode has ended. The environments must share their
+/// If there are more than eight, if an action is out of range, or if an episode has ended. The environments must share their
 /// world, robot, target and goal radius ([`Env::walks_in`]: the caller checks); each has its own
 /// movers. `slots` is the caller's buffer for the movers' slots and the lanes' records, kept from
 /// one step to the next and used again while the caller says they hold (`movers::Slots`).
 pub(crate) fn step_lanes<'a>(
-    envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
+    envs: impl IntoIterator<Item = (&'a mut Env, usize)>,
     slots: &mut Slots,
 ) -> [Option<StepResult>; WIDTH] {
     step_lanes_with(Kernel::current(), envs, slots)
@@ -140,16 +140,17 @@ pub(crate) fn step_lanes<'a>(
 /// [`step_lanes`] with the walk compiled for `kernel`.
 fn step_lanes_with<'a>(
     kernel: Kernel,
-    envs: impl IntoIterator<Item = (&'a mut Env, f64)>,
+    envs: impl IntoIterator<Item = (&'a mut Env, usize)>,
     slots: &mut Slots,
 ) -> [Option<StepResult>; WIDTH] {
     let mut lanes: [Option<(&mut Env, Before, ArcStep, Kin)>; WIDTH] = std::array::from_fn(|_| None);
     let mut n = 0;
     let mut moving = false;
-    for (env, turn) in envs {
+    for (env, action) in envs {
         assert!(n < WIDTH, "more than {WIDTH} environments");
         moving |= env.mover_slots() > 0;
-        let (before, arc, kin) = env.begin_step(turn);
+        let arc = env.action_arc(action);
+        let (before, kin) = env.begin_step();
         lanes[n] = Some((env, before, arc, kin));
         n += 1;
     }
@@ -371,9 +372,8 @@ mod tests {
             }
             slots.walking(&walkers);
             let actions: [usize; WIDTH] = std::array::from_fn(|_| rng.random_range(0..7));
-            let turns = actions.map(|a| envs[0].config().actions[a]);
             let before = so_far();
-            let results = step_lanes_with(Kernel::current(), together.iter_mut().zip(turns), &mut slots);
+            let results = step_lanes_with(Kernel::current(), together.iter_mut().zip(actions), &mut slots);
             alone_ended = alone.step(actions[0]).outcome.is_some();
             // The first steps size the buffers (the sonar's, the slots').
             if step >= 5 {
@@ -489,9 +489,12 @@ mod tests {
                             bits(&alone[i], &r)
                         })
                         .collect();
-                    let turns = actions.iter().map(|&a| envs[0].config().actions[a]);
                     let lanes = together.iter_mut().enumerate().filter(|(i, _)| running.contains(i));
-                    let results = step_lanes_with(kernel, lanes.map(|(_, e)| e).zip(turns), &mut slots);
+                    let results = step_lanes_with(
+                        kernel,
+                        lanes.map(|(_, e)| e).zip(actions.iter().copied()),
+                        &mut slots,
+                    );
                     let results: Vec<StepResult> = results.into_iter().map_while(|r| r).collect();
                     let got: Vec<String> =
                         running.iter().zip(&results).map(|(&i, r)| bits(&together[i], r)).collect();
