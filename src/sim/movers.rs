@@ -97,12 +97,19 @@ impl Movers {
     /// The nearest by centre distance from `pose` (the first of equals), as the camera sees it;
     /// its bearing NaN unless `bearing` ([`SeenMover::of`]).
     pub(crate) fn nearest(&self, pose: Pose, time: f64, bearing: bool) -> Option<SeenMover> {
-        let (i, st, _) = (0..self.list.len())
-            .map(|i| {
-                let st = self.state(i, time);
-                (i, st, (st.pos - pose.pos).norm())
-            })
-            .min_by(|a, b| a.2.total_cmp(&b.2))?;
+        // By index, not `min_by` over an iterator, whose fold the compiler called out of line
+        // with the running minimum in memory: a third of the search's time with one mover.
+        let mut nearest: Option<(usize, MoverState, f64)> = None;
+        for i in 0..self.list.len() {
+            let st = self.state(i, time);
+            let d = (st.pos - pose.pos).norm();
+            // The first of equals, as `min_by` keeps it: only a smaller distance in
+            // `total_cmp`'s order takes its place.
+            if nearest.as_ref().is_none_or(|n| d.total_cmp(&n.2).is_lt()) {
+                nearest = Some((i, st, d));
+            }
+        }
+        let (i, st, _) = nearest?;
         Some(SeenMover::of(pose, &self.list[i], &st, bearing))
     }
 }
