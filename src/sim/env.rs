@@ -1213,6 +1213,47 @@ pub(crate) mod tests {
         }
     }
 
+    /// A basic action's step, worked out once when the environment is made, is the one its turn
+    /// works out to, bit for bit, so that stepping by the action's index (`Env::step`, and the
+    /// walks in lanes) and by its turn (`Env::step_turn`, as the controllers command) walk alike,
+    /// episode after episode: the same poses, rewards and outcomes.
+    #[test]
+    fn a_basic_action_steps_as_its_turn() {
+        let start = Pose { pos: V2::new(1.0, 5.0), heading: 0.3 };
+        let obstacles = vec![Shape::Circle { center: V2::new(4.0, 5.0), radius: 0.6 }];
+        let cfg = config(obstacles, start, V2::new(9.0, 5.0), 60);
+        let (mut by_index, mut by_turn) = (Env::new(cfg.clone()), Env::new(cfg.clone()));
+        for (a, &turn) in cfg.actions.iter().enumerate() {
+            // `Debug` tells every f64 bit pattern apart that matters here, −0 from 0 included.
+            assert_eq!(
+                format!("{:?}", by_index.action_arc(a)),
+                format!("{:?}", by_index.arc(turn)),
+                "action {a}"
+            );
+        }
+        let mut ends = 0;
+        for k in 0..600usize {
+            let a = (k * 5 + k / 7) % cfg.actions.len();
+            let (x, y) = (by_index.step(a), by_turn.step_turn(cfg.actions[a]));
+            let state = |e: &Env, r: &StepResult| {
+                let p = e.pose();
+                format!(
+                    "{:?} {:?} {:?}",
+                    [p.pos.x, p.pos.y, p.heading, r.reward].map(f64::to_bits),
+                    r.outcome,
+                    r.terms
+                )
+            };
+            assert_eq!(state(&by_index, &x), state(&by_turn, &y), "step {k}");
+            if x.outcome.is_some() {
+                ends += 1;
+                by_index.reset_with_phases(&[]);
+                by_turn.reset_with_phases(&[]);
+            }
+        }
+        assert!(ends > 5, "only {ends} episodes ended");
+    }
+
     /// An environment whose observation does not show the sonar reads it only where eq. 8 could
     /// see an echo within its range, and its rewards and readings are those of one that reads it
     /// at every pose, bit for bit; eq. 8's sensing range below, at and beyond the sonar's range.
