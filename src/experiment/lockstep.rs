@@ -408,7 +408,7 @@ fn step_envs(
 ) -> [Option<StepResult>; WIDTH] {
     let mut results = [None; WIDTH];
     let (mut walking, mut n) = ([0; WIDTH], 0);
-    // Each lane's environment and turn when it walks with the others (no allocation per step).
+    // Each lane's environment and action when it walks with the others (no allocation per step).
     let mut together: [Option<(&mut Env, usize)>; WIDTH] = std::array::from_fn(|_| None);
     for (l, (seat, e)) in seats.iter_mut().zip(episodes).enumerate() {
         let (Some(e), Some(Chosen::Act(act))) = (e, &chosen[l]) else { continue };

@@ -936,7 +936,7 @@ impl Env {
     /// [`Env::step_turn`]. Panics if the episode has already ended (call `reset`), or if `action`
     /// is out of range.
     pub fn step(&mut self, action: usize) -> StepResult {
-        self.step_arc(self.arcs[action].1)
+        self.step_arc(self.action_arc(action))
     }
 
     /// Executes a turn of `turn` rad over one control step at the robot's speed: a continuous

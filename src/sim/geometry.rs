@@ -687,7 +687,7 @@ impl Arena {
         // Each wall's outward normal is ±x or ±y, so a direction's dot with it is one component,
         // maybe negated: what the dot product gives but for the sign of a zero, which neither
         // the comparison nor the edge rays' test below tells apart. (The dot product itself
-        // multiplies by 0 and adds, which the compiler must keep: 3 % of training in lanes.)
+        // multiplies by 0 and adds, which the compiler must keep: 3 % of fig7's training in lanes.)
         let (axis, l, r) = (c.axis, c.left, c.right);
         let walls = [
             (axis.x, l.x, r.x, w - apex.x),

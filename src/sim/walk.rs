@@ -126,10 +126,11 @@ pub(crate) fn walk<L: Lane>(
 ///
 /// # Panics
 ///
-/// If there are more than eight, if an action is out of range, or if an episode has ended. The environments must share their
-/// world, robot, target and goal radius ([`Env::walks_in`]: the caller checks); each has its own
-/// movers. `slots` is the caller's buffer for the movers' slots and the lanes' records, kept from
-/// one step to the next and used again while the caller says they hold (`movers::Slots`).
+/// If there are more than eight, if an action is out of range, or if an episode has ended. The
+/// environments must share their world, robot, target and goal radius ([`Env::walks_in`]: the
+/// caller checks); each has its own movers. `slots` is the caller's buffer for the movers' slots
+/// and the lanes' records, kept from one step to the next and used again while the caller says
+/// they hold (`movers::Slots`).
 pub(crate) fn step_lanes<'a>(
     envs: impl IntoIterator<Item = (&'a mut Env, usize)>,
     slots: &mut Slots,
