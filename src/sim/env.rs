@@ -2,7 +2,7 @@
 //! and camera), and the shaped reward of the paper's eq. 6 (target), eq. 7 (moving obstacle) and
 //! eq. 8 (static obstacles).
 
-use std::cell::OnceCell;
+use std::cell::{OnceCell, RefCell};
 
 use rand::Rng;
 
@@ -540,8 +540,10 @@ pub struct Env {
     /// (`Input::Sonar`), else only when first asked for ([`Env::sonar`]). Eq. 8 alone asks
     /// nothing far from every surface ([`Env::static_distance`]).
     sonar: OnceCell<Vec<f64>>,
-    /// The last readings' buffer, for the next pose's.
-    spare: Vec<f64>,
+    /// The buffer the next reading fills: the last readings', once the pose moved on. In a
+    /// `RefCell` so that a reading first asked for through `&self` ([`Env::sonar`]) fills it
+    /// rather than a new one (no allocation per step).
+    spare: RefCell<Vec<f64>>,
     /// Scratch: each static obstacle's distance from where the current step started.
     step_start_distances: Vec<f64>,
     path_length: f64,
@@ -580,7 +582,7 @@ impl Env {
             steps: 0,
             time: 0.0,
             sonar: OnceCell::new(),
-            spare: vec![0.0; n],
+            spare: RefCell::new(vec![0.0; n]),
             step_start_distances: Vec::new(),
             path_length: 0.0,
             min_clearance: f64::INFINITY,
@@ -716,9 +718,10 @@ impl Env {
         self.sonar.get_or_init(|| self.read_sonar())
     }
 
-    /// The sonar read at the pose, kept nowhere.
+    /// The sonar read at the pose into the spare buffer, which the caller keeps or gives back.
     fn read_sonar(&self) -> Vec<f64> {
-        let mut out = vec![0.0; self.cfg.sonar.headings.len()];
+        let mut out = self.spare.take();
+        out.resize(self.cfg.sonar.headings.len(), 0.0);
         self.cfg.sonar.read_facing(&self.cfg.world, self.pose, self.facing, &mut out);
         out
     }
@@ -909,7 +912,15 @@ impl Env {
     fn static_distance(&self) -> f64 {
         let range = self.cfg.reward.static_sense_range;
         if self.sonar.get().is_none() && self.echoes_beyond(range) {
-            debug_assert!(self.read_sonar().iter().all(|&r| r >= range), "a reading within {range} m");
+            debug_assert!(
+                {
+                    let out = self.read_sonar();
+                    let beyond = out.iter().all(|&r| r >= range);
+                    self.spare.replace(out);
+                    beyond
+                },
+                "a reading within {range} m"
+            );
             return range;
         }
         self.sonar().iter().copied().fold(range, f64::min)
@@ -1058,13 +1069,11 @@ impl Env {
         self.at_pose = None;
         self.facing = facing;
         if let Some(last) = self.sonar.take() {
-            self.spare = last;
+            *self.spare.get_mut() = last;
         }
         if self.cfg.inputs.contains(&Input::Sonar) {
-            let mut out = std::mem::take(&mut self.spare);
-            out.resize(self.cfg.sonar.headings.len(), 0.0);
-            self.cfg.sonar.read_facing(&self.cfg.world, self.pose, self.facing, &mut out);
-            self.sonar = OnceCell::from(out);
+            // Read now, with the pose, into the spare buffer: the observation shows it.
+            self.sonar();
         }
         self.sighted = self.movers.nearest(self.pose, self.time, false);
     }

@@ -331,7 +331,9 @@ mod tests {
 
     /// ARCHITECTURE's "no allocation per step": once their buffers are sized, neither eight
     /// environments with a mover each, walked in lanes, nor one stepped alone allocates in a
-    /// step (counted on this thread; the episodes' restarts between steps are not counted).
+    /// step (counted on this thread; the episodes' restarts between steps are not counted):
+    /// with the sonar read at every pose (an observation that shows it) and read only when the
+    /// reward first asks for it near a surface (one that does not).
     #[test]
     fn steps_allocate_nothing() {
         use crate::allocations::so_far;
@@ -341,49 +343,64 @@ mod tests {
             obstacles: vec![Shape::Circle { center: V2::new(6.0, 4.5), radius: 0.5 }],
         };
         let phase = |l: usize| 0.4 * l as f64;
-        let envs: Vec<Env> = (0..WIDTH)
-            .map(|l| {
-                let start = Pose { pos: V2::new(1.0, 1.0 + 0.7 * l as f64), heading: 0.1 * l as f64 };
-                let mut cfg = config(world.clone(), start, V2::new(9.0, 4.0));
-                let motion =
-                    Motion::Straight { start: V2::new(5.0, 2.0), heading: std::f64::consts::FRAC_PI_2 };
-                cfg.movers =
-                    vec![Mover { radius: 0.15, speed: 0.15, motion, phase_jitter: 0.0, phase_offset: 0.0 }];
-                let mut env = Env::new(cfg);
-                env.reset_with_phases(&[phase(l)]);
-                env
-            })
-            .collect();
-        let (mut together, mut alone) = (envs.clone(), envs[0].clone());
-        let walkers: Vec<usize> = (0..WIDTH).collect();
-        let mut slots = Slots::default();
-        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
-        let (mut counted, mut restarts) = (0, 0);
-        let (mut ended, mut alone_ended) = ([false; WIDTH], false);
-        for step in 0..400 {
-            for (l, env) in together.iter_mut().enumerate() {
-                if ended[l] {
+        for shows_sonar in [true, false] {
+            let envs: Vec<Env> = (0..WIDTH)
+                .map(|l| {
+                    let start = Pose { pos: V2::new(1.0, 1.0 + 0.7 * l as f64), heading: 0.1 * l as f64 };
+                    let mut cfg = config(world.clone(), start, V2::new(9.0, 4.0));
+                    if !shows_sonar {
+                        cfg.inputs.retain(|&i| i != Input::Sonar);
+                    }
+                    let motion =
+                        Motion::Straight { start: V2::new(5.0, 2.0), heading: std::f64::consts::FRAC_PI_2 };
+                    cfg.movers = vec![Mover {
+                        radius: 0.15,
+                        speed: 0.15,
+                        motion,
+                        phase_jitter: 0.0,
+                        phase_offset: 0.0,
+                    }];
+                    let mut env = Env::new(cfg);
                     env.reset_with_phases(&[phase(l)]);
-                    slots.invalidate();
-                    restarts += 1;
+                    env
+                })
+                .collect();
+            let (mut together, mut alone) = (envs.clone(), envs[0].clone());
+            let walkers: Vec<usize> = (0..WIDTH).collect();
+            let mut slots = Slots::default();
+            let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+            let (mut counted, mut restarts, mut near) = (0, 0, 0);
+            let (mut ended, mut alone_ended) = ([false; WIDTH], false);
+            for step in 0..400 {
+                for (l, env) in together.iter_mut().enumerate() {
+                    if ended[l] {
+                        env.reset_with_phases(&[phase(l)]);
+                        slots.invalidate();
+                        restarts += 1;
+                    }
                 }
+                if alone_ended {
+                    alone.reset_with_phases(&[phase(0)]);
+                }
+                slots.walking(&walkers);
+                let actions: [usize; WIDTH] = std::array::from_fn(|_| rng.random_range(0..7));
+                let before = so_far();
+                let results =
+                    step_lanes_with(Kernel::current(), together.iter_mut().zip(actions), &mut slots);
+                alone_ended = alone.step(actions[0]).outcome.is_some();
+                // The first steps size the buffers (the sonar's, the slots').
+                if step >= 5 {
+                    counted += so_far() - before;
+                }
+                let results = results.map(|r| r.expect("every lane walks"));
+                // Eq. 8's term is not 0 only where the sonar was read within its sensing range.
+                near += results.iter().filter(|r| r.terms.rs != 0.0).count();
+                ended = results.map(|r| r.outcome.is_some());
             }
-            if alone_ended {
-                alone.reset_with_phases(&[phase(0)]);
-            }
-            slots.walking(&walkers);
-            let actions: [usize; WIDTH] = std::array::from_fn(|_| rng.random_range(0..7));
-            let before = so_far();
-            let results = step_lanes_with(Kernel::current(), together.iter_mut().zip(actions), &mut slots);
-            alone_ended = alone.step(actions[0]).outcome.is_some();
-            // The first steps size the buffers (the sonar's, the slots').
-            if step >= 5 {
-                counted += so_far() - before;
-            }
-            ended = results.map(|r| r.expect("every lane walks").outcome.is_some());
+            assert!(restarts > 20, "{restarts} restarts");
+            assert!(near > 50, "the sonar was read near a surface in {near} lane-steps");
+            assert_eq!(counted, 0, "allocations in 395 steps (the sonar shown: {shows_sonar})");
         }
-        assert!(restarts > 20, "{restarts} restarts");
-        assert_eq!(counted, 0, "allocations in 395 steps");
         // The count would see one.
         let before = so_far();
         std::hint::black_box(vec![0u8; 16]);
