@@ -140,6 +140,8 @@ pub fn train_seeds(
     let mut chosen: Vec<Option<Chosen>> = (0..WIDTH).map(|_| None).collect();
     let mut slots = Slots::default();
     while episodes.iter().any(Option::is_some) {
+        #[cfg(test)]
+        let allocated_before = crate::allocations::so_far();
         gather(&mut x, running(&episodes, |e| &e.s));
         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
         // eq. 1 across the lanes that explore by Boltzmann, each at its own temperature (the
@@ -255,6 +257,8 @@ pub fn train_seeds(
                 }
             }
         }
+        #[cfg(test)]
+        tests::count_step(allocated_before, &episodes, &stepped);
         for l in 0..n {
             let Some(s) = stepped[l].take() else { continue };
             let e = episodes[l].as_mut().expect("a stepped lane runs");
@@ -458,5 +462,55 @@ fn running<'a>(
 fn gather(x: &mut [F64x8], rows: [Option<&[f64]>; WIDTH]) {
     for (i, xi) in x.iter_mut().enumerate() {
         *xi = F64x8::from_array(std::array::from_fn(|l| rows[l].map_or(0.0, |r| r[i])));
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::allocations::so_far;
+    use crate::experiment::spec::{load, Overrides};
+    use std::cell::Cell;
+
+    thread_local! {
+        /// The driver's steps counted on this thread, and their allocations.
+        static STEPS: Cell<(u64, u64)> = const { Cell::new((0, 0)) };
+    }
+
+    /// Counts one step of the driver's loop, from choosing to learning, that `allocated_before`
+    /// began: when no lane records its episode step by step (a trace allocates by design) and
+    /// no lane's episode ends in it (an episode's end and the next one's start allocate).
+    pub(super) fn count_step(
+        allocated_before: u64,
+        episodes: &[Option<Episode>],
+        stepped: &[Option<Stepped>],
+    ) {
+        let allocated = so_far() - allocated_before;
+        let traced = episodes.iter().flatten().any(|e| e.trace.is_some());
+        let ending = stepped.iter().flatten().any(|s| s.end.is_some());
+        if !traced && !ending {
+            STEPS.with(|c| {
+                let (steps, allocations) = c.get();
+                c.set((steps + 1, allocations + allocated));
+            });
+        }
+    }
+
+    /// ARCHITECTURE's "no allocation per step", for the driver itself: eight seeds of fig8 and
+    /// of fig7 (quick) trained in lanes, from the choice to the learning, allocate nothing in a
+    /// step that neither traces nor ends an episode. Fails with the sonar read into a new buffer
+    /// when only the reward asks for it (fig8's observation does not show it; checked).
+    #[test]
+    fn the_driver_allocates_nothing_per_step() {
+        for id in ["fig8", "fig7"] {
+            let path =
+                std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("experiments/{id}.toml"));
+            let plan = load(&path, &Overrides { quick: true, seeds: Some(9) }).unwrap();
+            STEPS.with(|c| c.set((0, 0)));
+            train_seeds(&plan, &[1, 2, 3, 4, 5, 6, 7, 8], &|| ());
+            let (steps, allocations) = STEPS.with(Cell::get);
+            assert!(steps > 1000, "{id}: {steps} steps counted");
+            assert_eq!(allocations, 0, "{id}: allocations in {steps} steps");
+        }
     }
 }
