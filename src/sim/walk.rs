@@ -393,7 +393,8 @@ mod tests {
                     counted += so_far() - before;
                 }
                 let results = results.map(|r| r.expect("every lane walks"));
-                // Eq. 8's term is not 0 only where the sonar was read within its sensing range.
+                // Eq. 8's term is not 0 only where the sonar was read within its sensing range,
+                // at the step's start or its end.
                 near += results.iter().filter(|r| r.terms.rs != 0.0).count();
                 ended = results.map(|r| r.outcome.is_some());
             }
