@@ -141,7 +141,7 @@ pub fn train_seeds(
     let mut slots = Slots::default();
     while episodes.iter().any(Option::is_some) {
         #[cfg(test)]
-        let allocated_before = crate::allocations::so_far();
+        let allocated_before = tests::so_far();
         gather(&mut x, running(&episodes, |e| &e.s));
         forward_lanes(kernel, &lanes, &x, &mut h, &mut q);
         // eq. 1 across the lanes that explore by Boltzmann, each at its own temperature (the
@@ -468,7 +468,7 @@ fn gather(x: &mut [F64x8], rows: [Option<&[f64]>; WIDTH]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::allocations::so_far;
+    pub(super) use crate::allocations::so_far;
     use crate::experiment::spec::{load, Overrides};
     use std::cell::Cell;
 
