@@ -445,6 +445,39 @@ pub fn pow(x: f64, y: f64) -> f64 {
     libm::pow(x, y)
 }
 
+/// The largest f64 `t` whose rounded square root is at most `r`: for every f64 `x ≥ 0` (a
+/// squared norm is one, or NaN), `x.sqrt() <= r` exactly when `x <= t`, so a distance test
+/// `v.norm() <= r` may compare the squared norm instead and skip the square root, with the same
+/// answer bit for bit. (An IEEE square root is correctly rounded, so `x ↦ x.sqrt()` never
+/// decreases: the `x ≥ 0` it takes to at most `r` are all those up to some `t`, found here from
+/// `r·r` in a few ulp steps. A NaN `x` fails both tests.) −∞ for a negative or NaN `r` (no
+/// square root is at most it), +∞ for +∞.
+///
+/// ```
+/// use qavoid::num::largest_square_within;
+///
+/// let t = largest_square_within(0.3);
+/// assert!(t.sqrt() <= 0.3 && t.next_up().sqrt() > 0.3);
+/// assert_eq!(largest_square_within(0.0), 0.0);
+/// assert_eq!(largest_square_within(-1.0), f64::NEG_INFINITY);
+/// ```
+pub fn largest_square_within(r: f64) -> f64 {
+    if r.is_nan() || r < 0.0 {
+        return f64::NEG_INFINITY;
+    }
+    if r == f64::INFINITY {
+        return f64::INFINITY;
+    }
+    let mut t = (r * r).min(f64::MAX);
+    while t.sqrt() > r {
+        t = t.next_down();
+    }
+    while t < f64::MAX && t.next_up().sqrt() <= r {
+        t = t.next_up();
+    }
+    t
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -595,5 +628,39 @@ mod tests {
         assert_eq!(hypot(3.0, 4.0), 5.0);
         assert!((pow(0.02, 0.5) - 0.02f64.sqrt()).abs() < 1e-16);
         assert!((ln(std::f64::consts::E) - 1.0).abs() < 1e-15);
+    }
+    /// `largest_square_within(r)` is the boundary of `x.sqrt() <= r`: checked for random `r`
+    /// over every scale (subnormal squares, near √f64::MAX) and hand-picked ones (exact squares,
+    /// 0.3, 0.15), at `t` and its neighbours a few ulp either side; the boundary differs from
+    /// `r·r` for some of them, so a bare `r·r` fails the test.
+    #[test]
+    fn largest_square_within_is_the_square_roots_boundary() {
+        use rand::{Rng, SeedableRng};
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        let mut rs = vec![0.0, 0.15, 0.3, 0.5, 2.0, 3.0, 1e-160, 5e-324, f64::MAX.sqrt(), f64::MAX];
+        rs.extend(
+            (0..20_000).map(|_| 10f64.powf(rng.random_range(-170.0..154.0)) * rng.random_range(1.0..10.0)),
+        );
+        let mut not_r_squared = 0;
+        for r in rs {
+            let t = largest_square_within(r);
+            not_r_squared += usize::from(t != r * r);
+            let (mut lo, mut hi) = (t, t);
+            for _ in 0..4 {
+                if lo >= 0.0 {
+                    assert!(lo.sqrt() <= r, "r {r:e}: {lo:e} inside");
+                }
+                lo = lo.next_down();
+                if hi < f64::MAX {
+                    hi = hi.next_up();
+                    assert!(hi.sqrt() > r, "r {r:e}: {hi:e} outside");
+                }
+            }
+        }
+        assert!(not_r_squared > 100, "only {not_r_squared} boundaries differ from r·r");
+        for r in [-1.0, f64::NAN] {
+            assert_eq!(largest_square_within(r), f64::NEG_INFINITY);
+        }
+        assert_eq!(largest_square_within(f64::INFINITY), f64::INFINITY);
     }
 }

@@ -556,6 +556,9 @@ pub struct Env {
     /// The step of each basic action, in the actions' order, with the turn's bits: the wheel
     /// speeds and the rotation per substep, worked out once.
     arcs: Vec<(u64, ArcStep)>,
+    /// `num::largest_square_within` of the goal radius, worked out once: the walk's goal test
+    /// on the squared distance ([`Course::goal_within2`]).
+    goal_within2: f64,
     /// The nearest real mover now, its bearing NaN ([`Env::sense`]): brought up to date wherever
     /// the pose, the time or the movers change (`restart`, `place`, `end_step`).
     sighted: Option<SeenMover>,
@@ -573,6 +576,7 @@ impl Env {
     /// [`Env::reset`] or [`Env::reset_with_phases`] to set the phases).
     pub fn new(cfg: EnvConfig) -> Self {
         let n = cfg.sonar.headings.len();
+        let goal_within2 = crate::num::largest_square_within(cfg.goal_radius);
         let mut env = Env {
             pose: cfg.start,
             phases: vec![0.0; cfg.movers.len()],
@@ -590,6 +594,7 @@ impl Env {
             sighted: None,
             facing: V2::new(1.0, 0.0),
             arcs: Vec::new(),
+            goal_within2,
             frozen: None,
             at_pose: None,
             done: false,
@@ -999,7 +1004,7 @@ impl Env {
             h: robot.control_step / f64::from(robot.substeps),
             radius: robot.radius,
             target: self.cfg.target,
-            goal_radius: self.cfg.goal_radius,
+            goal_within2: self.goal_within2,
         }
     }
 
@@ -1146,11 +1151,11 @@ struct Around<'a> {
 }
 
 impl Surroundings<f64> for Around<'_> {
-    fn clearance(&self, p: V2, moved: f64) -> f64 {
+    fn clearance(&self, p: V2, start: V2) -> f64 {
         if self.clear {
             return f64::INFINITY;
         }
-        self.gap.cfg.world.clearance_from(p, moved, self.from)
+        self.gap.cfg.world.clearance_from(p, (p - start).norm(), self.from)
     }
     fn mover_gap(&mut self, kin: &Kin, _live: bool) -> f64 {
         self.gap.at(kin)

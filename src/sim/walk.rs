@@ -57,15 +57,17 @@ pub(crate) struct Course {
     pub radius: f64,
     /// The target (m, world frame).
     pub target: V2,
-    /// The goal is reached when the robot's centre is this near the target (m).
-    pub goal_radius: f64,
+    /// The goal is reached when the robot's centre is within the goal radius of the target:
+    /// when its squared distance is at most this (m², `num::largest_square_within` of the goal
+    /// radius: the distance's own test, bit for bit, without its square root).
+    pub goal_within2: f64,
 }
 
 /// What a walk asks of the world around the robot after each substep.
 pub(crate) trait Surroundings<L: Lane> {
-    /// The distance (m) from `p` to the nearest wall or static obstacle surface, `p` being
-    /// `moved` (m) from where the step started.
-    fn clearance(&self, p: V2<L>, moved: L) -> L;
+    /// The distance (m) from `p` to the nearest wall or static obstacle surface; the step
+    /// started at `start` (which a skip of the obstacles that cannot be nearest needs).
+    fn clearance(&self, p: V2<L>, start: V2<L>) -> L;
     /// The gap (m) between the robot's disc at `kin` and the nearest mover's (infinite without
     /// one), in the lanes `live` (the others' values are not used, and nothing of theirs
     /// changes); it may bring a due mover into view and record the episode's closest approach.
@@ -89,7 +91,7 @@ pub(crate) fn walk<L: Lane>(
     let mut ended = Ended { touched_static: no, touched_mover: no, reached: no };
     let mut live = live;
     let (zero, radius, h) = (L::splat(0.0), L::splat(course.radius), L::splat(course.h));
-    let (target, goal_radius) = (V2::splat(course.target), L::splat(course.goal_radius));
+    let (target, goal_within2) = (V2::splat(course.target), L::splat(course.goal_within2));
     let start = kin.pos;
     for _ in 0..course.substeps {
         if (!live).all() {
@@ -101,15 +103,14 @@ pub(crate) fn walk<L: Lane>(
         kin.heading = L::select(live, heading, kin.heading);
         kin.facing = V2::select(live, facing, kin.facing);
         kin.time = L::select(live, kin.time + h, kin.time);
-        let moved = (kin.pos - start).norm();
-        let gap = around.clearance(kin.pos, moved) - radius;
+        let gap = around.clearance(kin.pos, start) - radius;
         kin.min_clearance = L::select(live, kin.min_clearance.min(gap.max(zero)), kin.min_clearance);
         let moving_gap = around.mover_gap(kin, live);
         let touched_static = live & gap.le(zero);
         live = live & !touched_static;
         let touched_mover = live & moving_gap.le(zero);
         live = live & !touched_mover;
-        let reached = live & (target - kin.pos).norm().le(goal_radius);
+        let reached = live & (target - kin.pos).norm2().le(goal_within2);
         live = live & !reached;
         ended = Ended {
             touched_static: ended.touched_static | touched_static,
@@ -206,7 +207,7 @@ fn walk_lanes<S: Surroundings<F64x8>>(
 /// and each lane's own movers.
 impl Surroundings<F64x8> for LanedGaps<'_> {
     #[inline(always)]
-    fn clearance(&self, p: V2<F64x8>, _moved: F64x8) -> F64x8 {
+    fn clearance(&self, p: V2<F64x8>, _start: V2<F64x8>) -> F64x8 {
         self.world().clearance_in(p)
     }
     #[inline(always)]
@@ -222,7 +223,7 @@ struct Static<'a>(&'a World);
 
 impl<L: Lane> Surroundings<L> for Static<'_> {
     #[inline(always)]
-    fn clearance(&self, p: V2<L>, _moved: L) -> L {
+    fn clearance(&self, p: V2<L>, _start: V2<L>) -> L {
         self.0.clearance_in(p)
     }
     #[inline(always)]
