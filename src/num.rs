@@ -629,6 +629,7 @@ mod tests {
         assert!((pow(0.02, 0.5) - 0.02f64.sqrt()).abs() < 1e-16);
         assert!((ln(std::f64::consts::E) - 1.0).abs() < 1e-15);
     }
+
     /// `largest_square_within(r)` is the boundary of `x.sqrt() <= r`: checked for random `r`
     /// over every scale (subnormal squares, near √f64::MAX) and hand-picked ones (exact squares,
     /// 0.3, 0.15), at `t` and its neighbours a few ulp either side; the boundary differs from
